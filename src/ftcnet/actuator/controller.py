@@ -257,17 +257,19 @@ class LocalController:
             self.reset(y_mm, r_mm)
         if self._prefilter:
             rf = self.r_f
-            drf = (r_mm - rf) * self._inv_tr
+            dr = r_mm - rf
             e = rf - y_mm
-            de = drf - v_mm_s
-            self.r_f = rf + self._alpha * (r_mm - rf)
+            de = dr * self._inv_tr - v_mm_s
+            self.r_f = rf + self._alpha * dr
         else:
             e = r_mm - y_mm
             de = -v_mm_s
         self.e = e
         self.de = de
-        u_pd = self.kp * e + self.kd * de + self.offset_v + self.feedforward_v
-        self.offset_v *= self._decay
+        b = self.offset_v
+        u_pd = self.kp * e + self.kd * de + b + self.feedforward_v
+        if b:  # 0.0 (no gain change yet, or decayed to nothing) stays 0.0
+            self.offset_v = b * self._decay
         u = self.sync(u_pd, y_mm, r_mm, peers)
         self.u_unsat_v = u
         lim = self.u_max_v

@@ -46,7 +46,7 @@ from ftcnet.actuator.diagnosis import (
 )
 from ftcnet.actuator.driver import ActuatorDriver
 from ftcnet.actuator.reconfig import LoopModel, local_retune, solve_eps
-from ftcnet.actuator.supervisor import Supervisor
+from ftcnet.actuator.supervisor import TOTAL_FAILURES, Supervisor
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError, TuningError
 from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender
@@ -106,6 +106,9 @@ class PeerData:
 _SAFE_STOP = Mode.SAFE_STOP
 _RECONFIGURE = Mode.RECONFIGURE
 _HARD_OVER = FaultClass.HARD_OVER
+_HEALTHY = FaultClass.HEALTHY
+_LOSS_OF_EFFECTIVENESS = FaultClass.LOSS_OF_EFFECTIVENESS
+_NAN = math.nan
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -243,6 +246,7 @@ class SmartActuator:
         self._read_encoder = driver.read_encoder_rad
         self._read_length = driver.read_length_mm
         self._read_current = driver.read_current_a
+        self._apply_voltage = driver.apply_voltage
         self._rope_mm_per_rad = c.rope_mm_per_rad
         self._cond_every = c.cond_every
         self._heartbeat_every = c.heartbeat_every
@@ -354,7 +358,11 @@ class SmartActuator:
     def _fresh_lengths(self) -> list[float]:
         """The fresh peers' lengths, mm, in node order (:meth:`fresh_peers`)."""
         is_stale = self._rx.is_stale
-        return [p.length_mm for aid, p in self._peer_rows if p.has_status and not is_stale(aid)]
+        out = []
+        for aid, p in self._peer_rows:
+            if p.has_status and not is_stale(aid):
+                out.append(p.length_mm)
+        return out
 
     # ------------------------------------------------------------------ the cycle
     def _sample(self) -> tuple[float, float, float | None, float | None]:
@@ -377,13 +385,11 @@ class SmartActuator:
                 self._theta_prev = None
                 self._x_enc = None
         y = self._read_length()
-        if y.__class__ is float:
-            good = y - y == 0.0  # finite
-        else:
-            good = isinstance(y, float | int) and math.isfinite(y)
+        if y.__class__ is not float:  # an int, a numpy float, or not a number at all
+            y = float(y) if isinstance(y, float | int) else math.nan
+        good = y - y == 0.0  # finite
         if good:
             self._bad_sensor = 0
-            y = float(y)
         else:
             self.counters["sensor_rejected"] += 1
             self._bad_sensor += 1
@@ -412,7 +418,7 @@ class SmartActuator:
         u_prev = self.u_v
         self.y_mm, self.v_mm_s, self.current_a = y, v, cur
         frames: list[Frame] = []
-        if not math.isfinite(y):  # nothing valid measured yet
+        if not y - y == 0.0:  # nothing valid measured yet (y is a float: inf or NaN)
             self._apply(0.0)
             return self._outputs(t_s, frames)
         if self.reference_mm is None:
@@ -422,72 +428,80 @@ class SmartActuator:
             self.controller.reset(y, y)
             self._started = True
         sup = self.supervisor
-        total = sup.is_total_failure
+        ident = self.ident
+        res = self.resistance
+        x_enc = self._x_enc
+        cyc = self.cycle
         # --- local diagnosis
-        if self._x_enc is not None and not total:
+        if x_enc is not None and sup.state not in TOTAL_FAILURES:  # not sup.is_total_failure
             # identification needs the encoder's clean motion; the sensor's length
             # (1-6 mm noise) would bury the change of speed over a window
-            resets = self.ident.resets
-            if self.ident.update(self._x_enc, u_prev) and c.load_feedforward and (
-                self.ident.confidence_pct() >= c.min_confidence_pct
+            resets = ident.resets
+            if ident.update(x_enc, u_prev) and c.load_feedforward and (
+                ident.confidence_pct() >= c.min_confidence_pct
             ):
                 # load feedforward -c/k of the identified payload pull (config.py)
                 lim = 0.25 * c.u_max_v
                 self.controller.feedforward_v = _clip(
-                    -self.ident.offset_mm_s / self.ident.k, -lim, lim
+                    -ident.offset_mm_s / ident.k, -lim, lim
                 )
-            if self.ident.resets != resets and self.local_gains is not None:
+            if ident.resets != resets and self.local_gains is not None:
                 # the plant changed under the local retuning: back to the nominal gains
                 # until the new model is identified with confidence
                 self.local_gains = None
                 self._local_for = None
                 self._set_eps(self.eps_s)
         else:
-            self.ident.reset_window()
+            ident.reset_window()
         if cur is not None and omega is not None and sup.state != _HARD_OVER:
-            self.resistance.update(u_prev, cur, omega)
-        if self.cycle % 10 == 0:  # the resistance estimate has settled (2 % in 10 cycles)
-            r_ohm = self.resistance.r_ohm
+            res.update(u_prev, cur, omega)
+        r_th = res.theta  # (R, Ke): res.r_ohm, res.ke_v_s_rad
+        if cyc % 10 == 0:  # the resistance estimate has settled (2 % in 10 cycles)
+            r_ohm = r_th[0]
             self._r_settled = abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
             self._r_prev = r_ohm
         r = self.reference_mm
         self.perf.update(abs(r - y))
-        if self.cycle % self._pred_dec == 0:
+        if cyc % self._pred_dec == 0:
             self._ref_hist.append(r)
-        sup.offset_mm_s = self.ident.offset_mm_s if self.ident.updates else 0.0
-        conf = self.ident.confidence_pct()
-        sup.noisy_speed = self._x_enc is None
-        sup.r_hat = self.resistance.r_ohm
-        sup.ke_hat = self.resistance.ke_v_s_rad
-        if sup.update(u_prev, v, cur, omega_rad_s=omega, k_hat=self.ident.k,
-                      tau_hat_s=self.ident.tau_s, confidence_pct=conf):
-            self.health = sup.state
-            frames.append(self._emcy(t_s))
-            self._on_health_change()
-        if self._local_on and (
-            self.health == FaultClass.LOSS_OF_EFFECTIVENESS
-            or (self.health == FaultClass.HEALTHY and self._model_changed(conf))
-        ):
-            # retune as soon as the own identification is confident that the plant
-            # changed, without waiting for the supervisor's persistence: every second
-            # of waiting lets the deviation grow at the mismatch's rate
-            self._local_strategy(conf)
+        sup.r_hat = r_th[0]
+        sup.ke_hat = r_th[1]
+        # sup.update in its two halves: the identified model (and what only the window's
+        # classification reads) is looked up when a window closes
+        if sup.add_sample(u_prev, v, cur, omega):
+            th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
+            sup.offset_mm_s = th[2] if ident.updates else 0.0
+            sup.noisy_speed = x_enc is None
+            if sup.close_window(th[1], th[0], ident.confidence_pct()):
+                self.health = sup.state
+                frames.append(self._emcy(t_s))
+                self._on_health_change()
+        if self._local_on:
+            conf = ident.confidence_pct()
+            if self.health == _LOSS_OF_EFFECTIVENESS or (
+                self.health == _HEALTHY and self._model_changed(conf)
+            ):
+                # retune as soon as the own identification is confident that the plant
+                # changed, without waiting for the supervisor's persistence: every
+                # second of waiting lets the deviation grow at the mismatch's rate
+                self._local_strategy(conf)
         # --- control
         if self.mode == _SAFE_STOP:
             r = self._stop_ref if self._stop_ref is not None else y
             peers: list[float] = []
         else:
             peers = self._fresh_lengths()
-        if self._x_enc is None and self._bad_sensor >= c.stale_cycles:
+        if x_enc is None and self._bad_sensor >= c.stale_cycles:
             u = 0.0  # blind: neither the sensor nor an encoder
         else:
             u = self.controller.step(r, y, v, peers)
-        self._apply(u)
+        self.u_v = u
+        self._apply_voltage(u)
         return self._outputs(t_s, frames)
 
     def _apply(self, u: float) -> None:
         self.u_v = u
-        self.driver.apply_voltage(u)
+        self._apply_voltage(u)
 
     def _outputs(self, t_s: float, frames: list[Frame]) -> list[Frame]:
         n = self.node_id
@@ -673,16 +687,16 @@ class SmartActuator:
         ``r`` (mm), ``y`` (measured, mm), ``u`` (V), ``eps`` (s), ``k_hat`` (mm/s/V),
         ``tau_hat`` (s), ``R_hat`` (ohm), ``E`` (mm s), ``health`` (FaultClass value).
         """
-        ident = self.ident
+        th = self.ident.theta  # (tau, k, c)
         r = self.reference_mm
         return {
-            "r": math.nan if r is None else r,
+            "r": _NAN if r is None else r,
             "y": self.y_mm,
             "u": self.u_v,
             "eps": self.eps_s,
-            "k_hat": ident.k,
-            "tau_hat": ident.tau_s,
-            "R_hat": self.resistance.r_ohm if self.current_a is not None else math.nan,
+            "k_hat": th[1],
+            "tau_hat": th[0],
+            "R_hat": self.resistance.theta[0] if self.current_a is not None else _NAN,
             "E": self.perf.value,
             "health": float(self.health),  # IntEnum: int.__float__, the value
         }

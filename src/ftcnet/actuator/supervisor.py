@@ -48,9 +48,10 @@ from __future__ import annotations
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.fieldbus.enums import FaultClass
 
-__all__ = ["Supervisor"]
+__all__ = ["TOTAL_FAILURES", "Supervisor"]
 
-_TOTAL = (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OVER)
+#: The total-failure classes (:attr:`Supervisor.is_total_failure`).
+TOTAL_FAILURES = (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OVER)
 
 
 class Supervisor:
@@ -85,8 +86,11 @@ class Supervisor:
         self._cand: FaultClass | None = None
         self._count = 0
         self._reset_window()
+        #: the identified speed offset (mm/s) and :attr:`noisy_speed` are read when a
+        #: window is classified: the node sets them before :meth:`close_window`
         self.offset_mm_s = 0.0
-        #: the node's current estimates of R and Ke (for the expected current)
+        #: the node's current estimates of R and Ke (for the expected current), read
+        #: every cycle
         self.r_hat = c.model_resistance_ohm
         self.ke_hat = c.ke_v_s_rad
         #: True where the speed is an observer's estimate from the noisy sensor length
@@ -110,7 +114,7 @@ class Supervisor:
     @property
     def is_total_failure(self) -> bool:
         """True while the class is lock-in-place, float or hard-over."""
-        return self.state in _TOTAL
+        return self.state in TOTAL_FAILURES
 
     def update(
         self,
@@ -128,9 +132,27 @@ class Supervisor:
 
         Returns True when the class changed.
         """
+        if not self.add_sample(u_prev_v, v_mm_s, current_a, omega_rad_s):
+            return False
+        return self.close_window(k_hat, tau_hat_s, confidence_pct)
+
+    def add_sample(
+        self,
+        u_prev_v: float,
+        v_mm_s: float,
+        current_a: float | None,
+        omega_rad_s: float | None = None,
+    ) -> bool:
+        """The first half of :meth:`update`: add one cycle to the window.
+
+        Returns True when the window is full: :meth:`close_window` must follow (the
+        node calls the two halves, so it reads the identified model only when a window
+        closes).
+        """
         if self._v_first is None:
             self._v_first = v_mm_s
-        self._n += 1
+        n = self._n + 1
+        self._n = n
         self._u_sum += u_prev_v
         self._dx += v_mm_s * self.period_s
         self._v_last = v_mm_s
@@ -144,8 +166,13 @@ class Supervisor:
                 # the current the electrical equation expects: (u - Ke w) / R
                 self._i_exp_sum += (u_prev_v - self.ke_hat * omega_rad_s) / self.r_hat
                 self._i_exp_n += 1
-        if self._n < self.window:
-            return False
+        return n >= self.window
+
+    def close_window(self, k_hat: float, tau_hat_s: float, confidence_pct: float) -> bool:
+        """The second half of :meth:`update`: classify the full window, start the next.
+
+        Returns True when the class changed.
+        """
         ind = self._indicate(k_hat, tau_hat_s, confidence_pct)
         self._reset_window()
         self.indication = ind
@@ -202,7 +229,7 @@ class Supervisor:
             # on the model, would follow it by construction: no evidence there)
         if total is not None:
             return total
-        if self.state in _TOTAL and not ok_total:
+        if self.state in TOTAL_FAILURES and not ok_total:
             return None  # no evidence either way: keep the total-failure class
         if conf >= self.min_conf:
             dev = max(abs(tau_hat / self.tau_n - 1.0), abs(k_hat / self.k_n - 1.0))
@@ -214,7 +241,7 @@ class Supervisor:
             return self.state if self.state != FaultClass.HARD_OVER else None
         if self.state == FaultClass.LOSS_OF_EFFECTIVENESS:
             return None
-        return FaultClass.HEALTHY if ok_total or self.state in _TOTAL else None
+        return FaultClass.HEALTHY if ok_total or self.state in TOTAL_FAILURES else None
 
     def _persist(self, ind: FaultClass | None) -> bool:
         if self.state == FaultClass.HARD_OVER and ind == FaultClass.LOCK_IN_PLACE:
