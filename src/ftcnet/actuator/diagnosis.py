@@ -136,20 +136,24 @@ class VelocityIdentifier:
         self._x_prev = x_mm
         if xp is None:
             return False
+        half = 0.5 * T * u_prev_v
+        if self._open:
+            self._u_int += half
+            n = self._n + 1
+            self._n = n
+            if n < self.window_cycles:
+                # inside the window only the voltage integral moves: the speed and the
+                # midpoint position are needed at the window's edges only
+                self._u_int += half
+                return False
         v = (x_mm - xp) / T
         xm = 0.5 * (x_mm + xp)
-        half = 0.5 * T * u_prev_v
         if not self._open:
             self._open = True
             self._n = 0
             self._xm0 = xm
             self._v0 = v
             self._u_int = half
-            return False
-        self._u_int += half
-        self._n += 1
-        if self._n < self.window_cycles:
-            self._u_int += half
             return False
         dx = xm - self._xm0
         dv = v - self._v0
@@ -290,22 +294,28 @@ class ResistanceEstimator:
         if abs(i) < self.min_current:
             return False
         w = omega_rad_s
-        P = self.P
+        P0, P1 = self.P
+        p00, p01 = P0
+        p10, p11 = P1
         th = self.theta
+        r, ke = th
         lam = self.forgetting
-        g0 = P[0][0] * i + P[0][1] * w
-        g1 = P[1][0] * i + P[1][1] * w
+        g0 = p00 * i + p01 * w
+        g1 = p10 * i + p11 * w
         den = lam + i * g0 + w * g1
         k0 = g0 / den
         k1 = g1 / den
-        err = u_prev_v - (th[0] * i + th[1] * w)
-        th[0] += k0 * err
-        th[1] += k1 * err
+        err = u_prev_v - (r * i + ke * w)
+        th[0] = r + k0 * err
+        th[1] = ke + k1 * err
         inv = 1.0 / lam
-        p00 = (P[0][0] - k0 * g0) * inv
-        p01 = (P[0][1] - k0 * g1) * inv
-        p11 = (P[1][1] - k1 * g1) * inv
-        P[0][0], P[0][1], P[1][0], P[1][1] = p00, p01, p01, p11
+        p00 = (p00 - k0 * g0) * inv
+        p01 = (p01 - k0 * g1) * inv
+        p11 = (p11 - k1 * g1) * inv
+        P0[0] = p00
+        P0[1] = p01
+        P1[0] = p01
+        P1[1] = p11
         self.updates += 1
         return True
 
@@ -324,6 +334,7 @@ class PerformanceIndex:
         ):
             raise ParameterError(f"window_cycles must be an int >= 1, got {window_cycles!r}")
         self._buf = [0.0] * window_cycles
+        self._n = window_cycles
         self._i = 0
         self._sum = 0.0
 
@@ -339,7 +350,7 @@ class PerformanceIndex:
         self._sum += abs_error_mm - buf[i]
         buf[i] = abs_error_mm
         i += 1
-        if i == len(buf):
+        if i == self._n:
             i = 0
             self._sum = math.fsum(buf)
         self._i = i
