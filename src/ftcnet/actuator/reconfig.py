@@ -20,7 +20,9 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -194,20 +196,21 @@ def predict_loop(
     inv_tr = 1.0 / ref_filter_s if pre else 0.0
     x, v, rf = y0_mm, v0_mm_s, rf0_mm if pre else r_const
     ys: list[float] = []
+    append = ys.append
     e_sum = 0.0
     u_peak = 0.0
-    r = r_const
-    for i in range(n):
-        if refs is not None:
-            r = refs[i]
+    # the references step by step (a constant one: the same float n times)
+    for r in itertools.repeat(r_const, n) if refs is None else refs:
         if pre:
-            u = kp * (rf - x) + kd * ((r - rf) * inv_tr - v)
-            rf += alpha * (r - rf)
+            dr = r - rf
+            u = kp * (rf - x) + kd * (dr * inv_tr - v)
+            rf += alpha * dr
         else:
             u = kp * (r - x) - kd * v
-        au = abs(u)
-        if au > u_peak:
-            u_peak = au
+        if u > u_peak:  # u_peak = max |u| (from 0.0: the sign of a zero never enters)
+            u_peak = u
+        elif -u > u_peak:
+            u_peak = -u
         if u > u_max_v:
             u = u_max_v
         elif u < -u_max_v:
@@ -215,7 +218,7 @@ def predict_loop(
         s = k * u + c
         x += s * h + (v - s) * lag
         v = a * v + one_a * s
-        ys.append(x)
+        append(x)
         e_sum += abs(r - x)
     return Prediction(ys, e_sum * h, u_peak)
 
@@ -241,7 +244,11 @@ def retune_cost(
     kp, kd = imc_pd_gains(design_k, design_tau_s, eps_s)
     loop = LoopModel(own.k, own.tau_s, own.c_mm_s, kp, kd)
     pk = predict_loop(loop, **loop_args)
-    dev = math.fsum(abs(a - b) for a, b in zip(pk.y_mm, faulty.y_mm, strict=True))
+    ya, yb = pk.y_mm, faulty.y_mm
+    if len(ya) != len(yb):
+        raise ValueError(f"the predictions must have one length, got {len(ya)} and {len(yb)}")
+    # fsum is correctly rounded: the same sum as over a generator of abs(a - b)
+    dev = math.fsum(map(abs, map(operator.sub, ya, yb)))
     return w1 * abs(pk.e_index_mm_s - faulty.e_index_mm_s) + w2 * dev / len(pk.y_mm)
 
 
