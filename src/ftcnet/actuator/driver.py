@@ -144,7 +144,8 @@ class SimulatedDriver:
         st = self._state
         if st is None:
             return float(self._to_mm(self._read_counts(float(self.crane.length_mm[self.index]))))
-        return float(self._to_mm(self._read_counts(st.length_mm())))
+        y = self._to_mm(self._read_counts(st.length_mm()))
+        return y if y.__class__ is float else float(y)  # float(y) of a float is y
 
     def read_current_a(self) -> float | None:
         """The armature current through the current sensor, or None."""
@@ -152,7 +153,8 @@ class SimulatedDriver:
             return None
         st = self._state
         i = float(self.crane.current_a[self.index]) if st is None else st.current_a()
-        return float(self._read_a(i))
+        a = self._read_a(i)
+        return a if a.__class__ is float else float(a)  # float(a) of a float is a
 
     def read_encoder_rad(self) -> float | None:
         """The motor angle, quantised to the encoder's counts, or None."""

@@ -199,6 +199,7 @@ def predict_loop(
     append = ys.append
     e_sum = 0.0
     u_peak = 0.0
+    u_min_v = -u_max_v
     # the references step by step (a constant one: the same float n times)
     for r in itertools.repeat(r_const, n) if refs is None else refs:
         if pre:
@@ -213,8 +214,8 @@ def predict_loop(
             u_peak = -u
         if u > u_max_v:
             u = u_max_v
-        elif u < -u_max_v:
-            u = -u_max_v
+        elif u < u_min_v:
+            u = u_min_v
         s = k * u + c
         x += s * h + (v - s) * lag
         v = a * v + one_a * s
