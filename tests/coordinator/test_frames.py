@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ftcnet.coordinator import Coordinator, CoordinatorConfig, ReferenceProfile
+from ftcnet.coordinator import Coordinator, CoordinatorConfig, Phase, ReferenceProfile
 from ftcnet.errors import ConfigurationError, ParameterError
 from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender, E2EStatus
@@ -70,6 +70,35 @@ def test_unchanged_commands_are_reprotected_not_reencoded(codec: Codec) -> None:
                 e2e=ref_sender,
             )
             assert f == expected
+
+
+def test_cmd_frames_equal_a_fresh_encoding_per_node(codec: Codec) -> None:
+    # Ramps (new signals every cycle: one encoding re-protected for each node), holds
+    # longer than the 15 alive counters (re-protected frames reused) and a hold at
+    # per-node lengths (a safe stop: one encoding per node): every CMD frame must be
+    # byte-identical to the codec's own encoding of that node's signals.
+    ref = ReferenceProfile.table([(0.0, 400.0), (0.12, 403.0), (0.4, 403.0), (0.55, 1999.0),
+                                  (0.6, 2500.0)])
+    c = Coordinator(CoordinatorConfig(), ref, codec=codec)
+    ref_sender = E2ESender()
+    for k in range(90):
+        t = k * DT
+        if k == 70:  # what a safe stop sets: each node its own length, mode SAFE_STOP
+            c._hold_mm = [401.25, 402.5, 403.75]
+            c.phase = Phase.STOPPED
+        frames = c.start_cycle(t)
+        for node, f in enumerate(frames[1:], start=1):
+            cmd = c.commands[node - 1]
+            expected = codec.encode(
+                "CMD", node,
+                {"reference_mm": min(max(cmd.reference_mm, 0.0), 2000.0), "mode": cmd.mode,
+                 "faulty_node": cmd.faulty_node, "fault_class": cmd.fault_class,
+                 "iteration": cmd.iteration},
+                e2e=ref_sender,
+            )
+            assert f == expected, (k, node)
+        if k >= 70:
+            assert [cm.reference_mm for cm in c.commands] == [401.25, 402.5, 403.75]
 
 
 def test_handle_updates_the_views(codec: Codec) -> None:

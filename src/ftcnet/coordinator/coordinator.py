@@ -111,6 +111,16 @@ class Phase(StrEnum):
     STOPPED = "stopped"
 
 
+# The members as plain module constants for the per-cycle code (step, _fill_commands):
+# reading a member off the Enum class costs a metaclass lookup, ~70 ns, every time.
+_MONITORING = Phase.MONITORING
+_ISOLATING = Phase.ISOLATING
+_LOCAL_WAIT = Phase.LOCAL_WAIT
+_RECONFIGURING = Phase.RECONFIGURING
+_HOLDING = Phase.HOLDING
+_STOPPED = Phase.STOPPED
+
+
 class Command:
     """The content of one node's CMD frame (mutable, reused every cycle).
 
@@ -257,11 +267,23 @@ class Coordinator:
         self._e2e_receiver: E2EReceiver | None = None
         self._cmd_signals: dict[str, Any] = {}
         self._last_cmd: list[Frame | None] = [None] * self.n_nodes
+        # per node: the re-protected successor of each CMD frame of the current hold
+        self._next_cmd: list[dict[bytes, Frame]] = [{} for _ in range(self.n_nodes)]
+        self._cmd_ids: list[int] = []
+        self._cmd_shared = False
         self._sync_id = 0x080
         if codec is None:
             return
         self._e2e_receiver = E2EReceiver(codec)
         self._sync_id = codec.arbitration_id("SYNC")
+        specs = [codec.spec("CMD", i + 1) for i in range(self.n_nodes)]
+        self._cmd_ids = [s.arbitration_id for s in specs]
+        # CMD_1..n with one layout (ftcnet.dbc): the same signals give the same bytes
+        # but for the E2E ones (CRC in byte 0, alive counter in the low nibble of byte
+        # 1, checked by the codec), so one encoding, re-protected, serves every node
+        self._cmd_shared = all(
+            s.e2e and s.dlc == specs[0].dlc and s.signals == specs[0].signals for s in specs
+        )
 
     def start_cycle(self, t_s: float) -> list[Frame]:
         """Open the control cycle at ``t_s``: SYNC, then CMD_1..n.
@@ -281,19 +303,40 @@ class Coordinator:
         out = [Frame(self._sync_id, (self.cycle & 0xFFFFFFFF).to_bytes(4, "little"))]
         sig = self._cmd_signals
         last = self._last_cmd
+        ids = self._cmd_ids
+        shared_key: tuple[float, int, int, int, int] | None = None
+        shared_data = b""
         for i, c in enumerate(self.commands):
             prev = last[i]
             if prev is not None and not c.changed:
-                # same signals as last cycle: only the alive counter and CRC change
-                fr = sender.protect(prev)
+                # same signals as last cycle: only the alive counter and CRC change.
+                # The coordinator's own sender gives CMD_i's counters and every CMD_i
+                # frame passes through last[i], so prev's bytes determine the next
+                # counter and the re-protected frame: a hold repeats 15 frames.
+                successors = self._next_cmd[i]
+                nxt = successors.get(prev.data)
+                if nxt is None:
+                    nxt = successors[prev.data] = sender.protect(prev)
+                else:
+                    sender.next_counter(ids[i])  # the counter protect() would draw
+                fr = nxt
             else:
+                self._next_cmd[i].clear()
                 r = c.reference_mm
-                sig["reference_mm"] = 0.0 if r < 0.0 else (_REF_MAX_MM if r > _REF_MAX_MM else r)
-                sig["mode"] = c.mode
-                sig["faulty_node"] = c.faulty_node
-                sig["fault_class"] = c.fault_class
-                sig["iteration"] = c.iteration
-                fr = codec.encode("CMD", i + 1, sig, e2e=sender)
+                r = 0.0 if r < 0.0 else (_REF_MAX_MM if r > _REF_MAX_MM else r)
+                key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration)
+                if key == shared_key:
+                    # the previous node's encoding with this node's id, counter and CRC
+                    fr = sender.protect(Frame(ids[i], shared_data))
+                else:
+                    sig["reference_mm"] = r
+                    sig["mode"] = c.mode
+                    sig["faulty_node"] = c.faulty_node
+                    sig["fault_class"] = c.fault_class
+                    sig["iteration"] = c.iteration
+                    fr = codec.encode("CMD", i + 1, sig, e2e=sender)
+                    if self._cmd_shared:
+                        shared_key, shared_data = key, fr.data
                 c.changed = False
             last[i] = fr
             out.append(fr)
@@ -427,13 +470,13 @@ class Coordinator:
             edge = self.monitor.update(y)
         phase = self.phase
         self._phase_cycles += 1
-        if phase is Phase.MONITORING:
+        if phase is _MONITORING:
             if edge == DETECTED:
                 self._detect(t_s)
-            elif (self._revisable and not self.monitor.synchronised
+            elif (not self.monitor.synchronised and self._revisable
                   and self._phase_cycles % _RECHECK_CYCLES == 0):
                 self._revise(t_s)
-        elif phase is Phase.ISOLATING:
+        elif phase is _ISOLATING:
             if edge == RESYNCED:
                 self._recover(t_s, transient=True)
             elif self._pending:
@@ -451,23 +494,23 @@ class Coordinator:
                 )
                 if iso is not None:
                     self._isolated(t_s, iso)
-        elif phase is Phase.LOCAL_WAIT or phase is Phase.RECONFIGURING:
+        elif phase is _LOCAL_WAIT or phase is _RECONFIGURING:
             if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)  # may switch to HOLDING / STOPPED
-            if self.phase is Phase.LOCAL_WAIT:
+            if self.phase is _LOCAL_WAIT:
                 if edge == RESYNCED:
                     self._recover(t_s)
                 elif t_s - self._t_phase >= self.config.local_grace_s:
                     self._start_iteration(t_s, 1)
-            elif self.phase is Phase.RECONFIGURING:
+            elif self.phase is _RECONFIGURING:
                 if edge == RESYNCED:
                     self._recover(t_s)
                 elif self._phase_cycles >= self._eval_cycles:
                     self._next_iteration(t_s)
-        elif phase is Phase.HOLDING or phase is Phase.STOPPED:
+        elif phase is _HOLDING or phase is _STOPPED:
             if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)
-            if edge == RESYNCED and self.phase is Phase.HOLDING:
+            if edge == RESYNCED and self.phase is _HOLDING:
                 self.events.record(
                     t_s, EventKind.RECOVERY, self._faulty, self._fault_class,
                     deviation_mm=self.monitor.deviation_mm,
@@ -668,13 +711,13 @@ class Coordinator:
         diag = self.diagnosis
         faulty = diag.node if diag is not None else 0
         fclass = int(diag.fault_class) if diag is not None else _HEALTHY
-        if phase is Phase.HOLDING or phase is Phase.STOPPED:
-            mode = _HOLD if phase is Phase.HOLDING else _SAFE_STOP
+        if phase is _HOLDING or phase is _STOPPED:
+            mode = _HOLD if phase is _HOLDING else _SAFE_STOP
             for c, r in zip(self.commands, self._hold_mm, strict=True):
                 c.set(r, mode, faulty, fclass, 0)
             return
         r = self.reference.value_mm(t_s)
-        if phase is Phase.RECONFIGURING:
+        if phase is _RECONFIGURING:
             mode = _RECONFIGURE
             if self._arm:  # first cycle of an episode: iteration 0 announces it
                 self._arm = False
