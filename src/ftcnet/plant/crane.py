@@ -318,8 +318,11 @@ class Crane:
         # z = [x (3n), applied voltages (n), 1]; x is a view that is never rebound
         self._z = np.zeros(4 * n + 1)
         self._z[-1] = 1.0
+        # z's parts: the state x, the applied voltages u, the motor angles theta
+        self._slices = (slice(0, 3 * n), slice(3 * n, 4 * n), slice(2, 3 * n, 3))
         self._x = self._z[: 3 * n]
-        self._x[2::3] = lengths / self._rope_mm
+        self._theta = self._x[2::3]  # a view, as x
+        self._theta[:] = lengths / self._rope_mm
         self._stop = np.zeros(n, dtype=int)
         self._any_stop = False
         self._cfg: _Config | None = None
@@ -335,7 +338,7 @@ class Crane:
     @property
     def length_mm(self) -> np.ndarray:
         """True rope lengths, mm, ``(n,)``."""
-        return self._x[2::3] * self._rope_mm
+        return self._theta * self._rope_mm
 
     @property
     def speed_mm_s(self) -> np.ndarray:
@@ -582,13 +585,16 @@ class Crane:
         if len(vl) != self.n:
             self._check_inputs(t_s, dt_s, voltages_v)
         s = self._supply
+        ns = -s
         try:
             for i, v in enumerate(vl):
+                if ns <= v <= s:
+                    continue
                 if v > s:
                     vl[i] = s
-                elif v < -s:
-                    vl[i] = -s
-                elif not -s <= v <= s:  # NaN
+                elif v < ns:
+                    vl[i] = ns
+                else:  # NaN
                     self._check_inputs(t_s, dt_s, voltages_v)
         except TypeError:  # not numbers
             self._check_inputs(t_s, dt_s, voltages_v)
@@ -627,14 +633,15 @@ class Crane:
         if self._any_stop:
             self._release_stops()
         z = self._z
-        z[3 * n : 4 * n] = u
+        xs, us, ths = self._slices
+        z[us] = u
         if cfg.coulomb:
             self._advance_coulomb(h)
         else:
-            z[: 3 * n] = self._mats(h, self._mech).g.dot(z)
+            z[xs] = self._mats(h, self._mech).g.dot(z)
         self._applied = list(u)
         lo, hi = self._theta_min_list, self._theta_max_list
-        for i, th in enumerate(z[2 : 3 * n : 3].tolist()):
+        for i, th in enumerate(z[ths].tolist()):
             if th > hi[i] or th < lo[i]:
                 self._clamp_stops()
                 break
