@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ftcnet.sim.engine import Engine, run
+from ftcnet.sim.engine import TRACE_NODE_FIELDS, Engine, run
 from ftcnet.sim.result import Result
 from ftcnet.sim.scenario import Scenario, load_scenario, shipped_scenarios
 
@@ -94,6 +94,36 @@ def test_trace_layout_and_initial_state() -> None:
     assert res.simulated_s == pytest.approx(2.0)
     for k in (1, 2, 3):
         assert np.all(np.abs(res.traces[f"u{k}_v"]) <= 12.0)  # the driver saturates
+
+
+def test_trace_columns_are_the_nodes_trace_rows() -> None:
+    # Each node column is its trace_row() value of every cycle, None (and a missing
+    # field) as NaN; a node whose rows lack a field gets NaN there and nothing else
+    # changes.
+    sc = load_scenario("paper_normal", ("duration_s=0.5", "windows=[]"))
+    eng = Engine(sc)
+    seen: list[list[dict[str, float]]] = [[] for _ in eng.nodes]
+    for node, rows in zip(eng.nodes, seen, strict=True):
+        def spy(_f=node.trace_row, _rows=rows):  # type: ignore[no-untyped-def]
+            row = dict(_f())
+            if _rows is seen[1]:
+                del row["tau_hat"]  # node 2 reports no tau estimate
+            if _rows is seen[2]:
+                row["E"] = None
+            _rows.append(row)
+            return row
+
+        node.trace_row = spy
+    res = eng.run()
+    for k, rows in enumerate(seen, start=1):
+        assert len(rows) == sc.n_cycles
+        for field, tmpl in TRACE_NODE_FIELDS.items():
+            col = res.traces[tmpl.format(n=k)]
+            expected = np.array([r.get(field, math.nan) for r in rows], dtype=float)
+            assert col.dtype == np.float64 and col.flags.c_contiguous
+            assert col.tobytes() == expected.tobytes(), (k, field)
+    assert np.isnan(res.traces["tau_hat2_s"]).all() and np.isnan(res.traces["perf3_mm_s"]).all()
+    assert not np.isnan(res.traces["ym2_mm"]).any()
 
 
 def test_bus_frames_and_load_match_the_schedule() -> None:

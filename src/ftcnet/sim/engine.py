@@ -20,6 +20,7 @@ same scenario and seed give bit-identical traces.
 
 from __future__ import annotations
 
+import operator
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -306,14 +307,19 @@ class Engine:
                 append(node.trace_row())
         cols: dict[str, np.ndarray] = {"t_s": t_arr}
         y = np.array(lengths, dtype=float).reshape(n_cycles, self.n)
+        fields = list(TRACE_NODE_FIELDS)
+        get = operator.itemgetter(*fields)
         for k in range(self.n):
             cols[f"y{k + 1}_mm"] = np.ascontiguousarray(y[:, k])
             node_rows = rows[k]
-            for field, tmpl in TRACE_NODE_FIELDS.items():
+            try:  # every field in every row: one (n_cycles, fields) conversion
+                table = np.array(list(map(get, node_rows)), dtype=float)
+            except KeyError:  # a missing field has no value: None, NaN below
+                table = np.array([[r.get(f) for f in fields] for r in node_rows], dtype=float)
+            table = table.reshape(n_cycles, len(fields))
+            for j, tmpl in enumerate(TRACE_NODE_FIELDS.values()):
                 # None (no value) converts to NaN with dtype=float
-                cols[tmpl.format(n=k + 1)] = np.array(
-                    [r.get(field) for r in node_rows], dtype=float
-                )
+                cols[tmpl.format(n=k + 1)] = np.ascontiguousarray(table[:, j])
         return self._result(cols)
 
     # -- result --------------------------------------------------------------------------
