@@ -35,6 +35,7 @@ other two once per cycle.
 
 from __future__ import annotations
 
+import functools
 import math
 
 from ftcnet.checks import require_in_range, require_nonnegative, require_positive
@@ -357,6 +358,38 @@ class PerformanceIndex:
         return self._sum * self.period_s
 
 
+@functools.lru_cache(maxsize=64)
+def _observer_design(
+    T: float, k: float, tau: float, r: float, qa: float
+) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...], tuple[float, ...]]:
+    """Discrete model and steady-state Kalman gain of :class:`SpeedObserver`.
+
+    Cached: every node of a run (and every run of a campaign) with the same nominal
+    model gets the same matrices, and the expm and Riccati solve are the bulk of a
+    node's construction (most of it waking BLAS threads on a busy machine). The result
+    is a pure function of the arguments, so a cached value is the value.
+    """
+    import numpy as np
+    from scipy.linalg import expm, solve_discrete_are
+
+    ac = np.array([[0.0, 1.0, 0.0], [0.0, -1.0 / tau, 1.0 / tau], [0.0, 0.0, 0.0]])
+    bc = np.array([[0.0], [k / tau], [0.0]])
+    m = np.zeros((4, 4))
+    m[:3, :3] = ac * T
+    m[:3, 3:] = bc * T
+    e = expm(m)
+    a, b = e[:3, :3], e[:3, 3]
+    q = np.diag([0.0, (qa * T) ** 2, (0.01 * qa * T) ** 2])
+    c = np.array([[1.0, 0.0, 0.0]])
+    p = solve_discrete_are(a.T, c.T, q, np.array([[r]]))
+    gain = (p @ c.T / (c @ p @ c.T + r)).ravel()
+    return (
+        tuple(tuple(float(x) for x in row) for row in a),
+        tuple(float(x) for x in b),
+        tuple(float(x) for x in gain),
+    )
+
+
 class SpeedObserver:
     """Rope speed from the noisy sensor length where there is no encoder.
 
@@ -380,28 +413,15 @@ class SpeedObserver:
 
     def __init__(self, *, period_s: float, k: float, tau_s: float, noise_mm: float,
                  accel_noise_mm_s2: float = 50.0) -> None:
-        import numpy as np
-        from scipy.linalg import expm, solve_discrete_are
-
         T = require_positive("period_s", period_s, "s")
         k = require_positive("k", k, "mm/s/V")
         tau = require_positive("tau_s", tau_s, "s")
         r = require_positive("noise_mm", noise_mm, "mm") ** 2
         qa = require_positive("accel_noise_mm_s2", accel_noise_mm_s2, "mm/s^2")
-        ac = np.array([[0.0, 1.0, 0.0], [0.0, -1.0 / tau, 1.0 / tau], [0.0, 0.0, 0.0]])
-        bc = np.array([[0.0], [k / tau], [0.0]])
-        m = np.zeros((4, 4))
-        m[:3, :3] = ac * T
-        m[:3, 3:] = bc * T
-        e = expm(m)
-        a, b = e[:3, :3], e[:3, 3]
-        q = np.diag([0.0, (qa * T) ** 2, (0.01 * qa * T) ** 2])
-        c = np.array([[1.0, 0.0, 0.0]])
-        p = solve_discrete_are(a.T, c.T, q, np.array([[r]]))
-        gain = (p @ c.T / (c @ p @ c.T + r)).ravel()
-        self._a = [[float(x) for x in row] for row in a]
-        self._b = [float(x) for x in b]
-        self._k = [float(x) for x in gain]
+        a, b, gain = _observer_design(T, k, tau, r, qa)
+        self._a = [list(row) for row in a]
+        self._b = list(b)
+        self._k = list(gain)
         self.x = 0.0
         self.v = 0.0
         self.d = 0.0
