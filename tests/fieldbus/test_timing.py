@@ -26,7 +26,7 @@ from ftcnet.fieldbus import (
     stuffed_frame_bits,
     worst_case_frame_bits,
 )
-from ftcnet.fieldbus.timing import crc15_can
+from ftcnet.fieldbus.timing import STUFFED_BITS_BY_DLC, _stuffed_frame_bits_loop, crc15_can
 
 
 def test_frame_lengths_known_values():
@@ -71,6 +71,23 @@ def test_exact_stuffing_matches_bitwise_reference(aid, data):
     n = stuffed_frame_bits(aid, data)
     assert n == reference_stuffed_bits(aid, data)
     assert frame_bits(len(data)) <= n <= worst_case_frame_bits(len(data))
+
+
+@settings(max_examples=3000, deadline=None)
+@given(aid=st.integers(0, 0x7FF), data=st.binary(max_size=8) | st.sampled_from(
+    [bytes(n) for n in range(9)] + [b"\xff" * n for n in range(9)]))
+def test_unrolled_counters_match_the_byte_loop(aid, data):
+    # the straight-line counter of each DLC against the table-driven byte loop it replaced
+    n = _stuffed_frame_bits_loop(aid, data)
+    assert stuffed_frame_bits(aid, data) == n
+    assert STUFFED_BITS_BY_DLC[len(data)](aid, bytearray(data)) == n
+
+
+@given(aid=st.integers(-5, 5000), data=st.binary(min_size=9, max_size=16))
+def test_stuffed_bits_of_any_id_and_length_as_before(aid, data):
+    # outside CAN 2.0A (ids beyond 11 bits, > 8 bytes) the count is still the loop's
+    assert stuffed_frame_bits(aid, data) == _stuffed_frame_bits_loop(aid, data)
+    assert stuffed_frame_bits(aid, data[:8]) == _stuffed_frame_bits_loop(aid, data[:8])
 
 
 def test_all_zero_frame_stuffing_by_hand():

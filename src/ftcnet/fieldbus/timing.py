@@ -10,7 +10,8 @@ not. Unstuffed a frame has ``47 + 8 s`` bits (111 for 8 bytes); the worst case a
 
 :func:`stuffed_frame_bits` counts the stuff bits of an actual frame exactly (the bit
 stream including its CRC-15), table driven: per data byte one CRC-15 lookup and one
-lookup in a table of the stuffing state machine (last bit, run length).
+lookup in a table of the stuffing state machine (last bit, run length), in one
+straight-line function per DLC.
 
 :func:`response_time_analysis` is the revised analysis of Davis et al. (2007) §4,
 eqs. (12)-(15): non-preemptive fixed priority (lower id first) with blocking by the
@@ -21,9 +22,10 @@ computed in integer nanoseconds so the ceiling functions are exact.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 from ftcnet.checks import require_int_in_range, require_nonnegative, require_positive
 from ftcnet.errors import ConfigurationError
@@ -146,12 +148,97 @@ def _header(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
     return crc, state, n
 
 
+def _crc15_byte(crc: int, byte: int) -> int:
+    return ((crc << 8) & 0x7FFF) ^ _CRC15_TABLE[((crc >> 7) ^ byte) & 0xFF]
+
+
+# The CRC-15 register update is linear over GF(2) in (register, input bits), so the
+# register after the header and n data bytes is the header's register advanced over n
+# zero bytes XOR, per byte i, _CRC15_AT[n - 1 - i][data[i]]: the register that byte
+# alone leaves when followed by n - 1 - i zero bytes. No step waits for the previous one.
+def _make_crc15_at() -> tuple[tuple[int, ...], ...]:
+    rows = [tuple(_crc15_byte(0, b) for b in range(256))]
+    for _ in range(7):
+        rows.append(tuple(_crc15_byte(c, 0) for c in rows[-1]))
+    return tuple(rows)
+
+
+_CRC15_AT = _make_crc15_at()
+# The stuffing tables re-coded for the unrolled counters: entry (next state << 12) | stuff
+# bits, so ``entry >> 4`` is the next state already shifted for the next 8-bit index
+# and ``entry >> 5`` for the 7-bit one (the count, < 16, falls off either way).
+_STUFF8_NEXT = tuple(((e >> 4) << 12) | (e & 15) for e in _STUFF8)
+_STUFF7_NEXT = tuple(((e >> 4) << 12) | (e & 15) for e in _STUFF7)
+#: (id << 4 | dlc) -> (header register advanced over dlc zero bytes, header state << 8,
+#: 47 + 8 dlc + header stuff bits); filled on first use (at most 2048 * 9 entries).
+_HEADS: dict[int, tuple[int, int, int]] = {}
+
+
+def _head(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
+    crc, state, n = _header(arbitration_id, dlc)
+    for _ in range(dlc):
+        crc = _crc15_byte(crc, 0)
+    h = (crc, state << 8, 47 + 8 * dlc + n)
+    if 0 <= arbitration_id <= 0x7FF:  # a bounded table: only the 11-bit ids are kept
+        _HEADS[(arbitration_id << 4) | dlc] = h
+    return h
+
+
+def _make_counters() -> tuple[Callable[[int, bytes | bytearray], int], ...]:
+    """One straight-line exact counter per DLC (0..8), generated and compiled once.
+
+    The same table lookups as the byte loop of :func:`_stuffed_frame_bits_loop`, the
+    loop, the header call and the CRC chain taken out (tested equal on random frames).
+    """
+    ns: dict[str, Any] = {"HEADS": _HEADS, "head": _head, "S8": _STUFF8_NEXT,
+                          "S7": _STUFF7_NEXT}
+    ns.update({f"Z{k}": row for k, row in enumerate(_CRC15_AT)})
+    src = []
+    for n in range(9):
+        lines = [f"def bits{n}(aid, d):",
+                 f"    h = HEADS.get((aid << 4) | {n})",
+                 "    if h is None:",
+                 f"        h = head(aid, {n})",
+                 "    c, e, k = h"]
+        if n:
+            names = [f"b{i}" for i in range(n)]
+            lines.append(f"    {', '.join(names)}, = d")
+            lines.append("    c ^= " + " ^ ".join(f"Z{n - 1 - i}[b{i}]" for i in range(n)))
+            lines.append("    e = S8[e | b0]")
+            lines.append("    k += e & 15")
+            for i in range(1, n):
+                lines.append(f"    e = S8[(e >> 4) | b{i}]")
+                lines.append("    k += e & 15")
+            lines.append("    e = S7[(e >> 5) | (c >> 8)]")
+        else:
+            lines.append("    e = S7[(e >> 1) | (c >> 8)]")
+        lines.append("    k += e & 15")
+        lines.append("    return k + (S8[(e >> 4) | (c & 255)] & 15)")
+        src.append("\n".join(lines))
+    exec(compile("\n\n".join(src) + "\n", "<ftcnet stuffed bits>", "exec"), ns)
+    return tuple(ns[f"bits{n}"] for n in range(9))
+
+
+#: The exact counter of each DLC: ``STUFFED_BITS_BY_DLC[len(data)](id, data)`` is
+#: ``stuffed_frame_bits(id, data)`` without the length dispatch (the buses' hot path).
+STUFFED_BITS_BY_DLC = _make_counters()
+
+
 def stuffed_frame_bits(arbitration_id: int, data: bytes | bytearray) -> int:
     """Exact bit length of a standard data frame on the wire, stuff bits included.
 
     Includes the 3-bit interframe space (as the worst-case formula does), so back to
     back frames each take exactly this many bit times.
     """
+    try:
+        count = STUFFED_BITS_BY_DLC[len(data)]
+    except IndexError:  # more than 8 bytes: no unrolled counter, the loop as before
+        return _stuffed_frame_bits_loop(arbitration_id, data)
+    return count(arbitration_id, data)
+
+
+def _stuffed_frame_bits_loop(arbitration_id: int, data: bytes | bytearray) -> int:
+    """The byte loop the unrolled counters replace (and any length)."""
     n_data = len(data)
     crc, state, stuffs = _header(arbitration_id, n_data)
     t = _CRC15_TABLE
