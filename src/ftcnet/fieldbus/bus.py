@@ -29,7 +29,11 @@ from ftcnet.checks import require_in_range, require_positive
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError
 from ftcnet.fieldbus.faults import BusFault
 from ftcnet.fieldbus.frame import Frame
-from ftcnet.fieldbus.timing import stuffed_frame_bits, worst_case_frame_bits
+from ftcnet.fieldbus.timing import (
+    STUFFED_BITS_BY_DLC,
+    stuffed_frame_bits,
+    worst_case_frame_bits,
+)
 
 __all__ = ["BusStats", "Endpoint", "FieldBus", "FrameListener"]
 
@@ -40,6 +44,8 @@ _IFS_BITS = 3
 #: A queued frame: (id, sequence number, sender index, frame, already delayed once).
 _Entry = tuple[int, int, int, Frame, bool]
 _WORST_BITS = tuple(worst_case_frame_bits(n) for n in range(9))
+_COUNTERS = STUFFED_BITS_BY_DLC
+_new = tuple.__new__
 
 
 @dataclass(frozen=True)
@@ -91,7 +97,7 @@ class BusStats:
 class Endpoint:
     """A participant's attachment to a bus: queue frames to send, read received ones."""
 
-    __slots__ = ("_bus", "_rx", "accept", "index", "name")
+    __slots__ = ("_bus", "_polls", "_rx", "accept", "index", "name")
 
     def __init__(
         self, bus: FieldBus, name: str, index: int, accept: frozenset[int] | None = None
@@ -102,6 +108,8 @@ class Endpoint:
         #: Identifiers this endpoint receives (its acceptance filter); None for all.
         self.accept = accept
         self._rx: deque[Frame] = deque()
+        # this class's recv reads only the queue: drain need not call it once it is empty
+        self._polls = type(self).recv is not Endpoint.recv
 
     def send(self, frame: Frame) -> None:
         """Queue ``frame`` for the next transmit window."""
@@ -132,9 +140,10 @@ class Endpoint:
         rx = self._rx
         out = list(rx)
         rx.clear()
-        recv = self.recv
-        while (f := recv()) is not None:
-            out.append(f)
+        if self._polls:
+            recv = self.recv
+            while (f := recv()) is not None:
+                out.append(f)
         return out
 
     def __repr__(self) -> str:
@@ -309,10 +318,13 @@ class FieldBus(ABC):
         nbits = 0
         if not rules:
             # no fault injection active: every frame goes out and is delivered
+            counters = _COUNTERS
             for aid, _seq, src, frame, _was_delayed in pending:
                 data = frame.data
-                nbits += stuffed_frame_bits(aid, data) if exact else worst[len(data)]
-                out = Frame(aid, data, start + (nbits - _IFS_BITS) * bit_s)
+                # the counter of its DLC is stuffed_frame_bits (send allows <= 8 bytes)
+                nbits += counters[len(data)](aid, data) if exact else worst[len(data)]
+                # tuple.__new__ is what Frame(...) calls, without its Python-level __new__
+                out = _new(Frame, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
                 deliver(src, out)
                 if listeners:
                     for fn in listeners:

@@ -35,8 +35,8 @@ class LockstepBus(FieldBus):
     ``corrupt_prob``, ``delay_prob``, ``stuffing``)."""
 
     _others: list[tuple[tuple[deque[Frame], frozenset[int] | None], ...]]
-    #: (sender index, id) -> the receive queues' ``append``, built on first use.
-    _routes: dict[tuple[int, int], tuple[Callable[[Frame], None], ...]]
+    #: (sender index << 11 | id) -> the receive queues' ``append``, built on first use.
+    _routes: dict[int, tuple[Callable[[Frame], None], ...]]
 
     def _endpoints_changed(self) -> None:
         eps = self._endpoints
@@ -44,13 +44,12 @@ class LockstepBus(FieldBus):
         self._routes = {}
 
     def _deliver(self, src: int, frame: Frame) -> None:
-        key = (src, frame.arbitration_id)
-        route = self._routes.get(key)
+        aid = frame.arbitration_id
+        route = self._routes.get((src << 11) | aid)  # an int key: no tuple per frame
         if route is None:
-            aid = key[1]
             route = tuple(
                 q.append for q, accept in self._others[src] if accept is None or aid in accept
             )
-            self._routes[key] = route
+            self._routes[(src << 11) | aid] = route
         for append in route:
             append(frame)
