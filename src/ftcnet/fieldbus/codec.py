@@ -30,6 +30,9 @@ from ftcnet.fieldbus.frame import Frame
 __all__ = ["Codec", "Decoded"]
 
 SignalValue = int | float
+#: ``_new(Frame, (id, data, t))`` is what ``Frame(id, data, t)`` does, without the
+#: Python-level ``__new__`` of a NamedTuple: the hot paths build their tuples so.
+_new = tuple.__new__
 Encoder = Callable[[Mapping[str, Any], int], int]
 Decoder = Callable[[bytes], dict[str, Any]]
 
@@ -323,8 +326,8 @@ class Codec:
             acc = enc(signals, alive)
             if "crc" not in signals:  # byte 0 is 0 in acc: compute the CRC, OR it in
                 acc |= crc(acc.to_bytes(dlc, "little"))
-            return Frame(aid, acc.to_bytes(dlc, "little"), timestamp)
-        return Frame(aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp)
+            return _new(Frame, (aid, acc.to_bytes(dlc, "little"), timestamp))
+        return _new(Frame, (aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp))
 
     def decode(self, frame: Frame, *, check_crc: bool = True) -> Decoded:
         """Decode one frame.
@@ -370,7 +373,7 @@ class Codec:
         if hit is not None:
             cached, base, node, signals, crc_ok = hit
             if cached == data:
-                return Decoded(base, node, dict(signals), stamp), crc_ok
+                return _new(Decoded, (base, node, dict(signals), stamp)), crc_ok
         c = self._by_id.get(aid)
         if c is None:
             raise CodecError(f"arbitration id 0x{aid:03X} is not in the database")
@@ -384,7 +387,7 @@ class Codec:
         signals = dec(data)
         crc_ok = (crc(data) == data[0]) if crc is not None else None
         self._cache[aid] = (data, base, node, signals, crc_ok)
-        return Decoded(base, node, dict(signals), stamp), crc_ok
+        return _new(Decoded, (base, node, dict(signals), stamp)), crc_ok
 
     def decode_name(self, frame: Frame) -> str:
         """The DBC name (``STATUS_1``) of the frame's message."""

@@ -36,6 +36,10 @@ __all__ = [
     "e2e_crc",
 ]
 
+#: ``tuple.__new__(Frame, (...))`` is ``Frame(...)`` without the NamedTuple's Python-level
+#: ``__new__``.
+_new = tuple.__new__
+
 #: Alive counter values run 0..14 and wrap (profile 1: 15 is not a valid counter).
 ALIVE_MODULUS = 15
 
@@ -125,7 +129,7 @@ class E2ESender:
         b = bytearray(frame.data)
         b[1] = (b[1] & 0xF0) | self.next_counter(frame.arbitration_id)
         b[0] = e2e_crc(frame.arbitration_id, b)
-        return Frame(frame.arbitration_id, bytes(b), frame.timestamp)
+        return _new(Frame, (frame.arbitration_id, bytes(b), frame.timestamp))
 
 
 class E2EStatus(IntEnum):
