@@ -187,3 +187,36 @@ def test_random_windows_order_timing_and_load(frames):
         assert g.timestamp == pytest.approx((bits - 3) * BIT, abs=1e-12)
     assert end == pytest.approx(bits * BIT, abs=1e-12)
     assert bus.stats.load_pct_per_cycle[0] == pytest.approx(100 * bits * BIT / 0.01)
+
+
+def test_drain_polls_an_endpoint_whose_recv_polls():
+    # drain() is recv() until None: the base endpoint's queue is all there is, but a
+    # subclass whose recv finds more frames (as python-can's polls its bus) is polled
+    from ftcnet.fieldbus import Endpoint
+
+    class Polling(Endpoint):
+        __slots__ = ("extra",)
+
+        def recv(self) -> Frame | None:
+            got = super().recv()
+            if got is None and self.extra:
+                return self.extra.pop(0)
+            return got
+
+    class PollingBus(LockstepBus):
+        def _new_endpoint(self, name, index, accept):
+            ep = Polling(self, name, index, accept)
+            ep.extra = [Frame(0x700, b"\x05")]
+            return ep
+
+    bus = PollingBus()
+    a, b = bus.endpoint("a"), bus.endpoint("b")
+    a.send(Frame(0x181, b"\x01"))
+    bus.transmit_window(0.0)
+    assert [f.arbitration_id for f in b.drain()] == [0x181, 0x700]
+    assert b.drain() == []
+    plain = LockstepBus()
+    c, d = plain.endpoint("c"), plain.endpoint("d")
+    c.send(Frame(0x181, b"\x01"))
+    plain.transmit_window(0.0)
+    assert [f.arbitration_id for f in d.drain()] == [0x181] and d.drain() == []
