@@ -126,12 +126,18 @@ def _stuff_bits(state: int, value: int, nbits: int) -> tuple[int, int]:
 
 
 def _make_stuff_table(nbits: int) -> tuple[int, ...]:
-    out = []
-    for state in range(10):
-        for value in range(1 << nbits):
-            st, n = _stuff_bits(state, value, nbits)
-            out.append((st << 4) | n)
-    return tuple(out)
+    """Entry ``(state << nbits) | value`` -> ``(next state << 4) | stuff bits``.
+
+    Built one bit longer at a time (value ``2 v + bit`` is value ``v`` then ``bit``):
+    one step per entry instead of ``nbits`` (the same entries as :func:`_stuff_bits`).
+    """
+    rows = [[(state, 0)] for state in range(10)]  # per state: the 0-bit value
+    for _ in range(nbits):
+        rows = [
+            [(st2, n + s) for st, n in row for st2, s in (_stuff_step(st, 0), _stuff_step(st, 1))]
+            for row in rows
+        ]
+    return tuple((st << 4) | n for row in rows for st, n in row)
 
 
 _STUFF8 = _make_stuff_table(8)
