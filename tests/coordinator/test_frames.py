@@ -122,11 +122,11 @@ def test_handle_updates_the_views(codec: Codec) -> None:
     assert c.frames_rejected == 0
 
 
-def test_emcy_with_a_new_class_logs_a_diagnosis(codec: Codec) -> None:
-    # Node 2 announces LoE, repeats it, escalates to lock-in-place, then clears, with
-    # the codes of actuator/node.py FAULT_CODES (0x8110, 0x7320, 0x0000): three class
-    # changes, three diagnosis events; the repeat logs nothing, nor does an EMCY
-    # HEALTHY before any fault (node 1).
+def test_emcy_of_a_fault_class_logs_a_diagnosis(codec: Codec) -> None:
+    # Node 2 announces LoE, repeats it (a new fault of the same class), escalates to
+    # lock-in-place, then clears, with the codes of actuator/node.py FAULT_CODES
+    # (0x8110, 0x7320, 0x0000): four diagnosis events, the repeat one of them; an EMCY
+    # HEALTHY before any fault (node 1) logs nothing.
     c = _coord(codec)
     seq = ((0.1, 1, 0, 0x0000, 5), (0.5, 2, 1, 0x8110, 5), (0.6, 2, 1, 0x8110, 5),
            (1.2, 2, 2, 0x7320, 5), (3.0, 2, 0, 0x0000, 5))
@@ -136,10 +136,11 @@ def test_emcy_with_a_new_class_logs_a_diagnosis(codec: Codec) -> None:
     diag = c.events.of_kind("diagnosis")
     assert [(e.t_s, e.node, e.fault_class) for e in diag] == [
         (0.5, 2, FaultClass.LOSS_OF_EFFECTIVENESS),
+        (0.6, 2, FaultClass.LOSS_OF_EFFECTIVENESS),
         (1.2, 2, FaultClass.LOCK_IN_PLACE),
         (3.0, 2, FaultClass.HEALTHY),
     ]
-    assert diag[1].data == {"fault_code": 0x7320, "node_state": 5}
+    assert diag[2].data == {"fault_code": 0x7320, "node_state": 5}
     assert c.views[1].emcy_class is None  # cleared
     # the direct input (no frame) logs the same way; an undefined class is UNKNOWN
     c.observe_emergency(3, 4.0, 0xFF00, 6, 5)

@@ -295,9 +295,12 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
     from ftcnet.analysis import scored  # the engine no longer scores (layering)
     from ftcnet.sim.engine import run
 
+    faults: dict[str, list[dict]] = {}
+
     def windows(name: str) -> dict[str, tuple[float, float]]:
         sc = load_scenario(name)
         res = scored(run(sc), sc)
+        faults[name] = res.metrics["faults"]
         return {w["name"]: (w["J_mm"], w["max_deviation_mm"]) for w in res.metrics["windows"]}
 
     j_normal = windows("paper_normal")["normal"][0]
@@ -310,3 +313,12 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
         assert paper[w][0] < none[w][0]
         assert local[w][0] <= 1.10 * j_normal
         assert local[w][1] < 25.0
+    # each fault's detection is reported, also where the spread never reaches delta:
+    # node 1 diagnoses fault 1 by its supervisor and fault 2 (same class) by the
+    # identifier's change detection, which repeats its EMCY
+    for name in ("paper_fault_none", "paper_fault_paper", "paper_fault_local"):
+        one, two = faults[name]
+        assert (one["onset_s"], two["onset_s"]) == (30.0, 90.0)
+        for f in (one, two):
+            assert f["isolation_correct"] is True and f["classification_correct"] is True
+            assert 0.0 < f["delay_s"] < 3.0 and f["detected_by"] == "node"

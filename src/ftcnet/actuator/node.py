@@ -80,6 +80,7 @@ _COUNTERS = (
     "reconfigurations",
     "reconfig_skipped",
     "local_retunes",
+    "emcy_repeats",
 )
 
 
@@ -445,6 +446,12 @@ class SmartActuator:
                 self.controller.feedforward_v = _clip(
                     -ident.offset_mm_s / ident.k, -lim, lim
                 )
+            if ident.resets != resets and self.health == _LOSS_OF_EFFECTIVENESS:
+                # the plant changed again under a diagnosed loss of effectiveness (fault
+                # type 2 after type 1): one more EMCY of the same class announces the new
+                # fault (CiA 301: an EMCY per error event), so its detection is reported
+                frames.append(self._emcy(t_s))
+                self.counters["emcy_repeats"] += 1
             if ident.resets != resets and self.local_gains is not None:
                 # the plant changed under the local retuning: back to the nominal gains
                 # until the new model is identified with confidence

@@ -434,14 +434,16 @@ class Coordinator:
     ) -> None:
         """Record node ``node``'s EMCY; a cleared class (HEALTHY) clears the view's.
 
-        An EMCY that announces a class other than the node's previous one (none before
-        the first) is logged as a ``diagnosis`` event: the node's own verdict, with
-        its fault code and state (a class outside :class:`FaultClass` as UNKNOWN).
+        Every EMCY of a fault class, and one that clears the node's previous class, is
+        logged as a ``diagnosis`` event: the node's own verdict, with its fault code and
+        state (a class outside :class:`FaultClass` as UNKNOWN). A node repeats an EMCY
+        of its class when it sees a new fault of that class (fault type 2 after type 1),
+        and the repeat is logged: it is that fault's detection.
         """
         v = self.views[node - 1]
         fc = int(fault_class)
         new = None if fc == FaultClass.HEALTHY else fc
-        if new != v.emcy_class:
+        if new is not None or new != v.emcy_class:
             cls = FaultClass(fc) if fc in _FAULT_CLASS_VALUES else FaultClass.UNKNOWN
             self.events.record(t_s, EventKind.DIAGNOSIS, node, cls,
                                fault_code=int(fault_code), node_state=int(node_state))
