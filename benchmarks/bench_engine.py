@@ -56,6 +56,9 @@ def _by_package(stats: pstats.Stats) -> str:
         key = "other"
         if "/ftcnet/" in filename:
             key = "ftcnet." + filename.split("/ftcnet/")[1].split("/")[0].removesuffix(".py")
+        elif filename.startswith("<ftcnet "):
+            # code the fieldbus generates with exec (codec.py, timing.py)
+            key = "ftcnet.fieldbus"
         totals[key] = totals.get(key, 0.0) + tt
     whole = sum(totals.values())
     return "\n".join(
