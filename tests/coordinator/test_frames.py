@@ -122,14 +122,15 @@ def test_handle_updates_the_views(codec: Codec) -> None:
     assert c.frames_rejected == 0
 
 
-def test_emcy_of_a_fault_class_logs_a_diagnosis(codec: Codec) -> None:
-    # Node 2 announces LoE, repeats it (a new fault of the same class), escalates to
+def test_emcy_with_a_new_class_or_code_logs_a_diagnosis(codec: Codec) -> None:
+    # Node 2 announces LoE, the same frame comes again (logs nothing), the node repeats
+    # its class for a new fault of it (code + 1, node.py _emcy), escalates to
     # lock-in-place, then clears, with the codes of actuator/node.py FAULT_CODES
-    # (0x8110, 0x7320, 0x0000): four diagnosis events, the repeat one of them; an EMCY
-    # HEALTHY before any fault (node 1) logs nothing.
+    # (0x8110, 0x7320, 0x0000): four diagnosis events; an EMCY HEALTHY before any fault
+    # (node 1) logs nothing.
     c = _coord(codec)
-    seq = ((0.1, 1, 0, 0x0000, 5), (0.5, 2, 1, 0x8110, 5), (0.6, 2, 1, 0x8110, 5),
-           (1.2, 2, 2, 0x7320, 5), (3.0, 2, 0, 0x0000, 5))
+    seq = ((0.1, 1, 0, 0x0000, 5), (0.5, 2, 1, 0x8110, 5), (0.55, 2, 1, 0x8110, 5),
+           (0.6, 2, 1, 0x8111, 5), (1.2, 2, 2, 0x7320, 5), (3.0, 2, 0, 0x0000, 5))
     for t, node, fc, code, state in seq:
         c.handle(codec.encode("EMCY", node, {"fault_code": code, "fault_class": fc,
                                              "node_state": state}), t)

@@ -322,3 +322,26 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
         for f in (one, two):
             assert f["isolation_correct"] is True and f["classification_correct"] is True
             assert 0.0 < f["delay_s"] < 3.0 and f["detected_by"] == "node"
+
+
+def test_a_fault_clearing_is_not_a_new_fault() -> None:
+    """Fault type 1 alone, 30-90 s: the plant change at its end is the fault clearing,
+    so node 1 repeats no EMCY (its resistance estimate is back at nominal) and reports
+    HEALTHY; with fault type 2 following (paper_fault_local) it repeats once."""
+    from ftcnet.sim.engine import Engine
+
+    sc = load_scenario("paper_fault_none", [
+        'faults=[{kind="resistance", actuator=1, onset_s=30.0, end_s=90.0, '
+        'resistance_ohm=8.0, label="fault type 1"}]', "duration_s=100.0", "windows=[]",
+    ])
+    eng = Engine(sc)
+    res = eng.run()
+    diag = [(e.t_s, int(e.fault_class)) for e in res.events if e.kind == "diagnosis"]
+    assert diag[0] == (32.69, 1) and all(t < 90.0 or fc == 0 for t, fc in diag)
+    assert any(t > 90.0 and fc == 0 for t, fc in diag)
+    assert eng.nodes[0].counters["emcy_repeats"] == 0
+    eng2 = Engine(load_scenario("paper_fault_local", ["duration_s=100.0", "windows=[]"]))
+    res2 = eng2.run()
+    assert eng2.nodes[0].counters["emcy_repeats"] == 1
+    (rep,) = [e for e in res2.events if e.kind == "diagnosis" and e.t_s > 90.0]
+    assert int(rep.fault_class) == 1 and rep.data["fault_code"] == 0x8111

@@ -8,8 +8,9 @@ with :meth:`SmartActuator.handle`; the node answers with the frames it sends.
   supervisor, compute the voltage with the latest CMD reference and the fresh peers'
   outputs, apply it, and return ``STATUS`` (every cycle), ``COND`` (every
   ``cond_every``), ``HEARTBEAT`` (every ``heartbeat_every``) and ``EMCY`` (when the
-  health changes). The control cycle uses the CMD received before the SYNC (CANopen
-  synchronous semantics: the reference reaches the law one period later).
+  health changes, and once more for a new fault of the diagnosed class). The control
+  cycle uses the CMD received before the SYNC (CANopen synchronous semantics: the
+  reference reaches the law one period later).
 - ``CMD_n`` (own n): E2E-checked (CRC, alive counter); a bad one, or one naming an
   unknown faulty node, is rejected and counted and the previous command stays.
   ``RECONFIGURE`` with a new iteration number runs the retuning of (27)
@@ -226,6 +227,11 @@ class SmartActuator:
         self.state = NodeState.OPERATIONAL
         self.local_gains: tuple[float, float] | None = None
         self._local_for: tuple[float, float] | None = None
+        # a repeated EMCY of the class (a new fault of it): pending after a plant change
+        # under LoE, sent once the new plant is seen off nominal (_new_plant_faulty)
+        self._repeat_pending = False
+        self._repeat_from = 0
+        self._emcy_seq = 0
         self.authority = True
         self.last_reconfig: dict[str, Any] | None = None
         self._local_on = c.strategy in ("local", "combined")
@@ -268,7 +274,7 @@ class SmartActuator:
         -------
         list of Frame
             On SYNC: STATUS, and COND / HEARTBEAT when due, EMCY on a health change
-            (EMCY first). Otherwise empty.
+            or a new fault of the class (EMCY first). Otherwise empty.
         """
         aid = frame.arbitration_id
         if aid == self._sync_id:
@@ -447,11 +453,11 @@ class SmartActuator:
                     -ident.offset_mm_s / ident.k, -lim, lim
                 )
             if ident.resets != resets and self.health == _LOSS_OF_EFFECTIVENESS:
-                # the plant changed again under a diagnosed loss of effectiveness (fault
-                # type 2 after type 1): one more EMCY of the same class announces the new
-                # fault (CiA 301: an EMCY per error event), so its detection is reported
-                frames.append(self._emcy(t_s))
-                self.counters["emcy_repeats"] += 1
+                # the plant changed again under a diagnosed loss of effectiveness: a new
+                # fault of the class (fault type 2 after type 1), or the fault clearing;
+                # _repeat_emcy tells them apart from the new plant (below)
+                self._repeat_pending = True
+                self._repeat_from = cyc + 20  # two settling checks of R_hat after it
             if ident.resets != resets and self.local_gains is not None:
                 # the plant changed under the local retuning: back to the nominal gains
                 # until the new model is identified with confidence
@@ -481,8 +487,16 @@ class SmartActuator:
             sup.noisy_speed = x_enc is None
             if sup.close_window(th[1], th[0], ident.confidence_pct()):
                 self.health = sup.state
+                self._emcy_seq = 0  # a new class: its base code
+                self._repeat_pending = False
                 frames.append(self._emcy(t_s))
                 self._on_health_change()
+        if self._repeat_pending and cyc >= self._repeat_from:
+            if self._new_plant_faulty(ident.confidence_pct()):
+                self._repeat_pending = False
+                self._emcy_seq += 1
+                frames.append(self._emcy(t_s))
+                self.counters["emcy_repeats"] += 1
         if self._local_on:
             conf = ident.confidence_pct()
             if self.health == _LOSS_OF_EFFECTIVENESS or (
@@ -549,8 +563,11 @@ class SmartActuator:
         return frames
 
     def _emcy(self, t_s: float) -> Frame:
+        # a repeat of the class (a new fault of it) adds its count, modulo 16, to the
+        # code's low nibble: consecutive EMCYs of a class then differ in their code, so
+        # the coordinator logs a repeat and not a duplicated frame
         return self.codec.encode("EMCY", self.node_id, {
-            "fault_code": FAULT_CODES[self.health],
+            "fault_code": FAULT_CODES[self.health] + (self._emcy_seq & 0xF),
             "fault_class": self.health,
             "node_state": self.state,
         }, timestamp=t_s)
@@ -566,6 +583,23 @@ class SmartActuator:
         if self.local_gains is None:
             kp, kd = self._nominal_gains(eps)
             self.controller.set_gains(kp, kd)
+
+    def _new_plant_faulty(self, conf: float) -> bool:
+        """After a plant change under LoE: is the new plant off the nominal model?
+
+        With a current sensor, the settled resistance estimate decides (within a few
+        tenths of a second); otherwise the identifier, once confident, by its model.
+        Off means by more than ``loe_enter``, as for the first diagnosis. A plant back
+        at nominal (the fault cleared) is not a new fault: the supervisor reports
+        HEALTHY in its time.
+        """
+        c = self.config
+        if self.current_a is not None and self._r_settled and c.model_resistance_ohm > 0:
+            return abs(self.resistance.r_ohm / c.model_resistance_ohm - 1.0) > c.loe_enter
+        if conf >= c.min_confidence_pct:
+            return (abs(self.ident.tau_s / c.model_tau_s - 1.0) > c.loe_enter
+                    or abs(self.ident.k / c.model_k_mm_s_v - 1.0) > c.loe_enter)
+        return False
 
     def _on_health_change(self) -> None:
         if self.health == FaultClass.HEALTHY and self.local_gains is not None:

@@ -434,16 +434,19 @@ class Coordinator:
     ) -> None:
         """Record node ``node``'s EMCY; a cleared class (HEALTHY) clears the view's.
 
-        Every EMCY of a fault class, and one that clears the node's previous class, is
-        logged as a ``diagnosis`` event: the node's own verdict, with its fault code and
-        state (a class outside :class:`FaultClass` as UNKNOWN). A node repeats an EMCY
-        of its class when it sees a new fault of that class (fault type 2 after type 1),
-        and the repeat is logged: it is that fault's detection.
+        An EMCY that announces a class other than the node's previous one (none before
+        the first), or the same fault class with another fault code, is logged as a
+        ``diagnosis`` event: the node's own verdict, with its fault code and state (a
+        class outside :class:`FaultClass` as UNKNOWN). A node repeats the EMCY of its
+        class, with the repeat's count in the code's low nibble, when it sees a new
+        fault of that class (fault type 2 after type 1): that fault's detection. The
+        same frame twice (a device re-sending it) logs once.
         """
         v = self.views[node - 1]
         fc = int(fault_class)
         new = None if fc == FaultClass.HEALTHY else fc
-        if new is not None or new != v.emcy_class:
+        code = int(fault_code)
+        if new != v.emcy_class or (new is not None and code != v.emcy_code):
             cls = FaultClass(fc) if fc in _FAULT_CLASS_VALUES else FaultClass.UNKNOWN
             self.events.record(t_s, EventKind.DIAGNOSIS, node, cls,
                                fault_code=int(fault_code), node_state=int(node_state))
