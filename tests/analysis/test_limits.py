@@ -1,8 +1,8 @@
-"""The bound on the paper's strategy (ftcnet.analysis.limits) against closed forms."""
+"""What eps alone can do (ftcnet.analysis.limits), against closed forms."""
 
 from __future__ import annotations
 
-import math
+import json
 
 import control
 import numpy as np
@@ -11,9 +11,11 @@ import pytest
 from ftcnet.analysis.limits import eps_match, paper_fault_bounds, pd_closed_loop
 from ftcnet.errors import ParameterError, ScenarioError
 from ftcnet.imc import IntegratingLag
+from ftcnet.plant import WinchParams
 from ftcnet.sim.scenario import load_scenario
 
-NOMINAL = IntegratingLag(k=9.385, tau=4.0)
+#: The design winch (15.5 ohm circuit): k = 9.385 mm/s/V, tau = 4 s (tests/plant).
+NOMINAL = WinchParams().physics().model()
 
 
 def _ramps(t: np.ndarray) -> np.ndarray:
@@ -46,48 +48,86 @@ def test_mismatched_loop_matches_python_control_feedback(k_f: float, tau_f: floa
     np.testing.assert_allclose(ours, closed(1j * w), rtol=1e-9)
 
 
+def test_derivative_on_the_measurement() -> None:
+    # u = kp e - kd dy/dt on a perfect model: 1 / ((tau s + 1)(eps s + 1))
+    ours = pd_closed_loop(NOMINAL, NOMINAL, 3.0, derivative="measurement")
+    ref = control.tf([1.0], [NOMINAL.tau * 3.0, NOMINAL.tau + 3.0, 1.0])
+    w = np.logspace(-3, 2, 30)
+    np.testing.assert_allclose(ours(1j * w), ref(1j * w), rtol=1e-9)
+    with pytest.raises(ParameterError, match="derivative"):
+        pd_closed_loop(NOMINAL, NOMINAL, 3.0, derivative="filtered")
+
+
 def test_pure_gain_fault_is_matched_exactly_by_eps() -> None:
     # k' = k / 2, tau' = tau: T_f = 1 / (2 eps s + 1), so eps_h = 2 eps matches it exactly
     t = np.arange(0.0, 90.0, 0.01)
-    m = eps_match(
-        IntegratingLag(k=NOMINAL.k / 2, tau=4.0), NOMINAL, 3.0, t, _ramps(t), window_s=(30.0, 90.0)
-    )
+    m = eps_match(IntegratingLag(k=NOMINAL.k / 2, tau=NOMINAL.tau), NOMINAL, 3.0, t,
+                  _ramps(t), window_s=(30.0, 90.0))
     assert m.best_eps_s == pytest.approx(6.0, abs=5e-3)
     assert m.J_best_mm < 1e-3 * m.J_same_mm
     assert m.reduction_pct > 99.9
 
 
-def test_resistance_faults_leave_most_of_the_deviation() -> None:
-    # the acceleration-driven part g eps (tau - tau') s^2 of T_f - T_h is out of reach of
-    # eps: for the paper's faults (tau' = 2.07 s and 5.92 s, k unchanged) the best eps of
-    # the healthy loops lowers the two-loop J by less than 30 %
-    bounds = paper_fault_bounds("paper_fault_paper")
-    assert [b.label for b in bounds] == ["fault type 1", "fault type 2"]
-    one, two = bounds
-    # faster faulty loop -> faster healthy loops (the paper's remark), slower -> slower
-    assert one.best_eps_s < 3.0 < two.best_eps_s
-    for b in bounds:
-        assert b.J_same_mm > 20.0
-        assert 0.0 < b.reduction_pct < 30.0
-        assert b.J_best_mm > 0.7 * b.J_same_mm
+def _grid_j(tau_f: float, eps_grid: np.ndarray, t: np.ndarray, r: np.ndarray,
+            mask: np.ndarray) -> np.ndarray:
+    # independent of the module: the closed forms T_f = (tau s + 1) / (eps tau' s^2 +
+    # (eps + tau) s + 1) (g = 1: a resistance fault leaves k) and T_h = 1 / (e s + 1)
+    tau, eps = NOMINAL.tau, 3.0
+    y_f = control.forced_response(
+        control.tf([tau, 1.0], [eps * tau_f, eps + tau, 1.0]), t, r - r[0]).outputs
+    return np.array([
+        np.mean(np.abs(y_f - control.forced_response(
+            control.tf([1.0], [e, 1.0]), t, r - r[0]).outputs)[mask])
+        for e in eps_grid
+    ])
 
 
-def test_the_search_finds_the_grid_minimum() -> None:
-    # independent of the minimiser: a 0.05 s grid of eps_h never beats it by more than
-    # the grid's resolution would allow
-    t = np.arange(0.0, 65.0, 0.01)
+@pytest.mark.parametrize(("tau_f", "window"), [(2.07, (35.0, 65.0)), (5.92, (100.0, 130.0))])
+def test_resistance_faults_leave_most_of_the_deviation(
+    tau_f: float, window: tuple[float, float]
+) -> None:
+    # the acceleration-driven part eps (tau - tau') s^2 of T_f - T_h is out of reach of
+    # eps: on a 0.05 s grid of eps_h (closed forms, python-control) the best eps of the
+    # healthy loops removes less than 30 % of the two-loop J for the paper's faults
+    # (tau' = 2.07 s and 5.92 s, tests/plant), and the module finds that minimum
+    t = np.arange(0.0, window[1], 0.01)
     r = _ramps(t)
-    faulty = IntegratingLag(k=NOMINAL.k, tau=2.07)
-    m = eps_match(faulty, NOMINAL, 3.0, t, r, window_s=(35.0, 65.0))
-    y_f = control.forced_response(pd_closed_loop(faulty, NOMINAL, 3.0), t, r - r[0]).outputs
-    mask = (t >= 35.0) & (t < 65.0)
-    grid = []
-    for e in np.arange(1.5, 4.0, 0.05):
-        # the healthy loop in closed form, 1 / (e s + 1)
-        y_h = control.forced_response(control.tf([1], [e, 1]), t, r - r[0]).outputs
-        grid.append(float(np.mean(np.abs(y_f - y_h)[mask])))
-    assert m.J_best_mm <= min(grid) + 1e-6
-    assert math.isclose(m.J_same_mm, grid[round((3.0 - 1.5) / 0.05)], rel_tol=1e-9)
+    mask = (t >= window[0]) & (t < window[1])
+    grid = np.arange(1.0, 6.0, 0.05)
+    j = _grid_j(tau_f, grid, t, r, mask)
+    j_same = j[round((3.0 - 1.0) / 0.05)]
+    assert j.min() > 0.7 * j_same
+    m = eps_match(IntegratingLag(k=NOMINAL.k, tau=tau_f), NOMINAL, 3.0, t, r, window_s=window)
+    assert m.J_same_mm == pytest.approx(j_same, rel=1e-6)
+    assert m.J_best_mm <= j.min() + 1e-6
+    assert m.J_best_mm == pytest.approx(j.min(), rel=2e-3)
+    # faster faulty loop -> faster healthy loops (the paper's remark), slower -> slower
+    assert (m.best_eps_s < 3.0) == (tau_f < NOMINAL.tau)
+
+
+def test_paper_fault_bounds_uses_the_scenarios_loops() -> None:
+    # the shipped scenario: both faults, their labels, eps 3 s, and reductions below
+    # 30 % as in the test above (the nodes' design model 9.43 mm/s/V and the 1 s
+    # reference prefilter of the scenario move them a little)
+    one, two = paper_fault_bounds("paper_fault_paper")
+    assert (one.label, two.label) == ("fault type 1", "fault type 2")
+    assert one.eps_s == two.eps_s == 3.0
+    assert one.best_eps_s < 3.0 < two.best_eps_s
+    for b in (one, two):
+        assert 0.0 < b.reduction_pct < 30.0
+        assert b.J_best_mm <= b.J_same_mm
+    # actuators listed out of order: the faulty actuator's own eps is used
+    sc = load_scenario("paper_fault_paper", [
+        "actuators=[{node=3, eps_s=3.0}, {node=2, eps_s=3.0}, {node=1, eps_s=2.0}]"])
+    assert {b.eps_s for b in paper_fault_bounds(sc)} == {2.0}
+
+
+def test_no_mismatch_no_reduction() -> None:
+    # faulty == healthy: J 0 with eps unchanged, and the search does not make it worse
+    t = np.arange(0.0, 40.0, 0.01)
+    m = eps_match(NOMINAL, NOMINAL, 3.0, t, _ramps(t))
+    assert m.J_same_mm < 1e-9 and m.best_eps_s == 3.0 and m.J_best_mm == m.J_same_mm
+    assert m.reduction_pct == 0.0 and m.to_dict()["reduction_pct"] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -111,3 +151,15 @@ def test_bad_input_names_what(kwargs: dict, match: str) -> None:
 def test_scenario_without_resistance_fault() -> None:
     with pytest.raises(ScenarioError, match="no resistance fault"):
         paper_fault_bounds(load_scenario("paper_normal"))
+
+
+def test_command_prints_and_exits_2_on_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
+    from ftcnet.cli import main
+
+    assert main(["bound", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["scenario"] == "paper_fault_paper"
+    assert [f["label"] for f in out["faults"]] == ["fault type 1", "fault type 2"]
+    assert main(["bound", "paper_normal"]) == 2
+    assert "no resistance fault" in capsys.readouterr().err
+    assert main(["bound", "nosuch"]) == 2

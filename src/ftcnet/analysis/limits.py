@@ -1,14 +1,18 @@
-"""How far the paper's reconfiguration can go: the best eps of the healthy loops.
+"""What retuning eps alone can do against a resistance fault (the paper's strategy).
 
 The paper accommodates a loss of effectiveness by retuning only the IMC filter constant
 ``eps`` of the healthy actuators (Fig. 7 steps 5-7, eq. 27). This module computes, on the
-linear loops and with python-control, the best that any such ``eps`` can do, so that a
-run's J can be read against a bound rather than against hope.
+linear loops and with python-control, how much of a fault's deviation the best such
+``eps`` removes: the relative reduction of the two-loop J of (29).
 
-The loops are the paper's IMC-PD (10) around ``k / (s (tau s + 1))`` with the derivative
-on the error, no saturation, no payload and no synchronisation term (28):
+The loops are the paper's IMC-PD (10) around ``k / (s (tau s + 1))``, as the nodes run
+them (the derivative on the prefiltered error, or on the measurement), without
+saturation, payload or the synchronisation term (28). (28) pulls every node towards the
+fastest and lowers every deviation, retuned or not, so the runs' J are lower than these
+linear loops'; the *relative* reduction is what this module is for. On a perfect model
+and with the derivative on the error:
 
-* healthy, design = plant: ``T_h = 1 / (eps_h s + 1)`` exactly;
+* healthy: ``T_h = 1 / (eps_h s + 1)`` exactly;
 * faulty, designed on the nominal ``(k, tau)`` with ``eps`` but acting on
   ``(k', tau')``: ``T_f = (tau s + 1) / (g eps tau' s^2 + (g eps + tau) s + 1)`` with
   ``g = k / k'``.
@@ -17,19 +21,16 @@ With ``eps_h = g eps`` the two loops have the same ramp lag, and what is left is
 ``T_f - T_h = g eps (tau - tau') s^2 / ((...)(g eps s + 1))``: the reference's
 acceleration drives it, and no ``eps_h`` removes it. A resistance fault of DESIGN.md §3
 changes ``tau`` (``tau`` is proportional to R) and leaves ``k`` (``k = 1/Ke`` without
-friction), so ``g = 1`` and the whole mismatch is of that kind. :func:`eps_match` finds
-the best ``eps_h`` by a bounded scalar minimisation of the two-loop J of (29) (scipy's
-Brent method, the golden-section search with parabolic steps), and
-:func:`paper_fault_bounds` does it for the resistance faults of a shipped scenario::
-
-    python -m ftcnet.analysis.limits [scenario]
+friction), so ``g = 1`` and the whole mismatch is of that kind; a gain fault (``k``
+changed, ``tau`` not) is matched exactly. :func:`eps_match` finds the best ``eps_h`` by a
+bounded scalar minimisation (scipy's Brent method, the golden-section search with
+parabolic steps), and :func:`paper_fault_bounds` does it for the resistance faults of a
+scenario; ``ftcnet bound [SCENARIO] [--json]`` prints it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import sys
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -46,16 +47,18 @@ from ftcnet.imc.rules import paper_pd
 if TYPE_CHECKING:  # pragma: no cover
     from ftcnet.sim.scenario import Scenario
 
-__all__ = ["EpsMatch", "eps_match", "main", "paper_fault_bounds", "pd_closed_loop"]
+__all__ = ["EpsMatch", "eps_match", "paper_fault_bounds", "pd_closed_loop"]
 
 
 def pd_closed_loop(
-    plant: IntegratingLag, design: IntegratingLag, eps_s: float
+    plant: IntegratingLag, design: IntegratingLag, eps_s: float, *, derivative: str = "error"
 ) -> control.TransferFunction:
     """The closed loop ``y / r`` of the IMC-PD (10) designed on ``design`` around ``plant``.
 
-    Derivative on the error, unit feedback, no saturation. With ``plant == design`` it
-    is ``1 / (eps s + 1)`` (cancellation of the plant pole, exact in the coefficients).
+    Unit feedback, no saturation. ``derivative="error"``: ``u = kp e + kd de/dt`` (the
+    nodes' "prefiltered" law, from the prefiltered reference); with ``plant == design``
+    the loop is ``1 / (eps s + 1)`` (the cancellation is exact in the coefficients).
+    ``derivative="measurement"``: ``u = kp e - kd dy/dt``.
 
     Parameters
     ----------
@@ -65,12 +68,19 @@ def pd_closed_loop(
         The model the gains are computed from, ``k / (s (tau s + 1))``.
     eps_s:
         The IMC filter constant, s, > 0.
+    derivative:
+        ``"error"`` or ``"measurement"``.
     """
+    if derivative not in ("error", "measurement"):
+        raise ParameterError(
+            f"derivative must be 'error' or 'measurement', got {derivative!r}"
+        )
     gains = paper_pd(design, eps_s)
     # (kd s + kp) k' / (s (tau' s + 1)) closed with unit feedback: the polynomials by
     # hand, since control.feedback keeps the common factor of a perfect model as two
     # near-cancelling roots
-    num = [gains.kd * plant.k, gains.kp * plant.k]
+    num = [gains.kd * plant.k, gains.kp * plant.k] if derivative == "error" else [
+        gains.kp * plant.k]
     den = [plant.tau, 1.0 + gains.kd * plant.k, gains.kp * plant.k]
     return control.tf(num, den)
 
@@ -88,7 +98,7 @@ class EpsMatch:
     J_same_mm:
         Two-loop J of (29) with the healthy eps unchanged (no reconfiguration), mm.
     J_best_mm:
-        Two-loop J with ``best_eps_s``: the floor of the paper's strategy, mm.
+        Two-loop J with ``best_eps_s`` (never above ``J_same_mm``), mm.
     label:
         What was matched (a fault's label).
     """
@@ -101,7 +111,10 @@ class EpsMatch:
 
     @property
     def reduction_pct(self) -> float:
-        """How much the best eps lowers J against no reconfiguration, percent."""
+        """How much the best eps lowers J against no reconfiguration, percent (0 when
+        there is no deviation to lower)."""
+        if self.J_same_mm <= 0.0:
+            return 0.0
         return 100.0 * (self.J_same_mm - self.J_best_mm) / self.J_same_mm
 
     def to_dict(self) -> dict[str, Any]:
@@ -126,19 +139,22 @@ def eps_match(
     *,
     window_s: tuple[float, float] | None = None,
     bounds_s: tuple[float, float] = (0.2, 20.0),
+    design: IntegratingLag | None = None,
+    derivative: str = "error",
     label: str = "",
 ) -> EpsMatch:
     """The best eps of a healthy loop against a faulty one, and the J it leaves.
 
-    The faulty loop is the IMC-PD (10) designed on ``healthy`` with ``eps_s`` and acting
-    on ``faulty``; the healthy loop is the same design with ``eps_h`` on its own model.
+    The faulty loop is the IMC-PD (10) designed on ``design`` with ``eps_s`` and acting
+    on ``faulty``; the healthy loop is the same design with ``eps_h`` acting on
+    ``healthy``.
     J is the mean of ``|y_f - y_h|`` over ``window_s`` (eq. 29 for one faulty and any
     number of identical healthy loops).
 
     Parameters
     ----------
     faulty, healthy:
-        The faulty subsystem as it is now, and the nominal model (the design of both).
+        The faulty subsystem as it is now, and a healthy one.
     eps_s:
         The eps of the faulty loop (unchanged by the paper's strategy), s.
     t_s, r_mm:
@@ -147,6 +163,10 @@ def eps_match(
         ``(start, end)`` of the evaluation, s; ``None`` for the whole grid.
     bounds_s:
         The search interval of ``eps_h``, s (both > 0).
+    design:
+        The model the nodes' gains come from; ``None`` for ``healthy``.
+    derivative:
+        The law's derivative, as :func:`pd_closed_loop`.
     label:
         Carried into the result.
 
@@ -176,31 +196,40 @@ def eps_match(
         mask = (t >= w0) & (t < w1)
         if not mask.any():
             raise ParameterError(f"window_s={window_s!r} holds no point of t_s")
-    y_f = _response(pd_closed_loop(faulty, healthy, eps), t, r)
+    model = healthy if design is None else design
+    y_f = _response(pd_closed_loop(faulty, model, eps, derivative=derivative), t, r)
 
     def cost(eps_h: float) -> float:
-        y_h = _response(pd_closed_loop(healthy, healthy, eps_h), t, r)
+        y_h = _response(pd_closed_loop(healthy, model, eps_h, derivative=derivative), t, r)
         return float(np.mean(np.abs(y_f - y_h)[mask]))
 
     best = minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
+    same = cost(eps)
+    best_eps, best_j = float(best.x), float(best.fun)
+    if same <= best_j:  # the search's end point is no better than leaving eps alone
+        best_eps, best_j = eps, same
     return EpsMatch(
-        eps_s=eps,
-        best_eps_s=float(best.x),
-        J_same_mm=cost(eps),
-        J_best_mm=float(best.fun),
-        label=label,
+        eps_s=eps, best_eps_s=best_eps, J_same_mm=same, J_best_mm=best_j, label=label
     )
 
 
 def paper_fault_bounds(scenario: Scenario | str = "paper_fault_paper") -> list[EpsMatch]:
     """:func:`eps_match` for each resistance fault of a scenario, in its window.
 
-    The nominal model is the design winch's (``WinchParams`` with the scenario's
-    external resistor, no spread); the faulty one is the same winch with the fault's
-    circuit resistance. The faulty loop runs with the fault from the start (the periodic
-    regime the scenario's windows measure), over the scenario's duration and control
-    period, and J is taken in the window that holds the fault's onset + 5 s (the Table 2
-    windows 35-65 s and 100-130 s), or from the onset to the fault's end.
+    The loops are the scenario's: the faulty actuator's eps, the nodes' design model
+    (``model_k_mm_s_v``, ``model_tau_s``), their derivative mode (with the prefilter
+    ``ref_filter_s`` on the reference for ``"prefiltered"``), the design winch's
+    physics (``WinchParams`` with the scenario's external resistor, no spread) as the
+    healthy plant and the same winch with the fault's circuit resistance as the faulty
+    one. The faulty loop runs with the fault from the start (the periodic regime the
+    scenario's windows measure), over the scenario's duration and control period, and J
+    is taken in the window that holds the fault's onset + 5 s (the Table 2 windows
+    35-65 s and 100-130 s), or from the onset to the fault's end.
+
+    Raises
+    ------
+    ScenarioError
+        The scenario has no resistance fault.
     """
     from ftcnet.plant import WinchParams
     from ftcnet.sim.scenario import load_scenario
@@ -211,18 +240,25 @@ def paper_fault_bounds(scenario: Scenario | str = "paper_fault_paper") -> list[E
         raise ScenarioError(f"{sc.name}: faults: has no resistance fault to bound")
     winch = WinchParams(external_resistance_ohm=sc.plant.external_resistor_ohm)
     phys = winch.physics()
-    nominal = phys.model()
     t = np.arange(round(sc.duration_s / sc.period_s) + 1, dtype=float) * sc.period_s
     profile = sc.reference.to_profile(sc.duration_s)
     r = np.array([profile.value_mm(x) for x in t.tolist()], dtype=float)
+    by_node = {a.node: a for a in sc.actuators}
     out = []
     for f in faults:
         assert f.resistance_ohm is not None  # the schema requires it for "resistance"
+        spec = by_node[f.actuator]
+        design = IntegratingLag(k=spec.model_k_mm_s_v, tau=spec.model_tau_s)
+        ref = r
+        if spec.derivative == "prefiltered":  # both loops see r / (T_r s + 1)
+            ref = _response(control.tf([1.0], [spec.ref_filter_s, 1.0]), t, r) + r[0]
         faulty = dataclasses.replace(phys, resistance_ohm=f.resistance_ohm).model()
-        window = _window_of(sc, f.onset_s, f.end_s)
-        eps = sc.actuators[f.actuator - 1].eps_s
-        label = f.label or f"resistance {f.resistance_ohm} ohm"
-        out.append(eps_match(faulty, nominal, eps, t, r, window_s=window, label=label))
+        out.append(eps_match(
+            faulty, phys.model(), spec.eps_s, t, ref,
+            window_s=_window_of(sc, f.onset_s, f.end_s), design=design,
+            derivative="error" if spec.derivative == "prefiltered" else "measurement",
+            label=f.label or f"resistance {f.resistance_ohm} ohm",
+        ))
     return out
 
 
@@ -231,20 +267,3 @@ def _window_of(sc: Scenario, onset_s: float, end_s: float | None) -> tuple[float
         if w.start_s <= onset_s + 5.0 < w.end_s:
             return (w.start_s, w.end_s)
     return (onset_s, end_s if end_s is not None else sc.duration_s)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Print the bounds of :func:`paper_fault_bounds` for a scenario (default the paper's)."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    name = args[0] if args else "paper_fault_paper"
-    for m in paper_fault_bounds(name):
-        print(
-            f"{m.label}: J {m.J_same_mm:.2f} mm with eps {m.eps_s:g} s unchanged; "
-            f"best eps of the healthy loops {m.best_eps_s:.3f} s leaves J "
-            f"{m.J_best_mm:.2f} mm ({m.reduction_pct:.1f} % lower)"
-        )
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

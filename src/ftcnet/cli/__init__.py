@@ -30,6 +30,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "validate",
     "run",
     "reproduce",
+    "bound",
     "bus",
     "log",
 )

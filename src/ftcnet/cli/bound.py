@@ -1,0 +1,53 @@
+"""``ftcnet bound [SCENARIO] [--set key.path=value ...]``: what eps alone can do.
+
+For each resistance fault of the scenario (default ``paper_fault_paper``), the best IMC
+filter constant of the healthy loops against the faulty one on the linear loops, and
+how much of the two-loop J of (29) it removes (:mod:`ftcnet.analysis.limits`). Exit 2
+with one line for a bad scenario or one without a resistance fault.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ftcnet.cli.common import Outcome
+from ftcnet.cli.validate import add_set_option
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
+    """Add the ``bound`` subcommand."""
+    p = subparsers.add_parser(
+        "bound", parents=[parent],
+        help="the best eps of the healthy loops against each resistance fault",
+        description=(
+            "Retune only the healthy loops' eps (the paper's strategy) against each "
+            "resistance fault of a scenario, on the linear IMC-PD loops without the "
+            "synchronisation term (28): the best eps and how much of the deviation it "
+            "removes."
+        ),
+    )
+    p.add_argument(
+        "scenario", nargs="?", default="paper_fault_paper",
+        help="scenario file, or the name of a shipped scenario (default paper_fault_paper)",
+    )
+    add_set_option(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> Outcome:
+    from ftcnet.analysis.limits import paper_fault_bounds
+    from ftcnet.sim.scenario import load_scenario
+
+    sc = load_scenario(args.scenario, args.overrides)
+    matches = paper_fault_bounds(sc)
+    lines = [
+        f"{m.label}: two-loop J {m.J_same_mm:.2f} mm with eps {m.eps_s:g} s unchanged; "
+        f"the best eps of the healthy loops, {m.best_eps_s:.3f} s, leaves "
+        f"{m.J_best_mm:.2f} mm ({m.reduction_pct:.1f} % lower)"
+        for m in matches
+    ]
+    data = {"scenario": sc.name, "faults": [m.to_dict() for m in matches]}
+    return Outcome(text="\n".join(lines), data=data)
