@@ -168,3 +168,27 @@ def test_speed_observer_tracks_the_speed_from_noisy_lengths() -> None:
         v = a * v + (1.0 - a) * s
         u_prev = u
     assert worst_late < 1e-6
+
+
+def test_identifier_gap_forgets_the_partial_window() -> None:
+    # a None position mid-window is a gap: the window starts over, so feeding a partial
+    # window, the gap and then a run of data gives the same estimate as the gap and the
+    # run alone (without the reset the partial window's voltage integral would carry
+    # over and shift every later window)
+    def make() -> VelocityIdentifier:
+        return VelocityIdentifier(period_s=0.01, window_cycles=30, forgetting=0.98,
+                                  min_dv_mm_s=0.1, tau0_s=4.0, k0=9.43)
+
+    speeds = [20.0 * math.sin(0.01 * i) + 5.0 * (i // 50 % 3) for i in range(2000)]
+    xs = [0.0]
+    for v in speeds:
+        xs.append(xs[-1] + 0.01 * v)
+    a, b = make(), make()
+    for x in xs[:8]:
+        a.update(x, 1.0)
+    for ident in (a, b):
+        ident.update(None, 1.0)
+        for i, x in enumerate(xs[500:]):
+            ident.update(x, 0.5 + 0.001 * i)
+    assert b.updates > 10
+    assert a.theta == b.theta and a.updates == b.updates

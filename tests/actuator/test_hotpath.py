@@ -46,7 +46,9 @@ def test_supervisor_halves_are_update(seed: int) -> None:
         assert (halves.state, halves.indication, halves.changes) == (
             whole.state, whole.indication, whole.changes
         )
-    assert whole.changes > 0 or whole.state == FaultClass.HEALTHY
+    # the random inputs did drive the supervisor through a change of class (else the
+    # comparison above would only have seen the initial state)
+    assert whole.changes >= 1
 
 
 def _predict_by_index(loop: LoopModel, refs: list[float], y0: float, pre: bool) -> Prediction:

@@ -127,11 +127,15 @@ class VelocityIdentifier:
         self._open = False
         self._n = 0
 
-    def update(self, x_mm: float, u_prev_v: float) -> bool:
+    def update(self, x_mm: float | None, u_prev_v: float) -> bool:
         """Feed one sample: the position now and the voltage of the period just ended.
 
-        Returns True when a window closed and the estimate was updated.
+        Returns True when a window closed and the estimate was updated. A ``None``
+        position (no reading) is a gap: the partial window is forgotten.
         """
+        if x_mm is None:
+            self.reset_window()
+            return False
         T = self.period_s
         xp = self._x_prev
         self._x_prev = x_mm
