@@ -15,7 +15,6 @@ import pytest
 from ftcnet.actuator import NodeConfig
 from ftcnet.actuator.reconfig import LoopModel, Prediction, predict_loop, retune_cost
 from ftcnet.actuator.supervisor import Supervisor
-from ftcnet.fieldbus.enums import FaultClass
 
 
 def _config() -> NodeConfig:
