@@ -345,3 +345,23 @@ def test_a_fault_clearing_is_not_a_new_fault() -> None:
     assert eng2.nodes[0].counters["emcy_repeats"] == 1
     (rep,) = [e for e in res2.events if e.kind == "diagnosis" and e.t_s > 90.0]
     assert int(rep.fault_class) == 1 and rep.data["fault_code"] == 0x8111
+
+
+def test_late_and_lost_syncs_raise_no_false_diagnosis() -> None:
+    """A fault-free run on a bus that delays 10 % of the frames to the next window and
+    drops 2 %: a delayed SYNC reaches the nodes with the next one, at the same instant.
+    The nodes run one cycle per instant (the second SYNC is ignored) and treat the
+    cycle after a missing one as a gap (speed over the elapsed time, no diagnosis window
+    across it). Before, a second cycle on the same plant state saw a rope that stopped,
+    and the supervisors reported hard-over 20 times in 150 s (the first at 13.83 s)."""
+    from ftcnet.sim.engine import Engine
+
+    sc = load_scenario("paper_normal", [
+        "bus.delay_prob=0.1", "bus.drop_prob=0.02", "duration_s=60.0", "windows=[]",
+    ])
+    eng = Engine(sc)
+    res = eng.run()
+    assert [e for e in res.events if e.kind in ("diagnosis", "detection")] == []
+    for node in eng.nodes:
+        assert node.counters["sync_ignored"] > 100 and node.counters["sync_gaps"] > 100
+    assert float(np.max(res.deviation_mm())) < 25.0

@@ -82,6 +82,8 @@ _COUNTERS = (
     "reconfig_skipped",
     "local_retunes",
     "emcy_repeats",
+    "sync_ignored",
+    "sync_gaps",
 )
 
 
@@ -217,6 +219,8 @@ class SmartActuator:
         self.u_v = 0.0
         self.current_a: float | None = None
         self._theta_prev: float | None = None
+        self._t_last: float | None = None  # time of the last cycle (its SYNC)
+        self._gap_s = 0.0  # the time since the last cycle, when it is not one period
         self._x_enc: float | None = None
         self._bad_sensor = 0
         self.observer = SpeedObserver(
@@ -278,6 +282,13 @@ class SmartActuator:
         """
         aid = frame.arbitration_id
         if aid == self._sync_id:
+            t_last = self._t_last
+            if t_last is not None and t_s - t_last < 0.5 * self._T:
+                # a second SYNC for the same instant (one the bus held back, then the
+                # next): this instant's cycle has run, and another would sample the
+                # same plant and see a rope that stopped
+                self.counters["sync_ignored"] += 1
+                return []
             return self._cycle(t_s)
         if aid == self._cmd_id:
             self._on_cmd(frame)
@@ -374,7 +385,7 @@ class SmartActuator:
     # ------------------------------------------------------------------ the cycle
     def _sample(self) -> tuple[float, float, float | None, float | None]:
         """Read the driver: (y, v, current, omega) with non-finite readings rejected."""
-        T = self._T
+        T = self._gap_s or self._T  # the time since the last sample
         rope = self._rope_mm_per_rad
         th = self._read_encoder()
         omega: float | None = None
@@ -421,7 +432,17 @@ class SmartActuator:
     def _cycle(self, t_s: float) -> list[Frame]:
         c = self.config
         self._rx.new_cycle()
+        t_last = self._t_last
+        self._t_last = t_s
+        if t_last is not None and t_s - t_last > 1.5 * self._T:
+            # a lost or late SYNC: this sample is not one period after the last, so
+            # the speed uses the elapsed time and no diagnosis window spans the gap
+            self._gap_s = t_s - t_last
+            self.ident.reset_window()
+            self.supervisor.discard_window()
+            self.counters["sync_gaps"] += 1
         y, v, cur, omega = self._sample()
+        self._gap_s = 0.0
         u_prev = self.u_v
         self.y_mm, self.v_mm_s, self.current_a = y, v, cur
         frames: list[Frame] = []

@@ -99,6 +99,11 @@ class Supervisor:
         #: stuck rope would read as a speed change against the command).
         self.noisy_speed = False
 
+    def discard_window(self) -> None:
+        """Forget the partial window (after a gap in the cycles: a lost or late SYNC),
+        so that no window spans samples that are not one period apart."""
+        self._reset_window()
+
     def _reset_window(self) -> None:
         self._n = 0
         self._u_sum = 0.0
