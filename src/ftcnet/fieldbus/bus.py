@@ -29,6 +29,7 @@ from ftcnet.checks import require_in_range, require_positive
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError
 from ftcnet.fieldbus.faults import BusFault
 from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.frame import new_tuple as _new
 from ftcnet.fieldbus.timing import (
     STUFFED_BITS_BY_DLC,
     stuffed_frame_bits,
@@ -45,7 +46,6 @@ _IFS_BITS = 3
 _Entry = tuple[int, int, int, Frame, bool]
 _WORST_BITS = tuple(worst_case_frame_bits(n) for n in range(9))
 _COUNTERS = STUFFED_BITS_BY_DLC
-_new = tuple.__new__
 
 
 @dataclass(frozen=True)

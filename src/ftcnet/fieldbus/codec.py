@@ -26,13 +26,11 @@ from ftcnet.errors import CodecError, E2EError
 from ftcnet.fieldbus.database import MessageSpec, SignalSpec, message_specs
 from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE, E2ESender, e2e_crc
 from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.frame import new_tuple as _new
 
 __all__ = ["Codec", "Decoded"]
 
 SignalValue = int | float
-#: ``_new(Frame, (id, data, t))`` is what ``Frame(id, data, t)`` does, without the
-#: Python-level ``__new__`` of a NamedTuple: the hot paths build their tuples so.
-_new = tuple.__new__
 Encoder = Callable[[Mapping[str, Any], int], int]
 Decoder = Callable[[bytes], dict[str, Any]]
 

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 from ftcnet.checks import require_int_in_range
 from ftcnet.errors import CodecError
 from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.frame import new_tuple as _new
 
 if TYPE_CHECKING:
     from ftcnet.fieldbus.codec import Codec, Decoded
@@ -36,9 +37,6 @@ __all__ = [
     "e2e_crc",
 ]
 
-#: ``tuple.__new__(Frame, (...))`` is ``Frame(...)`` without the NamedTuple's Python-level
-#: ``__new__``.
-_new = tuple.__new__
 
 #: Alive counter values run 0..14 and wrap (profile 1: 15 is not a valid counter).
 ALIVE_MODULUS = 15

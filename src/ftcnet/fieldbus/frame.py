@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-__all__ = ["Frame"]
+__all__ = ["Frame", "new_tuple"]
 
 
 class Frame(NamedTuple):
@@ -41,3 +41,9 @@ class Frame(NamedTuple):
             f"Frame(0x{self.arbitration_id:03X}, {self.data.hex(' ') or '-'}, "
             f"t={self.timestamp:.6f})"
         )
+
+
+#: ``new_tuple(Frame, (id, data, t))`` is what ``Frame(id, data, t)`` does, without the
+#: NamedTuple's Python-level ``__new__`` (about 0.3 us a frame): the fieldbus's hot
+#: paths (bus, codec, E2E) build their frames and decoded values so.
+new_tuple = tuple.__new__

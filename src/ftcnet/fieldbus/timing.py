@@ -98,12 +98,16 @@ def _crc15_bits(crc: int, value: int, nbits: int) -> int:
     return crc
 
 
+def _crc15_byte(crc: int, byte: int) -> int:
+    """One byte of CRC-15/CAN: the register after ``byte`` (table-driven)."""
+    return ((crc << 8) & 0x7FFF) ^ _CRC15_TABLE[((crc >> 7) ^ byte) & 0xFF]
+
+
 def crc15_can(data: bytes | bytearray) -> int:
     """CRC-15/CAN (poly 0x4599, init 0) of whole bytes; ``b"123456789"`` gives 0x059E."""
     crc = 0
-    t = _CRC15_TABLE
     for b in data:
-        crc = ((crc << 8) & 0x7FFF) ^ t[((crc >> 7) ^ b) & 0xFF]
+        crc = _crc15_byte(crc, b)
     return crc
 
 
@@ -152,10 +156,6 @@ def _header(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
     crc = _crc15_bits(0, value, 19)
     state, n = _stuff_bits(0, value & ((1 << 18) - 1), 18)  # SOF is bit 19: run (0, 1)
     return crc, state, n
-
-
-def _crc15_byte(crc: int, byte: int) -> int:
-    return ((crc << 8) & 0x7FFF) ^ _CRC15_TABLE[((crc >> 7) ^ byte) & 0xFF]
 
 
 # The CRC-15 register update is linear over GF(2) in (register, input bits), so the
