@@ -220,7 +220,6 @@ class SmartActuator:
         self.current_a: float | None = None
         self._theta_prev: float | None = None
         self._t_last: float | None = None  # time of the last cycle (its SYNC)
-        self._gap_s = 0.0  # the time since the last cycle, when it is not one period
         self._x_enc: float | None = None
         self._bad_sensor = 0
         self.observer = SpeedObserver(
@@ -383,9 +382,9 @@ class SmartActuator:
         return out
 
     # ------------------------------------------------------------------ the cycle
-    def _sample(self) -> tuple[float, float, float | None, float | None]:
-        """Read the driver: (y, v, current, omega) with non-finite readings rejected."""
-        T = self._gap_s or self._T  # the time since the last sample
+    def _sample(self, T: float) -> tuple[float, float, float | None, float | None]:
+        """Read the driver: (y, v, current, omega) with non-finite readings rejected;
+        ``T`` is the time since the last sample, s."""
         rope = self._rope_mm_per_rad
         th = self._read_encoder()
         omega: float | None = None
@@ -434,15 +433,15 @@ class SmartActuator:
         self._rx.new_cycle()
         t_last = self._t_last
         self._t_last = t_s
-        if t_last is not None and t_s - t_last > 1.5 * self._T:
+        dt = self._T
+        if t_last is not None and t_s - t_last > 1.5 * dt:
             # a lost or late SYNC: this sample is not one period after the last, so
             # the speed uses the elapsed time and no diagnosis window spans the gap
-            self._gap_s = t_s - t_last
+            dt = t_s - t_last
             self.ident.reset_window()
             self.supervisor.discard_window()
             self.counters["sync_gaps"] += 1
-        y, v, cur, omega = self._sample()
-        self._gap_s = 0.0
+        y, v, cur, omega = self._sample(dt)
         u_prev = self.u_v
         self.y_mm, self.v_mm_s, self.current_a = y, v, cur
         frames: list[Frame] = []
@@ -537,8 +536,7 @@ class SmartActuator:
             u = 0.0  # blind: neither the sensor nor an encoder
         else:
             u = self.controller.step(r, y, v, peers)
-        self.u_v = u
-        self._apply_voltage(u)
+        self._apply(u)
         return self._outputs(t_s, frames)
 
     def _apply(self, u: float) -> None:
