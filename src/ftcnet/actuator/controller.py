@@ -208,25 +208,24 @@ class LocalController:
         self._decay = math.exp(-self.period_s / require_positive("bumpless_s", bumpless_s, "s"))
         self.sync: SyncLaw = sync if sync is not None else NoSync()
         self.r_f = 0.0
-        self.offset_v = 0.0
         self.feedforward_v = 0.0
+        self._at_rest()
+        self._started = False
+
+    def _at_rest(self) -> None:
+        # the loop's state at rest: no bumpless offset, no error, no output
+        self.offset_v = 0.0
         self.e = 0.0
         self.de = 0.0
         self.u_v = 0.0
         self.u_unsat_v = 0.0
         self.saturated = False
-        self._started = False
 
     def reset(self, y_mm: float, r_mm: float | None = None) -> None:
         """Start from rest at output ``y_mm``: prefilter state at ``r_mm`` (default y)."""
         y = require_finite("y_mm", y_mm, "mm")
         self.r_f = y if r_mm is None else require_finite("r_mm", r_mm, "mm")
-        self.offset_v = 0.0
-        self.e = 0.0
-        self.de = 0.0
-        self.u_v = 0.0
-        self.u_unsat_v = 0.0
-        self.saturated = False
+        self._at_rest()
         self._started = True
 
     def set_gains(self, kp: float, kd: float) -> None:
