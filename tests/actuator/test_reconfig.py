@@ -22,7 +22,7 @@ from ftcnet.actuator.reconfig import (
     predict_loop,
     retune_cost,
 )
-from ftcnet.errors import ReconfigurationError
+from ftcnet.errors import ParameterError, ReconfigurationError
 from ftcnet.fieldbus.enums import FaultClass, Mode
 from ftcnet.plant import FAULT_TYPE_1_OHM, FAULT_TYPE_2_OHM, ResistanceChange
 
@@ -223,3 +223,50 @@ def test_local_strategy_follows_a_second_fault() -> None:
     assert (kp, kd) == pytest.approx(imc_pd_gains(node.ident.k, node.ident.tau_s, 1.0),
                                      rel=0.06)
     assert kd > 2.0 * kd_first
+
+
+def test_solve_eps_from_a_moving_state_matches_identical_loops() -> None:
+    # Two identical loops (same plant, the faulty one on eps_j = 2 s) from the same
+    # state in motion (speed, prefilter behind the output) under a ramp: the predicted
+    # outputs coincide exactly at eps = eps_j, so (27) with w1 = w2 = 1 is 0 there and
+    # the golden section finds eps_j.
+    from ftcnet.actuator.reconfig import solve_eps
+
+    kp_j, kd_j = imc_pd_gains(K, TAU, 2.0)
+    refs = [500.0 + 60.0 * 0.05 * (q + 1) for q in range(60)]  # 60 mm/s for 3 s
+    state = (480.0, 55.0, 470.0)
+    res = solve_eps(
+        lower_s=0.2, upper_s=8.0, own=LoopModel(K, TAU, 0.0, 0.0, 0.0),
+        faulty=LoopModel(K, TAU, 0.0, kp_j, kd_j), design_k=K, design_tau_s=TAU,
+        w1=1.0, w2=1.0, r_mm=refs, own_state=state, faulty_state=state, horizon_s=3.0,
+        step_s=0.05, u_max_v=12.0, derivative="prefiltered", ref_filter_s=1.0,
+    )
+    assert res.x == pytest.approx(2.0, abs=2e-3)
+    assert res.fun == pytest.approx(0.0, abs=0.05)
+
+
+def test_retune_from_state_follows_the_faulty_loop_where_it_is() -> None:
+    # Fault type 2 slows node 1 (tau 4 -> 5.9 s). On a ramp, RECONFIGURE with
+    # retune_from="state": nodes 2 and 3 solve (27) from their current state and node
+    # 1's (from its STATUS) over the next rho, the reference extrapolated; node 1 lags,
+    # so they slow down (eps above nominal) within the admissible interval.
+    cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0)
+    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
+                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
+              noise_mm=0.5, seed=3)
+    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    rig.run(4.0, lambda t: 400.0 + 20.0 * (t - 14.0))  # a ramp of 20 mm/s
+    rig.mode = Mode.RECONFIGURE
+    rig.faulty_node = 1
+    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
+    rig.iteration = 1
+    rig.run(0.02, lambda t: 400.0 + 20.0 * (t - 14.0))
+    assert rig.nodes[0].eps_s == cfg.eps_s
+    for node in rig.nodes[1:]:
+        assert node.counters["reconfigurations"] == 1
+        assert node.last_reconfig is not None
+        assert node.eps_s == node.last_reconfig["eps_s"]
+        assert node.eps_s > cfg.eps_s
+        assert node.eps_interval.contains(node.eps_s)
+    with pytest.raises(ParameterError, match="retune_from must be one of"):
+        NodeConfig(retune_from="future")  # type: ignore[arg-type]

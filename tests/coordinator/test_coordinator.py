@@ -143,6 +143,65 @@ def test_loss_of_effectiveness_paper_iterates_until_resynchronised() -> None:
     assert c.command(2) [1:4] == (Mode.RUN, 1, FaultClass.LOSS_OF_EFFECTIVENESS)
 
 
+def test_receding_repeat_iterates_while_the_diagnosis_stands() -> None:
+    # The set-up of the test above; with repeat="receding" the iterations go on every
+    # evaluation period after re-synchronisation, with no bound and no alarm: the
+    # iteration numbers cycle 1..max_iterations, only the first is announced by an
+    # iteration 0, and no recovery ends the episode.
+    c = _coordinator(evaluation_period_s=2.0, resync_s=1.0, isolation_wait_s=1.0,
+                     max_iterations=3, repeat="receding")
+    plant = LagPlant(c, [1.0, 1.0, 1.0])
+
+    def retune(p: LagPlant, faulty: int, iteration: int) -> None:
+        for i in range(3):
+            if i != faulty - 1:
+                p.T[i] = 0.5 * (p.T[i] + p.T[faulty - 1])
+
+    plant.on_reconfigure = retune
+    plant.run(20.0)
+    plant.T[0] = 5.0
+    plant.tau_id[0] = 8.0
+    plant.run(60.0, t_start=20.0)
+    retunes = c.events.of_kind("reconfiguration")
+    t0 = retunes[0].t_s
+    # one iteration per evaluation period from the first, 2 s apart, up to 60 s
+    assert [e.data["iteration"] for e in retunes] == [1, 2, 3] * (len(retunes) // 3) + [
+        1, 2, 3][: len(retunes) % 3]
+    assert len(retunes) == math.floor((60.0 - DT - t0) / 2.0 + 1e-9) + 1
+    assert [e.t_s for e in retunes] == pytest.approx(
+        [t0 + 2.0 * i for i in range(len(retunes))], abs=1e-9)
+    assert plant.seen_iterations == [e.data["iteration"] for e in retunes]
+    assert "recovery" not in _kinds(c) and "alarm" not in _kinds(c)
+    assert c.phase is Phase.RECONFIGURING
+    # each iteration halves the healthy loops' distance to T = 5 s (the retune above)
+    n = len(retunes)
+    assert plant.T[1] == pytest.approx(5.0 - 4.0 * 0.5 ** n)
+
+
+def test_receding_repeat_starts_on_the_nodes_own_report() -> None:
+    # A node's loss-of-effectiveness EMCY starts the procedure while the spread is
+    # still within delta (no spread at all here); with repeat="resync" it is only
+    # logged and the procedure waits for a detection.
+    for repeat, started in (("receding", True), ("resync", False)):
+        c = _coordinator(repeat=repeat, isolation_wait_s=1.0)
+        plant = LagPlant(c, [1.0, 1.0, 1.0])
+        plant.run(10.0)
+        plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+        plant.tau_id[0] = 8.0
+        c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
+        plant.run(15.0, t_start=10.0)
+        kinds = _kinds(c)
+        assert kinds[0] == "diagnosis"
+        if started:
+            assert kinds[1:5] == ["detection", "isolation", "classification",
+                                  "reconfiguration"]
+            assert c.events[1].t_s == pytest.approx(10.0)  # the next cycle's step
+            assert c.events[1].data["deviation_mm"] == pytest.approx(0.0, abs=1e-9)
+            assert c.events[2].node == 1
+        else:
+            assert kinds == ["diagnosis"]
+
+
 def test_second_episode_retunes_again() -> None:
     # Fault type 1 then type 2 on node 1 (the paper's run): two episodes, each one
     # RECONFIGURE iteration 1. The first cycle of each episode carries iteration 0,
@@ -423,6 +482,8 @@ def test_config_validation_names_parameter() -> None:
         CoordinatorConfig(strategy="fastest")
     with pytest.raises(ParameterError, match="max_iterations"):
         CoordinatorConfig(max_iterations=16)
+    with pytest.raises(ParameterError, match="repeat must be one of"):
+        CoordinatorConfig(repeat="forever")
     with pytest.raises(ConfigurationError, match="hardover_speed_mm_s"):
         CoordinatorConfig(runaway_speed_mm_s=50.0, hardover_speed_mm_s=40.0)
     with pytest.raises(TypeError):

@@ -307,16 +307,23 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
     none = windows("paper_fault_none")
     local = windows("paper_fault_local")
     paper = windows("paper_fault_paper")
+    receding = windows("paper_fault_receding")
     for w in ("fault1", "fault2"):
         assert none[w][0] >= 2.0 * j_normal
         # the paper's retuning helps, but cannot reach the normal J (scenario comments)
         assert paper[w][0] < none[w][0]
+        # repeated as a receding horizon it removes most of what is left (3.80 / 7.16
+        # against 14.46 / 13.69 mm), and the spread stays within delta in the windows
+        assert receding[w][0] < 0.6 * paper[w][0]
+        assert receding[w][1] < 25.0
         assert local[w][0] <= 1.10 * j_normal
         assert local[w][1] < 25.0
+    assert receding["fault1"][0] <= 1.25 * j_normal  # issue 6's bound, fault 1
     # each fault's detection is reported, also where the spread never reaches delta:
     # node 1 diagnoses fault 1 by its supervisor and fault 2 (same class) by the
     # identifier's change detection, which repeats its EMCY
-    for name in ("paper_fault_none", "paper_fault_paper", "paper_fault_local"):
+    for name in ("paper_fault_none", "paper_fault_paper", "paper_fault_local",
+                 "paper_fault_receding"):
         one, two = faults[name]
         assert (one["onset_s"], two["onset_s"]) == (30.0, 90.0)
         for f in (one, two):

@@ -32,6 +32,7 @@ SYNC_LAWS = ("paper28", "cross", "none")
 STRATEGIES = ("none", "paper", "local", "combined")
 #: Where the derivative of the IMC-PD law acts (see :mod:`ftcnet.actuator.controller`).
 DERIVATIVES = ("prefiltered", "measurement")
+RETUNE_FROM = ("rest", "state")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -104,6 +105,13 @@ class NodeConfig:
     replay_s:
         The retuning of (27) predicts both loops over the reference of the last
         ``replay_s`` seconds (or a probe step when the reference did not move), s.
+    retune_from:
+        ``"rest"``: both loops of (27) are predicted from rest over that replayed
+        reference (the paper's one-off retuning). ``"state"``: from where they are now
+        (this node's length, speed and prefiltered reference; the faulty node's length
+        and speed from its STATUS) over the next ``rho_s``, the reference extrapolated
+        at its current speed (the receding-horizon repetition,
+        ``CoordinatorConfig.repeat="receding"``).
     cond_every, heartbeat_every:
         A COND (HEARTBEAT) frame is sent every this many cycles.
     stale_cycles:
@@ -167,6 +175,7 @@ class NodeConfig:
     probe_step_mm: float = 10.0
     prediction_step_s: float = 0.05
     replay_s: float = 20.0
+    retune_from: Literal["rest", "state"] = "rest"
     cond_every: int = 10
     heartbeat_every: int = 10
     stale_cycles: int = 5
@@ -255,6 +264,7 @@ class NodeConfig:
             ("sync_law", SYNC_LAWS),
             ("strategy", STRATEGIES),
             ("derivative", DERIVATIVES),
+            ("retune_from", RETUNE_FROM),
         ):
             value = getattr(self, name)
             if value not in allowed:

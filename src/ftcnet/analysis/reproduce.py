@@ -9,12 +9,14 @@
 ``paper_fault_paper``        the same with the paper's reconfiguration (Fig. 11)
 ``paper_fault_local``        the same with the nodes' local retuning (beyond the paper)
 ``paper_fault_combined``     local retuning first, the paper's iteration after it
+``paper_fault_receding``     the paper's retuning repeated as a receding horizon
 ===========================  ==========================================================
 
 and writes, atomically, ``table2.csv`` and ``table2.md`` (our J of eq. 29 beside the
 paper's, and the change against our normal J as Table 2 gives it against the paper's)
 and the figures ``fig9_normal.png``, ``fig10_without_reconfiguration.png``,
-``fig11_with_reconfiguration.png``, ``fig11_local.png`` and ``fig11_combined.png``.
+``fig11_with_reconfiguration.png``, ``fig11_local.png``, ``fig11_combined.png`` and
+``fig11_receding.png``.
 """
 
 from __future__ import annotations
@@ -58,6 +60,8 @@ CASES: tuple[tuple[str, str, str], ...] = (
     ("fault2_local", "paper_fault_local", "fault2"),
     ("fault1_combined", "paper_fault_combined", "fault1"),
     ("fault2_combined", "paper_fault_combined", "fault2"),
+    ("fault1_receding", "paper_fault_receding", "fault1"),
+    ("fault2_receding", "paper_fault_receding", "fault2"),
 )
 
 #: figure file -> (scenario, title)
@@ -72,6 +76,9 @@ FIGURES: dict[str, tuple[str, str]] = {
     "fig11_local.png": ("paper_fault_local", "Beyond Fig. 11: local retuning of the faulty node"),
     "fig11_combined.png": (
         "paper_fault_combined", "Beyond Fig. 11: local retuning, then the paper's iteration",
+    ),
+    "fig11_receding.png": (
+        "paper_fault_receding", "Beyond Fig. 11: the paper's retuning as a receding horizon",
     ),
 }
 

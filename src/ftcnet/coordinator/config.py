@@ -19,6 +19,7 @@ __all__ = ["STRATEGIES", "CoordinatorConfig"]
 
 #: Fault-accommodation strategies (DESIGN.md §3).
 STRATEGIES = ("none", "paper", "local", "combined")
+REPEATS = ("resync", "receding")
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -56,6 +57,12 @@ class CoordinatorConfig:
         is checked again, s.
     max_iterations:
         Iteration bound of step 7 (1..15: the CMD ``iteration`` signal is 4 bits).
+    repeat:
+        ``"resync"`` (the paper's step 7): an episode of iterations ends when the spread
+        is back within delta, or at the bound. ``"receding"``: the iterations go on
+        every ``evaluation_period_s`` while the diagnosis stands, and a node's own
+        loss-of-effectiveness report starts them (the nodes then solve (27) from the
+        loops' current state: ``NodeConfig.retune_from="state"``).
     local_grace_s:
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.
@@ -90,6 +97,7 @@ class CoordinatorConfig:
     unknown_wait_s: float = 4.0
     evaluation_period_s: float = 5.0
     max_iterations: int = 8
+    repeat: str = "resync"
     local_grace_s: float = 5.0
     nominal_k_mm_s_v: float = 9.43
     nominal_tau_s: float = 4.0
@@ -139,6 +147,10 @@ class CoordinatorConfig:
         )
         require_int_in_range("confirm_cycles", self.confirm_cycles, 1, 10_000, w)
         require_int_in_range("max_iterations", self.max_iterations, 1, 15, w)
+        if self.repeat not in REPEATS:
+            raise ParameterError(
+                f"repeat must be one of {list(REPEATS)}, got {self.repeat!r} ({w})"
+            )
         if self.hardover_speed_mm_s <= self.runaway_speed_mm_s:
             raise ConfigurationError(
                 f"hardover_speed_mm_s must be > runaway_speed_mm_s "

@@ -38,6 +38,12 @@ The procedure (states of :class:`Phase`):
   iteration is given ``evaluation_period_s``; when the spread has stayed within delta
   for ``resync_s`` the episode ends (``recovery``), otherwise the next iteration
   starts, up to ``max_iterations`` (then ``alarm``).
+  With ``repeat="receding"`` (beyond the paper's reading of step 7) the iterations
+  go on every ``evaluation_period_s`` for as long as the diagnosis stands, without an
+  end on re-synchronisation or an iteration bound (the number cycles 1..
+  ``max_iterations``), and the nodes solve (27) from where the loops are now over the
+  next ``rho`` (a receding horizon); a node's own loss-of-effectiveness report (EMCY)
+  starts the procedure in ``MONITORING`` without waiting for the spread to reach delta.
 - ``HOLDING`` and ``STOPPED`` are final.
 
 A diagnosis is revisited every 10 cycles (during an episode, in the final phases, and
@@ -78,6 +84,7 @@ _RECONFIGURE = int(Mode.RECONFIGURE)
 _SAFE_STOP = int(Mode.SAFE_STOP)
 _HOLD = int(Mode.HOLD)
 _HEALTHY = int(FaultClass.HEALTHY)
+_LOE_VALUE = int(FaultClass.LOSS_OF_EFFECTIVENESS)
 _OPERATIONAL = int(NodeState.OPERATIONAL)
 _FAULT_CLASS_VALUES = frozenset(int(c) for c in FaultClass)
 
@@ -248,6 +255,8 @@ class Coordinator:
         self._hold_mm: list[float] = [0.0] * self.n_nodes
         self._strategy = config.strategy
         self._eval_cycles = config.cycles(config.evaluation_period_s)
+        self._receding = config.repeat == "receding"
+        self._early = False
         self._phase_cycles = 0
         self._timeout_cycles = config.cycles(config.status_timeout_s)
         self._reported = False
@@ -447,6 +456,9 @@ class Coordinator:
         new = None if fc == FaultClass.HEALTHY else fc
         code = int(fault_code)
         if new != v.emcy_class or (new is not None and code != v.emcy_code):
+            if (self._receding and fc == _LOE_VALUE and self.phase is _MONITORING
+                    and self._strategy == "paper"):
+                self._early = True  # the node's own diagnosis starts the procedure
             cls = FaultClass(fc) if fc in _FAULT_CLASS_VALUES else FaultClass.UNKNOWN
             self.events.record(t_s, EventKind.DIAGNOSIS, node, cls,
                                fault_code=int(fault_code), node_state=int(node_state))
@@ -476,7 +488,8 @@ class Coordinator:
         phase = self.phase
         self._phase_cycles += 1
         if phase is _MONITORING:
-            if edge == DETECTED:
+            if edge == DETECTED or self._early:
+                self._early = False
                 self._detect(t_s)
             elif (not self.monitor.synchronised and self._revisable
                   and self._phase_cycles % _RECHECK_CYCLES == 0):
@@ -508,7 +521,7 @@ class Coordinator:
                 elif t_s - self._t_phase >= self.config.local_grace_s:
                     self._start_iteration(t_s, 1)
             elif self.phase is _RECONFIGURING:
-                if edge == RESYNCED:
+                if edge == RESYNCED and not self._receding:
                     self._recover(t_s)
                 elif self._phase_cycles >= self._eval_cycles:
                     self._next_iteration(t_s)
@@ -655,6 +668,13 @@ class Coordinator:
             self._set_phase(Phase.STOPPED, t_s)
 
     def _next_iteration(self, t_s: float) -> None:
+        if self._receding:
+            # no bound and no end on re-synchronisation: the iteration number cycles
+            # 1..max_iterations (a new number is what makes the nodes solve again), and
+            # only the episode's first iteration is announced with iteration 0
+            self._start_iteration(t_s, self.iteration % self.config.max_iterations + 1)
+            self._arm = False
+            return
         if self.iteration < self.config.max_iterations:
             self._start_iteration(t_s, self.iteration + 1)
             return

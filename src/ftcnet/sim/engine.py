@@ -225,6 +225,7 @@ class Engine:
                 w2=cc.w2,
                 rho_s=cc.rho_s,
                 max_iterations=cc.max_iterations,
+                retune_from="state" if cc.repeat == "receding" else "rest",
                 cond_every=cc.cond_every,
                 n_nodes=self.n,
             )

@@ -290,7 +290,11 @@ class CoordinatorSpec(_Strict):
     (``confirm_cycles``, ``resync_s``, ``isolation_wait_s``, ``evaluation_period_s``,
     ``local_grace_s``, ``model_tolerance``; omitted: the defaults of
     ``ftcnet.coordinator.CoordinatorConfig``) configure the coordinator; ``w1``, ``w2``,
-    ``rho_s`` (eq. 26-27) and ``cond_every`` are passed to every node.
+    ``rho_s`` (eq. 26-27) and ``cond_every`` are passed to every node. ``repeat``:
+    ``"resync"`` (the paper's step 7: iterations until the spread is back within
+    delta) or ``"receding"`` (iterations every ``evaluation_period_s`` while the
+    diagnosis stands, each solved from the loops' current state over the next
+    ``rho_s``, started by a node's own report; sets the nodes' ``retune_from="state"``).
     """
 
     delta_mm: Annotated[float, Field(gt=0.0)] = 25.0
@@ -299,6 +303,7 @@ class CoordinatorSpec(_Strict):
     w2: Annotated[float, Field(ge=0.0)] = 1.0
     rho_s: Annotated[float, Field(gt=0.0)] = 5.0
     max_iterations: Annotated[int, Field(ge=1, le=15)] = 8
+    repeat: Literal["resync", "receding"] = "resync"
     cond_every: Annotated[int, Field(ge=1)] = 10
     confirm_cycles: Annotated[int, Field(ge=1)] | None = None
     resync_s: Annotated[float, Field(gt=0.0)] | None = None
@@ -313,6 +318,7 @@ class CoordinatorSpec(_Strict):
             "delta_mm": self.delta_mm,
             "strategy": self.strategy.value,
             "max_iterations": self.max_iterations,
+            "repeat": self.repeat,
         }
         for name in (
             "confirm_cycles", "resync_s", "isolation_wait_s", "evaluation_period_s",
