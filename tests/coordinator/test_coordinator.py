@@ -75,7 +75,15 @@ class LagPlant:
                 self.y[i] += dy
 
 
-def _coordinator(strategy: str = "paper", **kw: float) -> Coordinator:
+def halfway_retune(p: LagPlant, faulty: int, iteration: int) -> None:
+    """What retuning for the faulty peer does here: each healthy loop's T moves half-way
+    to the faulty one's."""
+    for i in range(3):
+        if i != faulty - 1:
+            p.T[i] = 0.5 * (p.T[i] + p.T[faulty - 1])
+
+
+def _coordinator(strategy: str = "paper", **kw: float | str) -> Coordinator:
     # A ramp of 10 mm/s from 400 mm from t = 1 s (to 1400 mm at 101 s).
     ref = ReferenceProfile.ramp(400.0, 1400.0, start_s=1.0, duration_s=100.0)
     return Coordinator(CoordinatorConfig(strategy=strategy, **kw), ref)
@@ -105,12 +113,7 @@ def test_loss_of_effectiveness_paper_iterates_until_resynchronised() -> None:
     c = _coordinator(evaluation_period_s=5.0, resync_s=1.0, isolation_wait_s=1.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
 
-    def retune(p: LagPlant, faulty: int, iteration: int) -> None:
-        for i in range(3):
-            if i != faulty - 1:
-                p.T[i] = 0.5 * (p.T[i] + p.T[faulty - 1])
-
-    plant.on_reconfigure = retune
+    plant.on_reconfigure = halfway_retune
     plant.run(20.0)
     assert c.events == []
     plant.T[0] = 5.0
@@ -152,12 +155,7 @@ def test_receding_repeat_iterates_while_the_diagnosis_stands() -> None:
                      max_iterations=3, repeat="receding")
     plant = LagPlant(c, [1.0, 1.0, 1.0])
 
-    def retune(p: LagPlant, faulty: int, iteration: int) -> None:
-        for i in range(3):
-            if i != faulty - 1:
-                p.T[i] = 0.5 * (p.T[i] + p.T[faulty - 1])
-
-    plant.on_reconfigure = retune
+    plant.on_reconfigure = halfway_retune
     plant.run(20.0)
     plant.T[0] = 5.0
     plant.tau_id[0] = 8.0
@@ -173,7 +171,7 @@ def test_receding_repeat_iterates_while_the_diagnosis_stands() -> None:
     assert plant.seen_iterations == [e.data["iteration"] for e in retunes]
     assert "recovery" not in _kinds(c) and "alarm" not in _kinds(c)
     assert c.phase is Phase.RECONFIGURING
-    # each iteration halves the healthy loops' distance to T = 5 s (the retune above)
+    # each iteration halves the healthy loops' distance to T = 5 s (halfway_retune)
     n = len(retunes)
     assert plant.T[1] == pytest.approx(5.0 - 4.0 * 0.5 ** n)
 
@@ -209,12 +207,7 @@ def test_second_episode_retunes_again() -> None:
     c = _coordinator(evaluation_period_s=5.0, resync_s=1.0, isolation_wait_s=1.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
 
-    def retune(p: LagPlant, faulty: int, iteration: int) -> None:
-        for i in range(3):
-            if i != faulty - 1:
-                p.T[i] = 0.5 * (p.T[i] + p.T[faulty - 1])
-
-    plant.on_reconfigure = retune
+    plant.on_reconfigure = halfway_retune
     plant.run(10.0)
     plant.T[0], plant.tau_id[0] = 5.0, 8.0
     plant.run(40.0, t_start=10.0)

@@ -686,14 +686,21 @@ class SmartActuator:
     def _reconfigure(self, j: int, iteration: int) -> None:
         """Fig. 7 steps 5-6 for faulty node ``j``: solve (27), apply the new eps.
 
-        Both loops are predicted from rest over the reference of the last ``replay_s``
-        seconds (a probe step of ``probe_step_mm`` if it did not move): the healthy
-        loop (this node's identified model when confident, else the nominal one) with
-        the candidate eps, the faulty loop with node j's identified ``(k, tau)`` from
-        its COND frames and its eps in use. Starting both from the same state makes
-        J measure how differently the loops respond, not where they happen to be; from
-        their current outputs the optimum jumps between the ends of the interval as
-        one or the other leads. A flat J (no information) keeps the current eps.
+        The healthy loop (this node's identified model when confident, else the nominal
+        one) with the candidate eps and the faulty loop with node j's identified
+        ``(k, tau)`` from its COND frames and its eps in use are predicted:
+
+        - ``retune_from="rest"``: both from rest over the reference of the last
+          ``replay_s`` seconds (a probe step of ``probe_step_mm`` if it did not move).
+          Starting both from the same state makes J measure how differently the loops
+          respond, not where they happen to be; from their current outputs a one-off
+          optimum jumps between the ends of the interval as one or the other leads.
+        - ``retune_from="state"``: from where both are now (this node's length, speed
+          and prefiltered reference; node j's length and speed from its STATUS) over
+          the next ``rho_s``, the reference extrapolated at its current speed: the
+          receding horizon, solved again every iteration.
+
+        A flat J (no information) keeps the current eps.
         """
         c = self.config
         p = self.peers.get(j)
@@ -702,61 +709,23 @@ class SmartActuator:
         ):
             self.counters["reconfig_skipped"] += 1
             return
-        if c.retune_from == "state":
-            self._reconfigure_from_state(j, p, iteration)
-            return
-        refs = list(self._ref_hist)
-        if not refs:
-            refs = [self.reference_mm if self.reference_mm is not None else 0.0]
-        if max(refs) - min(refs) < 0.2 * c.delta_mm:
-            r0 = refs[-1]
-            refs = [r0] + [r0 + c.probe_step_mm] * (self._ref_hist.maxlen or 2)
-        r0 = refs[0]
-        eps_j = p.eps_s if math.isfinite(p.eps_s) and p.eps_s > 0.0 else c.eps_s
-        kp_j, kd_j = imc_pd_gains(c.model_k_mm_s_v, c.model_tau_s, eps_j)
-        own_conf = self.ident.confidence_pct() >= c.min_confidence_pct
-        own = LoopModel(
-            self.ident.k if own_conf else c.model_k_mm_s_v,
-            self.ident.tau_s if own_conf else c.model_tau_s,
-            0.0, 0.0, 0.0,
-        )
-        faulty = LoopModel(p.k_mm_s_v, p.tau_s, 0.0, kp_j, kd_j)
-        iv = self.eps_interval
-        lo = iv.clip(iv.lower)
-        hi = iv.upper
-        rest = (r0, 0.0, r0)
-        res = solve_eps(
-            lower_s=lo, upper_s=hi, own=own, faulty=faulty, design_k=c.model_k_mm_s_v,
-            design_tau_s=c.model_tau_s, w1=c.w1, w2=c.w2, r_mm=refs,
-            own_state=rest, faulty_state=rest, horizon_s=c.rho_s,
-            step_s=self._pred_dec * c.period_s, u_max_v=c.u_max_v, derivative=c.derivative,
-            ref_filter_s=c.ref_filter_s,
-        )
-        self.last_reconfig = {
-            "iteration": iteration, "faulty_node": j, "eps_s": res.x, "cost": res.fun,
-            "nfev": res.nfev, "interval_s": (lo, hi), "flat": False,
-        }
-        if res.spread <= 1e-9 * (1.0 + abs(res.fun)):
-            self.last_reconfig["flat"] = True
-            self.counters["reconfig_skipped"] += 1
-            return
-        self._set_eps(res.x)
-        self.counters["reconfigurations"] += 1
-
-    def _reconfigure_from_state(self, j: int, p: PeerData, iteration: int) -> None:
-        """(27) over the next ``rho_s`` from where both loops are now (receding horizon).
-
-        Both loops start from their current output and speed (node j's from its
-        STATUS) and this node's prefiltered reference; the reference is extrapolated at
-        its current speed over the horizon.
-        """
-        c = self.config
         h = self._pred_dec * c.period_s
-        n = max(1, round(c.rho_s / h))
-        hist = self._ref_hist
-        r_now = self.reference_mm if self.reference_mm is not None else self.y_mm
-        slope = (hist[-1] - hist[-2]) / h if len(hist) >= 2 else 0.0
-        refs = [r_now + slope * h * (q + 1) for q in range(n)]
+        refs = list(self._ref_hist)
+        if c.retune_from == "state":
+            r_now = self.reference_mm if self.reference_mm is not None else self.y_mm
+            slope = (refs[-1] - refs[-2]) / h if len(refs) >= 2 else 0.0
+            refs = [r_now + slope * h * q for q in range(1, max(1, round(c.rho_s / h)) + 1)]
+            rf = self.controller.r_f if c.derivative == "prefiltered" else r_now
+            own_state = (self.y_mm, self.v_mm_s, rf)
+            faulty_state = (p.length_mm, p.velocity_mm_s, rf)
+        else:
+            if not refs:
+                refs = [self.reference_mm if self.reference_mm is not None else 0.0]
+            if max(refs) - min(refs) < 0.2 * c.delta_mm:
+                r0 = refs[-1]
+                refs = [r0] + [r0 + c.probe_step_mm] * (self._ref_hist.maxlen or 2)
+            r0 = refs[0]
+            own_state = faulty_state = (r0, 0.0, r0)
         eps_j = p.eps_s if math.isfinite(p.eps_s) and p.eps_s > 0.0 else c.eps_s
         kp_j, kd_j = imc_pd_gains(c.model_k_mm_s_v, c.model_tau_s, eps_j)
         own_conf = self.ident.confidence_pct() >= c.min_confidence_pct
@@ -769,12 +738,10 @@ class SmartActuator:
         iv = self.eps_interval
         lo = iv.clip(iv.lower)
         hi = iv.upper
-        rf = self.controller.r_f if c.derivative == "prefiltered" else r_now
         res = solve_eps(
             lower_s=lo, upper_s=hi, own=own, faulty=faulty, design_k=c.model_k_mm_s_v,
             design_tau_s=c.model_tau_s, w1=c.w1, w2=c.w2, r_mm=refs,
-            own_state=(self.y_mm, self.v_mm_s, rf),
-            faulty_state=(p.length_mm, p.velocity_mm_s, rf), horizon_s=c.rho_s,
+            own_state=own_state, faulty_state=faulty_state, horizon_s=c.rho_s,
             step_s=h, u_max_v=c.u_max_v, derivative=c.derivative,
             ref_filter_s=c.ref_filter_s,
         )
