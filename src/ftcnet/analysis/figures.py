@@ -3,7 +3,9 @@
 Each figure has two panels: (a) the reference and the three rope lengths, (b) the
 deviation max_i y_i - min_i y_i with the threshold delta of (25). Fault onsets are
 marked with dashed vertical lines, reconfiguration events (retuning iterations, the
-lock-in-place hold, safe stops) with dotted ones, and detections with triangles on (b).
+lock-in-place hold, safe stops) with dotted ones (a run of them less than 2 s apart, as
+the receding horizon's iterations, with one shaded span), and detections with triangles
+on (b).
 
 Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas, so nothing
 touches pyplot's global state and no display is needed.
@@ -25,6 +27,18 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["png_writer", "response_figure", "save_png"]
 
 _EVENT_LINES = {"reconfiguration", "safe_stop"}
+_DENSE_GAP_S = 2.0
+
+
+def _runs(times: Sequence[float], gap: float = _DENSE_GAP_S) -> list[list[float]]:
+    """Sorted times split where two neighbours are ``gap`` or more apart."""
+    runs: list[list[float]] = []
+    for x in times:
+        if runs and x - runs[-1][-1] < gap:
+            runs[-1].append(x)
+        else:
+            runs.append([x])
+    return runs
 
 
 def response_figure(
@@ -87,14 +101,20 @@ def response_figure(
             marked.add("onset")
             for ax in (ax_a, ax_b):
                 ax.axvline(e.t_s, color="C3", ls="--", lw=0.9, label=lab if ax is ax_b else None)
-        elif e.kind in _EVENT_LINES:
-            lab = None if "reconf" in marked else "reconfiguration"
-            marked.add("reconf")
-            ax_b.axvline(e.t_s, color="C2", ls=":", lw=0.8, label=lab)
         elif e.kind == "detection":
             lab = None if "det" in marked else "detection"
             marked.add("det")
             ax_b.plot([e.t_s], [delta_mm], marker="v", color="C1", ms=6, ls="none", label=lab)
+    # a dotted line per reconfiguration event; a run of them closer than
+    # _DENSE_GAP_S (the receding horizon's iterations) as one shaded span
+    for run in _runs(sorted(e.t_s for e in result.events if e.kind in _EVENT_LINES)):
+        lab = None if "reconf" in marked else "reconfiguration"
+        marked.add("reconf")
+        if len(run) >= 3:
+            ax_b.axvspan(run[0], run[-1], color="C2", alpha=0.12, lw=0, label=lab)
+        else:
+            for k, x in enumerate(run):
+                ax_b.axvline(x, color="C2", ls=":", lw=0.8, label=lab if k == 0 else None)
     ax_b.legend(loc="upper right", fontsize=8)
     ax_b.set_xlim(float(t[0]), float(t[-1]) if len(t) > 1 else float(t[0]) + 1.0)
     top = float(np.max(dev)) * 1.1 if len(dev) else 1.0
