@@ -270,3 +270,25 @@ def test_retune_from_state_follows_the_faulty_loop_where_it_is() -> None:
         assert node.eps_interval.contains(node.eps_s)
     with pytest.raises(ParameterError, match="retune_from must be one of"):
         NodeConfig(retune_from="future")  # type: ignore[arg-type]
+
+
+def test_retune_from_state_needs_a_confident_model_of_the_faulty_node() -> None:
+    # From the loops' current state a guessed model of node j would steer the node
+    # towards wherever node j happens to be: no retuning before node j's COND has once
+    # reported min_confidence_pct.
+    cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0,
+                     min_confidence_pct=100.0)
+    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
+                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
+              noise_mm=0.5, seed=3)
+    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    assert all(not n.peers[1].was_confident for n in rig.nodes[1:])
+    rig.mode = Mode.RECONFIGURE
+    rig.faulty_node = 1
+    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
+    rig.iteration = 1
+    rig.run(0.02, lambda t: 400.0)
+    for node in rig.nodes[1:]:
+        assert node.counters["reconfig_skipped"] == 1
+        assert node.counters["reconfigurations"] == 0
+        assert node.eps_s == cfg.eps_s

@@ -103,6 +103,8 @@ class PeerData:
     eps_s: float = math.nan
     has_status: bool = False
     has_cond: bool = False
+    #: a COND has once reported a confident identification (``min_confidence_pct``)
+    was_confident: bool = False
 
 
 # enum members as module constants: ``Mode.SAFE_STOP`` is a class-attribute lookup
@@ -358,7 +360,9 @@ class SmartActuator:
         p.k_mm_s_v = float(s["k_mm_s_v"])
         p.tau_s = float(s["tau_s"])
         p.resistance_ohm = float(s["resistance_ohm"])
-        p.confidence_pct = float(s["confidence_pct"])
+        p.confidence_pct = conf = float(s["confidence_pct"])
+        if conf >= self.config.min_confidence_pct:
+            p.was_confident = True
         h = s["health"]  # decoded as FaultClass
         p.health = h if h.__class__ is FaultClass else FaultClass(int(h))
         p.eps_s = float(s["eps_s"])
@@ -698,7 +702,8 @@ class SmartActuator:
         - ``retune_from="state"``: from where both are now (this node's length, speed
           and prefiltered reference; node j's length and speed from its STATUS) over
           the next ``rho_s``, the reference extrapolated at its current speed: the
-          receding horizon, solved again every iteration.
+          receding horizon, solved again every iteration; only once node j's
+          identification has been confident (``min_confidence_pct``).
 
         A flat J (no information) keeps the current eps.
         """
@@ -712,6 +717,13 @@ class SmartActuator:
         h = self._pred_dec * c.period_s
         refs = list(self._ref_hist)
         if c.retune_from == "state":
+            if not p.was_confident:
+                # from the loops' current state, a guessed model of node j would steer
+                # this node towards wherever node j happens to be: no retuning before
+                # node j's identification has once been confident (never without an
+                # encoder); its re-identification after a new fault is used as it goes
+                self.counters["reconfig_skipped"] += 1
+                return
             r_now = self.reference_mm if self.reference_mm is not None else self.y_mm
             slope = (refs[-1] - refs[-2]) / h if len(refs) >= 2 else 0.0
             refs = [r_now + slope * h * q for q in range(1, max(1, round(c.rho_s / h)) + 1)]
