@@ -88,10 +88,13 @@ class Rig:
         initial_mm: float = 400.0,
         sensor_factory: Callable[[int], object] | None = None,
         ir_noise_v: float | None = None,
+        sync_loss: float = 0.0,
     ) -> None:
         """``ir_noise_v`` set: the plant's IR sensor (GP2Y0A02YK curve, 12-bit ADC, that
         rms voltage noise) with its calibrated polynomial compensation; else a Gaussian
-        stand-in of ``noise_mm``."""
+        stand-in of ``noise_mm``. ``sync_loss``: the probability that a cycle's SYNC is
+        lost (seeded, its own generator; no node runs that cycle, the voltages are
+        held)."""
         self.codec = Codec()
         self.crane = Crane(CraneParams(spread=spread_pct / 100.0), seed=seed)
         self.crane.reset(length_mm=np.full(3, initial_mm))
@@ -130,6 +133,9 @@ class Rig:
         self.cmd_every = 10
         self.sent: list[list[Frame]] = [[], [], []]
         self.keep_frames = False
+        self.sync_loss = sync_loss
+        self._sync_rng = random.Random(1000 + seed)
+        self.syncs_lost = 0
 
     def cmd(self, node: int, ref: float) -> Frame:
         return self.codec.encode("CMD", node, {
@@ -147,6 +153,8 @@ class Rig:
         if key != self._last_cmd or self.cycle % self.cmd_every == 0:
             cmds = [self.cmd(n, ref) for n in (1, 2, 3)]
             self._last_cmd = key
+        lost = self.sync_loss > 0.0 and self._sync_rng.random() < self.sync_loss
+        self.syncs_lost += lost
         outboxes: list[list[Frame]] = []
         for k, node in enumerate(self.nodes):
             out: list[Frame] = []
@@ -154,7 +162,8 @@ class Rig:
                 if j != k:
                     for f in box:
                         out.extend(node.handle(f, t))
-            out.extend(node.handle(sync, t))
+            if not lost:
+                out.extend(node.handle(sync, t))
             for f in cmds:
                 out.extend(node.handle(f, t))
             if self.keep_frames:

@@ -192,3 +192,57 @@ def test_identifier_gap_forgets_the_partial_window() -> None:
             ident.update(x, 0.5 + 0.001 * i)
     assert b.updates > 10
     assert a.theta == b.theta and a.updates == b.updates
+
+
+def exact_plant_lost_samples(ident: VelocityIdentifier, tau: float, k: float, c: float,
+                             levels: list[float], n: int, lost: set[int],
+                             with_dt: bool = True) -> None:
+    """:func:`exact_plant_windows` with the cycles in ``lost`` missing, as after a lost
+    SYNC: no sample and no new voltage that cycle (the held one acts on), so the next
+    sample spans 2T or more; ``with_dt`` False feeds it as if it were one period."""
+    T = ident.period_s
+    a = math.exp(-T / tau)
+    x = v = u = 0.0
+    dt = T
+    for i in range(n):
+        if i in lost:
+            dt += T
+        else:
+            ident.update(x, u, dt if with_dt else None)
+            dt = T
+            u = levels[(i // 150) % len(levels)]
+        s = k * u + c
+        x += s * T + (v - s) * tau * (1.0 - a)
+        v = a * v + (1.0 - a) * s
+
+
+def test_identifier_is_exact_with_samples_spanning_lost_cycles() -> None:
+    # The exact ZOH plant of test_identifier_is_exact_on_a_first_order_velocity_plant,
+    # 12 % of the cycles lost (seeded, runs of two or three included: the lossy bus's
+    # rate). Taken with their length, samples of 2T and 3T keep the regression exact
+    # (diagnosis.py: the integral form averaged over the edge intervals, the midpoint
+    # position off by h^2 a / 12): the estimate is the true one to 1e-4, tighter than
+    # the 1e-3 of the clean test. Fed as one period each, the same samples give a
+    # model off by an order of magnitude, so the test sees the elapsed time's use.
+    rnd = random.Random(3)
+    levels = [rnd.uniform(-8.0, 8.0) for _ in range(40)]
+    rnd = random.Random(5)
+    lost = {i for i in range(6000) if rnd.random() < 0.12}
+    assert any(i + 1 in lost for i in lost)  # runs of lost cycles: samples of 3T
+
+    def make() -> VelocityIdentifier:
+        return VelocityIdentifier(period_s=0.01, window_cycles=30, forgetting=0.98,
+                                  min_dv_mm_s=0.1, tau0_s=4.0, k0=9.43)
+
+    ident = make()
+    exact_plant_lost_samples(ident, 5.94, 9.2, 2.9, levels, 6000, lost)
+    assert ident.tau_s == pytest.approx(5.94, rel=1e-4)
+    assert ident.k == pytest.approx(9.2, rel=1e-4)
+    assert ident.offset_mm_s == pytest.approx(2.9, abs=1e-3)
+    # a window closes once it spans 30 periods of time: 60 s of data hold 200 windows
+    # (the first opens with the second sample), not the 176 of 30 samples each
+    assert ident.updates + ident.skipped in (199, 200)
+    naive = make()
+    exact_plant_lost_samples(naive, 5.94, 9.2, 2.9, levels, 6000, lost, with_dt=False)
+    assert abs(naive.tau_s / 5.94 - 1.0) > 0.5
+

@@ -78,6 +78,14 @@ class Script:
         self.out.extend(out)
         return out
 
+    def lost(self, n: int) -> None:
+        """``n`` cycles whose SYNC is lost: the node does not run, its voltage holds."""
+        for _ in range(n):
+            u = self.node.driver.voltage_v  # type: ignore[attr-defined]
+            self.crane.step(self.t, 0.01, np.array([u, 0.0, 0.0]))
+            self.cycle += 1
+            self.t = self.cycle * 0.01
+
 
 def test_frames_sent_per_schedule_and_their_content() -> None:
     node, crane, _, codec = single(cond_every=10, heartbeat_every=20)
@@ -318,3 +326,29 @@ def test_local_retuning_from_the_resistance_estimate_before_the_identifier() -> 
         first[rm] = seen[0]
     assert first[True][0] < first[False][0]
     assert first[True][1] == pytest.approx(4.0 * 8.0 / 15.5, rel=0.15)
+
+
+@pytest.mark.parametrize(("outage", "kept"), [(1, True), (6, True), (7, False)])
+def test_a_short_outage_is_one_sample_a_long_one_drops_the_windows(outage: int,
+                                                                   kept: bool) -> None:
+    # 10 rounds of 20 cycles and an outage of `outage` lost SYNCs (the cycle after it
+    # spans outage + 1 periods). Up to a quarter of the 30-cycle window (7.5 periods:
+    # 1 lost, a 2T sample, or 6 lost, 7T) the sample is taken with its length and the
+    # identifier's windows close on time: 10 x (20 + outage) - outage - 2 periods from
+    # the first window's start (the second sample's midpoint) to the last sample's
+    # midpoint, windows of 30 periods to within a sample's length. Longer (7 lost, 8T:
+    # the coordinator fell silent) the partial windows are dropped, and with 20 cycles
+    # between outages none ever closes.
+    node, crane, _, codec = single()
+    s = Script(node, crane, codec)
+    for r in range(10):
+        for i in range(20):
+            s.cycle_with(s.cmd(500.0 + (50.0 if (r + i // 10) % 2 else -50.0)))
+        s.lost(outage)
+    assert node.counters["sync_gaps"] == 9  # the last round's outage has no cycle after
+    windows = node.ident.updates + node.ident.skipped
+    if kept:
+        span = 10 * (20 + outage) - outage - 2  # from the second sample to the last
+        assert span // (30 + outage + 1) <= windows <= span // 29
+    else:
+        assert windows == 0

@@ -148,3 +148,81 @@ def test_without_encoder_no_false_alarm_and_hard_over_found() -> None:
             lambda r: seen.add(r.nodes[0].health))
     assert seen == {FaultClass.HEALTHY, FaultClass.HARD_OVER}
     assert rig.nodes[0].health == FaultClass.HARD_OVER
+
+
+def test_a_window_is_a_span_of_time_with_the_voltage_weighted_by_it() -> None:
+    # A still rope (v = 0), no current measurement: 10 cycles of one period at 0 V, then
+    # cycles of 2T (a SYNC lost before each) at 5 V. The 0.3 s window is full after the
+    # 20th cycle (10 T + 10 x 2T = 30 T), and its mean voltage is the time average
+    # (10 x 0 + 20 x 5) / 30 = 3.33 V >= stall_voltage_v = 3 V: the node drives and the
+    # rope does not move, lock-in-place. Counted per cycle, the window would still be
+    # open (20 of 30 cycles) and its mean 2.5 V would not be driving.
+    cfg = NodeConfig()
+    assert cfg.window_cycles == 30 and cfg.stall_voltage_v == 3.0
+    sup = Supervisor(cfg)
+    T = cfg.period_s
+    full = [sup.add_sample(0.0, 0.0, None, dt_s=T) for _ in range(10)]
+    full += [sup.add_sample(5.0, 0.0, None, dt_s=2.0 * T) for _ in range(10)]
+    assert full == [False] * 19 + [True]
+    sup.close_window(9.43, 4.0, 0.0)
+    assert sup.indication == FaultClass.LOCK_IN_PLACE
+    # the same voltages one period each: a mean of 2.5 V after 20 cycles, the window
+    # still open, and over 30 cycles (10 more at 0 V) 50 / 30 = 1.67 V: not driving
+    sup2 = Supervisor(cfg)
+    full = [sup2.add_sample(0.0, 0.0, None) for _ in range(10)]
+    full += [sup2.add_sample(5.0, 0.0, None) for _ in range(10)]
+    full += [sup2.add_sample(0.0, 0.0, None) for _ in range(10)]
+    assert full == [False] * 29 + [True]
+    sup2.close_window(9.43, 4.0, 0.0)
+    assert sup2.indication != FaultClass.LOCK_IN_PLACE
+
+
+# The cases of test_fault_classified_within_delay on a bus that loses 12 % of the SYNCs
+# (about the rate of bus.drop_prob=0.02 with bus.delay_prob=0.1, where a held-back SYNC
+# is a lost cycle): the same classes within the same delays. Before the windows took
+# samples of 2T and 3T with their length, a 30-cycle window without a lost SYNC was
+# rare (0.88^30 = 2 %) and none of these was classified.
+LOSSY = ["resistance type 1", "resistance type 2", "lock-in-place", "float", "hard-over +",
+         "hard-over -"]
+
+
+@pytest.mark.parametrize(("name", "fault", "expected", "max_delay_s"),
+                         [pytest.param(*c, id=c[0]) for c in CASES if c[0] in LOSSY])
+def test_fault_classified_within_delay_with_lost_syncs(
+    name: str, fault: object, expected: FaultClass, max_delay_s: float
+) -> None:
+    rig = Rig(faults=[fault], ir_noise_v=0.003, seed=2, sync_loss=0.12)
+    history: list[tuple[float, FaultClass]] = []
+
+    def watch(r: Rig) -> None:
+        h = r.nodes[0].health
+        if not history or history[-1][1] != h:
+            history.append((r.t, h))
+        assert r.nodes[1].health == FaultClass.HEALTHY
+        assert r.nodes[2].health == FaultClass.HEALTHY
+
+    rig.run(ONSET + max_delay_s + 4.0, square_reference(400.0, 600.0, 5.0), watch)
+    assert rig.syncs_lost > 0.1 * rig.cycle
+    assert rig.nodes[0].counters["sync_gaps"] > 0.09 * rig.cycle
+    assert history[0][1] == FaultClass.HEALTHY
+    assert len(history) == 2, history
+    t_detect, cls = history[1]
+    assert cls == expected
+    assert ONSET < t_detect <= ONSET + max_delay_s
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_no_misclassification_with_lost_syncs(seed: int) -> None:
+    # test_no_misclassification_in_fault_free_runs (both references) with 12 % of the
+    # SYNCs lost: nothing is classified, and the nodes identify their winches with
+    # confidence all the same (seeds 0-9 checked when this was written: no class
+    # change, confidence 95-98 %).
+    rig = Rig(ir_noise_v=0.003, seed=100 + seed, sync_loss=0.12)
+    if seed % 2 == 0:
+        ref = ramped_square(300.0, 900.0, 40.0, 60.0, 5.0)
+    else:
+        ref = random_steps(seed, 150.0)
+    rig.run(150.0, ref, _all_healthy)
+    assert rig.syncs_lost > 0.1 * rig.cycle
+    assert all(n.supervisor.changes == 0 for n in rig.nodes)
+    assert all(n.ident.confidence_pct() > 50.0 for n in rig.nodes)

@@ -15,6 +15,21 @@
   one period, which are the speeds half a period earlier; the window edges, positions
   (period midpoints) and the voltage integral are shifted by half a period to match, so
   the regression is consistent to second order in the period.
+  A sample may span more than one period (after a SYNC lost on the bus the cycle
+  covers 2T or 3T, the voltage held all through it), and the regression stays exact
+  for it. Read exactly, it is the integral form averaged over the window's first and
+  last sample intervals A and B (lengths hA, hB): averaging ``x(s') - x(s) = -tau (v(s')
+  - v(s)) + k int_s^s' u + c (s' - s)`` over s uniform in A and s' uniform in B gives,
+  with no approximation, the difference of the intervals' mean positions; in tau's
+  regressor their mean speeds ``(x_end - x_start) / h``, which is what the samples give;
+  as the voltage integral ``uA hA / 2 + sum(u h) + uB hB / 2`` (u is constant over an
+  interval, the sum over the samples in between); and as W the time between the
+  intervals' midpoints. The one approximation is a mean position by the midpoint
+  ``(x_start + x_end) / 2``, off by ``h^2 a / 12`` (a the acceleration, at most ~30
+  mm/s^2: 1e-3 mm for h = 2T, a hundredth of the windows' residual of ~0.1 mm). With
+  h = T throughout this is the regression above. A window therefore takes samples of
+  any length and closes once it spans ``window_cycles`` periods, whatever the number
+  of samples.
   Windows whose change of speed is below a threshold carry no information about
   ``tau`` and are skipped (the excitation check): a still input does not drift the
   estimate, and the covariance does not wind up under forgetting.
@@ -104,6 +119,10 @@ class VelocityIdentifier:
         self._xm0 = 0.0
         self._v0 = 0.0
         self._u_int = 0.0
+        self._w_extra = 0.0  # s: the window's length beyond _n periods (update)
+        # a window closes at the first sample that makes it window_cycles periods long
+        # (half a period below, so round-off in the sum of the intervals does not count)
+        self._w_close = (window_cycles - 0.5) * self.period_s
         self._open = False
 
     @property
@@ -126,32 +145,51 @@ class VelocityIdentifier:
         self._x_prev = None
         self._open = False
         self._n = 0
+        self._w_extra = 0.0
 
-    def update(self, x_mm: float | None, u_prev_v: float) -> bool:
-        """Feed one sample: the position now and the voltage of the period just ended.
+    def update(self, x_mm: float | None, u_prev_v: float, dt_s: float | None = None) -> bool:
+        """Feed one sample: the position now and the voltage of the interval just ended.
 
-        Returns True when a window closed and the estimate was updated. A ``None``
-        position (no reading) is a gap: the partial window is forgotten.
+        Parameters
+        ----------
+        x_mm:
+            The position now, mm. ``None`` (no reading) is a gap: the partial window is
+            forgotten.
+        u_prev_v:
+            The voltage applied (held) since the last sample, V.
+        dt_s:
+            The time since the last sample, s; None is one period. A sample after a
+            lost SYNC spans 2T or 3T: it is used with its length (class docstring).
+
+        Returns True when a window closed and the estimate was updated.
         """
         if x_mm is None:
             self.reset_window()
             return False
         T = self.period_s
+        h = T if dt_s is None else dt_s
         xp = self._x_prev
         self._x_prev = x_mm
         if xp is None:
             return False
-        half = 0.5 * T * u_prev_v
+        half = 0.5 * h * u_prev_v
+        # the window's length is n T plus what its samples' intervals add to one period
+        # each (0.0 on a bus that lost nothing: W is then n T, as many periods as
+        # samples); the first and the last sample count with half their interval
+        d = h - T
         if self._open:
             self._u_int += half
             n = self._n + 1
             self._n = n
-            if n < self.window_cycles:
+            extra = self._w_extra
+            if n * T + extra + 0.5 * d < self._w_close:
                 # inside the window only the voltage integral moves: the speed and the
                 # midpoint position are needed at the window's edges only
                 self._u_int += half
+                if d != 0.0:
+                    self._w_extra = extra + d
                 return False
-        v = (x_mm - xp) / T
+        v = (x_mm - xp) / h
         xm = 0.5 * (x_mm + xp)
         if not self._open:
             self._open = True
@@ -159,15 +197,17 @@ class VelocityIdentifier:
             self._xm0 = xm
             self._v0 = v
             self._u_int = half
+            self._w_extra = 0.5 * d
             return False
         dx = xm - self._xm0
         dv = v - self._v0
         u_int = self._u_int
-        w = self._n * T
+        w = self._n * T + (self._w_extra + 0.5 * d)
         self._xm0 = xm
         self._v0 = v
         self._u_int = half
         self._n = 0
+        self._w_extra = 0.5 * d
         if abs(dv) < self.min_dv:
             self.skipped += 1
             return False

@@ -220,6 +220,8 @@ class SmartActuator:
         self.current_a: float | None = None
         self._theta_prev: float | None = None
         self._t_last: float | None = None  # time of the last cycle (its SYNC)
+        # the longest gap between cycles taken as one sample by the diagnosis (_cycle)
+        self._gap_max = 0.25 * c.window_cycles * c.period_s
         self._x_enc: float | None = None
         self._bad_sensor = 0
         self.observer = SpeedObserver(
@@ -435,11 +437,16 @@ class SmartActuator:
         self._t_last = t_s
         dt = self._T
         if t_last is not None and t_s - t_last > 1.5 * dt:
-            # a lost or late SYNC: this sample is not one period after the last, so
-            # the speed uses the elapsed time and no diagnosis window spans the gap
+            # a lost or late SYNC: this sample spans the elapsed time (2T, 3T) under the
+            # voltage held all through it; the speed, the identifier and the supervisor
+            # take it with its length (their docstrings). An outage longer than a
+            # quarter of a diagnosis window is not a lost frame but a silent
+            # coordinator: one sample would stand for much of a window, and the
+            # partial windows are dropped instead.
             dt = t_s - t_last
-            self.ident.reset_window()
-            self.supervisor.discard_window()
+            if dt > self._gap_max:
+                self.ident.reset_window()
+                self.supervisor.discard_window()
             self.counters["sync_gaps"] += 1
         y, v, cur, omega = self._sample(dt)
         u_prev = self.u_v
@@ -464,7 +471,7 @@ class SmartActuator:
             # identification needs the encoder's clean motion; the sensor's length
             # (1-6 mm noise) would bury the change of speed over a window
             resets = ident.resets
-            if ident.update(x_enc, u_prev) and c.load_feedforward and (
+            if ident.update(x_enc, u_prev, dt) and c.load_feedforward and (
                 ident.confidence_pct() >= c.min_confidence_pct
             ):
                 # load feedforward -c/k of the identified payload pull (config.py)
@@ -501,7 +508,7 @@ class SmartActuator:
         sup.ke_hat = r_th[1]
         # sup.update in its two halves: the identified model (and what only the window's
         # classification reads) is looked up when a window closes
-        if sup.add_sample(u_prev, v, cur, omega):
+        if sup.add_sample(u_prev, v, cur, omega, dt):
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
             sup.offset_mm_s = th[2] if ident.updates else 0.0
             sup.noisy_speed = x_enc is None

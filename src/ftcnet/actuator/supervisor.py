@@ -1,7 +1,10 @@
 """The local supervisor: the node's own health from its condition data.
 
 Every evaluation window (the identification window, 0.3 s by default) the supervisor
-turns the window's motion and the identified model into one *indication*:
+turns the window's motion and the identified model into one *indication*. A window is
+a span of time, not a count of cycles: a cycle after a lost SYNC covers 2T or 3T and
+counts with its length (:meth:`Supervisor.add_sample`), so a lossy bus delays no
+window.
 
 - lock-in-place: the node drives (mean ``|u| >= stall_voltage``) and the rope stays
   still (``|v| < stall_speed`` all through the window), with current flowing where it
@@ -100,12 +103,13 @@ class Supervisor:
         self.noisy_speed = False
 
     def discard_window(self) -> None:
-        """Forget the partial window (after a gap in the cycles: a lost or late SYNC),
-        so that no window spans samples that are not one period apart."""
+        """Forget the partial window (the node does after an outage of the cycles too
+        long for one sample to stand for it; a lost SYNC or two are samples of 2T or
+        3T, see :meth:`add_sample`)."""
         self._reset_window()
 
     def _reset_window(self) -> None:
-        self._n = 0
+        self._periods = 0.0  # the window's length in periods (sum of dt / T)
         self._u_sum = 0.0
         self._dx = 0.0
         self._v_first: float | None = None
@@ -131,13 +135,15 @@ class Supervisor:
         k_hat: float,
         tau_hat_s: float,
         confidence_pct: float,
+        dt_s: float | None = None,
     ) -> bool:
-        """Feed one cycle: the voltage of the period just ended and the rope speed over
-        it, the current now (None where not measured), the identified model.
+        """Feed one cycle: the voltage of the interval just ended and the rope speed over
+        it, the current now (None where not measured), the identified model, the
+        interval's length (None: one period; :meth:`add_sample`).
 
         Returns True when the class changed.
         """
-        if not self.add_sample(u_prev_v, v_mm_s, current_a, omega_rad_s):
+        if not self.add_sample(u_prev_v, v_mm_s, current_a, omega_rad_s, dt_s):
             return False
         return self.close_window(k_hat, tau_hat_s, confidence_pct)
 
@@ -147,19 +153,32 @@ class Supervisor:
         v_mm_s: float,
         current_a: float | None,
         omega_rad_s: float | None = None,
+        dt_s: float | None = None,
     ) -> bool:
         """The first half of :meth:`update`: add one cycle to the window.
+
+        ``dt_s`` is the time since the last cycle, s (None: one period). A cycle after a
+        lost SYNC spans 2T or 3T under the voltage held all through it, with
+        ``v_mm_s`` the mean speed over it: it weighs in the window's mean voltage and
+        displacement with its length, and the window closes once it spans
+        ``window_cycles`` periods (then W in the prediction of the change of speed is
+        that time), however many cycles that took.
 
         Returns True when the window is full: :meth:`close_window` must follow (the
         node calls the two halves, so it reads the identified model only when a window
         closes).
         """
+        T = self.period_s
+        if dt_s is None or dt_s == T:
+            dt, r = T, 1.0
+        else:
+            dt, r = dt_s, dt_s / T
         if self._v_first is None:
             self._v_first = v_mm_s
-        n = self._n + 1
-        self._n = n
-        self._u_sum += u_prev_v
-        self._dx += v_mm_s * self.period_s
+        periods = self._periods + r
+        self._periods = periods
+        self._u_sum += u_prev_v * r  # r = 1.0 on a bus that lost nothing: the plain sum
+        self._dx += v_mm_s * dt
         self._v_last = v_mm_s
         av = abs(v_mm_s)
         if av > self._v_absmax:
@@ -171,7 +190,8 @@ class Supervisor:
                 # the current the electrical equation expects: (u - Ke w) / R
                 self._i_exp_sum += (u_prev_v - self.ke_hat * omega_rad_s) / self.r_hat
                 self._i_exp_n += 1
-        return n >= self.window
+        # half a period below the window, so that round-off in the sum does not count
+        return periods > self.window - 0.5
 
     def close_window(self, k_hat: float, tau_hat_s: float, confidence_pct: float) -> bool:
         """The second half of :meth:`update`: classify the full window, start the next.
@@ -184,7 +204,7 @@ class Supervisor:
         return self._persist(ind)
 
     def _indicate(self, k_hat: float, tau_hat: float, conf: float) -> FaultClass | None:
-        n = self._n
+        n = self._periods  # the window's length in periods (the cycles on a clean bus)
         w = n * self.period_s
         u = self._u_sum / n
         v0 = self._v_first if self._v_first is not None else 0.0
