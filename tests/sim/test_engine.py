@@ -30,13 +30,16 @@ from ftcnet.sim.scenario import Scenario, load_scenario, shipped_scenarios
 SHIPPED = sorted(shipped_scenarios())
 
 
-def _short(name: str, after_s: float = 8.0) -> Scenario:
-    """A shipped scenario cut to ``after_s`` past its first fault (8 s if it has none).
+def _short(name: str, after_s: float = 8.0, bus: dict[str, float] | None = None) -> Scenario:
+    """A shipped scenario cut to ``after_s`` past its first fault (8 s if it has none),
+    with ``bus`` overriding fields of its ``[bus]`` table.
 
     The first fault's detection and response happen within that time; later faults
     are dropped with the rest of the run.
     """
     data = tomllib.loads(shipped_scenarios()[name].read_text())
+    if bus:
+        data.setdefault("bus", {}).update(bus)
     onsets = [f["onset_s"] for f in data.get("faults", [])]
     dur = min(data["duration_s"], (min(onsets) + after_s) if onsets else 8.0)
     data["duration_s"] = dur
@@ -347,21 +350,82 @@ def test_a_fault_clearing_is_not_a_new_fault() -> None:
     assert int(rep.fault_class) == 1 and rep.data["fault_code"] == 0x8111
 
 
-def test_late_and_lost_syncs_raise_no_false_diagnosis() -> None:
+LOSSY_BUS = ["bus.delay_prob=0.1", "bus.drop_prob=0.02"]
+
+
+@pytest.mark.parametrize("seed", [None, 3, 17])
+def test_late_and_lost_syncs_raise_no_false_diagnosis(seed: int | None) -> None:
     """A fault-free run on a bus that delays 10 % of the frames to the next window and
     drops 2 %: a delayed SYNC reaches the nodes with the next one, at the same instant.
-    The nodes run one cycle per instant (the second SYNC is ignored) and treat the
-    cycle after a missing one as a gap (speed over the elapsed time, no diagnosis window
-    across it). Before, a second cycle on the same plant state saw a rope that stopped,
-    and the supervisors reported hard-over 20 times in 150 s (the first at 13.83 s)."""
+    The nodes run one cycle per instant (the second SYNC is ignored) and take the cycle
+    after a missing one as a sample of 2T or 3T (speed over the elapsed time, diagnosis
+    windows of 30 periods of time). Before the first, a second cycle on the same plant
+    state saw a rope that stopped, and the supervisors reported hard-over 20 times in
+    150 s (the first at 13.83 s); before the second, the windows were dropped at every
+    gap and the nodes identified nothing (4 windows in 30 s). Seeds: the scenario's,
+    and 3 and 17 of the 20 of the report (3: the one window whose startup estimate,
+    5 windows from the prior, was off by more than loe_enter; 17: the largest
+    deviation, 8.2 mm over 150 s)."""
     from ftcnet.sim.engine import Engine
 
-    sc = load_scenario("paper_normal", [
-        "bus.delay_prob=0.1", "bus.drop_prob=0.02", "duration_s=60.0", "windows=[]",
-    ])
-    eng = Engine(sc)
+    sets = [*LOSSY_BUS, "duration_s=60.0", "windows=[]"]
+    if seed is not None:
+        sets.append(f"seed={seed}")
+    eng = Engine(load_scenario("paper_normal", sets))
     res = eng.run()
     assert [e for e in res.events if e.kind in ("diagnosis", "detection")] == []
     for node in eng.nodes:
         assert node.counters["sync_ignored"] > 100 and node.counters["sync_gaps"] > 100
+        # ~10 % of the cycles are gaps, and the 60 s still hold ~200 windows: the
+        # identification is confident
+        assert node.ident.updates + node.ident.skipped >= 190
+        assert node.ident.confidence_pct() > 50.0
     assert float(np.max(res.deviation_mm())) < 25.0
+
+
+def test_node_diagnoses_both_faults_on_a_lossy_bus() -> None:
+    """paper_fault_none on the lossy bus: node 1 diagnoses the two resistance faults as
+    loss of effectiveness itself, before the coordinator sees the crane desynchronise,
+    and the coordinator's classification is the same. On the clean bus the diagnoses
+    come 2.69 s and 1.70 s after the onsets (test_a_fault_clearing_is_not_a_new_fault,
+    README); here 2.21 s and 1.89 s. Before the diagnosis windows took samples of 2T
+    and 3T, only the coordinator detected the faults (4.3 s and 14.4 s after the
+    onsets) and classified them UNKNOWN."""
+    from ftcnet.analysis.metrics import detection_scores
+    from ftcnet.fieldbus.enums import FaultClass
+    from ftcnet.sim.engine import Engine
+
+    sc = load_scenario("paper_fault_none", [*LOSSY_BUS, "duration_s=95.0", "windows=[]"])
+    res = Engine(sc).run()
+    scores = detection_scores(res.events)
+    assert [s.onset_s for s in scores] == [30.0, 90.0]
+    for s in scores:
+        assert s.detected_by == "node" and s.diagnosed_s is not None
+        assert s.diagnosed_s - s.onset_s < 3.0
+        assert s.classified_as == FaultClass.LOSS_OF_EFFECTIVENESS
+        assert s.classification_correct
+    diag = [e for e in res.events if e.kind == "diagnosis"]
+    assert {(e.node, e.fault_class) for e in diag} == {(1, FaultClass.LOSS_OF_EFFECTIVENESS)}
+
+
+@pytest.mark.parametrize(("name", "max_delay_s"), [
+    ("lock_in_place", 2.0), ("float", 4.0), ("hard_over", 3.0),
+])
+def test_total_failures_diagnosed_on_a_lossy_bus(name: str, max_delay_s: float) -> None:
+    """The total-failure scenarios on the lossy bus: the faulty node (2) diagnoses the
+    class of the fault within the delays the supervisor's tests state (tests/actuator/
+    test_supervisor.py: lock-in-place 2 s, float 4 s, hard-over 3 s); measured 1.07 s,
+    1.07 s and 2.58 s (clean bus: 1.19 s, 1.19 s, 2.39 s). Before, lock-in-place was
+    not diagnosed by the node at all, float and hard-over after 7.15 s."""
+    from ftcnet.analysis.metrics import detection_scores
+    from ftcnet.sim.engine import Engine
+
+    sc = _short(name, after_s=max_delay_s + 1.0, bus={"drop_prob": 0.02, "delay_prob": 0.1})
+    res = Engine(sc).run()
+    (score,) = detection_scores(res.events)
+    assert score.fault_class is not None
+    diag = [e for e in res.events if e.kind == "diagnosis"]
+    assert diag and {(e.node, e.fault_class) for e in diag} == {(score.node, score.fault_class)}
+    assert score.diagnosed_s is not None
+    assert 0.0 < score.diagnosed_s - score.onset_s <= max_delay_s
+    assert score.classification_correct
