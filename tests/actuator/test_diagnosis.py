@@ -131,6 +131,22 @@ def test_performance_index_closed_form() -> None:
     assert e == pytest.approx(math.fsum(vals[-500:]) * 0.01, rel=1e-12)
 
 
+def test_performance_index_counts_a_sample_with_its_periods() -> None:
+    # a sample after lost cycles spans 2 or 3 periods and stands for each (rectangle
+    # rule): E is the sum of the last rho / T = 500 periods' values times T, not of the
+    # last 500 samples; an outage longer than rho fills the whole window
+    rnd = random.Random(2)
+    pi = PerformanceIndex(period_s=0.01, window_cycles=500)
+    per_period: list[float] = []
+    for i in range(2000):
+        v, m = 0.001 * i, rnd.choice((1, 1, 1, 2, 3))
+        e = pi.update(v, m)
+        per_period += [v] * m
+    assert e == pytest.approx(math.fsum(per_period[-500:]) * 0.01, rel=1e-12)
+    assert e != pytest.approx(0.01 * math.fsum(0.001 * i for i in range(1500, 2000)))
+    assert pi.update(3.0, 700) == pytest.approx(3.0 * 5.0, rel=1e-12)
+
+
 def test_speed_observer_tracks_the_speed_from_noisy_lengths() -> None:
     # Exact ZOH simulation of a winch (tau 5.94 s, k 9.3, offset 2.9 mm/s: not the
     # observer's nominal 4 s, 9.43) under a +-6 V square input, 3 mm rms length noise:

@@ -388,8 +388,14 @@ class PerformanceIndex:
         """The index now, mm s."""
         return self._sum * self.period_s
 
-    def update(self, abs_error_mm: float) -> float:
-        """Add one sample of ``|r - y|`` (mm) and return the index, mm s."""
+    def update(self, abs_error_mm: float, periods: int = 1) -> float:
+        """Add one sample of ``|r - y|`` (mm) and return the index, mm s.
+
+        ``periods``: how many periods the sample spans (a cycle after lost SYNCs spans
+        2 or 3); it stands for each of them, as a sample stands for its one period
+        (the rectangle rule), so the index stays the integral over ``rho`` seconds and
+        not over ``rho / T`` cycles.
+        """
         buf = self._buf
         i = self._i
         self._sum += abs_error_mm - buf[i]
@@ -399,6 +405,9 @@ class PerformanceIndex:
             i = 0
             self._sum = math.fsum(buf)
         self._i = i
+        if periods > 1:  # rare (a lost SYNC): the same for each further period
+            for _ in range(min(periods, self._n) - 1):
+                self.update(abs_error_mm)
         return self._sum * self.period_s
 
 

@@ -436,6 +436,7 @@ class SmartActuator:
         t_last = self._t_last
         self._t_last = t_s
         dt = self._T
+        periods = 1
         if t_last is not None and t_s - t_last > 1.5 * dt:
             # a lost or late SYNC: this sample spans the elapsed time (2T, 3T) under the
             # voltage held all through it; the speed, the identifier and the supervisor
@@ -444,6 +445,7 @@ class SmartActuator:
             # coordinator: one sample would stand for much of a window, and the
             # partial windows are dropped instead.
             dt = t_s - t_last
+            periods = round(dt / self._T)  # the performance index's periods
             if dt > self._gap_max:
                 self.ident.reset_window()
                 self.supervisor.discard_window()
@@ -501,7 +503,7 @@ class SmartActuator:
             self._r_settled = abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
             self._r_prev = r_ohm
         r = self.reference_mm
-        self.perf.update(abs(r - y))
+        self.perf.update(abs(r - y), periods)
         if cyc % self._pred_dec == 0:
             self._ref_hist.append(r)
         sup.r_hat = r_th[0]
