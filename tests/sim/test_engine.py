@@ -362,10 +362,11 @@ def test_late_and_lost_syncs_raise_no_false_diagnosis(seed: int | None) -> None:
     windows of 30 periods of time). Before the first, a second cycle on the same plant
     state saw a rope that stopped, and the supervisors reported hard-over 20 times in
     150 s (the first at 13.83 s); before the second, the windows were dropped at every
-    gap and the nodes identified nothing (4 windows in 30 s). Seeds: the scenario's,
-    and 3 and 17 of the 20 of the report (3: the one window whose startup estimate,
-    5 windows from the prior, was off by more than loe_enter; 17: the largest
-    deviation, 8.2 mm over 150 s)."""
+    gap and the nodes identified nothing (4 windows in 30 s). Seeds 1-20 over the full
+    150 s gave no detection and a largest deviation of 8.19 mm when this was written;
+    here the scenario's seed and two of them: 3 (the one window of the 20 runs whose
+    startup estimate, 5 windows from the prior, was off by more than loe_enter; the
+    persistence of 3 windows kept it from a diagnosis) and 17 (the 8.19 mm)."""
     from ftcnet.sim.engine import Engine
 
     sets = [*LOSSY_BUS, "duration_s=60.0", "windows=[]"]
@@ -386,11 +387,13 @@ def test_late_and_lost_syncs_raise_no_false_diagnosis(seed: int | None) -> None:
 def test_node_diagnoses_both_faults_on_a_lossy_bus() -> None:
     """paper_fault_none on the lossy bus: node 1 diagnoses the two resistance faults as
     loss of effectiveness itself, before the coordinator sees the crane desynchronise,
-    and the coordinator's classification is the same. On the clean bus the diagnoses
-    come 2.69 s and 1.70 s after the onsets (test_a_fault_clearing_is_not_a_new_fault,
-    README); here 2.21 s and 1.89 s. Before the diagnosis windows took samples of 2T
-    and 3T, only the coordinator detected the faults (4.3 s and 14.4 s after the
-    onsets) and classified them UNKNOWN."""
+    and the coordinator classifies them on that report (metrics.faults says
+    classified_by "coordinator", as on the clean bus: it logs the verdicts). On the
+    clean bus the diagnoses come 2.69 s and 1.70 s after the onsets
+    (test_a_fault_clearing_is_not_a_new_fault, README); here 2.21 s and 1.89 s.
+    Before the diagnosis windows took samples of 2T and 3T, only the coordinator
+    detected the faults (4.3 s and 14.4 s after the onsets) and classified them
+    UNKNOWN."""
     from ftcnet.analysis.metrics import detection_scores
     from ftcnet.fieldbus.enums import FaultClass
     from ftcnet.sim.engine import Engine
@@ -406,6 +409,9 @@ def test_node_diagnoses_both_faults_on_a_lossy_bus() -> None:
         assert s.classification_correct
     diag = [e for e in res.events if e.kind == "diagnosis"]
     assert {(e.node, e.fault_class) for e in diag} == {(1, FaultClass.LOSS_OF_EFFECTIVENESS)}
+    # the coordinator's verdicts rest on node 1's own report (its supervisor's EMCY)
+    cls = [e for e in res.events if e.kind == "classification"]
+    assert cls and {(e.node, e.data["evidence"]) for e in cls} == {(1, "supervisor")}
 
 
 @pytest.mark.parametrize(("name", "max_delay_s"), [
