@@ -346,3 +346,30 @@ def test_validate_tau_range_is_reported_against_itself(
     )
     assert "actuators[0]: tau_range_s must be [low, high] with 0 < low <= high s" in line
     assert "eps_s" not in line
+
+
+def test_run_whose_first_sync_is_lost_scores_tracking_from_the_first_reference(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # On this lossy bus and seed the first SYNC is lost: node 3 has no reference in
+    # trace row 0 (NaN). The tracking IAE counts from the first row where every node
+    # has one (it used to stop the run with "r_mm must be finite", exit 2).
+    import numpy as np
+
+    from ftcnet.sim.engine import run
+    from ftcnet.sim.scenario import load_scenario
+
+    sets = ["seed=18", "bus.drop_prob=0.02", "bus.delay_prob=0.1", "duration_s=1.0",
+            "windows=[]"]
+    argv = ["run", "paper_normal", "--json"]
+    for s in sets:
+        argv += ["--set", s]
+    assert main(argv) == 0
+    iae = json.loads(capsys.readouterr().out)["metrics"]["tracking_iae_mm_s"]
+    res = run(load_scenario("paper_normal", sets))
+    r, y, t = res.references_mm(), res.lengths_mm(), res.t_s
+    assert np.isnan(r[0]).any()
+    i0 = int(np.flatnonzero(np.isfinite(r).all(axis=1))[0])
+    e = np.abs(r[i0:] - y[i0:])
+    expected = 0.5 * ((e[1:] + e[:-1]) * np.diff(t[i0:])[:, None]).sum(axis=0)  # trapezoid
+    assert iae == pytest.approx(expected.tolist(), rel=1e-12)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ftcnet.analysis import metrics as m
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -48,7 +50,12 @@ def score(result: Result, scenario: Scenario) -> dict[str, Any]:
         d["resync_s"] = m.time_to_resync_s(t, y, score_.onset_s, delta, end_s=nxt)
         faults.append(d)
     r = result.references_mm()
-    iae = m.tracking_iae(t, r, y)
+    # a node's reference is NaN in its trace until its first CMD arrives (the first
+    # SYNC lost on a lossy bus, say): the tracking error counts from when every node
+    # has one
+    have = np.flatnonzero(np.isfinite(r).all(axis=1))
+    i0 = int(have[0]) if 0 < have.size < r.shape[0] else 0
+    iae = m.tracking_iae(t[i0:], r[i0:], y[i0:])
     return {
         "J_mm": m.sync_index_mm(y),
         "max_deviation_mm": m.max_deviation_mm(y),

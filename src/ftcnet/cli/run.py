@@ -44,9 +44,13 @@ def _run(args: argparse.Namespace) -> Outcome:
     scenario = load_scenario(args.scenario, args.overrides)
     # the engine (layer 4) returns traces and events; the metrics are computed here
     try:
-        result = scored(run(scenario), scenario)
+        raw = run(scenario)
     except InputError as exc:  # a limit of the engine's parts the schema does not check
         raise InputError(f"{args.scenario}: the engine refused the scenario: {exc}") from None
+    try:
+        result = scored(raw, scenario)
+    except InputError as exc:  # the run's own output refused: a bug here, exit 1
+        raise RuntimeError(f"{args.scenario}: scoring the run failed: {exc}") from exc
     if args.out is not None:
         extra = {}
         if args.figures or scenario.outputs.figures:
