@@ -3,7 +3,7 @@
 Run from the repository root::
 
     .venv/bin/python benchmarks/bench_engine.py [--scenario paper_fault_paper]
-        [--repeat 3] [--profile] [--no-reproduce] [--false-alarm-runs 20]
+        [--repeat 3] [--profile] [--no-reproduce] [--false-alarm-runs 20 [--lossy]]
 
 Prints, for the lockstep engine (plant + drivers + nodes + coordinator + CAN bus,
 every frame encoded, arbitrated, decoded and E2E-checked):
@@ -17,7 +17,8 @@ every frame encoded, arbitrated, decoded and E2E-checked):
 - ``ftcnet reproduce`` end to end (target: < 15 s);
 - with ``--false-alarm-runs N``, N seeded fault-free runs of ``paper_normal`` (seeds
   1..N, on 2 processes) and the number of detections in them (target: 0), with the
-  largest deviation seen.
+  largest deviation seen; with ``--lossy`` on a bus that drops 2 % of the frames and
+  holds back 10 %.
 
 Timings are figures to read, not assertions: nothing here fails on a slow machine.
 """
@@ -121,26 +122,32 @@ def _bench_python_control(name: str) -> tuple[float, float]:
     return wall, travel
 
 
-def _fault_free(seed: int) -> tuple[int, int, float]:
+#: the lossy bus of the false-alarm runs with ``--lossy``: 2 % of the frames dropped,
+#: 10 % held back to the next window
+LOSSY_BUS = ("bus.drop_prob=0.02", "bus.delay_prob=0.1")
+
+
+def _fault_free(seed: int, lossy: bool = False) -> tuple[int, int, float]:
     from ftcnet.analysis import score
     from ftcnet.sim.engine import run
     from ftcnet.sim.scenario import load_scenario
 
-    sc = load_scenario("paper_normal", [f"seed={seed}"])
+    sc = load_scenario("paper_normal", [f"seed={seed}", *(LOSSY_BUS if lossy else ())])
     m = score(run(sc), sc)  # the engine returns no metrics (layering, review finding 6)
     return seed, int(m["false_detections"]), float(m["max_deviation_mm"])
 
 
-def _false_alarms(n: int) -> None:
+def _false_alarms(n: int, lossy: bool = False) -> None:
     from concurrent.futures import ProcessPoolExecutor
 
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=2) as pool:
-        rows = list(pool.map(_fault_free, range(1, n + 1)))
+        rows = list(pool.map(_fault_free, range(1, n + 1), [lossy] * n))
     wall = time.perf_counter() - t0
     false = sum(r[1] for r in rows)
     worst = max(rows, key=lambda r: r[2])
-    print(f"false detections in {n} seeded fault-free runs of paper_normal: {false} "
+    bus = f" on a lossy bus ({', '.join(LOSSY_BUS)})" if lossy else ""
+    print(f"false detections in {n} seeded fault-free runs of paper_normal{bus}: {false} "
           f"(largest deviation {worst[2]:.2f} mm, seed {worst[0]}; delta 25 mm; "
           f"{wall:.1f} s on 2 processes)")
 
@@ -152,6 +159,8 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--no-reproduce", action="store_true")
     ap.add_argument("--false-alarm-runs", type=int, default=0, metavar="N")
+    ap.add_argument("--lossy", action="store_true",
+                    help="the false-alarm runs on a bus that drops and delays frames")
     args = ap.parse_args()
 
     wall, sim_s, result = _bench_engine(args.scenario, args.repeat)
@@ -169,16 +178,17 @@ def main() -> None:
     print(f"ratio python-control / engine wall time: {pc_wall / wall:.2f}")
 
     if not args.no_reproduce:
-        from ftcnet.analysis.reproduce import reproduce
+        from ftcnet.analysis.reproduce import CASES, FIGURES, reproduce
 
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             reproduce(tmp)
             rep = time.perf_counter() - t0
-        print(f"ftcnet reproduce end to end (5 scenarios, Table 2, 5 figures): {rep:.2f} s "
-              f"(target < 15 s)")
+        n_sc = len({c[1] for c in CASES})
+        print(f"ftcnet reproduce end to end ({n_sc} scenarios, Table 2, {len(FIGURES)} "
+              f"figures): {rep:.2f} s (target < 15 s)")
     if args.false_alarm_runs > 0:
-        _false_alarms(args.false_alarm_runs)
+        _false_alarms(args.false_alarm_runs, args.lossy)
 
 
 if __name__ == "__main__":
