@@ -163,3 +163,83 @@ def test_command_prints_and_exits_2_on_bad_input(capsys: pytest.CaptureFixture[s
     assert main(["bound", "paper_normal"]) == 2
     assert "no resistance fault" in capsys.readouterr().err
     assert main(["bound", "nosuch"]) == 2
+
+
+# --- the eps chosen again every period (receding_match) ------------------------------
+
+
+def test_discrete_loop_matches_python_control_c2d() -> None:
+    # _simulate is the nodes' law each 10 ms period on the plant held under a ZOH; the
+    # same loop assembled from python-control's exact c2d of k/(s(tau s + 1)) (states
+    # x, v) and the law's matrices gives the same outputs
+    from ftcnet.analysis.limits import _loop, _simulate
+
+    h, tr = 0.01, 1.0
+    plant = IntegratingLag(k=9.0, tau=2.5)
+    loop = _loop(plant, NOMINAL, 3.0)
+    pd = control.c2d(control.ss([[0.0, 1.0], [0.0, -1.0 / plant.tau]],
+                                [[0.0], [plant.k / plant.tau]], [[1.0, 0.0]], [[0.0]]),
+                     h, method="zoh")
+    ad, bd = np.asarray(pd.A), np.asarray(pd.B)[:, 0]
+    alpha = 1.0 - np.exp(-h / tr)
+    t = np.arange(0.0, 40.0, h)
+    r = _ramps(t)
+    z = np.array([r[0], 0.0])
+    f = r[0]
+    ref = []
+    for ri in r:  # u = kp (r_f - x) + kd ((r - r_f) / T_r - v), then r_f steps
+        u = loop.kp * (f - z[0]) + loop.kd * ((ri - f) / tr - z[1])
+        f += alpha * (ri - f)
+        z = ad @ z + bd * u
+        ref.append(z[0])
+    ours, last = _simulate(loop, (r[0], 0.0, r[0]), r, h, "error", tr)
+    np.testing.assert_allclose(ours, ref, rtol=0.0, atol=1e-8)
+    assert last[2] == pytest.approx(f)
+
+
+def test_receding_without_mismatch_keeps_eps() -> None:
+    # faulty == healthy: the predictions coincide at eps, so eps is never changed
+    from ftcnet.analysis.limits import receding_match
+
+    t = np.arange(0.0, 40.0, 0.01)
+    m = receding_match(NOMINAL, NOMINAL, 3.0, t, _ramps(t), window_s=(20.0, 30.0))
+    assert m.J_same_mm == 0.0 and m.J_receding_mm == 0.0
+    assert m.eps_range_s == (3.0, 3.0) and m.reduction_pct == 0.0
+
+
+def test_receding_goes_below_the_best_constant_eps() -> None:
+    # the shipped scenario: an eps chosen every 0.5 s over the next 3 s leaves less of
+    # either fault's two-loop J than the best constant eps of eps_match (19.5 % / 27.8 %
+    # removed), using the whole admissible interval of the nodes (0.2 s .. 8 s)
+    from ftcnet.analysis.limits import paper_fault_receding
+
+    const = paper_fault_bounds("paper_fault_paper")
+    rec = paper_fault_receding("paper_fault_paper")
+    for c, r in zip(const, rec, strict=True):
+        assert r.label == c.label and (r.period_s, r.horizon_s) == (0.5, 3.0)
+        # the same two-loop J with eps unchanged, continuous (eps_match) or per period
+        assert r.J_same_mm == pytest.approx(c.J_same_mm, rel=0.01)
+        assert r.J_receding_mm < c.J_best_mm
+        assert 0.2 <= r.eps_range_s[0] < 3.0 < r.eps_range_s[1] <= 8.0
+    # the receding scenario's own period and horizon are read from it
+    sc = load_scenario("paper_fault_receding", ["coordinator.evaluation_period_s=1.0"])
+    assert {m.period_s for m in paper_fault_receding(sc)} == {1.0}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"period_s": 0.0}, "period_s"),
+        ({"horizon_s": -1.0}, "horizon_s"),
+        ({"bounds_s": (3.0, 1.0)}, "bounds_s"),
+        ({"window_s": (500.0, 600.0)}, "window_s"),
+        ({"derivative": "filtered"}, "derivative"),
+    ],
+)
+def test_receding_bad_input(kwargs: dict, match: str) -> None:
+    from ftcnet.analysis.limits import receding_match
+
+    t = np.arange(0.0, 40.0, 0.01)
+    args = {"window_s": (20.0, 30.0), **kwargs}
+    with pytest.raises(ParameterError, match=match):
+        receding_match(NOMINAL, NOMINAL, 3.0, t, _ramps(t), **args)

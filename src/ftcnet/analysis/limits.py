@@ -26,11 +26,17 @@ changed, ``tau`` not) is matched exactly. :func:`eps_match` finds the best ``eps
 bounded scalar minimisation (scipy's Brent method, the golden-section search with
 parabolic steps), and :func:`paper_fault_bounds` does it for the resistance faults of a
 scenario; ``ftcnet bound [SCENARIO] [--json]`` prints it.
+
+A *varying* eps is another matter: :func:`receding_match` re-chooses the healthy loops'
+eps every ``period_s`` from the loops' current state over the next ``horizon_s``, as the
+nodes do with ``coordinator.repeat = "receding"``, and measures what that leaves on the
+same linear loops (``ftcnet bound --receding``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -47,7 +53,15 @@ from ftcnet.imc.rules import paper_pd
 if TYPE_CHECKING:  # pragma: no cover
     from ftcnet.sim.scenario import Scenario
 
-__all__ = ["EpsMatch", "eps_match", "paper_fault_bounds", "pd_closed_loop"]
+__all__ = [
+    "EpsMatch",
+    "RecedingMatch",
+    "eps_match",
+    "paper_fault_bounds",
+    "paper_fault_receding",
+    "pd_closed_loop",
+    "receding_match",
+]
 
 
 def pd_closed_loop(
@@ -231,6 +245,75 @@ def paper_fault_bounds(scenario: Scenario | str = "paper_fault_paper") -> list[E
     ScenarioError
         The scenario has no resistance fault.
     """
+    out = []
+    for fl in _fault_loops(scenario):
+        ref = fl.r
+        if fl.spec.derivative == "prefiltered":  # both loops see r / (T_r s + 1)
+            ref = _response(control.tf([1.0], [fl.spec.ref_filter_s, 1.0]), fl.t, fl.r) + fl.r[0]
+        out.append(eps_match(
+            fl.faulty, fl.healthy, fl.spec.eps_s, fl.t, ref, window_s=fl.window,
+            design=fl.design, derivative=fl.derivative, label=fl.label,
+        ))
+    return out
+
+
+def paper_fault_receding(
+    scenario: Scenario | str = "paper_fault_paper",
+    *,
+    period_s: float | None = None,
+    horizon_s: float | None = None,
+    preview: bool = False,
+) -> list[RecedingMatch]:
+    """:func:`receding_match` for each resistance fault of a scenario, in its window.
+
+    The loops as :func:`paper_fault_bounds` has them; the eps interval is the nodes'
+    (``model_tau_s / noise_ratio`` to ``eps_max_s``, default 8 s), the period and the
+    horizon the scenario's ``coordinator.evaluation_period_s`` and ``rho_s`` when it
+    repeats as a receding horizon, else 0.5 s and 3 s (``paper_fault_receding``'s),
+    unless given.
+
+    Raises
+    ------
+    ScenarioError
+        The scenario has no resistance fault.
+    """
+    from ftcnet.sim.scenario import load_scenario
+
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    cc = sc.coordinator
+    receding = cc.repeat == "receding"
+    per = period_s if period_s is not None else (
+        cc.evaluation_period_s if receding and cc.evaluation_period_s else 0.5)
+    hor = horizon_s if horizon_s is not None else (cc.rho_s if receding else 3.0)
+    out = []
+    for fl in _fault_loops(sc):
+        spec = fl.spec
+        upper = spec.eps_max_s if spec.eps_max_s is not None else 8.0
+        out.append(receding_match(
+            fl.faulty, fl.healthy, spec.eps_s, fl.t, fl.r, window_s=fl.window,
+            period_s=per, horizon_s=hor,
+            bounds_s=(spec.model_tau_s / spec.noise_ratio, upper), design=fl.design,
+            derivative=fl.derivative, ref_filter_s=spec.ref_filter_s, preview=preview,
+            label=fl.label,
+        ))
+    return out
+
+
+@dataclass(frozen=True)
+class _FaultLoops:
+    spec: Any  # the faulty actuator's ActuatorSpec
+    design: IntegratingLag
+    faulty: IntegratingLag
+    healthy: IntegratingLag
+    t: NDArray[np.float64]
+    r: NDArray[np.float64]
+    window: tuple[float, float]
+    derivative: str
+    label: str
+
+
+def _fault_loops(scenario: Scenario | str) -> list[_FaultLoops]:
+    """The linear loops of each resistance fault of a scenario (paper_fault_bounds)."""
     from ftcnet.plant import WinchParams
     from ftcnet.sim.scenario import load_scenario
 
@@ -248,14 +331,10 @@ def paper_fault_bounds(scenario: Scenario | str = "paper_fault_paper") -> list[E
     for f in faults:
         assert f.resistance_ohm is not None  # the schema requires it for "resistance"
         spec = by_node[f.actuator]
-        design = IntegratingLag(k=spec.model_k_mm_s_v, tau=spec.model_tau_s)
-        ref = r
-        if spec.derivative == "prefiltered":  # both loops see r / (T_r s + 1)
-            ref = _response(control.tf([1.0], [spec.ref_filter_s, 1.0]), t, r) + r[0]
-        faulty = dataclasses.replace(phys, resistance_ohm=f.resistance_ohm).model()
-        out.append(eps_match(
-            faulty, phys.model(), spec.eps_s, t, ref,
-            window_s=_window_of(sc, f.onset_s, f.end_s), design=design,
+        out.append(_FaultLoops(
+            spec=spec, design=IntegratingLag(k=spec.model_k_mm_s_v, tau=spec.model_tau_s),
+            faulty=dataclasses.replace(phys, resistance_ohm=f.resistance_ohm).model(),
+            healthy=phys.model(), t=t, r=r, window=_window_of(sc, f.onset_s, f.end_s),
             derivative="error" if spec.derivative == "prefiltered" else "measurement",
             label=f.label or f"resistance {f.resistance_ohm} ohm",
         ))
@@ -267,3 +346,208 @@ def _window_of(sc: Scenario, onset_s: float, end_s: float | None) -> tuple[float
         if w.start_s <= onset_s + 5.0 < w.end_s:
             return (w.start_s, w.end_s)
     return (onset_s, end_s if end_s is not None else sc.duration_s)
+
+
+@dataclass(frozen=True)
+class RecedingMatch:
+    """What re-choosing the healthy loops' eps every period leaves (:func:`receding_match`).
+
+    Attributes
+    ----------
+    eps_s:
+        The faulty loop's eps (and the healthy loops' with no reconfiguration), s.
+    period_s, horizon_s:
+        How often eps is chosen again, and the prediction horizon of each choice, s.
+    J_same_mm:
+        Two-loop J of (29) with the healthy eps unchanged, mm.
+    J_receding_mm:
+        Two-loop J with the eps chosen every period, mm.
+    eps_range_s:
+        The smallest and largest eps chosen in the window, s.
+    preview:
+        Whether each choice saw the reference ahead (else: extrapolated at its current
+        speed, as a node does).
+    label:
+        What was matched (a fault's label).
+    """
+
+    eps_s: float
+    period_s: float
+    horizon_s: float
+    J_same_mm: float
+    J_receding_mm: float
+    eps_range_s: tuple[float, float]
+    preview: bool = False
+    label: str = ""
+
+    @property
+    def reduction_pct(self) -> float:
+        """How much the varying eps lowers J against no reconfiguration, percent."""
+        if self.J_same_mm <= 0.0:
+            return 0.0
+        return 100.0 * (self.J_same_mm - self.J_receding_mm) / self.J_same_mm
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields and ``reduction_pct``, JSON-ready."""
+        d = {**dataclasses.asdict(self), "reduction_pct": self.reduction_pct}
+        d["eps_range_s"] = list(self.eps_range_s)
+        return d
+
+
+@dataclass(frozen=True)
+class _Loop:
+    """One discrete IMC-PD loop as the nodes run it: plant ``k``, ``tau``, gains."""
+
+    k: float
+    tau: float
+    kp: float
+    kd: float
+
+
+def _loop(plant: IntegratingLag, design: IntegratingLag, eps_s: float) -> _Loop:
+    gains = paper_pd(design, eps_s)
+    return _Loop(plant.k, plant.tau, gains.kp, gains.kd)
+
+
+def _simulate(
+    loop: _Loop, z: tuple[float, float, float], r: NDArray[np.float64], h: float,
+    derivative: str, ref_filter_s: float,
+) -> tuple[NDArray[np.float64], tuple[float, float, float]]:
+    """The outputs after each period under ``r`` (one value per period) and the last
+    state ``(x, v, r_f)``: the nodes' law each period (the derivative on the error of
+    the prefiltered reference ``r_f``, or on the measurement), the plant exact under a
+    zero-order hold of the voltage (as :func:`ftcnet.actuator.reconfig.predict_loop`),
+    no saturation."""
+    # scalar arithmetic: numpy's per-call overhead on 3 states would dominate, and
+    # receding_match takes ~10^6 periods
+    a = math.exp(-h / loop.tau)
+    one_a, lag = 1.0 - a, loop.tau * (1.0 - a)
+    k, kp, kd = loop.k, loop.kp, loop.kd
+    alpha, inv_tr = 1.0 - math.exp(-h / ref_filter_s), 1.0 / ref_filter_s
+    pre = derivative == "error"
+    x, v, f = z
+    out: list[float] = []
+    append = out.append
+    for ri in r.tolist():
+        if pre:
+            dr = ri - f
+            u = kp * (f - x) + kd * (dr * inv_tr - v)
+            f += alpha * dr
+        else:
+            u = kp * (ri - x) - kd * v
+        s = k * u
+        x += s * h + (v - s) * lag
+        v = a * v + one_a * s
+        append(x)
+    return np.array(out, dtype=np.float64), (x, v, f)
+
+
+def receding_match(
+    faulty: IntegratingLag,
+    healthy: IntegratingLag,
+    eps_s: float,
+    t_s: ArrayLike,
+    r_mm: ArrayLike,
+    *,
+    window_s: tuple[float, float],
+    period_s: float = 0.5,
+    horizon_s: float = 3.0,
+    bounds_s: tuple[float, float] = (0.2, 8.0),
+    design: IntegratingLag | None = None,
+    derivative: str = "error",
+    ref_filter_s: float = 1.0,
+    preview: bool = False,
+    label: str = "",
+) -> RecedingMatch:
+    """The healthy loop's eps chosen again every ``period_s`` against the faulty loop.
+
+    Both loops are the IMC-PD (10) on ``design`` (the healthy one acting on
+    ``healthy``, the faulty one on ``faulty`` with ``eps_s`` throughout) as the nodes
+    run it on the grid's period, with the reference prefilter ``1 / (T_r s + 1)`` and
+    no saturation. From ``window_s[0] - horizon_s`` on, every ``period_s`` the
+    healthy eps minimises the mean predicted ``|y_f - y_h|`` over the next
+    ``horizon_s`` (scipy's bounded Brent search on ``bounds_s``), both predictions from
+    the loops' current state under the reference extrapolated at its current speed
+    (``preview``: the reference itself); J of (29) is then taken over ``window_s``.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive eps, period, horizon or bound, a bad grid, or a window outside it.
+    """
+    eps = require_positive("eps_s", eps_s, "s", "receding_match")
+    per = require_positive("period_s", period_s, "s", "receding_match")
+    hor = require_positive("horizon_s", horizon_s, "s", "receding_match")
+    lo = require_positive("bounds_s[0]", bounds_s[0], "s", "receding_match")
+    hi = require_positive("bounds_s[1]", bounds_s[1], "s", "receding_match")
+    tr = require_positive("ref_filter_s", ref_filter_s, "s", "receding_match")
+    if not lo < hi:
+        raise ParameterError(f"bounds_s must be increasing, got {bounds_s!r}")
+    if derivative not in ("error", "measurement"):
+        raise ParameterError(
+            f"derivative must be 'error' or 'measurement', got {derivative!r}"
+        )
+    t = np.asarray(t_s, dtype=float)
+    r = np.asarray(r_mm, dtype=float)
+    if t.ndim != 1 or t.size < 2 or r.shape != t.shape:
+        raise ParameterError(
+            f"t_s and r_mm must be 1-D of the same length >= 2, got {t.shape} and {r.shape}"
+        )
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
+        raise ParameterError("t_s and r_mm must be finite (a NaN or inf is in them)")
+    h = float(t[1] - t[0])
+    mask = (t >= window_s[0]) & (t < window_s[1])
+    if not mask.any():
+        raise ParameterError(f"window_s={window_s!r} holds no point of t_s")
+    model = healthy if design is None else design
+    n_per = max(1, round(per / h))
+    n_hor = max(1, round(hor / h))
+    z0 = (float(r[0]), 0.0, float(r[0]))
+    lf, ls = _loop(faulty, model, eps), _loop(healthy, model, eps)
+
+    def sim(loop: _Loop, z: tuple[float, float, float], rr: NDArray[np.float64]) -> tuple[
+            NDArray[np.float64], tuple[float, float, float]]:
+        return _simulate(loop, z, rr, h, derivative, tr)
+
+    # y[i] is the output at t[i]: the state after i periods under r[0..i-1]
+    y_f = np.concatenate(([r[0]], sim(lf, z0, r[:-1])[0]))
+    y_same = np.concatenate(([r[0]], sim(ls, z0, r[:-1])[0]))
+    start = int(np.searchsorted(t, window_s[0] - hor))
+    last = int(np.flatnonzero(mask)[-1])
+    y_h = y_same.copy()
+    # the states at `start`: both loops from rest with eps unchanged until then
+    zf = sim(lf, z0, r[:start])[1]
+    zh = sim(ls, z0, r[:start])[1]
+    chosen: list[float] = []
+    i = start
+    while i < last:
+        n = min(n_hor, r.size - 1 - i)
+        if preview:
+            ahead = r[i:i + n]
+        else:
+            slope = (r[i] - r[i - 1]) / h if i > 0 else 0.0
+            ahead = r[i] + slope * h * np.arange(n)
+        pf = sim(lf, zf, ahead)[0]
+
+        def cost(e: float, pf: NDArray[np.float64] = pf, zs: tuple[float, float, float] = zh,
+                 ahead: NDArray[np.float64] = ahead) -> float:
+            return float(np.mean(np.abs(pf - sim(_loop(healthy, model, e), zs, ahead)[0])))
+
+        best = minimize_scalar(cost, bounds=(lo, hi), method="bounded",
+                               options={"xatol": 1e-2})
+        e_h = float(best.x)
+        if cost(eps) <= float(best.fun):  # no better than leaving eps alone
+            e_h = eps
+        chosen.append(e_h)
+        m = min(n_per, last - i)
+        seg, zh = sim(_loop(healthy, model, e_h), zh, r[i:i + m])
+        y_h[i + 1:i + m + 1] = seg
+        zf = sim(lf, zf, r[i:i + m])[1]
+        i += m
+    same = float(np.mean(np.abs(y_f - y_same)[mask]))
+    rec = float(np.mean(np.abs(y_f - y_h)[mask]))
+    return RecedingMatch(
+        eps_s=eps, period_s=per, horizon_s=hor, J_same_mm=same, J_receding_mm=rec,
+        eps_range_s=(min(chosen, default=eps), max(chosen, default=eps)),
+        preview=preview, label=label,
+    )

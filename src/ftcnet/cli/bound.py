@@ -1,8 +1,9 @@
-"""``ftcnet bound [SCENARIO] [--set key.path=value ...]``: what eps alone can do.
+"""``ftcnet bound [SCENARIO] [--receding] [--set key.path=value ...]``: what eps alone can do.
 
 For each resistance fault of the scenario (default ``paper_fault_paper``), the best IMC
 filter constant of the healthy loops against the faulty one on the linear loops, and
-how much of the two-loop J of (29) it removes (:mod:`ftcnet.analysis.limits`). Exit 2
+how much of the two-loop J of (29) it removes (:mod:`ftcnet.analysis.limits`); with
+``--receding`` also what an eps chosen again every period leaves. Exit 2
 with one line for a bad scenario or one without a resistance fault.
 """
 
@@ -33,6 +34,11 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
         "scenario", nargs="?", default="paper_fault_paper",
         help="scenario file, or the name of a shipped scenario (default paper_fault_paper)",
     )
+    p.add_argument(
+        "--receding", action="store_true",
+        help="also the eps chosen again every period over a short horizon (the nodes' "
+        "receding horizon), on the same linear loops",
+    )
     add_set_option(p)
     p.set_defaults(func=_run)
 
@@ -49,5 +55,16 @@ def _run(args: argparse.Namespace) -> Outcome:
         f"{m.J_best_mm:.2f} mm ({m.reduction_pct:.1f} % lower)"
         for m in matches
     ]
-    data = {"scenario": sc.name, "faults": [m.to_dict() for m in matches]}
+    data: dict[str, Any] = {"scenario": sc.name, "faults": [m.to_dict() for m in matches]}
+    if args.receding:
+        from ftcnet.analysis.limits import paper_fault_receding
+
+        rec = paper_fault_receding(sc)
+        lines += [
+            f"{m.label}: eps chosen every {m.period_s:g} s over the next {m.horizon_s:g} s "
+            f"(from {m.eps_range_s[0]:.2f} to {m.eps_range_s[1]:.2f} s) leaves "
+            f"{m.J_receding_mm:.2f} mm of {m.J_same_mm:.2f} mm ({m.reduction_pct:.1f} % lower)"
+            for m in rec
+        ]
+        data["receding"] = [m.to_dict() for m in rec]
     return Outcome(text="\n".join(lines), data=data)
