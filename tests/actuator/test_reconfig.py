@@ -292,3 +292,43 @@ def test_retune_from_state_needs_a_confident_model_of_the_faulty_node() -> None:
         assert node.counters["reconfig_skipped"] == 1
         assert node.counters["reconfigurations"] == 0
         assert node.eps_s == cfg.eps_s
+
+
+def test_prediction_carries_the_bumpless_offset() -> None:
+    # No feedback (kp = kd = 0) and an offset b that does not decay: the plant from
+    # rest under a constant b, x(t) = k b (t - tau (1 - exp(-t/tau))) (closed form);
+    # with decay d per step the voltage of step n is b d^n (u_peak the first)
+    loop = LoopModel(K, TAU, 0.0, 0.0, 0.0)
+    args = {**ARGS, "derivative": "measurement"}
+    pred = predict_loop(loop, r_mm=0.0, y0_mm=0.0, v0_mm_s=0.0, rf0_mm=0.0,
+                        offset_v=2.0, offset_decay=1.0, **args)  # type: ignore[arg-type]
+    t = np.arange(1, len(pred.y_mm) + 1) * ARGS["step_s"]
+    np.testing.assert_allclose(pred.y_mm, K * 2.0 * (t - TAU * (1 - np.exp(-t / TAU))),
+                               rtol=1e-12)
+    assert pred.u_peak_v == 2.0  # the voltage the law asks for, offset included
+    # decay 0: the offset acts for the first step only, then the rope coasts
+    pulse = predict_loop(loop, r_mm=0.0, y0_mm=0.0, v0_mm_s=0.0, rf0_mm=0.0,
+                         offset_v=2.0, offset_decay=0.0, **args)  # type: ignore[arg-type]
+    assert pulse.y_mm[0] == pred.y_mm[0]
+    a = np.exp(-ARGS["step_s"] / TAU)
+    v1 = (1 - a) * K * 2.0  # speed after the pulse, then v1 a^n and x -> x1 + v1 tau
+    assert pulse.y_mm[-1] == pytest.approx(pulse.y_mm[0] + v1 * TAU * (1 - a ** (len(t) - 1)),
+                                           rel=1e-9)
+    none = predict_loop(loop, r_mm=0.0, y0_mm=0.0, v0_mm_s=0.0, rf0_mm=0.0, **args)  # type: ignore[arg-type]
+    assert none.y_mm == [0.0] * len(none.y_mm)
+
+
+def test_bumpless_offset_after_is_the_controllers() -> None:
+    # Bumpless.offset_after is LocalController.set_gains' offset for the same change
+    from ftcnet.actuator.controller import LocalController
+    from ftcnet.actuator.reconfig import Bumpless
+
+    kp, kd = imc_pd_gains(K, TAU, 3.0)
+    ctl = LocalController(kp=kp, kd=kd, period_s=0.01, u_max_v=12.0)
+    for k in range(50):
+        ctl.step(400.0 + 2.0 * k, 395.0 + 1.5 * k, 120.0, [])
+    kp2, kd2 = imc_pd_gains(K, TAU, 1.7)
+    b = Bumpless(ctl.offset_v, ctl.kp, ctl.kd, ctl.e, ctl.de, 0.9)
+    ctl.set_gains(kp2, kd2)
+    assert b.offset_after(kp2, kd2) == pytest.approx(ctl.offset_v, rel=1e-15)
+    assert ctl.offset_v != 0.0

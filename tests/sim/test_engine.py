@@ -315,13 +315,13 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
         assert none[w][0] >= 2.0 * j_normal
         # the paper's retuning helps, but cannot reach the normal J (scenario comments)
         assert paper[w][0] < none[w][0]
-        # repeated as a receding horizon it removes most of what is left (3.80 / 7.16
-        # against 14.46 / 13.69 mm), and the spread stays within delta in the windows
-        assert receding[w][0] < 0.6 * paper[w][0]
+        # repeated as a receding horizon it brings J within issue 6's +25 % of the
+        # normal J (3.55 / 4.23 mm against 14.46 / 13.69 mm), and the spread stays
+        # within delta in the windows
+        assert receding[w][0] <= 1.25 * j_normal
         assert receding[w][1] < 25.0
         assert local[w][0] <= 1.10 * j_normal
         assert local[w][1] < 25.0
-    assert receding["fault1"][0] <= 1.25 * j_normal  # issue 6's bound, fault 1
     # each fault's detection is reported, also where the spread never reaches delta:
     # node 1 diagnoses fault 1 by its supervisor and fault 2 (same class) by the
     # identifier's change detection, which repeats its EMCY

@@ -46,7 +46,7 @@ from ftcnet.actuator.diagnosis import (
     VelocityIdentifier,
 )
 from ftcnet.actuator.driver import ActuatorDriver
-from ftcnet.actuator.reconfig import LoopModel, local_retune, solve_eps
+from ftcnet.actuator.reconfig import Bumpless, LoopModel, local_retune, solve_eps
 from ftcnet.actuator.supervisor import TOTAL_FAILURES, Supervisor
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError, TuningError
 from ftcnet.fieldbus.codec import Codec
@@ -736,9 +736,14 @@ class SmartActuator:
             r_now = self.reference_mm if self.reference_mm is not None else self.y_mm
             slope = (refs[-1] - refs[-2]) / h if len(refs) >= 2 else 0.0
             refs = [r_now + slope * h * q for q in range(1, max(1, round(c.rho_s / h)) + 1)]
-            rf = self.controller.r_f if c.derivative == "prefiltered" else r_now
+            ctl = self.controller
+            rf = ctl.r_f if c.derivative == "prefiltered" else r_now
             own_state = (self.y_mm, self.v_mm_s, rf)
             faulty_state = (p.length_mm, p.velocity_mm_s, rf)
+            # the new gains act through the bumpless offset they leave (decaying with
+            # bumpless_s): a prediction without it overrates a change every 0.5 s
+            bumpless = Bumpless(ctl.offset_v, ctl.kp, ctl.kd, ctl.e, ctl.de,
+                                math.exp(-h / c.bumpless_s))
         else:
             if not refs:
                 refs = [self.reference_mm if self.reference_mm is not None else 0.0]
@@ -747,6 +752,7 @@ class SmartActuator:
                 refs = [r0] + [r0 + c.probe_step_mm] * (self._ref_hist.maxlen or 2)
             r0 = refs[0]
             own_state = faulty_state = (r0, 0.0, r0)
+            bumpless = None
         eps_j = p.eps_s if math.isfinite(p.eps_s) and p.eps_s > 0.0 else c.eps_s
         kp_j, kd_j = imc_pd_gains(c.model_k_mm_s_v, c.model_tau_s, eps_j)
         own_conf = self.ident.confidence_pct() >= c.min_confidence_pct
@@ -764,7 +770,7 @@ class SmartActuator:
             design_tau_s=c.model_tau_s, w1=c.w1, w2=c.w2, r_mm=refs,
             own_state=own_state, faulty_state=faulty_state, horizon_s=c.rho_s,
             step_s=h, u_max_v=c.u_max_v, derivative=c.derivative,
-            ref_filter_s=c.ref_filter_s,
+            ref_filter_s=c.ref_filter_s, bumpless=bumpless,
         )
         self.last_reconfig = {
             "iteration": iteration, "faulty_node": j, "eps_s": res.x, "cost": res.fun,

@@ -32,6 +32,7 @@ from ftcnet.checks import require_finite, require_positive
 from ftcnet.errors import ReconfigurationError
 
 __all__ = [
+    "Bumpless",
     "GoldenResult",
     "LoopModel",
     "Prediction",
@@ -155,6 +156,28 @@ class Prediction:
     u_peak_v: float
 
 
+@dataclass(frozen=True, slots=True)
+class Bumpless:
+    """A controller's bumpless-transfer state for :func:`retune_cost`.
+
+    Its offset ``offset_v`` and gains ``kp``, ``kd`` now, the last error ``e_mm`` and
+    its derivative ``de_mm_s``, and the offset's decay per prediction step. New gains
+    leave the offset ``offset_v + (kp - kp') e + (kd - kd') de``
+    (:meth:`ftcnet.actuator.controller.LocalController.set_gains`).
+    """
+
+    offset_v: float
+    kp: float
+    kd: float
+    e_mm: float
+    de_mm_s: float
+    decay: float
+
+    def offset_after(self, kp: float, kd: float) -> float:
+        """The offset just after a change to ``(kp, kd)``, V."""
+        return self.offset_v + (self.kp - kp) * self.e_mm + (self.kd - kd) * self.de_mm_s
+
+
 def predict_loop(
     loop: LoopModel,
     *,
@@ -167,6 +190,8 @@ def predict_loop(
     u_max_v: float,
     derivative: str,
     ref_filter_s: float,
+    offset_v: float = 0.0,
+    offset_decay: float = 1.0,
 ) -> Prediction:
     """Simulate the IMC-PD loop over the horizon.
 
@@ -174,7 +199,9 @@ def predict_loop(
     reference value per step (its length sets it). The plant is advanced exactly under
     a zero-order hold of length ``step_s``: with ``a = exp(-h/tau)`` and ``s = k u + c``,
     ``v' = a v + (1 - a) s`` and ``x' = x + s h + (v - s) tau (1 - a)``. The law is the controller's
-    (:class:`ftcnet.actuator.controller.LocalController`) without the peers' term.
+    (:class:`ftcnet.actuator.controller.LocalController`) without the peers' term;
+    ``offset_v`` is its bumpless-transfer offset at the start, multiplied by
+    ``offset_decay`` every step (``exp(-step_s / bumpless_s)``).
     """
     h = step_s
     if isinstance(r_mm, int | float):
@@ -201,6 +228,7 @@ def predict_loop(
     u_peak = 0.0
     u_min_v = -u_max_v
     # the references step by step (a constant one: the same float n times)
+    b = offset_v
     for r in itertools.repeat(r_const, n) if refs is None else refs:
         if pre:
             dr = r - rf
@@ -208,6 +236,9 @@ def predict_loop(
             rf += alpha * dr
         else:
             u = kp * (r - x) - kd * v
+        if b:  # 0.0 (no gain change to carry) leaves u as it is
+            u += b
+            b *= offset_decay
         if u > u_peak:  # u_peak = max |u| (from 0.0: the sign of a zero never enters)
             u_peak = u
         elif -u > u_peak:
@@ -233,6 +264,7 @@ def retune_cost(
     design_tau_s: float,
     w1: float,
     w2: float,
+    bumpless: Bumpless | None = None,
     **loop_args: Any,
 ) -> float:
     """``J(eps_k)`` of eq. (27) by prediction.
@@ -240,10 +272,14 @@ def retune_cost(
     ``own`` gives the healthy node's plant (its gains are replaced by those of eq. (10)
     for the candidate ``eps_s`` and the design model ``design_k``, ``design_tau_s``);
     ``faulty`` is the prediction of node j's loop (independent of ``eps_s``);
-    ``loop_args`` are the keyword arguments of :func:`predict_loop`.
+    ``bumpless``, this node's controller now, adds the bumpless offset the new gains
+    would leave; ``loop_args`` are the keyword arguments of :func:`predict_loop`.
     """
     kp, kd = imc_pd_gains(design_k, design_tau_s, eps_s)
     loop = LoopModel(own.k, own.tau_s, own.c_mm_s, kp, kd)
+    if bumpless is not None:  # the offset the change to (kp, kd) leaves, decaying
+        loop_args = {**loop_args, "offset_v": bumpless.offset_after(kp, kd),
+                     "offset_decay": bumpless.decay}
     pk = predict_loop(loop, **loop_args)
     ya, yb = pk.y_mm, faulty.y_mm
     if len(ya) != len(yb):
@@ -272,10 +308,12 @@ def solve_eps(
     derivative: str,
     ref_filter_s: float,
     xtol: float = 1e-3,
+    bumpless: Bumpless | None = None,
 ) -> GoldenResult:
     """Solve (27) for the healthy node's eps on ``[lower_s, upper_s]`` (Fig. 7 step 5).
 
-    ``own_state`` and ``faulty_state`` are ``(y_mm, v_mm_s, r_f_mm)`` now.
+    ``own_state`` and ``faulty_state`` are ``(y_mm, v_mm_s, r_f_mm)`` now;
+    ``bumpless`` as for :func:`retune_cost`.
     """
     common: dict[str, Any] = {
         "r_mm": r_mm,
@@ -292,7 +330,7 @@ def solve_eps(
     def cost(eps: float) -> float:
         return retune_cost(
             eps, own=own, faulty=fpred, design_k=design_k, design_tau_s=design_tau_s,
-            w1=w1, w2=w2, y0_mm=oy, v0_mm_s=ov, rf0_mm=orf, **common,
+            w1=w1, w2=w2, bumpless=bumpless, y0_mm=oy, v0_mm_s=ov, rf0_mm=orf, **common,
         )
 
     return golden_section(cost, lower_s, upper_s, xtol=xtol)
