@@ -200,6 +200,34 @@ def test_receding_repeat_starts_on_the_nodes_own_report() -> None:
             assert kinds == ["diagnosis"]
 
 
+def test_receding_repeat_ends_when_the_node_reports_health() -> None:
+    # The faulty node's EMCY of HEALTHY (its fault cleared) ends the receding episode:
+    # a recovery marked cleared, no diagnosis latched (CMD faulty_node 0, mode RUN), no
+    # more iterations; a HEALTHY from another node changes nothing.
+    c = _coordinator(repeat="receding", isolation_wait_s=1.0, evaluation_period_s=1.0)
+    plant = LagPlant(c, [1.0, 1.0, 1.0])
+    plant.on_reconfigure = halfway_retune
+    plant.run(10.0)
+    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+    plant.tau_id[0] = 8.0
+    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
+    plant.run(15.0, t_start=10.0)
+    c.observe_emergency(2, 15.0, 0x0000, int(FaultClass.HEALTHY), 5)
+    plant.run(16.0, t_start=15.0)
+    assert c.phase is Phase.RECONFIGURING
+    n_retunes = len(c.events.of_kind("reconfiguration"))
+    assert n_retunes == 6  # 10.0, 11.0, ..., 15.0 s
+    plant.health[0] = FaultClass.HEALTHY
+    c.observe_emergency(1, 16.0, 0x0000, int(FaultClass.HEALTHY), 5)
+    plant.run(20.0, t_start=16.0)
+    rec = c.events.of_kind("recovery")
+    assert len(rec) == 1 and rec[0].node == 1 and rec[0].data["cleared"] is True
+    assert rec[0].t_s == pytest.approx(16.0)
+    assert c.phase is Phase.MONITORING and c.diagnosis is None
+    assert c.command(2)[1:4] == (Mode.RUN, 0, FaultClass.HEALTHY)
+    assert len(c.events.of_kind("reconfiguration")) == n_retunes
+
+
 def test_second_episode_retunes_again() -> None:
     # Fault type 1 then type 2 on node 1 (the paper's run): two episodes, each one
     # RECONFIGURE iteration 1. The first cycle of each episode carries iteration 0,

@@ -442,3 +442,33 @@ def test_total_failures_diagnosed_on_a_lossy_bus(name: str, max_delay_s: float) 
     assert score.diagnosed_s is not None
     assert 0.0 < score.diagnosed_s - score.onset_s <= max_delay_s
     assert score.classification_correct
+
+
+def test_receding_episode_ends_when_the_fault_clears() -> None:
+    """Fault type 1 alone, 30-90 s, with the receding horizon: node 1's own report
+    starts the iterations (2.69 s after onset, as its diagnosis in every strategy),
+    they go on every 0.25 s while the fault stands, and its report of HEALTHY after
+    the fault clears ends them (recovery, cleared): the healthy nodes return to the
+    configured eps 3 s and the ropes stay together."""
+    from ftcnet.sim.engine import Engine
+
+    sc = load_scenario("paper_fault_receding", [
+        "duration_s=100.0", "windows=[]",
+        'faults=[{kind="resistance", actuator=1, onset_s=30.0, end_s=90.0, '
+        'resistance_ohm=8.0}]',
+    ])
+    res = Engine(sc).run()
+    diag = [e for e in res.events if e.kind == "diagnosis"]
+    assert [e.fault_class for e in diag] == [1, 0]  # LoE, then HEALTHY
+    assert diag[0].t_s == pytest.approx(32.69)
+    retunes = [e for e in res.events if e.kind == "reconfiguration"]
+    assert retunes[0].t_s == pytest.approx(diag[0].t_s + 0.02, abs=0.011)
+    assert all(diag[0].t_s < e.t_s < diag[1].t_s + 0.02 for e in retunes)
+    rec = [e for e in res.events if e.kind == "recovery"]
+    assert len(rec) == 1 and rec[0].data["cleared"] is True
+    t = res.t_s
+    for n in (2, 3):
+        eps = res.traces[f"eps{n}_s"]
+        assert len(np.unique(eps[(t > 35.0) & (t < 90.0)])) > 50  # re-chosen all along
+        assert np.all(eps[t > rec[0].t_s + 0.1] == 3.0)
+    assert float(np.max(res.deviation_mm()[t > 92.0])) < 5.0

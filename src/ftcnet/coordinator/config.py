@@ -60,9 +60,10 @@ class CoordinatorConfig:
     repeat:
         ``"resync"`` (the paper's step 7): an episode of iterations ends when the spread
         is back within delta, or at the bound. ``"receding"``: the iterations go on
-        every ``evaluation_period_s`` while the diagnosis stands, and a node's own
-        loss-of-effectiveness report starts them (the nodes then solve (27) from the
-        loops' current state: ``NodeConfig.retune_from="state"``).
+        every ``evaluation_period_s`` while the diagnosis stands, a node's own
+        loss-of-effectiveness report starts them and its report of health ends them
+        (the nodes then solve (27) from the loops' current state:
+        ``NodeConfig.retune_from="state"``).
     local_grace_s:
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.

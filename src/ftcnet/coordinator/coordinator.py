@@ -43,7 +43,9 @@ The procedure (states of :class:`Phase`):
   end on re-synchronisation or an iteration bound (the number cycles 1..
   ``max_iterations``), and the nodes solve (27) from where the loops are now over the
   next ``rho`` (a receding horizon); a node's own loss-of-effectiveness report (EMCY)
-  starts the procedure in ``MONITORING`` without waiting for the spread to reach delta.
+  starts the procedure in ``MONITORING`` without waiting for the spread to reach delta,
+  and the faulty node's report of HEALTHY ends it (``recovery`` with ``cleared``; the
+  diagnosis is dropped, so the nodes return to their configured eps).
 - ``HOLDING`` and ``STOPPED`` are final.
 
 A diagnosis is revisited every 10 cycles (during an episode, in the final phases, and
@@ -257,6 +259,7 @@ class Coordinator:
         self._eval_cycles = config.cycles(config.evaluation_period_s)
         self._receding = config.repeat == "receding"
         self._early = False
+        self._cleared = False
         self._phase_cycles = 0
         self._timeout_cycles = config.cycles(config.status_timeout_s)
         self._reported = False
@@ -456,9 +459,12 @@ class Coordinator:
         new = None if fc == FaultClass.HEALTHY else fc
         code = int(fault_code)
         if new != v.emcy_class or (new is not None and code != v.emcy_code):
-            if (self._receding and fc == _LOE_VALUE and self.phase is _MONITORING
-                    and self._strategy == "paper"):
-                self._early = True  # the node's own diagnosis starts the procedure
+            if self._receding and self._strategy == "paper":
+                if fc == _LOE_VALUE and self.phase is _MONITORING:
+                    self._early = True  # the node's own diagnosis starts the procedure
+                elif (fc == _HEALTHY and self.phase is _RECONFIGURING
+                      and node == self._faulty):
+                    self._cleared = True  # ... and its report of health ends it
             cls = FaultClass(fc) if fc in _FAULT_CLASS_VALUES else FaultClass.UNKNOWN
             self.events.record(t_s, EventKind.DIAGNOSIS, node, cls,
                                fault_code=int(fault_code), node_state=int(node_state))
@@ -521,7 +527,10 @@ class Coordinator:
                 elif t_s - self._t_phase >= self.config.local_grace_s:
                     self._start_iteration(t_s, 1)
             elif self.phase is _RECONFIGURING:
-                if edge == RESYNCED and not self._receding:
+                if self._cleared:  # receding: the faulty node reports HEALTHY again
+                    self._cleared = False
+                    self._recover(t_s, cleared=True)
+                elif edge == RESYNCED and not self._receding:
                     self._recover(t_s)
                 elif self._phase_cycles >= self._eval_cycles:
                     self._next_iteration(t_s)
@@ -696,7 +705,7 @@ class Coordinator:
         )
         self._set_phase(Phase.RECONFIGURING, t_s)
 
-    def _recover(self, t_s: float, transient: bool = False) -> None:
+    def _recover(self, t_s: float, transient: bool = False, cleared: bool = False) -> None:
         data: dict[str, Any] = {
             "deviation_mm": self.monitor.deviation_mm,
             "peak_mm": self.monitor.peak_mm,
@@ -706,7 +715,13 @@ class Coordinator:
         }
         if transient:
             data["transient"] = True
+        if cleared:
+            data["cleared"] = True
         self.events.record(t_s, EventKind.RECOVERY, self._faulty, self._fault_class, **data)
+        if cleared:
+            # the fault is gone, not accommodated: no diagnosis to latch, so the CMD
+            # frames name no faulty node and the nodes return to their own eps
+            self.diagnosis = None
         self._end_episode()
 
     def _end_episode(self) -> None:
