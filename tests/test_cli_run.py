@@ -352,8 +352,8 @@ def test_run_whose_first_sync_is_lost_scores_tracking_from_the_first_reference(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     # On this lossy bus and seed the first SYNC is lost: node 3 has no reference in
-    # trace row 0 (NaN). The tracking IAE counts from the first row where every node
-    # has one (it used to stop the run with "r_mm must be finite", exit 2).
+    # trace row 0 (NaN). Each node's tracking IAE counts from its first reference (it
+    # used to stop the run with "r_mm must be finite", exit 2).
     import numpy as np
 
     from ftcnet.sim.engine import run
@@ -368,8 +368,9 @@ def test_run_whose_first_sync_is_lost_scores_tracking_from_the_first_reference(
     iae = json.loads(capsys.readouterr().out)["metrics"]["tracking_iae_mm_s"]
     res = run(load_scenario("paper_normal", sets))
     r, y, t = res.references_mm(), res.lengths_mm(), res.t_s
-    assert np.isnan(r[0]).any()
-    i0 = int(np.flatnonzero(np.isfinite(r).all(axis=1))[0])
-    e = np.abs(r[i0:] - y[i0:])
-    expected = 0.5 * ((e[1:] + e[:-1]) * np.diff(t[i0:])[:, None]).sum(axis=0)  # trapezoid
-    assert iae == pytest.approx(expected.tolist(), rel=1e-12)
+    assert np.isnan(r[0]).any() and not np.isnan(r[0]).all()
+    for i in range(3):
+        i0 = int(np.flatnonzero(np.isfinite(r[:, i]))[0])
+        e = np.abs(r[i0:, i] - y[i0:, i])
+        expected = 0.5 * float(((e[1:] + e[:-1]) * np.diff(t[i0:])).sum())  # trapezoid
+        assert iae[i] == pytest.approx(expected, rel=1e-12)

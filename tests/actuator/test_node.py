@@ -352,3 +352,7 @@ def test_a_short_outage_is_one_sample_a_long_one_drops_the_windows(outage: int,
         assert span // (30 + outage + 1) <= windows <= span // 29
     else:
         assert windows == 0
+        # nor does the supervisor's: the long sample itself is not its new window's
+        # first (it would stand for 8 of its 30 periods), so 20 cycles after an
+        # outage hold 19 periods
+        assert node.supervisor._periods == 19.0

@@ -332,3 +332,63 @@ def test_bumpless_offset_after_is_the_controllers() -> None:
     ctl.set_gains(kp2, kd2)
     assert b.offset_after(kp2, kd2) == pytest.approx(ctl.offset_v, rel=1e-15)
     assert ctl.offset_v != 0.0
+
+
+def test_a_node_named_faulty_drops_the_eps_it_chose_for_another() -> None:
+    # Nodes 2 and 3 retune against node 1; the coordinator then names node 2 the
+    # faulty one (a revised isolation): node 2 returns to its configured eps (its
+    # retuning was for another node's fault), node 3 keeps its own until it solves again.
+    cfg = NodeConfig(strategy="paper")
+    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
+                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
+              noise_mm=1.0, seed=3)
+    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    rig.mode = Mode.RECONFIGURE
+    rig.faulty_node = 1
+    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
+    rig.iteration = 1
+    rig.run(1.0, lambda t: 400.0)
+    eps3 = rig.nodes[2].eps_s
+    assert rig.nodes[1].eps_s != cfg.eps_s and eps3 != cfg.eps_s
+    rig.faulty_node = 2
+    rig.iteration = 0
+    rig.run(0.5, lambda t: 400.0)
+    assert rig.nodes[1].eps_s == cfg.eps_s
+    assert rig.nodes[2].eps_s == eps3
+
+
+def test_retune_from_state_skips_a_stale_faulty_node() -> None:
+    # Node 1's STATUS stops arriving (stale after stale_cycles): from its frozen length
+    # the healthy nodes would chase a phantom, so they do not retune.
+    cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0)
+    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
+                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
+              noise_mm=0.5, seed=3)
+    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    for node in rig.nodes[1:]:
+        assert node.peers[1].was_confident
+    rig.nodes[0] = _Silent(rig.nodes[0])  # node 1 sends nothing from now on
+    rig.run(0.2, lambda t: 400.0)  # 20 cycles > stale_cycles = 5
+    rig.mode = Mode.RECONFIGURE
+    rig.faulty_node = 1
+    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
+    rig.iteration = 1
+    rig.run(0.02, lambda t: 400.0)
+    for node in rig.nodes[1:]:
+        assert node.counters["reconfigurations"] == 0
+        assert node.counters["reconfig_skipped"] >= 1
+        assert node.eps_s == cfg.eps_s
+
+
+class _Silent:
+    """A node that runs but whose frames are lost (its STATUS goes stale)."""
+
+    def __init__(self, node: object) -> None:
+        self.node = node
+
+    def handle(self, frame: object, t_s: float) -> list[object]:
+        self.node.handle(frame, t_s)  # type: ignore[attr-defined]
+        return []
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.node, name)

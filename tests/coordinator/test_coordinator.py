@@ -146,25 +146,38 @@ def test_loss_of_effectiveness_paper_iterates_until_resynchronised() -> None:
     assert c.command(2) [1:4] == (Mode.RUN, 1, FaultClass.LOSS_OF_EFFECTIVENESS)
 
 
-def test_receding_repeat_iterates_while_the_diagnosis_stands() -> None:
-    # The set-up of the test above; with repeat="receding" the iterations go on every
-    # evaluation period after re-synchronisation, with no bound and no alarm: the
-    # iteration numbers cycle 1..max_iterations, only the first is announced by an
-    # iteration 0, and no recovery ends the episode.
+def _receding_run(own_report: bool, max_iterations: int = 3) -> tuple[Coordinator, LagPlant]:
+    # Node 1 slows from T = 1 s to 5 s at 20 s (as in the test above); with
+    # own_report its supervisor says so (COND health, EMCY), else only its model does
     c = _coordinator(evaluation_period_s=2.0, resync_s=1.0, isolation_wait_s=1.0,
-                     max_iterations=3, repeat="receding")
+                     max_iterations=max_iterations, repeat="receding")
     plant = LagPlant(c, [1.0, 1.0, 1.0])
-
     plant.on_reconfigure = halfway_retune
     plant.run(20.0)
     plant.T[0] = 5.0
     plant.tau_id[0] = 8.0
+    if own_report:
+        plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+        c.observe_emergency(1, 20.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
     plant.run(60.0, t_start=20.0)
+    return c, plant
+
+
+@pytest.mark.parametrize("max_iterations", [2, 3])
+def test_receding_repeat_iterates_while_the_diagnosis_stands(max_iterations: int) -> None:
+    # On the node's own report the iterations go on every evaluation period after
+    # re-synchronisation, with no bound and no alarm: the iteration numbers cycle
+    # 1..max_iterations, only the first is announced by an iteration 0, and no
+    # recovery ends the episode.
+    c, plant = _receding_run(own_report=True, max_iterations=max_iterations)
     retunes = c.events.of_kind("reconfiguration")
     t0 = retunes[0].t_s
-    # one iteration per evaluation period from the first, 2 s apart, up to 60 s
-    assert [e.data["iteration"] for e in retunes] == [1, 2, 3] * (len(retunes) // 3) + [
-        1, 2, 3][: len(retunes) % 3]
+    # the report starts it, not the spread: detection at 20 s, isolation (supervisor
+    # evidence) and the first iteration one cycle later
+    assert t0 == pytest.approx(20.0 + DT)
+    cycle = list(range(1, max_iterations + 1))
+    assert [e.data["iteration"] for e in retunes] == [
+        cycle[k % max_iterations] for k in range(len(retunes))]
     assert len(retunes) == math.floor((60.0 - DT - t0) / 2.0 + 1e-9) + 1
     assert [e.t_s for e in retunes] == pytest.approx(
         [t0 + 2.0 * i for i in range(len(retunes))], abs=1e-9)
@@ -172,8 +185,24 @@ def test_receding_repeat_iterates_while_the_diagnosis_stands() -> None:
     assert "recovery" not in _kinds(c) and "alarm" not in _kinds(c)
     assert c.phase is Phase.RECONFIGURING
     # each iteration halves the healthy loops' distance to T = 5 s (halfway_retune)
-    n = len(retunes)
-    assert plant.T[1] == pytest.approx(5.0 - 4.0 * 0.5 ** n)
+    assert plant.T[1] == pytest.approx(5.0 - 4.0 * 0.5 ** len(retunes))
+
+
+def test_receding_repeat_on_weaker_evidence_ends_as_the_papers() -> None:
+    # Diagnosed from the model alone (no report of the node's own), the episode is the
+    # paper's: one iteration re-synchronises (spread 20 mm < 25 mm) and it ends
+    c, _plant = _receding_run(own_report=False)
+    assert c.events.of_kind("isolation")[0].data["evidence"] == "model"
+    assert len(c.events.of_kind("reconfiguration")) == 1
+    assert len(c.events.of_kind("recovery")) == 1
+    assert c.phase is Phase.MONITORING
+
+
+def test_receding_repeat_needs_paper_and_two_iteration_numbers() -> None:
+    with pytest.raises(ConfigurationError, match="needs strategy 'paper'"):
+        CoordinatorConfig(strategy="combined", repeat="receding")
+    with pytest.raises(ConfigurationError, match="max_iterations >= 2"):
+        CoordinatorConfig(repeat="receding", max_iterations=1)
 
 
 def test_receding_repeat_starts_on_the_nodes_own_report() -> None:
@@ -216,13 +245,13 @@ def test_receding_repeat_ends_when_the_node_reports_health() -> None:
     plant.run(16.0, t_start=15.0)
     assert c.phase is Phase.RECONFIGURING
     n_retunes = len(c.events.of_kind("reconfiguration"))
-    assert n_retunes == 6  # 10.0, 11.0, ..., 15.0 s
+    assert n_retunes == 6  # 10.01, 11.01, ..., 15.01 s
     plant.health[0] = FaultClass.HEALTHY
     c.observe_emergency(1, 16.0, 0x0000, int(FaultClass.HEALTHY), 5)
     plant.run(20.0, t_start=16.0)
     rec = c.events.of_kind("recovery")
     assert len(rec) == 1 and rec[0].node == 1 and rec[0].data["cleared"] is True
-    assert rec[0].t_s == pytest.approx(16.0)
+    assert rec[0].t_s == pytest.approx(16.0 + DT)  # the iteration due then ends it
     assert c.phase is Phase.MONITORING and c.diagnosis is None
     assert c.command(2)[1:4] == (Mode.RUN, 0, FaultClass.HEALTHY)
     assert len(c.events.of_kind("reconfiguration")) == n_retunes
@@ -515,3 +544,53 @@ def test_config_validation_names_parameter() -> None:
     assert cfg.delta_mm == 30.0 and cfg.strategy == "local"
     with pytest.raises(ParameterError, match="reference must be a ReferenceProfile"):
         Coordinator(CoordinatorConfig(), "steps")  # type: ignore[arg-type]
+
+
+def test_receding_episode_ends_on_cond_health_when_the_emcy_is_lost() -> None:
+    # The faulty node's HEALTHY EMCY never arrives (a lost frame), but its COND, sent
+    # every 100 ms, says HEALTHY: the next iteration ends the episode all the same.
+    c = _coordinator(repeat="receding", isolation_wait_s=1.0, evaluation_period_s=1.0)
+    plant = LagPlant(c, [1.0, 1.0, 1.0])
+    plant.on_reconfigure = halfway_retune
+    plant.run(10.0)
+    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
+    plant.run(14.5, t_start=10.0)
+    plant.health[0] = FaultClass.HEALTHY  # COND only
+    plant.run(17.0, t_start=14.5)
+    rec = c.events.of_kind("recovery")
+    assert len(rec) == 1 and rec[0].data["cleared"] is True
+    assert rec[0].t_s == pytest.approx(15.0 + DT)
+    assert c.phase is Phase.MONITORING and c.diagnosis is None
+
+
+@pytest.mark.parametrize("repeat", ["receding", "resync"])
+def test_total_failure_of_the_node_under_accommodation_is_answered(repeat: str) -> None:
+    # Node 1, accommodated for a loss of effectiveness (its own report), then reports
+    # lock-in-place: evidence as strong as the diagnosis's, but a total failure of the
+    # same node, so the coordinator re-classifies and holds every node at the stuck rope
+    # (receding: during the episode; resync: the episode has ended, a new detection).
+    c = _coordinator(repeat=repeat, isolation_wait_s=1.0, evaluation_period_s=1.0)
+    plant = LagPlant(c, [1.0, 1.0, 1.0])
+    plant.on_reconfigure = halfway_retune
+    plant.run(10.0)
+    plant.T[0] = 5.0
+    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
+    plant.run(40.0, t_start=10.0)
+    assert c.events.of_kind("reconfiguration")
+    plant.health[0] = FaultClass.LOCK_IN_PLACE
+    plant.stuck[0] = True
+    c.observe_emergency(1, 40.0, 0x7320, int(FaultClass.LOCK_IN_PLACE), 5)
+    plant.run(45.0, t_start=40.0)
+    assert c.phase is Phase.HOLDING
+    cls = c.events.of_kind("classification")[-1]
+    assert cls.fault_class == FaultClass.LOCK_IN_PLACE
+    if repeat == "receding":  # still in the episode: a revision of its diagnosis
+        assert cls.data["reclassified_from"] == "LOSS_OF_EFFECTIVENESS"
+    else:  # the paper's episode had ended on re-synchronisation: a new detection
+        assert "recovery" in _kinds(c)
+    hold = [e for e in c.events.of_kind("reconfiguration") if e.data.get("action") == "hold"]
+    assert hold and hold[0].node == 1
+    assert c.command(2)[1] == Mode.HOLD
+    assert c.command(2)[0] == pytest.approx(plant.y[0], abs=0.01)

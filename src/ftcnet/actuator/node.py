@@ -324,8 +324,11 @@ class SmartActuator:
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
-        if self.faulty_node and fn == 0 and self.eps_s != self.config.eps_s:
-            self._set_eps(self.config.eps_s)  # the episode is over: nominal tuning again
+        if self.eps_s != self.config.eps_s and fn != self.faulty_node and (
+                fn == 0 or fn == self.node_id):
+            # the episode is over, or this node is now the faulty one (its eps retuned
+            # for another must not stay): nominal tuning again
+            self._set_eps(self.config.eps_s)
         self.reference_mm = ref
         self.mode = mode
         self.faulty_node = fn
@@ -441,6 +444,7 @@ class SmartActuator:
         self._t_last = t_s
         dt = self._T
         periods = 1
+        outage = False
         if t_last is not None and t_s - t_last > 1.5 * dt:
             # a lost or late SYNC: this sample spans the elapsed time (2T, 3T) under the
             # voltage held all through it; the speed, the identifier and the supervisor
@@ -451,6 +455,7 @@ class SmartActuator:
             dt = t_s - t_last
             periods = round(dt / self._T)  # the performance index's periods
             if dt > self._gap_max:
+                outage = True  # the supervisor's new window starts with the next sample
                 self.ident.reset_window()
                 self.supervisor.discard_window()
             self.counters["sync_gaps"] += 1
@@ -514,7 +519,7 @@ class SmartActuator:
         sup.ke_hat = r_th[1]
         # sup.update in its two halves: the identified model (and what only the window's
         # classification reads) is looked up when a window closes
-        if sup.add_sample(u_prev, v, cur, omega, dt):
+        if not outage and sup.add_sample(u_prev, v, cur, omega, dt):
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
             sup.offset_mm_s = th[2] if ident.updates else 0.0
             sup.noisy_speed = x_enc is None
@@ -726,11 +731,12 @@ class SmartActuator:
         h = self._pred_dec * c.period_s
         refs = list(self._ref_hist)
         if c.retune_from == "state":
-            if not p.was_confident:
+            if not p.was_confident or self._rx.is_stale(self._peer_status_id[j]):
                 # from the loops' current state, a guessed model of node j would steer
                 # this node towards wherever node j happens to be: no retuning before
                 # node j's identification has once been confident (never without an
-                # encoder); its re-identification after a new fault is used as it goes
+                # encoder; its re-identification after a new fault is used as it goes),
+                # nor on a stale STATUS of node j (a frozen length)
                 self.counters["reconfig_skipped"] += 1
                 return
             r_now = self.reference_mm if self.reference_mm is not None else self.y_mm

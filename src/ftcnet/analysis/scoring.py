@@ -51,18 +51,23 @@ def score(result: Result, scenario: Scenario) -> dict[str, Any]:
         faults.append(d)
     r = result.references_mm()
     # a node's reference is NaN in its trace until its first CMD arrives (the first
-    # SYNC lost on a lossy bus, say): the tracking error counts from when every node
-    # has one
-    have = np.flatnonzero(np.isfinite(r).all(axis=1))
-    i0 = int(have[0]) if 0 < have.size < r.shape[0] else 0
-    iae = m.tracking_iae(t[i0:], r[i0:], y[i0:])
+    # SYNC lost on a lossy bus, say): each node's tracking error counts from its first
+    # reference, and is None for a node that never had two
+    iae: list[float | None] = []
+    for i in range(r.shape[1]):
+        have = np.flatnonzero(np.isfinite(r[:, i]))
+        i0 = int(have[0]) if have.size else r.shape[0]
+        if r.shape[0] - i0 < 2:
+            iae.append(None)
+            continue
+        iae.append(float(m.tracking_iae(t[i0:], r[i0:, i], y[i0:, i:i + 1])[0]))
     return {
         "J_mm": m.sync_index_mm(y),
         "max_deviation_mm": m.max_deviation_mm(y),
         "windows": windows,
         "faults": faults,
         "false_detections": len(m.false_detections(result.events)),
-        "tracking_iae_mm_s": [float(v) for v in iae],
+        "tracking_iae_mm_s": iae,
     }
 
 

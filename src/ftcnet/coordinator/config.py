@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 from ftcnet.checks import (
     require_in_range,
@@ -15,7 +15,7 @@ from ftcnet.checks import (
 )
 from ftcnet.errors import ConfigurationError, ParameterError
 
-__all__ = ["STRATEGIES", "CoordinatorConfig"]
+__all__ = ["REPEATS", "STRATEGIES", "CoordinatorConfig"]
 
 #: Fault-accommodation strategies (DESIGN.md §3).
 STRATEGIES = ("none", "paper", "local", "combined")
@@ -59,11 +59,11 @@ class CoordinatorConfig:
         Iteration bound of step 7 (1..15: the CMD ``iteration`` signal is 4 bits).
     repeat:
         ``"resync"`` (the paper's step 7): an episode of iterations ends when the spread
-        is back within delta, or at the bound. ``"receding"``: the iterations go on
-        every ``evaluation_period_s`` while the diagnosis stands, a node's own
-        loss-of-effectiveness report starts them and its report of health ends them
-        (the nodes then solve (27) from the loops' current state:
-        ``NodeConfig.retune_from="state"``).
+        is back within delta, or at the bound. ``"receding"`` (strategy ``"paper"``,
+        ``max_iterations >= 2``): a node's own loss-of-effectiveness report starts the
+        procedure, and an episode on that report goes on every ``evaluation_period_s``
+        until the node reports health again (the nodes then solve (27) from the loops'
+        current state: ``NodeConfig.retune_from="state"``).
     local_grace_s:
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.
@@ -98,7 +98,7 @@ class CoordinatorConfig:
     unknown_wait_s: float = 4.0
     evaluation_period_s: float = 5.0
     max_iterations: int = 8
-    repeat: str = "resync"
+    repeat: Literal["resync", "receding"] = "resync"
     local_grace_s: float = 5.0
     nominal_k_mm_s_v: float = 9.43
     nominal_tau_s: float = 4.0
@@ -151,6 +151,17 @@ class CoordinatorConfig:
         if self.repeat not in REPEATS:
             raise ParameterError(
                 f"repeat must be one of {list(REPEATS)}, got {self.repeat!r} ({w})"
+            )
+        if self.repeat == "receding" and strategy != "paper":
+            raise ConfigurationError(
+                f"repeat='receding' needs strategy 'paper', got {strategy!r} ({w})"
+            )
+        if self.repeat == "receding" and self.max_iterations < 2:
+            # the nodes solve again on a new iteration number, and the number cycles
+            # 1..max_iterations: with 1 it never changes
+            raise ConfigurationError(
+                f"repeat='receding' needs max_iterations >= 2, got {self.max_iterations!r} "
+                f"({w})"
             )
         if self.hardover_speed_mm_s <= self.runaway_speed_mm_s:
             raise ConfigurationError(

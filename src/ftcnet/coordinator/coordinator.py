@@ -42,10 +42,14 @@ The procedure (states of :class:`Phase`):
   go on every ``evaluation_period_s`` for as long as the diagnosis stands, without an
   end on re-synchronisation or an iteration bound (the number cycles 1..
   ``max_iterations``), and the nodes solve (27) from where the loops are now over the
-  next ``rho`` (a receding horizon); a node's own loss-of-effectiveness report (EMCY)
-  starts the procedure in ``MONITORING`` without waiting for the spread to reach delta,
-  and the faulty node's report of HEALTHY ends it (``recovery`` with ``cleared``; the
-  diagnosis is dropped, so the nodes return to their configured eps).
+  next ``rho`` (a receding horizon; strategy ``paper`` only). A node's own
+  loss-of-effectiveness report (EMCY) starts the procedure in ``MONITORING`` without
+  waiting for the spread to reach delta. An episode whose diagnosis rests on that
+  report (supervisor evidence) repeats until the node reports HEALTHY again (its EMCY,
+  or a later COND: ``recovery`` with ``cleared``; the diagnosis is dropped, so the nodes
+  return to their configured eps); one on weaker evidence ends as the paper's does.
+  In either repeat, a total failure the node under accommodation reports switches to
+  its response (HOLD or SAFE_STOP).
 - ``HOLDING`` and ``STOPPED`` are final.
 
 A diagnosis is revisited every 10 cycles (during an episode, in the final phases, and
@@ -87,6 +91,9 @@ _SAFE_STOP = int(Mode.SAFE_STOP)
 _HOLD = int(Mode.HOLD)
 _HEALTHY = int(FaultClass.HEALTHY)
 _LOE_VALUE = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+_TOTAL_FAILURE_VALUES = frozenset(
+    int(c) for c in (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OVER)
+)
 _OPERATIONAL = int(NodeState.OPERATIONAL)
 _FAULT_CLASS_VALUES = frozenset(int(c) for c in FaultClass)
 
@@ -257,9 +264,13 @@ class Coordinator:
         self._hold_mm: list[float] = [0.0] * self.n_nodes
         self._strategy = config.strategy
         self._eval_cycles = config.cycles(config.evaluation_period_s)
-        self._receding = config.repeat == "receding"
+        self._receding = config.repeat == "receding"  # (strategy "paper" only: config)
         self._early = False
-        self._cleared = False
+        # the current episode repeats as a receding horizon: the diagnosis rests on the
+        # faulty node's own report (supervisor evidence); set when the episode starts
+        self._rh = False
+        self._t_episode = -math.inf
+        self._escalate = False
         self._phase_cycles = 0
         self._timeout_cycles = config.cycles(config.status_timeout_s)
         self._reported = False
@@ -459,12 +470,11 @@ class Coordinator:
         new = None if fc == FaultClass.HEALTHY else fc
         code = int(fault_code)
         if new != v.emcy_class or (new is not None and code != v.emcy_code):
-            if self._receding and self._strategy == "paper":
-                if fc == _LOE_VALUE and self.phase is _MONITORING:
-                    self._early = True  # the node's own diagnosis starts the procedure
-                elif (fc == _HEALTHY and self.phase is _RECONFIGURING
-                      and node == self._faulty):
-                    self._cleared = True  # ... and its report of health ends it
+            if self._receding and fc == _LOE_VALUE and self.phase is _MONITORING:
+                self._early = True  # the node's own diagnosis starts the procedure
+            if (fc in _TOTAL_FAILURE_VALUES and node == self._faulty
+                    and (self.phase is _RECONFIGURING or self.phase is _LOCAL_WAIT)):
+                self._escalate = True  # the node being accommodated failed totally
             cls = FaultClass(fc) if fc in _FAULT_CLASS_VALUES else FaultClass.UNKNOWN
             self.events.record(t_s, EventKind.DIAGNOSIS, node, cls,
                                fault_code=int(fault_code), node_state=int(node_state))
@@ -519,7 +529,10 @@ class Coordinator:
                 if iso is not None:
                     self._isolated(t_s, iso)
         elif phase is _LOCAL_WAIT or phase is _RECONFIGURING:
-            if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
+            if self._escalate:
+                self._escalate = False
+                self._revise(t_s, escalate=True)  # to HOLDING / STOPPED
+            elif self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)  # may switch to HOLDING / STOPPED
             if self.phase is _LOCAL_WAIT:
                 if edge == RESYNCED:
@@ -527,10 +540,7 @@ class Coordinator:
                 elif t_s - self._t_phase >= self.config.local_grace_s:
                     self._start_iteration(t_s, 1)
             elif self.phase is _RECONFIGURING:
-                if self._cleared:  # receding: the faulty node reports HEALTHY again
-                    self._cleared = False
-                    self._recover(t_s, cleared=True)
-                elif edge == RESYNCED and not self._receding:
+                if edge == RESYNCED and not self._rh:
                     self._recover(t_s)
                 elif self._phase_cycles >= self._eval_cycles:
                     self._next_iteration(t_s)
@@ -609,14 +619,19 @@ class Coordinator:
         d = self.diagnosis
         return d is not None and _RANK[d.evidence] < _RANK["supervisor"]
 
-    def _revise(self, t_s: float) -> None:
+    def _revise(self, t_s: float, escalate: bool = False) -> None:
         """Use stronger evidence when it arrives (a supervisor's report after a status
         test, conclusive condition data after the position outlier): log a new
         ``classification`` (and ``isolation`` if the node changes) and switch to the
-        response a total failure needs."""
+        response a total failure needs. ``escalate``: the node being accommodated
+        reported a total failure, evidence as strong as the diagnosis's."""
         old = self.diagnosis
         iso = isolate(self.views, self.config)
-        if iso is None or old is None or _RANK[iso.evidence] <= _RANK[old.evidence]:
+        if iso is None or old is None:
+            return
+        worse = escalate and iso.node == old.node and iso.total_failure and (
+            not old.total_failure)
+        if _RANK[iso.evidence] <= _RANK[old.evidence] and not worse:
             return
         final = self.phase is Phase.HOLDING or self.phase is Phase.STOPPED
         if final and (iso.node != old.node or not iso.total_failure):
@@ -677,10 +692,14 @@ class Coordinator:
             self._set_phase(Phase.STOPPED, t_s)
 
     def _next_iteration(self, t_s: float) -> None:
-        if self._receding:
-            # no bound and no end on re-synchronisation: the iteration number cycles
+        if self._rh:
+            # no bound and no end on re-synchronisation: the episode lasts while the
+            # faulty node reports its fault; the iteration number cycles
             # 1..max_iterations (a new number is what makes the nodes solve again), and
             # only the episode's first iteration is announced with iteration 0
+            if self._reports_healthy(self._faulty, t_s):
+                self._recover(t_s, cleared=True)
+                return
             self._start_iteration(t_s, self.iteration % self.config.max_iterations + 1)
             self._arm = False
             return
@@ -696,6 +715,10 @@ class Coordinator:
         self._end_episode()
 
     def _start_iteration(self, t_s: float, iteration: int) -> None:
+        if self.iteration == 0:  # a new episode
+            d = self.diagnosis
+            self._rh = self._receding and d is not None and d.evidence == "supervisor"
+            self._t_episode = t_s
         self.iteration = iteration
         self._arm = iteration == 1
         self.events.record(
@@ -724,7 +747,18 @@ class Coordinator:
             self.diagnosis = None
         self._end_episode()
 
+    def _reports_healthy(self, node: int, t_s: float) -> bool:
+        """Node ``node``'s own reports say it is healthy again: its last EMCY was
+        HEALTHY, or a COND received since the episode started says so (COND repeats
+        every 100 ms: a lost EMCY does not keep an episode alive)."""
+        v = self.views[node - 1]
+        if v.emcy_class is None:
+            return True
+        return v.health == _HEALTHY and (
+            v.t_cond_s > self._t_episode + 2.0 * self.config.period_s)
+
     def _end_episode(self) -> None:
+        self._rh = False
         self._pending = False
         self.iteration = 0
         self.phase = Phase.MONITORING

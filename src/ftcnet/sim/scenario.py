@@ -312,6 +312,20 @@ class CoordinatorSpec(_Strict):
     local_grace_s: Annotated[float, Field(ge=0.0)] | None = None
     model_tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
 
+    @model_validator(mode="after")
+    def _check_repeat(self) -> CoordinatorSpec:
+        # reported against repeat itself (CoordinatorConfig has the same rules)
+        if self.repeat == "receding" and self.strategy != Strategy.PAPER:
+            raise ValueError(
+                f"repeat = 'receding' needs strategy 'paper', got {self.strategy.value!r}"
+            )
+        if self.repeat == "receding" and self.max_iterations < 2:
+            raise ValueError(
+                "repeat = 'receding' needs max_iterations >= 2 (the nodes solve again "
+                f"on a new iteration number), got {self.max_iterations!r}"
+            )
+        return self
+
     def coordinator_config_values(self) -> dict[str, Any]:
         """The fields of ``ftcnet.coordinator.CoordinatorConfig`` set by the scenario."""
         values: dict[str, Any] = {
