@@ -34,7 +34,10 @@ ROOT = Path(__file__).resolve().parents[1]
 HOT_PATH = [
     "fieldbus/bus.py", "fieldbus/lockstep.py", "fieldbus/pycan.py", "fieldbus/codec.py",
     "fieldbus/e2e.py", "fieldbus/timing.py", "fieldbus/frame.py",
-    "actuator/node.py", "actuator/controller.py", "actuator/diagnosis.py",
+    "fieldbus/_generated_codec.py", "fieldbus/_generated_stuffing.py",
+    "fieldbus/bitstuffing.py",
+    "actuator/node.py", "actuator/driver.py", "actuator/controller.py",
+    "actuator/diagnosis.py",
     "actuator/supervisor.py", "actuator/reconfig.py",
     "coordinator/coordinator.py", "coordinator/monitor.py", "coordinator/reference.py",
     "coordinator/view.py", "coordinator/isolation.py",

@@ -2,7 +2,9 @@
 
 :class:`ActuatorDriver` is the protocol a node drives its hardware through: apply a
 voltage, read the compensated rope length, and where the hardware has them the motor
-current and the encoder angle. :class:`SimulatedDriver` implements it on one winch of an
+current and the encoder angle (defined in :mod:`ftcnet.actuator.interface`, a module a
+compiled build leaves interpreted: mypyc cannot compile a ``runtime_checkable``
+Protocol). :class:`SimulatedDriver` implements it on one winch of an
 :class:`ftcnet.plant.Crane`; a real board's driver (a DAC/PWM, an ADC, a quadrature
 counter) implements the same four methods.
 """
@@ -10,33 +12,13 @@ counter) implements the same four methods.
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
+from ftcnet.actuator.interface import ActuatorDriver
 from ftcnet.checks import require_finite
 from ftcnet.errors import ConfigurationError, ParameterError
 
 __all__ = ["ActuatorDriver", "SimulatedDriver"]
-
-
-@runtime_checkable
-class ActuatorDriver(Protocol):
-    """What a :class:`~ftcnet.actuator.SmartActuator` needs from its hardware."""
-
-    def apply_voltage(self, volts: float) -> None:
-        """Command the motor voltage, V (held until the next call)."""
-        ...
-
-    def read_length_mm(self) -> float:
-        """The rope length from the compensated sensor, mm (may be non-finite on a fault)."""
-        ...
-
-    def read_current_a(self) -> float | None:
-        """The armature current, A; None where it is not measured."""
-        ...
-
-    def read_encoder_rad(self) -> float | None:
-        """The motor shaft angle from the encoder, rad; None without an encoder."""
-        ...
 
 
 class SimulatedDriver:

@@ -1,8 +1,10 @@
 """The fast codec, compiled once from the message database.
 
-For every message :class:`Codec` generates two small Python functions (source built
-from the :class:`~ftcnet.fieldbus.database.MessageSpec`, compiled with ``exec``) with
-every start bit, mask, scale and limit inlined as a constant: the encoder checks each
+For every message :class:`Codec` has two small Python functions (source built from the
+:class:`~ftcnet.fieldbus.database.MessageSpec` by :mod:`ftcnet.fieldbus.generate`: for
+the package's DBC generated once into :mod:`ftcnet.fieldbus._generated_codec`, for any
+other compiled with ``exec``) with every start bit, mask, scale and limit inlined as a
+constant: the encoder checks each
 value and ORs ``round((value - offset) / scale) & mask`` into one int, written with
 ``int.to_bytes``; the decoder shifts and masks one ``int.from_bytes``. The arithmetic is
 the one cantools uses (``LinearConversion.numeric_scaled_to_raw`` and
@@ -89,112 +91,66 @@ class _Compiled(NamedTuple):
     node: int | None
 
 
-def _compile(spec: MessageSpec) -> _Compiled:
-    """Generate and compile the encoder and decoder of one message."""
-    ns: dict[str, Any] = {
-        "_number": _number,
-        "_spec": spec,
-        "_bad": _out_of_range,
-        "_keys": _check_keys,
-        "CodecError": CodecError,
-    }
-    optional = {"alive", "crc"} if spec.e2e else set()
-    required = [s for s in spec.signals if s.name not in optional]
-    enc = ["def encode(s, alive):"]
-    if spec.e2e:
-        # the usual call gives neither alive nor crc: alive comes from the E2E sender
-        # (always 0..14) and crc is filled in afterwards; else check them like any signal
-        enc += [f"    if len(s) == {len(required)}:", "        acc = (alive & 15) << 8",
-                "    else:", "        _keys(_spec, s)", "        acc = 0"]
+def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compiled:
+    """The encoder, decoder and CRC of one message: generated, or compiled from source.
+
+    ``generated`` is :data:`ftcnet.fieldbus._generated_codec.CODECS` when the DBC is the
+    one that module was generated from; else the same source
+    (:func:`ftcnet.fieldbus.generate.message_source`) is compiled here with ``exec``.
+    """
+    if generated is not None:
+        enc, dec, crc = generated[spec.name]
     else:
-        enc += [f"    if len(s) != {len(required)}:", "        _keys(_spec, s)", "    acc = 0"]
-    # the decoder binds each value to a local and returns one dict display at the end
-    dec = ["def decode(d):", "    v = int.from_bytes(d, 'little')"]
-    for i, sig in enumerate(spec.signals):
-        mask = (1 << sig.length) - 1
-        x = f"x{i}"
-        tol = abs(sig.scale) * 1e-6  # cantools' range tolerance
-        lo, hi = sig.minimum - tol, sig.maximum + tol
-        ns[f"S{i}"] = sig
-        ind = "    "
-        if sig.name in optional:
-            ind = "        "
-            enc.append(f"    if {sig.name!r} in s:")
-            enc.append(f"{ind}{x} = s[{sig.name!r}]")
-        else:
-            enc += [
-                "    try:",
-                f"        {x} = s[{sig.name!r}]",
-                "    except KeyError:",
-                "        _keys(_spec, s)",
-            ]
-        enc += [
-            f"{ind}if {x}.__class__ is not int and {x}.__class__ is not float:",
-            f"{ind}    {x} = _number({x}, {sig.name!r}, {spec.name!r})",
-        ]
-        if sig.enum is not None:
-            ns[f"E{i}"] = frozenset(int(m) for m in sig.enum)
-            ns[f"M{i}"] = {int(m): m for m in sig.enum}
-            enc += [f"{ind}if {x} not in E{i}:", f"{ind}    raise _bad({spec.name!r}, S{i}, {x})"]
-        else:
-            enc += [f"{ind}if not ({lo!r} <= {x} <= {hi!r}):",
-                    f"{ind}    raise _bad({spec.name!r}, S{i}, {x})"]
-        # cantools: round((value - offset) / scale); x - 0 == x exactly, so drop it
-        if sig.integer:
-            raw = f"round({x})" if sig.offset == 0 else f"round({x} - {int(sig.offset)})"
-        elif sig.offset == 0:
-            raw = f"round({x} / {sig.scale!r})"
-        else:
-            raw = f"round(({x} - {sig.offset!r}) / {sig.scale!r})"
-        if sig.name in optional:  # replaces the default put in above
-            keep = ~(mask << sig.start)
-            enc.append(f"{ind}acc = (acc & {keep}) | (({raw} & {mask}) << {sig.start})")
-        else:
-            enc.append(f"    acc |= ({raw} & {mask}) << {sig.start}")
-        # decoder
-        dec.append(f"    r = (v >> {sig.start}) & {mask}")
-        if sig.signed:
-            dec += [f"    if r & {1 << (sig.length - 1)}:", f"        r -= {1 << sig.length}"]
-        if sig.enum is not None:
-            dec += [
-                "    try:",
-                f"        {x} = M{i}[r]",
-                "    except KeyError:",
-                f"        raise _bad({spec.name!r}, S{i}, r) from None",
-            ]
-            continue
-        if sig.integer:
-            val = "r" if sig.offset == 0 else f"r + {int(sig.offset)}"
-        elif sig.offset == 0 and sig.scale > 0:
-            # r * scale + 0 == r * scale exactly: the product is never -0.0 here
-            val = f"r * {sig.scale!r}"
-        else:
-            val = f"r * {sig.scale!r} + {sig.offset!r}"
-        raw_lo = -(1 << (sig.length - 1)) if sig.signed else 0
-        raw_hi = (1 << (sig.length - 1)) - 1 if sig.signed else mask
-        full = (raw_lo * sig.scale + sig.offset >= lo) and (raw_hi * sig.scale + sig.offset <= hi)
-        dec.append(f"    {x} = {val}")
-        if not full:  # a raw range wider than the signal's: check it
-            dec += [f"    if not ({lo!r} <= {x} <= {hi!r}):",
-                    f"        raise _bad({spec.name!r}, S{i}, {x})"]
-    enc.append("    return acc")
-    items = ", ".join(f"{sig.name!r}: x{i}" for i, sig in enumerate(spec.signals))
-    dec.append(f"    return {{{items}}}")
-    source = "\n".join(enc) + "\n\n" + "\n".join(dec) + "\n"
-    if spec.e2e:
-        # the E2E CRC unrolled, from the register state after the data id's two bytes
-        # (e2e_crc is the loop this must equal; tested)
-        t = CRC8_J1850_TABLE
-        aid = spec.arbitration_id
-        state = t[t[0xFF ^ (aid & 0xFF)] ^ ((aid >> 8) & 0xFF)]
-        ns["T"] = t
-        lines = ["def crc(d):", f"    c = T[{state} ^ d[1]]"]
-        lines += [f"    c = T[c ^ d[{k}]]" for k in range(2, spec.dlc)]
-        lines.append("    return c ^ 255")
-        source += "\n" + "\n".join(lines) + "\n"
-    exec(compile(source, f"<ftcnet codec {spec.name}>", "exec"), ns)
-    return _Compiled(spec, ns["encode"], ns["decode"], ns.get("crc"), spec.arbitration_id,
-                     spec.dlc, spec.base, spec.node)
+        from ftcnet.fieldbus.generate import message_source  # python -m runs it: not at the top
+
+        source, enums = message_source(spec)
+        ns: dict[str, Any] = {
+            "Any": Any,
+            "Mapping": Mapping,
+            "T": CRC8_J1850_TABLE,
+            "_number": _number,
+            "_bad": lambda _m, i, value: _out_of_range(spec.name, spec.signals[i], value),
+            "_keys": lambda _m, signals: _check_keys(spec, signals),
+        }
+        for stem, enum in enums.items():
+            m, _, i = stem.rpartition("_")
+            ns[f"{m}_E{i}"] = frozenset(int(member) for member in enum)
+            ns[f"{m}_M{i}"] = {int(member): member for member in enum}
+        exec(compile(source, f"<ftcnet codec {spec.name}>", "exec"), ns)
+        p = spec.name
+        enc, dec, crc = ns[f"{p}_encode"], ns[f"{p}_decode"], ns.get(f"{p}_crc")
+    return _Compiled(spec, enc, dec, crc, spec.arbitration_id, spec.dlc, spec.base, spec.node)
+
+
+def _spec_named(message: str) -> MessageSpec:
+    """The package DBC's message ``message`` (the generated codec's slow paths)."""
+    for spec in message_specs():
+        if spec.name == message:
+            return spec
+    raise KeyError(message)  # pragma: no cover - the generated code names real messages
+
+
+def _bad_named(message: str, index: int, value: object) -> CodecError:
+    """:func:`_out_of_range` for signal ``index`` of the package DBC's ``message``."""
+    spec = _spec_named(message)
+    return _out_of_range(message, spec.signals[index], value)
+
+
+def _keys_named(message: str, signals: Mapping[str, Any]) -> None:
+    """:func:`_check_keys` for the package DBC's ``message``."""
+    _check_keys(_spec_named(message), signals)
+
+
+def _generated_codecs(dbc_path: str | Path | None) -> Mapping[str, Any] | None:
+    """The generated codec's functions when ``dbc_path`` is the DBC they came from."""
+    from ftcnet.fieldbus import _generated_codec  # imports this module: not at the top
+    from ftcnet.fieldbus.generate import dbc_sha256
+
+    try:
+        sha = dbc_sha256(dbc_path)
+    except OSError:  # message_specs reports an unreadable file
+        return None
+    return _generated_codec.CODECS if sha == _generated_codec.DBC_SHA256 else None
 
 
 def _check_keys(spec: MessageSpec, signals: Mapping[str, Any]) -> None:
@@ -233,6 +189,7 @@ class Codec:
 
     def __init__(self, dbc_path: str | Path | None = None) -> None:
         specs = message_specs(dbc_path)
+        generated = _generated_codecs(dbc_path)
         self._by_key: dict[tuple[str, int | None], _Compiled] = {}
         self._by_id: dict[int, _Compiled] = {}
         for spec in specs:
@@ -244,7 +201,7 @@ class Codec:
                             f"{spec.name}.{name} must be at bit {start} with {length} bits "
                             f"for E2E, got bit {s.start} with {s.length}"
                         )
-            c = _compile(spec)
+            c = _compile(spec, generated)
             self._by_key[(spec.base, spec.node)] = c
             self._by_id[spec.arbitration_id] = c
         self.specs: tuple[MessageSpec, ...] = specs

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 from ftcnet.checks import require_int_in_range
 from ftcnet.errors import CodecError
@@ -57,7 +57,7 @@ def _make_crc8_table(poly: int) -> tuple[int, ...]:
 #: (installed with cantools) computes the same value bit by bit in Python: ~10 us for
 #: a 9-byte frame against ~0.4 us here (measured), which matters at ~1e5 protected
 #: frames per simulated scenario. The tests check both agree.
-CRC8_J1850_TABLE: tuple[int, ...] = _make_crc8_table(0x1D)
+CRC8_J1850_TABLE: Final[tuple[int, ...]] = _make_crc8_table(0x1D)
 
 
 def crc8_sae_j1850(data: bytes | bytearray, init: int = 0xFF, xor_out: int = 0xFF) -> int:

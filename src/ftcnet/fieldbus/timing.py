@@ -9,9 +9,10 @@ not. Unstuffed a frame has ``47 + 8 s`` bits (111 for 8 bytes); the worst case a
 ``floor((g + 8 s - 1) / 4)`` stuff bits (135 bits for 8 bytes), eq. (3) there.
 
 :func:`stuffed_frame_bits` counts the stuff bits of an actual frame exactly (the bit
-stream including its CRC-15), table driven: per data byte one CRC-15 lookup and one
-lookup in a table of the stuffing state machine (last bit, run length), in one
-straight-line function per DLC.
+stream including its CRC-15), table driven (:mod:`ftcnet.fieldbus.bitstuffing`): per
+data byte one CRC-15 lookup and one lookup in a table of the stuffing state machine
+(last bit, run length), in one straight-line function per DLC
+(:mod:`ftcnet.fieldbus._generated_stuffing`).
 
 :func:`response_time_analysis` is the revised analysis of Davis et al. (2007) §4,
 eqs. (12)-(15): non-preemptive fixed priority (lower id first) with blocking by the
@@ -22,13 +23,14 @@ computed in integer nanoseconds so the ceiling functions are exact.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Any
 
 from ftcnet.checks import require_int_in_range, require_nonnegative, require_positive
 from ftcnet.errors import ConfigurationError
+from ftcnet.fieldbus._generated_stuffing import BY_DLC
+from ftcnet.fieldbus.bitstuffing import crc15_can
+from ftcnet.fieldbus.bitstuffing import stuffed_frame_bits_loop as _stuffed_frame_bits_loop
 
 __all__ = [
     "RtaMessage",
@@ -69,165 +71,9 @@ def worst_case_frame_bits(dlc: int) -> int:
     return g + UNSTUFFED_TAIL_BITS + (g - 1) // 4
 
 
-# --- CRC-15 (CAN) and stuffing tables ------------------------------------------------
-
-_CRC15_POLY = 0x4599
-
-
-def _make_crc15_table() -> tuple[int, ...]:
-    table = []
-    for byte in range(256):
-        crc = byte << 7
-        for _ in range(8):
-            crc = ((crc << 1) ^ _CRC15_POLY) if crc & 0x4000 else (crc << 1)
-            crc &= 0x7FFF
-        table.append(crc)
-    return tuple(table)
-
-
-_CRC15_TABLE = _make_crc15_table()
-
-
-def _crc15_bits(crc: int, value: int, nbits: int) -> int:
-    for i in range(nbits - 1, -1, -1):
-        bit = (value >> i) & 1
-        fb = ((crc >> 14) & 1) ^ bit
-        crc = (crc << 1) & 0x7FFF
-        if fb:
-            crc ^= _CRC15_POLY
-    return crc
-
-
-def _crc15_byte(crc: int, byte: int) -> int:
-    """One byte of CRC-15/CAN: the register after ``byte`` (table-driven)."""
-    return ((crc << 8) & 0x7FFF) ^ _CRC15_TABLE[((crc >> 7) ^ byte) & 0xFF]
-
-
-def crc15_can(data: bytes | bytearray) -> int:
-    """CRC-15/CAN (poly 0x4599, init 0) of whole bytes; ``b"123456789"`` gives 0x059E."""
-    crc = 0
-    for b in data:
-        crc = _crc15_byte(crc, b)
-    return crc
-
-
-# Stuffing state: last bit value v and run length r (1..5) -> index v * 5 + r - 1.
-def _stuff_step(state: int, bit: int) -> tuple[int, int]:
-    v, k = divmod(state, 5)  # run so far: k + 1 bits of value v
-    if bit != v:
-        return bit * 5, 0
-    if k == 3:  # fifth equal bit: a complementary stuff bit starts a new run of 1
-        return (1 - v) * 5, 1
-    return v * 5 + k + 1, 0
-
-
-def _stuff_bits(state: int, value: int, nbits: int) -> tuple[int, int]:
-    n = 0
-    for i in range(nbits - 1, -1, -1):
-        state, s = _stuff_step(state, (value >> i) & 1)
-        n += s
-    return state, n
-
-
-def _make_stuff_table(nbits: int) -> tuple[int, ...]:
-    """Entry ``(state << nbits) | value`` -> ``(next state << 4) | stuff bits``.
-
-    Built one bit longer at a time (value ``2 v + bit`` is value ``v`` then ``bit``):
-    one step per entry instead of ``nbits`` (the same entries as :func:`_stuff_bits`).
-    """
-    rows = [[(state, 0)] for state in range(10)]  # per state: the 0-bit value
-    for _ in range(nbits):
-        rows = [
-            [(st2, n + s) for st, n in row for st2, s in (_stuff_step(st, 0), _stuff_step(st, 1))]
-            for row in rows
-        ]
-    return tuple((st << 4) | n for row in rows for st, n in row)
-
-
-_STUFF8 = _make_stuff_table(8)
-_STUFF7 = _make_stuff_table(7)
-
-
-@lru_cache(maxsize=4096)
-def _header(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
-    """CRC register, stuffing state and stuff count after SOF, id, RTR, IDE, r0, DLC."""
-    # SOF (0), 11-bit id, RTR=0, IDE=0, r0=0, 4-bit DLC: 19 bits, MSB first
-    value = (arbitration_id << 7) | dlc
-    crc = _crc15_bits(0, value, 19)
-    state, n = _stuff_bits(0, value & ((1 << 18) - 1), 18)  # SOF is bit 19: run (0, 1)
-    return crc, state, n
-
-
-# The CRC-15 register update is linear over GF(2) in (register, input bits), so the
-# register after the header and n data bytes is the header's register advanced over n
-# zero bytes XOR, per byte i, _CRC15_AT[n - 1 - i][data[i]]: the register that byte
-# alone leaves when followed by n - 1 - i zero bytes. No step waits for the previous one.
-def _make_crc15_at() -> tuple[tuple[int, ...], ...]:
-    rows = [tuple(_crc15_byte(0, b) for b in range(256))]
-    for _ in range(7):
-        rows.append(tuple(_crc15_byte(c, 0) for c in rows[-1]))
-    return tuple(rows)
-
-
-_CRC15_AT = _make_crc15_at()
-# The stuffing tables re-coded for the unrolled counters: entry (next state << 12) | stuff
-# bits, so ``entry >> 4`` is the next state already shifted for the next 8-bit index
-# and ``entry >> 5`` for the 7-bit one (the count, < 16, falls off either way).
-_STUFF8_NEXT = tuple(((e >> 4) << 12) | (e & 15) for e in _STUFF8)
-_STUFF7_NEXT = tuple(((e >> 4) << 12) | (e & 15) for e in _STUFF7)
-#: (id << 4 | dlc) -> (header register advanced over dlc zero bytes, header state << 8,
-#: 47 + 8 dlc + header stuff bits); filled on first use (at most 2048 * 9 entries).
-_HEADS: dict[int, tuple[int, int, int]] = {}
-
-
-def _head(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
-    crc, state, n = _header(arbitration_id, dlc)
-    for _ in range(dlc):
-        crc = _crc15_byte(crc, 0)
-    h = (crc, state << 8, 47 + 8 * dlc + n)
-    if 0 <= arbitration_id <= 0x7FF:  # a bounded table: only the 11-bit ids are kept
-        _HEADS[(arbitration_id << 4) | dlc] = h
-    return h
-
-
-def _make_counters() -> tuple[Callable[[int, bytes | bytearray], int], ...]:
-    """One straight-line exact counter per DLC (0..8), generated and compiled once.
-
-    The same table lookups as the byte loop of :func:`_stuffed_frame_bits_loop`, the
-    loop, the header call and the CRC chain taken out (tested equal on random frames).
-    """
-    ns: dict[str, Any] = {"HEADS": _HEADS, "head": _head, "S8": _STUFF8_NEXT,
-                          "S7": _STUFF7_NEXT}
-    ns.update({f"Z{k}": row for k, row in enumerate(_CRC15_AT)})
-    src = []
-    for n in range(9):
-        lines = [f"def bits{n}(aid, d):",
-                 f"    h = HEADS.get((aid << 4) | {n})",
-                 "    if h is None:",
-                 f"        h = head(aid, {n})",
-                 "    c, e, k = h"]
-        if n:
-            names = [f"b{i}" for i in range(n)]
-            lines.append(f"    {', '.join(names)}, = d")
-            lines.append("    c ^= " + " ^ ".join(f"Z{n - 1 - i}[b{i}]" for i in range(n)))
-            lines.append("    e = S8[e | b0]")
-            lines.append("    k += e & 15")
-            for i in range(1, n):
-                lines.append(f"    e = S8[(e >> 4) | b{i}]")
-                lines.append("    k += e & 15")
-            lines.append("    e = S7[(e >> 5) | (c >> 8)]")
-        else:
-            lines.append("    e = S7[(e >> 1) | (c >> 8)]")
-        lines.append("    k += e & 15")
-        lines.append("    return k + (S8[(e >> 4) | (c & 255)] & 15)")
-        src.append("\n".join(lines))
-    exec(compile("\n\n".join(src) + "\n", "<ftcnet stuffed bits>", "exec"), ns)
-    return tuple(ns[f"bits{n}"] for n in range(9))
-
-
 #: The exact counter of each DLC: ``STUFFED_BITS_BY_DLC[len(data)](id, data)`` is
 #: ``stuffed_frame_bits(id, data)`` without the length dispatch (the buses' hot path).
-STUFFED_BITS_BY_DLC = _make_counters()
+STUFFED_BITS_BY_DLC = BY_DLC
 
 
 def stuffed_frame_bits(arbitration_id: int, data: bytes | bytearray) -> int:
@@ -241,24 +87,6 @@ def stuffed_frame_bits(arbitration_id: int, data: bytes | bytearray) -> int:
     except IndexError:  # more than 8 bytes: no unrolled counter, the loop as before
         return _stuffed_frame_bits_loop(arbitration_id, data)
     return count(arbitration_id, data)
-
-
-def _stuffed_frame_bits_loop(arbitration_id: int, data: bytes | bytearray) -> int:
-    """The byte loop the unrolled counters replace (and any length)."""
-    n_data = len(data)
-    crc, state, stuffs = _header(arbitration_id, n_data)
-    t = _CRC15_TABLE
-    s8 = _STUFF8
-    for b in data:
-        crc = ((crc << 8) & 0x7FFF) ^ t[((crc >> 7) ^ b) & 0xFF]
-        e = s8[(state << 8) | b]
-        state = e >> 4
-        stuffs += e & 15
-    e = _STUFF7[(state << 7) | (crc >> 8)]
-    stuffs += e & 15
-    e = s8[((e >> 4) << 8) | (crc & 0xFF)]
-    stuffs += e & 15
-    return 47 + 8 * n_data + stuffs
 
 
 # --- response-time analysis ---------------------------------------------------------

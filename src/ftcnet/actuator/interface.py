@@ -1,0 +1,33 @@
+"""The protocol a smart actuator drives its hardware through.
+
+Apart from :mod:`ftcnet.actuator.driver` (which re-exports it, as does
+:mod:`ftcnet.actuator`) so that a compiled build can compile the simulated driver and
+leave this class interpreted: mypyc compiles no ``runtime_checkable`` Protocol.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+__all__ = ["ActuatorDriver"]
+
+
+@runtime_checkable
+class ActuatorDriver(Protocol):
+    """What a :class:`~ftcnet.actuator.SmartActuator` needs from its hardware."""
+
+    def apply_voltage(self, volts: float) -> None:
+        """Command the motor voltage, V (held until the next call)."""
+        ...
+
+    def read_length_mm(self) -> float:
+        """The rope length from the compensated sensor, mm (may be non-finite on a fault)."""
+        ...
+
+    def read_current_a(self) -> float | None:
+        """The armature current, A; None where it is not measured."""
+        ...
+
+    def read_encoder_rad(self) -> float | None:
+        """The motor shaft angle from the encoder, rad; None without an encoder."""
+        ...
