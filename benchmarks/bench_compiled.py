@@ -1,16 +1,18 @@
-"""What compiling the engine's hot path would give: mypyc on a copy of the package.
+"""The compiled build of ftcnet (``FTCNET_COMPILE=1``, mypyc) against the pure package.
 
 Run from the repository root (needs mypy, from the ``dev`` extra, and a C compiler)::
 
-    .venv/bin/python benchmarks/bench_compiled.py [--scenario paper_fault_paper] [--repeat 3]
+    .venv/bin/python benchmarks/bench_compiled.py [--scenario paper_fault_paper] [--repeat 5]
 
-The hot modules (bus, codec, E2E, node, controller, diagnosis, supervisor, reconfig,
-coordinator, crane, sensor, engine) of a copy of ``src/ftcnet`` in a temporary folder
-are compiled with mypyc; the script then runs the same scenario with the pure package
-and with the compiled copy, each in its own process, and prints the compile time, the
-best wall time of each, their ratio, and whether every trace column is bit-identical.
-Nothing in the repository is built or changed: this measures a packaging option (a
-compiled build of ftcnet), it does not ship one.
+A copy of the project in a temporary folder is built the way ``FTCNET_COMPILE=1 pip
+install .`` builds the wheel (setup.py's extension modules: the modules of
+``HOT_PATH`` in build_backend/ftcnet_build.py compiled with mypyc), with
+``setup.py build_ext --inplace`` in the copy; the script then runs the same scenario
+with the pure package and with the compiled copy, each in its own process, and prints
+the compile time, the best wall time of each (and its main thread's CPU time, the
+figure a busy machine disturbs least), the real-time factors, their ratio, and whether
+every trace column, the events and the bus statistics are bit-identical. Nothing in
+the repository is built or changed.
 
 Timings are figures to read, not assertions: nothing here fails on a slow machine.
 """
@@ -28,21 +30,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-
-#: The engine's hot path (bench_engine.py --profile), with the modules whose classes
-#: these subclass (a compiled class cannot have an interpreted subclass).
-HOT_PATH = [
-    "fieldbus/bus.py", "fieldbus/lockstep.py", "fieldbus/pycan.py", "fieldbus/codec.py",
-    "fieldbus/e2e.py", "fieldbus/timing.py", "fieldbus/frame.py",
-    "fieldbus/_generated_codec.py", "fieldbus/_generated_stuffing.py",
-    "fieldbus/bitstuffing.py",
-    "actuator/node.py", "actuator/driver.py", "actuator/controller.py",
-    "actuator/diagnosis.py",
-    "actuator/supervisor.py", "actuator/reconfig.py",
-    "coordinator/coordinator.py", "coordinator/monitor.py", "coordinator/reference.py",
-    "coordinator/view.py", "coordinator/isolation.py",
-    "plant/crane.py", "plant/sensor.py", "sim/engine.py",
-]
+sys.path.insert(0, str(ROOT / "build_backend"))
+from ftcnet_build import HOT_PATH  # noqa: E402 - the build's own list of modules
 
 #: Run in a child process: best wall time of ``repeat`` runs and a hash per trace column.
 _CHILD = r"""
@@ -52,15 +41,20 @@ import ftcnet
 from ftcnet.sim.engine import Engine
 from ftcnet.sim.scenario import load_scenario
 sc = load_scenario(sys.argv[1])
-best = float("inf")
+best = cpu = float("inf")
 for _ in range(int(sys.argv[2])):
-    t0 = time.perf_counter()
-    res = Engine(sc).run()
+    eng = Engine(sc)
+    t0, c0 = time.perf_counter(), time.thread_time()
+    res = eng.run()
     best = min(best, time.perf_counter() - t0)
+    cpu = min(cpu, time.thread_time() - c0)
 hashes = {k: hashlib.sha1(np.ascontiguousarray(v).tobytes()).hexdigest()
           for k, v in res.traces.items()}
+events = repr([(e.t_s, e.kind, e.node, e.fault_class, sorted(e.data.items()))
+               for e in res.events])
 compiled = ftcnet.sim.engine.__file__.endswith((".so", ".pyd"))
-print(json.dumps({"wall_s": best, "simulated_s": sc.duration_s, "hashes": hashes,
+print(json.dumps({"wall_s": best, "cpu_s": cpu, "simulated_s": sc.duration_s,
+                  "hashes": hashes, "events": events, "bus": repr(res.bus),
                   "compiled": compiled}))
 """
 
@@ -77,23 +71,23 @@ def _run(pythonpath: Path, scenario: str, repeat: int) -> dict[str, object]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="paper_fault_paper")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         print("no C compiler (cc, gcc) on PATH: mypyc cannot build", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="ftcnet-mypyc-") as tmp:
         work = Path(tmp)
-        shutil.copytree(ROOT / "src" / "ftcnet", work / "ftcnet")
-        # mypy's settings for the build (the project's pyproject.toml would also hand
-        # its setuptools layout to mypyc's build): the untyped libraries as Any
-        (work / "mypy.ini").write_text(
-            "[mypy]\npython_version = 3.11\nignore_missing_imports = True\n"
-        )
+        for name in ("pyproject.toml", "setup.py", "README.md"):
+            shutil.copy2(ROOT / name, work / name)
+        ignore = shutil.ignore_patterns("__pycache__", "*.so", "*.pyd")
+        shutil.copytree(ROOT / "build_backend", work / "build_backend", ignore=ignore)
+        shutil.copytree(ROOT / "src", work / "src", ignore=ignore)
         t0 = time.perf_counter()
         build = subprocess.run(
-            [sys.executable, "-m", "mypyc", *(f"ftcnet/{m}" for m in HOT_PATH)],
-            cwd=work, capture_output=True, text=True,
+            [sys.executable, "setup.py", "build_ext", "--inplace"],
+            cwd=work, env={**os.environ, "FTCNET_COMPILE": "1"},
+            capture_output=True, text=True,
         )
         compile_s = time.perf_counter() - t0
         if build.returncode != 0:
@@ -101,17 +95,24 @@ def main() -> int:
             print(f"mypyc failed (exit {build.returncode})", file=sys.stderr)
             return 1
         pure = _run(ROOT / "src", args.scenario, args.repeat)
-        fast = _run(work, args.scenario, args.repeat)
+        fast = _run(work / "src", args.scenario, args.repeat)
     sim = float(pure["simulated_s"])  # type: ignore[arg-type]
     wp, wf = float(pure["wall_s"]), float(fast["wall_s"])  # type: ignore[arg-type]
-    same = pure["hashes"] == fast["hashes"]
+    cp, cf = float(pure["cpu_s"]), float(fast["cpu_s"])  # type: ignore[arg-type]
+    same = {k: pure[k] == fast[k] for k in ("hashes", "events", "bus")}
     print(f"mypyc: {len(HOT_PATH)} modules compiled in {compile_s:.0f} s "
           f"(compiled engine imported: {fast['compiled']})")
-    print(f"engine  {args.scenario}: pure {wp:.3f} s = {sim / wp:.0f}x real time; "
-          f"compiled {wf:.3f} s = {sim / wf:.0f}x (best of {args.repeat}); "
-          f"speed-up {wp / wf:.2f}")
-    print(f"traces bit-identical: {'yes' if same else 'NO'} "
-          f"({len(pure['hashes'])} columns)")  # type: ignore[arg-type]
+    print(f"engine  {args.scenario}, best of {args.repeat}:")
+    print(f"  pure      {wp:.3f} s wall = {sim / wp:.0f}x real time "
+          f"(main thread CPU {cp:.3f} s = {sim / cp:.0f}x)")
+    print(f"  compiled  {wf:.3f} s wall = {sim / wf:.0f}x real time "
+          f"(main thread CPU {cf:.3f} s = {sim / cf:.0f}x)")
+    print(f"  speed-up  {wp / wf:.2f} wall, {cp / cf:.2f} CPU; 300x real time is "
+          f"{sim / 300:.2f} s")
+    print(f"bit-identical: traces {'yes' if same['hashes'] else 'NO'} "
+          f"({len(pure['hashes'])} columns), "  # type: ignore[arg-type]
+          f"events {'yes' if same['events'] else 'NO'}, "
+          f"bus statistics {'yes' if same['bus'] else 'NO'}")
     return 0
 
 

@@ -265,11 +265,7 @@ def test_acceptance_filters_deliver_what_nodes_consume_and_change_nothing() -> N
                 _ids.add(frame.arbitration_id)
                 return _h(frame, t_s)
 
-            node.handle = spy
-        # the engine binds each node's handle when it is built: rebind the spies
-        eng._node_io = [
-            (n.handle, d, s) for n, (_h, d, s) in zip(eng.nodes, eng._node_io, strict=True)
-        ]
+            node.handle = spy  # the engine calls node.handle for every frame
         runs[filters] = (eng.run(), seen)
     a, seen_a = runs[True]
     b, seen_b = runs[False]

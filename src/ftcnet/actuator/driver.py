@@ -127,7 +127,7 @@ class SimulatedDriver:
         if st is None:
             return float(self._to_mm(self._read_counts(float(self.crane.length_mm[self.index]))))
         y = self._to_mm(self._read_counts(st.length_mm()))
-        return y if y.__class__ is float else float(y)  # float(y) of a float is y
+        return y if type(y) is float else float(y)  # float(y) of a float is y
 
     def read_current_a(self) -> float | None:
         """The armature current through the current sensor, or None."""
@@ -136,7 +136,7 @@ class SimulatedDriver:
         st = self._state
         i = float(self.crane.current_a[self.index]) if st is None else st.current_a()
         a = self._read_a(i)
-        return a if a.__class__ is float else float(a)  # float(a) of a float is a
+        return a if type(a) is float else float(a)  # float(a) of a float is a
 
     def read_encoder_rad(self) -> float | None:
         """The motor angle, quantised to the encoder's counts, or None."""

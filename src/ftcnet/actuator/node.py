@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.controller import LocalController, imc_pd_gains, make_sync_law
@@ -107,12 +107,12 @@ class PeerData:
 
 # enum members as module constants: ``Mode.SAFE_STOP`` is a class-attribute lookup
 # through the enum's descriptor (about 0.13 us on CPython 3.11), a global is not
-_SAFE_STOP = Mode.SAFE_STOP
-_RECONFIGURE = Mode.RECONFIGURE
-_HARD_OVER = FaultClass.HARD_OVER
-_HEALTHY = FaultClass.HEALTHY
-_LOSS_OF_EFFECTIVENESS = FaultClass.LOSS_OF_EFFECTIVENESS
-_NAN = math.nan
+_SAFE_STOP: Final = Mode.SAFE_STOP
+_RECONFIGURE: Final = Mode.RECONFIGURE
+_HARD_OVER: Final = FaultClass.HARD_OVER
+_HEALTHY: Final = FaultClass.HEALTHY
+_LOSS_OF_EFFECTIVENESS: Final = FaultClass.LOSS_OF_EFFECTIVENESS
+_NAN: Final = math.nan
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -360,7 +360,7 @@ class SmartActuator:
         p.resistance_ohm = float(s["resistance_ohm"])
         p.confidence_pct = float(s["confidence_pct"])
         h = s["health"]  # decoded as FaultClass
-        p.health = h if h.__class__ is FaultClass else FaultClass(int(h))
+        p.health = h if type(h) is FaultClass else FaultClass(int(h))
         p.eps_s = float(s["eps_s"])
         p.has_cond = True
 
@@ -402,7 +402,7 @@ class SmartActuator:
                 self._theta_prev = None
                 self._x_enc = None
         y = self._read_length()
-        if y.__class__ is not float:  # an int, a numpy float, or not a number at all
+        if type(y) is not float:  # an int, a numpy float, or not a number at all
             y = float(y) if isinstance(y, float | int) else math.nan
         good = y - y == 0.0  # finite
         if good:

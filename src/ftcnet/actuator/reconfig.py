@@ -25,7 +25,7 @@ import math
 import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from ftcnet.actuator.controller import imc_pd_gains, retune_gains
 from ftcnet.checks import require_finite, require_positive
@@ -42,7 +42,7 @@ __all__ = [
     "solve_eps",
 ]
 
-_INVPHI = (math.sqrt(5.0) - 1.0) / 2.0  # 1/phi = 0.618...
+_INVPHI: Final = (math.sqrt(5.0) - 1.0) / 2.0  # 1/phi = 0.618...
 
 
 @dataclass(frozen=True, slots=True)

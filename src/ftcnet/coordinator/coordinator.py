@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import math
 from enum import StrEnum
-from typing import Any
+from typing import Any, Final
 
 from ftcnet.checks import require_int_in_range
 from ftcnet.coordinator.config import CoordinatorConfig
@@ -73,13 +73,13 @@ from ftcnet.fieldbus.frame import Frame
 
 __all__ = ["Command", "Coordinator", "Phase"]
 
-_RUN = int(Mode.RUN)
-_RECONFIGURE = int(Mode.RECONFIGURE)
-_SAFE_STOP = int(Mode.SAFE_STOP)
-_HOLD = int(Mode.HOLD)
-_HEALTHY = int(FaultClass.HEALTHY)
-_OPERATIONAL = int(NodeState.OPERATIONAL)
-_FAULT_CLASS_VALUES = frozenset(int(c) for c in FaultClass)
+_RUN: Final = int(Mode.RUN)
+_RECONFIGURE: Final = int(Mode.RECONFIGURE)
+_SAFE_STOP: Final = int(Mode.SAFE_STOP)
+_HOLD: Final = int(Mode.HOLD)
+_HEALTHY: Final = int(FaultClass.HEALTHY)
+_OPERATIONAL: Final = int(NodeState.OPERATIONAL)
+_FAULT_CLASS_VALUES: Final = frozenset(int(c) for c in FaultClass)
 
 
 def _state_name(state: int) -> str:
@@ -91,13 +91,13 @@ def _state_name(state: int) -> str:
 
 #: While stronger evidence than the diagnosis's may come, it is looked for every this
 #: many cycles.
-_RECHECK_CYCLES = 10
+_RECHECK_CYCLES: Final = 10
 
 #: Strength of the isolation rules (ftcnet.coordinator.isolation, strongest last).
 _RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4}
 
 #: Largest reference the CMD signal carries, mm (ftcnet.dbc: reference_mm in [0, 2000]).
-_REF_MAX_MM = 2000.0
+_REF_MAX_MM: Final = 2000.0
 
 
 class Phase(StrEnum):
@@ -113,12 +113,12 @@ class Phase(StrEnum):
 
 # The members as plain module constants for the per-cycle code (step, _fill_commands):
 # reading a member off the Enum class costs a metaclass lookup, ~70 ns, every time.
-_MONITORING = Phase.MONITORING
-_ISOLATING = Phase.ISOLATING
-_LOCAL_WAIT = Phase.LOCAL_WAIT
-_RECONFIGURING = Phase.RECONFIGURING
-_HOLDING = Phase.HOLDING
-_STOPPED = Phase.STOPPED
+_MONITORING: Final = Phase.MONITORING
+_ISOLATING: Final = Phase.ISOLATING
+_LOCAL_WAIT: Final = Phase.LOCAL_WAIT
+_RECONFIGURING: Final = Phase.RECONFIGURING
+_HOLDING: Final = Phase.HOLDING
+_STOPPED: Final = Phase.STOPPED
 
 
 class Command:
@@ -206,8 +206,10 @@ class Coordinator:
 
     def __init__(
         self,
-        config: CoordinatorConfig,
-        reference: ReferenceProfile,
+        # "| Any": a compiled build (mypyc) would check these types itself, with a
+        # TypeError, before the checks below that name the parameter
+        config: CoordinatorConfig | Any,
+        reference: ReferenceProfile | Any,
         codec: Codec | None = None,
         n_nodes: int = 3,
     ) -> None:

@@ -16,16 +16,17 @@ It works on plain floats and allocates nothing per cycle.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Final
 
 from ftcnet.checks import require_int_in_range, require_positive
 
 __all__ = ["DETECTED", "NOTHING", "RESYNCED", "SyncMonitor"]
 
-NOTHING = 0
+NOTHING: Final = 0
 """No edge this cycle."""
-DETECTED = 1
+DETECTED: Final = 1
 """The spread has exceeded delta for ``confirm_cycles`` cycles: desynchronised."""
-RESYNCED = 2
+RESYNCED: Final = 2
 """The spread has stayed within delta for ``resync_cycles`` cycles: synchronised again."""
 
 

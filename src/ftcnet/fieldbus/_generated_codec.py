@@ -73,7 +73,7 @@ def SYNC_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['cycle']
     except KeyError:
         _keys('SYNC', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'cycle', 'SYNC')
     if not (-1e-06 <= x0 <= 4294967295.000001):
         raise _bad('SYNC', 0, x0)
@@ -101,7 +101,7 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['fault_code']
     except KeyError:
         _keys('EMCY_1', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'fault_code', 'EMCY_1')
     if not (-1e-06 <= x0 <= 65535.000001):
         raise _bad('EMCY_1', 0, x0)
@@ -110,7 +110,7 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = s['fault_class']
     except KeyError:
         _keys('EMCY_1', s)
-    if x1.__class__ is not int and x1.__class__ is not float:
+    if type(x1) is not int and type(x1) is not float and type(x1) is not FaultClass:
         x1 = _number(x1, 'fault_class', 'EMCY_1')
     if x1 not in EMCY_1_E1:
         raise _bad('EMCY_1', 1, x1)
@@ -119,7 +119,7 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['node_state']
     except KeyError:
         _keys('EMCY_1', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float and type(x2) is not NodeState:
         x2 = _number(x2, 'node_state', 'EMCY_1')
     if x2 not in EMCY_1_E2:
         raise _bad('EMCY_1', 2, x2)
@@ -159,7 +159,7 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['fault_code']
     except KeyError:
         _keys('EMCY_2', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'fault_code', 'EMCY_2')
     if not (-1e-06 <= x0 <= 65535.000001):
         raise _bad('EMCY_2', 0, x0)
@@ -168,7 +168,7 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = s['fault_class']
     except KeyError:
         _keys('EMCY_2', s)
-    if x1.__class__ is not int and x1.__class__ is not float:
+    if type(x1) is not int and type(x1) is not float and type(x1) is not FaultClass:
         x1 = _number(x1, 'fault_class', 'EMCY_2')
     if x1 not in EMCY_2_E1:
         raise _bad('EMCY_2', 1, x1)
@@ -177,7 +177,7 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['node_state']
     except KeyError:
         _keys('EMCY_2', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float and type(x2) is not NodeState:
         x2 = _number(x2, 'node_state', 'EMCY_2')
     if x2 not in EMCY_2_E2:
         raise _bad('EMCY_2', 2, x2)
@@ -217,7 +217,7 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['fault_code']
     except KeyError:
         _keys('EMCY_3', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'fault_code', 'EMCY_3')
     if not (-1e-06 <= x0 <= 65535.000001):
         raise _bad('EMCY_3', 0, x0)
@@ -226,7 +226,7 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = s['fault_class']
     except KeyError:
         _keys('EMCY_3', s)
-    if x1.__class__ is not int and x1.__class__ is not float:
+    if type(x1) is not int and type(x1) is not float and type(x1) is not FaultClass:
         x1 = _number(x1, 'fault_class', 'EMCY_3')
     if x1 not in EMCY_3_E1:
         raise _bad('EMCY_3', 1, x1)
@@ -235,7 +235,7 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['node_state']
     except KeyError:
         _keys('EMCY_3', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float and type(x2) is not NodeState:
         x2 = _number(x2, 'node_state', 'EMCY_3')
     if x2 not in EMCY_3_E2:
         raise _bad('EMCY_3', 2, x2)
@@ -275,14 +275,14 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         acc = 0
     if 'crc' in s:
         x0 = s['crc']
-        if x0.__class__ is not int and x0.__class__ is not float:
+        if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'CMD_1')
         if not (-1e-06 <= x0 <= 255.000001):
             raise _bad('CMD_1', 0, x0)
         acc = (acc & -256) | ((round(x0) & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
-        if x1.__class__ is not int and x1.__class__ is not float:
+        if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'CMD_1')
         if not (-1e-06 <= x1 <= 14.000001):
             raise _bad('CMD_1', 1, x1)
@@ -291,7 +291,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['mode']
     except KeyError:
         _keys('CMD_1', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float and type(x2) is not Mode:
         x2 = _number(x2, 'mode', 'CMD_1')
     if x2 not in CMD_1_E2:
         raise _bad('CMD_1', 2, x2)
@@ -300,7 +300,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['reference_mm']
     except KeyError:
         _keys('CMD_1', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'reference_mm', 'CMD_1')
     if not (-1e-08 <= x3 <= 2000.00000001):
         raise _bad('CMD_1', 3, x3)
@@ -309,7 +309,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['faulty_node']
     except KeyError:
         _keys('CMD_1', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'faulty_node', 'CMD_1')
     if not (-1e-06 <= x4 <= 15.000001):
         raise _bad('CMD_1', 4, x4)
@@ -318,7 +318,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['fault_class']
     except KeyError:
         _keys('CMD_1', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float and type(x5) is not FaultClass:
         x5 = _number(x5, 'fault_class', 'CMD_1')
     if x5 not in CMD_1_E5:
         raise _bad('CMD_1', 5, x5)
@@ -327,7 +327,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x6 = s['iteration']
     except KeyError:
         _keys('CMD_1', s)
-    if x6.__class__ is not int and x6.__class__ is not float:
+    if type(x6) is not int and type(x6) is not float:
         x6 = _number(x6, 'iteration', 'CMD_1')
     if not (-1e-06 <= x6 <= 15.000001):
         raise _bad('CMD_1', 6, x6)
@@ -392,14 +392,14 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         acc = 0
     if 'crc' in s:
         x0 = s['crc']
-        if x0.__class__ is not int and x0.__class__ is not float:
+        if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'CMD_2')
         if not (-1e-06 <= x0 <= 255.000001):
             raise _bad('CMD_2', 0, x0)
         acc = (acc & -256) | ((round(x0) & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
-        if x1.__class__ is not int and x1.__class__ is not float:
+        if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'CMD_2')
         if not (-1e-06 <= x1 <= 14.000001):
             raise _bad('CMD_2', 1, x1)
@@ -408,7 +408,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['mode']
     except KeyError:
         _keys('CMD_2', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float and type(x2) is not Mode:
         x2 = _number(x2, 'mode', 'CMD_2')
     if x2 not in CMD_2_E2:
         raise _bad('CMD_2', 2, x2)
@@ -417,7 +417,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['reference_mm']
     except KeyError:
         _keys('CMD_2', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'reference_mm', 'CMD_2')
     if not (-1e-08 <= x3 <= 2000.00000001):
         raise _bad('CMD_2', 3, x3)
@@ -426,7 +426,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['faulty_node']
     except KeyError:
         _keys('CMD_2', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'faulty_node', 'CMD_2')
     if not (-1e-06 <= x4 <= 15.000001):
         raise _bad('CMD_2', 4, x4)
@@ -435,7 +435,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['fault_class']
     except KeyError:
         _keys('CMD_2', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float and type(x5) is not FaultClass:
         x5 = _number(x5, 'fault_class', 'CMD_2')
     if x5 not in CMD_2_E5:
         raise _bad('CMD_2', 5, x5)
@@ -444,7 +444,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x6 = s['iteration']
     except KeyError:
         _keys('CMD_2', s)
-    if x6.__class__ is not int and x6.__class__ is not float:
+    if type(x6) is not int and type(x6) is not float:
         x6 = _number(x6, 'iteration', 'CMD_2')
     if not (-1e-06 <= x6 <= 15.000001):
         raise _bad('CMD_2', 6, x6)
@@ -509,14 +509,14 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         acc = 0
     if 'crc' in s:
         x0 = s['crc']
-        if x0.__class__ is not int and x0.__class__ is not float:
+        if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'CMD_3')
         if not (-1e-06 <= x0 <= 255.000001):
             raise _bad('CMD_3', 0, x0)
         acc = (acc & -256) | ((round(x0) & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
-        if x1.__class__ is not int and x1.__class__ is not float:
+        if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'CMD_3')
         if not (-1e-06 <= x1 <= 14.000001):
             raise _bad('CMD_3', 1, x1)
@@ -525,7 +525,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['mode']
     except KeyError:
         _keys('CMD_3', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float and type(x2) is not Mode:
         x2 = _number(x2, 'mode', 'CMD_3')
     if x2 not in CMD_3_E2:
         raise _bad('CMD_3', 2, x2)
@@ -534,7 +534,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['reference_mm']
     except KeyError:
         _keys('CMD_3', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'reference_mm', 'CMD_3')
     if not (-1e-08 <= x3 <= 2000.00000001):
         raise _bad('CMD_3', 3, x3)
@@ -543,7 +543,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['faulty_node']
     except KeyError:
         _keys('CMD_3', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'faulty_node', 'CMD_3')
     if not (-1e-06 <= x4 <= 15.000001):
         raise _bad('CMD_3', 4, x4)
@@ -552,7 +552,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['fault_class']
     except KeyError:
         _keys('CMD_3', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float and type(x5) is not FaultClass:
         x5 = _number(x5, 'fault_class', 'CMD_3')
     if x5 not in CMD_3_E5:
         raise _bad('CMD_3', 5, x5)
@@ -561,7 +561,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x6 = s['iteration']
     except KeyError:
         _keys('CMD_3', s)
-    if x6.__class__ is not int and x6.__class__ is not float:
+    if type(x6) is not int and type(x6) is not float:
         x6 = _number(x6, 'iteration', 'CMD_3')
     if not (-1e-06 <= x6 <= 15.000001):
         raise _bad('CMD_3', 6, x6)
@@ -626,14 +626,14 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         acc = 0
     if 'crc' in s:
         x0 = s['crc']
-        if x0.__class__ is not int and x0.__class__ is not float:
+        if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'STATUS_1')
         if not (-1e-06 <= x0 <= 255.000001):
             raise _bad('STATUS_1', 0, x0)
         acc = (acc & -256) | ((round(x0) & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
-        if x1.__class__ is not int and x1.__class__ is not float:
+        if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'STATUS_1')
         if not (-1e-06 <= x1 <= 14.000001):
             raise _bad('STATUS_1', 1, x1)
@@ -642,7 +642,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['length_mm']
     except KeyError:
         _keys('STATUS_1', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'length_mm', 'STATUS_1')
     if not (-1e-08 <= x2 <= 2000.00000001):
         raise _bad('STATUS_1', 2, x2)
@@ -651,7 +651,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['velocity_mm_s']
     except KeyError:
         _keys('STATUS_1', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'velocity_mm_s', 'STATUS_1')
     if not (-300.0000001 <= x3 <= 300.0000001):
         raise _bad('STATUS_1', 3, x3)
@@ -660,7 +660,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['voltage_v']
     except KeyError:
         _keys('STATUS_1', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'voltage_v', 'STATUS_1')
     if not (-12.800000050000001 <= x4 <= 12.75000005):
         raise _bad('STATUS_1', 4, x4)
@@ -669,7 +669,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['perf_index_mm_s']
     except KeyError:
         _keys('STATUS_1', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'perf_index_mm_s', 'STATUS_1')
     if not (-1e-06 <= x5 <= 4095.000001):
         raise _bad('STATUS_1', 5, x5)
@@ -733,14 +733,14 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         acc = 0
     if 'crc' in s:
         x0 = s['crc']
-        if x0.__class__ is not int and x0.__class__ is not float:
+        if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'STATUS_2')
         if not (-1e-06 <= x0 <= 255.000001):
             raise _bad('STATUS_2', 0, x0)
         acc = (acc & -256) | ((round(x0) & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
-        if x1.__class__ is not int and x1.__class__ is not float:
+        if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'STATUS_2')
         if not (-1e-06 <= x1 <= 14.000001):
             raise _bad('STATUS_2', 1, x1)
@@ -749,7 +749,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['length_mm']
     except KeyError:
         _keys('STATUS_2', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'length_mm', 'STATUS_2')
     if not (-1e-08 <= x2 <= 2000.00000001):
         raise _bad('STATUS_2', 2, x2)
@@ -758,7 +758,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['velocity_mm_s']
     except KeyError:
         _keys('STATUS_2', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'velocity_mm_s', 'STATUS_2')
     if not (-300.0000001 <= x3 <= 300.0000001):
         raise _bad('STATUS_2', 3, x3)
@@ -767,7 +767,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['voltage_v']
     except KeyError:
         _keys('STATUS_2', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'voltage_v', 'STATUS_2')
     if not (-12.800000050000001 <= x4 <= 12.75000005):
         raise _bad('STATUS_2', 4, x4)
@@ -776,7 +776,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['perf_index_mm_s']
     except KeyError:
         _keys('STATUS_2', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'perf_index_mm_s', 'STATUS_2')
     if not (-1e-06 <= x5 <= 4095.000001):
         raise _bad('STATUS_2', 5, x5)
@@ -840,14 +840,14 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         acc = 0
     if 'crc' in s:
         x0 = s['crc']
-        if x0.__class__ is not int and x0.__class__ is not float:
+        if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'STATUS_3')
         if not (-1e-06 <= x0 <= 255.000001):
             raise _bad('STATUS_3', 0, x0)
         acc = (acc & -256) | ((round(x0) & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
-        if x1.__class__ is not int and x1.__class__ is not float:
+        if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'STATUS_3')
         if not (-1e-06 <= x1 <= 14.000001):
             raise _bad('STATUS_3', 1, x1)
@@ -856,7 +856,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['length_mm']
     except KeyError:
         _keys('STATUS_3', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'length_mm', 'STATUS_3')
     if not (-1e-08 <= x2 <= 2000.00000001):
         raise _bad('STATUS_3', 2, x2)
@@ -865,7 +865,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['velocity_mm_s']
     except KeyError:
         _keys('STATUS_3', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'velocity_mm_s', 'STATUS_3')
     if not (-300.0000001 <= x3 <= 300.0000001):
         raise _bad('STATUS_3', 3, x3)
@@ -874,7 +874,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['voltage_v']
     except KeyError:
         _keys('STATUS_3', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'voltage_v', 'STATUS_3')
     if not (-12.800000050000001 <= x4 <= 12.75000005):
         raise _bad('STATUS_3', 4, x4)
@@ -883,7 +883,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['perf_index_mm_s']
     except KeyError:
         _keys('STATUS_3', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'perf_index_mm_s', 'STATUS_3')
     if not (-1e-06 <= x5 <= 4095.000001):
         raise _bad('STATUS_3', 5, x5)
@@ -947,7 +947,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['k_mm_s_v']
     except KeyError:
         _keys('COND_1', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'k_mm_s_v', 'COND_1')
     if not (-1e-08 <= x0 <= 50.00000001):
         raise _bad('COND_1', 0, x0)
@@ -956,7 +956,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = s['tau_s']
     except KeyError:
         _keys('COND_1', s)
-    if x1.__class__ is not int and x1.__class__ is not float:
+    if type(x1) is not int and type(x1) is not float:
         x1 = _number(x1, 'tau_s', 'COND_1')
     if not (-1e-09 <= x1 <= 30.000000001):
         raise _bad('COND_1', 1, x1)
@@ -965,7 +965,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['resistance_ohm']
     except KeyError:
         _keys('COND_1', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'resistance_ohm', 'COND_1')
     if not (-1e-07 <= x2 <= 100.0000001):
         raise _bad('COND_1', 2, x2)
@@ -974,7 +974,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['confidence_pct']
     except KeyError:
         _keys('COND_1', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'confidence_pct', 'COND_1')
     if not (-1e-06 <= x3 <= 100.000001):
         raise _bad('COND_1', 3, x3)
@@ -983,7 +983,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['health']
     except KeyError:
         _keys('COND_1', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float and type(x4) is not FaultClass:
         x4 = _number(x4, 'health', 'COND_1')
     if x4 not in COND_1_E4:
         raise _bad('COND_1', 4, x4)
@@ -992,7 +992,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['eps_s']
     except KeyError:
         _keys('COND_1', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'eps_s', 'COND_1')
     if not (-1e-09 <= x5 <= 15.000000001):
         raise _bad('COND_1', 5, x5)
@@ -1048,7 +1048,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['k_mm_s_v']
     except KeyError:
         _keys('COND_2', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'k_mm_s_v', 'COND_2')
     if not (-1e-08 <= x0 <= 50.00000001):
         raise _bad('COND_2', 0, x0)
@@ -1057,7 +1057,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = s['tau_s']
     except KeyError:
         _keys('COND_2', s)
-    if x1.__class__ is not int and x1.__class__ is not float:
+    if type(x1) is not int and type(x1) is not float:
         x1 = _number(x1, 'tau_s', 'COND_2')
     if not (-1e-09 <= x1 <= 30.000000001):
         raise _bad('COND_2', 1, x1)
@@ -1066,7 +1066,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['resistance_ohm']
     except KeyError:
         _keys('COND_2', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'resistance_ohm', 'COND_2')
     if not (-1e-07 <= x2 <= 100.0000001):
         raise _bad('COND_2', 2, x2)
@@ -1075,7 +1075,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['confidence_pct']
     except KeyError:
         _keys('COND_2', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'confidence_pct', 'COND_2')
     if not (-1e-06 <= x3 <= 100.000001):
         raise _bad('COND_2', 3, x3)
@@ -1084,7 +1084,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['health']
     except KeyError:
         _keys('COND_2', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float and type(x4) is not FaultClass:
         x4 = _number(x4, 'health', 'COND_2')
     if x4 not in COND_2_E4:
         raise _bad('COND_2', 4, x4)
@@ -1093,7 +1093,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['eps_s']
     except KeyError:
         _keys('COND_2', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'eps_s', 'COND_2')
     if not (-1e-09 <= x5 <= 15.000000001):
         raise _bad('COND_2', 5, x5)
@@ -1149,7 +1149,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['k_mm_s_v']
     except KeyError:
         _keys('COND_3', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'k_mm_s_v', 'COND_3')
     if not (-1e-08 <= x0 <= 50.00000001):
         raise _bad('COND_3', 0, x0)
@@ -1158,7 +1158,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = s['tau_s']
     except KeyError:
         _keys('COND_3', s)
-    if x1.__class__ is not int and x1.__class__ is not float:
+    if type(x1) is not int and type(x1) is not float:
         x1 = _number(x1, 'tau_s', 'COND_3')
     if not (-1e-09 <= x1 <= 30.000000001):
         raise _bad('COND_3', 1, x1)
@@ -1167,7 +1167,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = s['resistance_ohm']
     except KeyError:
         _keys('COND_3', s)
-    if x2.__class__ is not int and x2.__class__ is not float:
+    if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'resistance_ohm', 'COND_3')
     if not (-1e-07 <= x2 <= 100.0000001):
         raise _bad('COND_3', 2, x2)
@@ -1176,7 +1176,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x3 = s['confidence_pct']
     except KeyError:
         _keys('COND_3', s)
-    if x3.__class__ is not int and x3.__class__ is not float:
+    if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'confidence_pct', 'COND_3')
     if not (-1e-06 <= x3 <= 100.000001):
         raise _bad('COND_3', 3, x3)
@@ -1185,7 +1185,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = s['health']
     except KeyError:
         _keys('COND_3', s)
-    if x4.__class__ is not int and x4.__class__ is not float:
+    if type(x4) is not int and type(x4) is not float and type(x4) is not FaultClass:
         x4 = _number(x4, 'health', 'COND_3')
     if x4 not in COND_3_E4:
         raise _bad('COND_3', 4, x4)
@@ -1194,7 +1194,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = s['eps_s']
     except KeyError:
         _keys('COND_3', s)
-    if x5.__class__ is not int and x5.__class__ is not float:
+    if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'eps_s', 'COND_3')
     if not (-1e-09 <= x5 <= 15.000000001):
         raise _bad('COND_3', 5, x5)
@@ -1250,7 +1250,7 @@ def HEARTBEAT_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['node_state']
     except KeyError:
         _keys('HEARTBEAT_1', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float and type(x0) is not NodeState:
         x0 = _number(x0, 'node_state', 'HEARTBEAT_1')
     if x0 not in HEARTBEAT_1_E0:
         raise _bad('HEARTBEAT_1', 0, x0)
@@ -1281,7 +1281,7 @@ def HEARTBEAT_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['node_state']
     except KeyError:
         _keys('HEARTBEAT_2', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float and type(x0) is not NodeState:
         x0 = _number(x0, 'node_state', 'HEARTBEAT_2')
     if x0 not in HEARTBEAT_2_E0:
         raise _bad('HEARTBEAT_2', 0, x0)
@@ -1312,7 +1312,7 @@ def HEARTBEAT_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['node_state']
     except KeyError:
         _keys('HEARTBEAT_3', s)
-    if x0.__class__ is not int and x0.__class__ is not float:
+    if type(x0) is not int and type(x0) is not float and type(x0) is not NodeState:
         x0 = _number(x0, 'node_state', 'HEARTBEAT_3')
     if x0 not in HEARTBEAT_3_E0:
         raise _bad('HEARTBEAT_3', 0, x0)

@@ -23,8 +23,9 @@ from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Final, Literal
 
+from ftcnet._mypyc import mypyc_attr
 from ftcnet.checks import require_in_range, require_positive
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError
 from ftcnet.fieldbus.faults import BusFault
@@ -41,11 +42,11 @@ __all__ = ["BusStats", "Endpoint", "FieldBus", "FrameListener"]
 #: Called with every frame put on the wire (delivered or not) and its sender's name.
 FrameListener = Callable[[Frame, str], None]
 
-_IFS_BITS = 3
+_IFS_BITS: Final = 3
 #: A queued frame: (id, sequence number, sender index, frame, already delayed once).
 _Entry = tuple[int, int, int, Frame, bool]
-_WORST_BITS = tuple(worst_case_frame_bits(n) for n in range(9))
-_COUNTERS = STUFFED_BITS_BY_DLC
+_WORST_BITS: Final = tuple(worst_case_frame_bits(n) for n in range(9))
+_COUNTERS: Final = STUFFED_BITS_BY_DLC
 
 
 @dataclass(frozen=True)
@@ -94,6 +95,9 @@ class BusStats:
         return max(self.load_pct_per_cycle, default=0.0)
 
 
+# Endpoint and FieldBus are the bases of the bus backends (lockstep, python-can, and any
+# other): a compiled build (mypyc) must let interpreted code subclass them
+@mypyc_attr(allow_interpreted_subclasses=True)
 class Endpoint:
     """A participant's attachment to a bus: queue frames to send, read received ones."""
 
@@ -114,7 +118,7 @@ class Endpoint:
     def send(self, frame: Frame) -> None:
         """Queue ``frame`` for the next transmit window."""
         aid = frame.arbitration_id
-        if aid.__class__ is not int or not 0 <= aid <= 0x7FF or len(frame.data) > 8:
+        if type(aid) is not int or not 0 <= aid <= 0x7FF or len(frame.data) > 8:
             raise CodecError(
                 f"frame must have an 11-bit id and at most 8 data bytes, got {frame!r} "
                 f"(endpoint {self.name})"
@@ -150,6 +154,7 @@ class Endpoint:
         return f"{type(self).__name__}({self.name!r}, rx={len(self._rx)})"
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)
 class FieldBus(ABC):
     """Base of the buses: endpoints, arbitration, timing, faults, accounting.
 
@@ -240,7 +245,7 @@ class FieldBus(ABC):
         if accept is not None:
             acc = frozenset(accept)
             for i in acc:
-                if i.__class__ is not int or not 0 <= i <= 0x7FF:
+                if type(i) is not int or not 0 <= i <= 0x7FF:
                     raise ParameterError(
                         f"accept must hold 11-bit identifiers, got {i!r} (endpoint {name})"
                     )

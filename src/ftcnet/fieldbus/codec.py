@@ -74,9 +74,17 @@ def _out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:
         return CodecError(
             f"{message}.{sig.name} must be a {sig.enum.__name__} ({allowed}), got {value!r}"
         )
-    return CodecError(
-        f"{message}.{sig.name} must be in [{sig.minimum}, {sig.maximum}]{unit}, got {value!r}"
-    )
+    lo, hi = _limit(sig, "minimum"), _limit(sig, "maximum")
+    return CodecError(f"{message}.{sig.name} must be in [{lo}, {hi}]{unit}, got {value!r}")
+
+
+def _limit(sig: SignalSpec, name: str) -> object:
+    """A signal's limit as the DBC gives it (an int prints as an int).
+
+    Read as an object: compiled (mypyc), reading the float-typed attribute itself would
+    make a C double of it, and ``0`` would print as ``0.0``.
+    """
+    return getattr(sig, name)
 
 
 class _Compiled(NamedTuple):
@@ -116,6 +124,7 @@ def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compile
             m, _, i = stem.rpartition("_")
             ns[f"{m}_E{i}"] = frozenset(int(member) for member in enum)
             ns[f"{m}_M{i}"] = {int(member): member for member in enum}
+            ns[enum.__name__] = enum
         exec(compile(source, f"<ftcnet codec {spec.name}>", "exec"), ns)
         p = spec.name
         enc, dec, crc = ns[f"{p}_encode"], ns[f"{p}_decode"], ns.get(f"{p}_crc")
@@ -337,7 +346,7 @@ class Codec:
             raise CodecError(
                 f"{spec.name} (0x{aid:03X}) must have {dlc} data bytes, got {len(data)}"
             )
-        if data.__class__ is not bytes:
+        if type(data) is not bytes:
             data = bytes(data)
         signals = dec(data)
         crc_ok = (crc(data) == data[0]) if crc is not None else None

@@ -39,7 +39,7 @@ __all__ = [
 
 
 #: Alive counter values run 0..14 and wrap (profile 1: 15 is not a valid counter).
-ALIVE_MODULUS = 15
+ALIVE_MODULUS: Final = 15
 
 
 def _make_crc8_table(poly: int) -> tuple[int, ...]:

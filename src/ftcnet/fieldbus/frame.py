@@ -8,7 +8,7 @@ time), shared by every receiver.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 __all__ = ["Frame", "new_tuple"]
 
@@ -46,4 +46,4 @@ class Frame(NamedTuple):
 #: ``new_tuple(Frame, (id, data, t))`` is what ``Frame(id, data, t)`` does, without the
 #: NamedTuple's Python-level ``__new__`` (about 0.3 us a frame): the fieldbus's hot
 #: paths (bus, codec, E2E) build their frames and decoded values so.
-new_tuple = tuple.__new__
+new_tuple: Final = tuple.__new__

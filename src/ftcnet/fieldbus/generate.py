@@ -63,8 +63,8 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
     and ``{name}_crc(d) -> int`` (``name`` the DBC name, ``STATUS_1``). They refer to
     ``_number``, ``_bad(message, index, value)`` and ``_keys(message, signals)`` (the
     codec's slow paths), ``T`` (the CRC-8 table) and, per enumerated signal ``i``,
-    ``{name}_E{i}`` (its values) and ``{name}_M{i}`` (value -> member); the second
-    element maps each ``{name}_E{i}``/``_M{i}`` stem to its enum.
+    ``{name}_E{i}`` (its values), ``{name}_M{i}`` (value -> member) and the enum class
+    by its name; the second element maps each ``{name}_{i}`` stem to its enum.
     """
     p = spec.name + "_"
     name = repr(spec.name)
@@ -99,8 +99,13 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
                 "    except KeyError:",
                 f"        _keys({name}, s)",
             ]
+        # a member of the signal's enum is taken as it is (its value is in E, round of
+        # it is its value): _number's conversion would give the same int, slower.
+        # type(x), not x.__class__: compiled (mypyc) it is a pointer read, the attribute
+        # a generic lookup; interpreted about the same
+        member = "" if sig.enum is None else f" and type({x}) is not {sig.enum.__name__}"
         enc += [
-            f"{ind}if {x}.__class__ is not int and {x}.__class__ is not float:",
+            f"{ind}if type({x}) is not int and type({x}) is not float{member}:",
             f"{ind}    {x} = _number({x}, {sig.name!r}, {name})",
         ]
         if sig.enum is not None:

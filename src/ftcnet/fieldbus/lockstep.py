@@ -23,12 +23,14 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 
+from ftcnet._mypyc import mypyc_attr
 from ftcnet.fieldbus.bus import FieldBus
 from ftcnet.fieldbus.frame import Frame
 
 __all__ = ["LockstepBus"]
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)  # a compiled build: subclasses allowed
 class LockstepBus(FieldBus):
     """The simulated-time bus (see :class:`~ftcnet.fieldbus.bus.FieldBus` for the
     parameters: ``bitrate``, ``period_s``, ``seed``, ``faults``, ``drop_prob``,

@@ -34,7 +34,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
@@ -58,10 +58,10 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["Crane", "CraneParams", "CraneTrajectory", "Winch"]
 
 #: Times closer than this are the same instant (s).
-TIME_TOL_S = 1e-9
+TIME_TOL_S: Final = 1e-9
 #: A step's start may differ from the crane's clock by this much (s).
-CLOCK_TOL_S = 1e-6
-_CACHE_MAX = 256
+CLOCK_TOL_S: Final = 1e-6
+_CACHE_MAX: Final = 256
 
 
 @dataclass(frozen=True, slots=True)

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Final, Literal
 
 import numpy as np
 from numpy.polynomial import polynomial as P
@@ -55,16 +55,16 @@ from ftcnet.errors import ParameterError
 __all__ = ["Compensation", "CurrentSensor", "Encoder", "IRSensor"]
 
 #: Datasheet-fitted curve ``a / (d + d0) + c`` (d in cm): a in V cm, d0 in cm, c in V.
-CURVE_A_V_CM = 91.32
-CURVE_D0_CM = 15.08
-CURVE_C_V = -0.153
+CURVE_A_V_CM: Final = 91.32
+CURVE_D0_CM: Final = 15.08
+CURVE_C_V: Final = -0.153
 #: Distance of the output's peak, cm; nearer, the output falls linearly to 0 V.
-PEAK_CM = 15.0
-_PEAK_V = CURVE_A_V_CM / (PEAK_CM + CURVE_D0_CM) + CURVE_C_V
+PEAK_CM: Final = 15.0
+_PEAK_V: Final = CURVE_A_V_CM / (PEAK_CM + CURVE_D0_CM) + CURVE_C_V
 #: The working range of rope lengths, mm.
 RANGE_MM = (200.0, 1500.0)
 #: Standard normal draws taken from a sensor's generator at a time.
-NOISE_BLOCK = 1024
+NOISE_BLOCK: Final = 1024
 
 
 class _Normals:
@@ -188,7 +188,7 @@ class IRSensor:
             True rope length, mm (finite).
         """
         # scalar arithmetic: a node reads its sensor every control period
-        if length_mm.__class__ is not float or length_mm - length_mm != 0.0:  # inf, NaN
+        if type(length_mm) is not float or length_mm - length_mm != 0.0:  # inf, NaN
             length_mm = require_finite("length_mm", length_mm, "mm", "IRSensor.read_counts")
         d_cm = (length_mm + self.offset_mm) * 0.1
         if d_cm >= PEAK_CM:
@@ -349,7 +349,7 @@ class Encoder:
     def read_counts(self, angle_rad: float) -> int:
         """The counter's value for the true shaft angle (floor to whole counts)."""
         a = angle_rad
-        if a.__class__ is not float or a - a != 0.0:  # not a float, inf, NaN
+        if type(a) is not float or a - a != 0.0:  # not a float, inf, NaN
             a = require_finite("angle_rad", angle_rad, "rad", "Encoder.read_counts")
         return math.floor(a / self.rad_per_count)
 
@@ -384,7 +384,7 @@ class CurrentSensor:
     def read_a(self, current_a: float) -> float:
         """One reading of the true current ``current_a``, A."""
         i = current_a
-        if i.__class__ is not float or i - i != 0.0:  # not a float, inf, NaN
+        if type(i) is not float or i - i != 0.0:  # not a float, inf, NaN
             i = require_finite("current_a", current_a, "A", "CurrentSensor.read_a")
         noise = self.noise_a
         if noise > 0.0:

@@ -32,7 +32,8 @@ from ftcnet.sim.result import BusSummary, EventRecord, Result
 from ftcnet.sim.scenario import FaultSpec, Scenario
 
 if TYPE_CHECKING:
-    from ftcnet.fieldbus import FieldBus
+    from ftcnet.actuator import SimulatedDriver, SmartActuator
+    from ftcnet.fieldbus import Endpoint, FieldBus
 
 __all__ = ["TRACE_NODE_FIELDS", "Engine", "run"]
 
@@ -192,9 +193,9 @@ class Engine:
             n_nodes=self.n,
         )
 
-        self.drivers: list[Any] = []
-        self.nodes: list[Any] = []
-        self.node_eps: list[Any] = []
+        self.drivers: list[SimulatedDriver] = []
+        self.nodes: list[SmartActuator] = []
+        self.node_eps: list[Endpoint] = []
         for idx, spec in enumerate(sorted(sc.actuators, key=lambda a: a.node)):
             sensor = IRSensor(noise_v=sc.sensor.noise_v, seed=sensor_seeds[idx])
             comp = Compensation.calibrate(sensor) if sc.sensor.compensate else None
@@ -235,11 +236,8 @@ class Engine:
             self.node_eps.append(
                 self.bus.endpoint(f"node{spec.node}", accept=self._node_accept(spec.node))
             )
-        # (handle, received queue drain, send) per node, for the cycle loop
-        self._node_io = [
-            (node.handle, ep.drain, ep.send)
-            for node, ep in zip(self.nodes, self.node_eps, strict=True)
-        ]
+        # (node, its endpoint), for the cycle loop
+        self._node_io = list(zip(self.nodes, self.node_eps, strict=True))
 
     def _node_accept(self, node: int) -> list[int] | None:
         """The ids node ``node`` consumes (SmartActuator.handle), None without filters."""
@@ -264,10 +262,10 @@ class Engine:
         transmit(t_s)
         # a node's frames are only queued here (the bus sends them in the next window),
         # so sending each as it is returned is the same as sending them after the loop
-        for handle, drain, send in self._node_io:
-            for rx in drain():
-                for o in handle(rx, t_s):
-                    send(o)
+        for node, ep in self._node_io:
+            for rx in ep.drain():
+                for o in node.handle(rx, t_s):
+                    ep.send(o)
         transmit(t_s)
         handle_coord = self.coordinator.handle
         for rx in coord_ep.drain():
