@@ -75,8 +75,18 @@ def get_requires_for_build_wheel(config_settings: dict[str, Any] | None = None) 
     return [*base, *extra]
 
 
+def _refuse_a_compiled_editable() -> None:
+    if compile_requested():
+        raise RuntimeError(
+            "FTCNET_COMPILE=1 builds a compiled wheel, which cannot be editable (compiled "
+            "modules in src/ would shadow the .py files you edit): use "
+            "`FTCNET_COMPILE=1 pip install .` without -e"
+        )
+
+
 def get_requires_for_build_editable(config_settings: dict[str, Any] | None = None) -> list[str]:
-    """setuptools' requirements (an editable install is never compiled)."""
+    """setuptools' requirements; refused with ``FTCNET_COMPILE=1`` (see the module)."""
+    _refuse_a_compiled_editable()
     return _setuptools.get_requires_for_build_editable(config_settings)
 
 
@@ -95,10 +105,5 @@ def build_editable(
     metadata_directory: str | None = None,
 ) -> str:
     """setuptools' editable wheel; refused with ``FTCNET_COMPILE=1`` (see the module)."""
-    if compile_requested():
-        raise RuntimeError(
-            "FTCNET_COMPILE=1 builds a compiled wheel, which cannot be editable (compiled "
-            "modules in src/ would shadow the .py files you edit): use "
-            "`FTCNET_COMPILE=1 pip install .` without -e"
-        )
+    _refuse_a_compiled_editable()
     return _setuptools.build_editable(wheel_directory, config_settings, metadata_directory)

@@ -70,6 +70,7 @@ from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender
 from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.frame import new_tuple as _new
 
 __all__ = ["Command", "Coordinator", "Phase"]
 
@@ -302,7 +303,8 @@ class Coordinator:
         sender = self._e2e_sender
         # SYNC is one unsigned 32-bit little-endian counter at bit 0 (ftcnet.dbc);
         # packing it directly gives the codec's bytes (tested) at a fraction of the cost.
-        out = [Frame(self._sync_id, (self.cycle & 0xFFFFFFFF).to_bytes(4, "little"))]
+        # (new_tuple: Frame(...) without the NamedTuple's Python-level __new__)
+        out = [_new(Frame, (self._sync_id, (self.cycle & 0xFFFFFFFF).to_bytes(4, "little"), 0.0))]
         sig = self._cmd_signals
         last = self._last_cmd
         ids = self._cmd_ids
@@ -329,7 +331,7 @@ class Coordinator:
                 key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration)
                 if key == shared_key:
                     # the previous node's encoding with this node's id, counter and CRC
-                    fr = sender.protect(Frame(ids[i], shared_data))
+                    fr = sender.protect(_new(Frame, (ids[i], shared_data, 0.0)))
                 else:
                     sig["reference_mm"] = r
                     sig["mode"] = c.mode

@@ -337,7 +337,7 @@ class Codec:
         if hit is not None:
             cached, base, node, signals, crc_ok = hit
             if cached == data:
-                return _new(Decoded, (base, node, dict(signals), stamp)), crc_ok
+                return _new(Decoded, (base, node, signals.copy(), stamp)), crc_ok
         c = self._by_id.get(aid)
         if c is None:
             raise CodecError(f"arbitration id 0x{aid:03X} is not in the database")
@@ -351,7 +351,7 @@ class Codec:
         signals = dec(data)
         crc_ok = (crc(data) == data[0]) if crc is not None else None
         self._cache[aid] = (data, base, node, signals, crc_ok)
-        return _new(Decoded, (base, node, dict(signals), stamp)), crc_ok
+        return _new(Decoded, (base, node, signals.copy(), stamp)), crc_ok
 
     def decode_name(self, frame: Frame) -> str:
         """The DBC name (``STATUS_1``) of the frame's message."""

@@ -634,7 +634,11 @@ class Crane:
             self._release_stops()
         z = self._z
         xs, us, ths = self._slices
-        z[us] = u
+        # one element at a time: a slice assignment converts the list to an array first
+        k = us.start
+        for ui in u:
+            z[k] = ui
+            k += 1
         if cfg.coulomb:
             self._advance_coulomb(h)
         else:
