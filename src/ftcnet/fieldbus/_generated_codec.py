@@ -75,9 +75,11 @@ def SYNC_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('SYNC', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'cycle', 'SYNC')
-    if not (-1e-06 <= x0 <= 4294967295.000001):
+    f0: float = x0
+    if not (-1e-06 <= f0 <= 4294967295.000001):
         raise _bad('SYNC', 0, x0)
-    acc |= (round(x0) & 4294967295) << 0
+    n0: int = round(f0)
+    acc |= (n0 & 4294967295) << 0
     return acc
 
 
@@ -103,9 +105,11 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('EMCY_1', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'fault_code', 'EMCY_1')
-    if not (-1e-06 <= x0 <= 65535.000001):
+    f0: float = x0
+    if not (-1e-06 <= f0 <= 65535.000001):
         raise _bad('EMCY_1', 0, x0)
-    acc |= (round(x0) & 65535) << 0
+    n0: int = round(f0)
+    acc |= (n0 & 65535) << 0
     try:
         x1 = s['fault_class']
     except KeyError:
@@ -114,7 +118,8 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = _number(x1, 'fault_class', 'EMCY_1')
     if x1 not in EMCY_1_E1:
         raise _bad('EMCY_1', 1, x1)
-    acc |= (round(x1) & 15) << 16
+    n1: int = round(x1)
+    acc |= (n1 & 15) << 16
     try:
         x2 = s['node_state']
     except KeyError:
@@ -123,7 +128,8 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = _number(x2, 'node_state', 'EMCY_1')
     if x2 not in EMCY_1_E2:
         raise _bad('EMCY_1', 2, x2)
-    acc |= (round(x2) & 255) << 24
+    n2: int = round(x2)
+    acc |= (n2 & 255) << 24
     return acc
 
 
@@ -161,9 +167,11 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('EMCY_2', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'fault_code', 'EMCY_2')
-    if not (-1e-06 <= x0 <= 65535.000001):
+    f0: float = x0
+    if not (-1e-06 <= f0 <= 65535.000001):
         raise _bad('EMCY_2', 0, x0)
-    acc |= (round(x0) & 65535) << 0
+    n0: int = round(f0)
+    acc |= (n0 & 65535) << 0
     try:
         x1 = s['fault_class']
     except KeyError:
@@ -172,7 +180,8 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = _number(x1, 'fault_class', 'EMCY_2')
     if x1 not in EMCY_2_E1:
         raise _bad('EMCY_2', 1, x1)
-    acc |= (round(x1) & 15) << 16
+    n1: int = round(x1)
+    acc |= (n1 & 15) << 16
     try:
         x2 = s['node_state']
     except KeyError:
@@ -181,7 +190,8 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = _number(x2, 'node_state', 'EMCY_2')
     if x2 not in EMCY_2_E2:
         raise _bad('EMCY_2', 2, x2)
-    acc |= (round(x2) & 255) << 24
+    n2: int = round(x2)
+    acc |= (n2 & 255) << 24
     return acc
 
 
@@ -219,9 +229,11 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('EMCY_3', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'fault_code', 'EMCY_3')
-    if not (-1e-06 <= x0 <= 65535.000001):
+    f0: float = x0
+    if not (-1e-06 <= f0 <= 65535.000001):
         raise _bad('EMCY_3', 0, x0)
-    acc |= (round(x0) & 65535) << 0
+    n0: int = round(f0)
+    acc |= (n0 & 65535) << 0
     try:
         x1 = s['fault_class']
     except KeyError:
@@ -230,7 +242,8 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x1 = _number(x1, 'fault_class', 'EMCY_3')
     if x1 not in EMCY_3_E1:
         raise _bad('EMCY_3', 1, x1)
-    acc |= (round(x1) & 15) << 16
+    n1: int = round(x1)
+    acc |= (n1 & 15) << 16
     try:
         x2 = s['node_state']
     except KeyError:
@@ -239,7 +252,8 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = _number(x2, 'node_state', 'EMCY_3')
     if x2 not in EMCY_3_E2:
         raise _bad('EMCY_3', 2, x2)
-    acc |= (round(x2) & 255) << 24
+    n2: int = round(x2)
+    acc |= (n2 & 255) << 24
     return acc
 
 
@@ -277,16 +291,20 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['crc']
         if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'CMD_1')
-        if not (-1e-06 <= x0 <= 255.000001):
+        f0: float = x0
+        if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('CMD_1', 0, x0)
-        acc = (acc & -256) | ((round(x0) & 255) << 0)
+        n0: int = round(f0)
+        acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
         if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'CMD_1')
-        if not (-1e-06 <= x1 <= 14.000001):
+        f1: float = x1
+        if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('CMD_1', 1, x1)
-        acc = (acc & -3841) | ((round(x1) & 15) << 8)
+        n1: int = round(f1)
+        acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['mode']
     except KeyError:
@@ -295,25 +313,30 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = _number(x2, 'mode', 'CMD_1')
     if x2 not in CMD_1_E2:
         raise _bad('CMD_1', 2, x2)
-    acc |= (round(x2) & 3) << 12
+    n2: int = round(x2)
+    acc |= (n2 & 3) << 12
     try:
         x3 = s['reference_mm']
     except KeyError:
         _keys('CMD_1', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'reference_mm', 'CMD_1')
-    if not (-1e-08 <= x3 <= 2000.00000001):
+    f3: float = x3
+    if not (-1e-08 <= f3 <= 2000.00000001):
         raise _bad('CMD_1', 3, x3)
-    acc |= (round(x3 / 0.01) & 262143) << 16
+    n3: int = round(f3 / 0.01)
+    acc |= (n3 & 262143) << 16
     try:
         x4 = s['faulty_node']
     except KeyError:
         _keys('CMD_1', s)
     if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'faulty_node', 'CMD_1')
-    if not (-1e-06 <= x4 <= 15.000001):
+    f4: float = x4
+    if not (-1e-06 <= f4 <= 15.000001):
         raise _bad('CMD_1', 4, x4)
-    acc |= (round(x4) & 15) << 34
+    n4: int = round(f4)
+    acc |= (n4 & 15) << 34
     try:
         x5 = s['fault_class']
     except KeyError:
@@ -322,16 +345,19 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = _number(x5, 'fault_class', 'CMD_1')
     if x5 not in CMD_1_E5:
         raise _bad('CMD_1', 5, x5)
-    acc |= (round(x5) & 15) << 38
+    n5: int = round(x5)
+    acc |= (n5 & 15) << 38
     try:
         x6 = s['iteration']
     except KeyError:
         _keys('CMD_1', s)
     if type(x6) is not int and type(x6) is not float:
         x6 = _number(x6, 'iteration', 'CMD_1')
-    if not (-1e-06 <= x6 <= 15.000001):
+    f6: float = x6
+    if not (-1e-06 <= f6 <= 15.000001):
         raise _bad('CMD_1', 6, x6)
-    acc |= (round(x6) & 15) << 42
+    n6: int = round(f6)
+    acc |= (n6 & 15) << 42
     return acc
 
 
@@ -394,16 +420,20 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['crc']
         if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'CMD_2')
-        if not (-1e-06 <= x0 <= 255.000001):
+        f0: float = x0
+        if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('CMD_2', 0, x0)
-        acc = (acc & -256) | ((round(x0) & 255) << 0)
+        n0: int = round(f0)
+        acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
         if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'CMD_2')
-        if not (-1e-06 <= x1 <= 14.000001):
+        f1: float = x1
+        if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('CMD_2', 1, x1)
-        acc = (acc & -3841) | ((round(x1) & 15) << 8)
+        n1: int = round(f1)
+        acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['mode']
     except KeyError:
@@ -412,25 +442,30 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = _number(x2, 'mode', 'CMD_2')
     if x2 not in CMD_2_E2:
         raise _bad('CMD_2', 2, x2)
-    acc |= (round(x2) & 3) << 12
+    n2: int = round(x2)
+    acc |= (n2 & 3) << 12
     try:
         x3 = s['reference_mm']
     except KeyError:
         _keys('CMD_2', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'reference_mm', 'CMD_2')
-    if not (-1e-08 <= x3 <= 2000.00000001):
+    f3: float = x3
+    if not (-1e-08 <= f3 <= 2000.00000001):
         raise _bad('CMD_2', 3, x3)
-    acc |= (round(x3 / 0.01) & 262143) << 16
+    n3: int = round(f3 / 0.01)
+    acc |= (n3 & 262143) << 16
     try:
         x4 = s['faulty_node']
     except KeyError:
         _keys('CMD_2', s)
     if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'faulty_node', 'CMD_2')
-    if not (-1e-06 <= x4 <= 15.000001):
+    f4: float = x4
+    if not (-1e-06 <= f4 <= 15.000001):
         raise _bad('CMD_2', 4, x4)
-    acc |= (round(x4) & 15) << 34
+    n4: int = round(f4)
+    acc |= (n4 & 15) << 34
     try:
         x5 = s['fault_class']
     except KeyError:
@@ -439,16 +474,19 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = _number(x5, 'fault_class', 'CMD_2')
     if x5 not in CMD_2_E5:
         raise _bad('CMD_2', 5, x5)
-    acc |= (round(x5) & 15) << 38
+    n5: int = round(x5)
+    acc |= (n5 & 15) << 38
     try:
         x6 = s['iteration']
     except KeyError:
         _keys('CMD_2', s)
     if type(x6) is not int and type(x6) is not float:
         x6 = _number(x6, 'iteration', 'CMD_2')
-    if not (-1e-06 <= x6 <= 15.000001):
+    f6: float = x6
+    if not (-1e-06 <= f6 <= 15.000001):
         raise _bad('CMD_2', 6, x6)
-    acc |= (round(x6) & 15) << 42
+    n6: int = round(f6)
+    acc |= (n6 & 15) << 42
     return acc
 
 
@@ -511,16 +549,20 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['crc']
         if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'CMD_3')
-        if not (-1e-06 <= x0 <= 255.000001):
+        f0: float = x0
+        if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('CMD_3', 0, x0)
-        acc = (acc & -256) | ((round(x0) & 255) << 0)
+        n0: int = round(f0)
+        acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
         if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'CMD_3')
-        if not (-1e-06 <= x1 <= 14.000001):
+        f1: float = x1
+        if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('CMD_3', 1, x1)
-        acc = (acc & -3841) | ((round(x1) & 15) << 8)
+        n1: int = round(f1)
+        acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['mode']
     except KeyError:
@@ -529,25 +571,30 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x2 = _number(x2, 'mode', 'CMD_3')
     if x2 not in CMD_3_E2:
         raise _bad('CMD_3', 2, x2)
-    acc |= (round(x2) & 3) << 12
+    n2: int = round(x2)
+    acc |= (n2 & 3) << 12
     try:
         x3 = s['reference_mm']
     except KeyError:
         _keys('CMD_3', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'reference_mm', 'CMD_3')
-    if not (-1e-08 <= x3 <= 2000.00000001):
+    f3: float = x3
+    if not (-1e-08 <= f3 <= 2000.00000001):
         raise _bad('CMD_3', 3, x3)
-    acc |= (round(x3 / 0.01) & 262143) << 16
+    n3: int = round(f3 / 0.01)
+    acc |= (n3 & 262143) << 16
     try:
         x4 = s['faulty_node']
     except KeyError:
         _keys('CMD_3', s)
     if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'faulty_node', 'CMD_3')
-    if not (-1e-06 <= x4 <= 15.000001):
+    f4: float = x4
+    if not (-1e-06 <= f4 <= 15.000001):
         raise _bad('CMD_3', 4, x4)
-    acc |= (round(x4) & 15) << 34
+    n4: int = round(f4)
+    acc |= (n4 & 15) << 34
     try:
         x5 = s['fault_class']
     except KeyError:
@@ -556,16 +603,19 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x5 = _number(x5, 'fault_class', 'CMD_3')
     if x5 not in CMD_3_E5:
         raise _bad('CMD_3', 5, x5)
-    acc |= (round(x5) & 15) << 38
+    n5: int = round(x5)
+    acc |= (n5 & 15) << 38
     try:
         x6 = s['iteration']
     except KeyError:
         _keys('CMD_3', s)
     if type(x6) is not int and type(x6) is not float:
         x6 = _number(x6, 'iteration', 'CMD_3')
-    if not (-1e-06 <= x6 <= 15.000001):
+    f6: float = x6
+    if not (-1e-06 <= f6 <= 15.000001):
         raise _bad('CMD_3', 6, x6)
-    acc |= (round(x6) & 15) << 42
+    n6: int = round(f6)
+    acc |= (n6 & 15) << 42
     return acc
 
 
@@ -628,52 +678,64 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['crc']
         if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'STATUS_1')
-        if not (-1e-06 <= x0 <= 255.000001):
+        f0: float = x0
+        if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('STATUS_1', 0, x0)
-        acc = (acc & -256) | ((round(x0) & 255) << 0)
+        n0: int = round(f0)
+        acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
         if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'STATUS_1')
-        if not (-1e-06 <= x1 <= 14.000001):
+        f1: float = x1
+        if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('STATUS_1', 1, x1)
-        acc = (acc & -3841) | ((round(x1) & 15) << 8)
+        n1: int = round(f1)
+        acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['length_mm']
     except KeyError:
         _keys('STATUS_1', s)
     if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'length_mm', 'STATUS_1')
-    if not (-1e-08 <= x2 <= 2000.00000001):
+    f2: float = x2
+    if not (-1e-08 <= f2 <= 2000.00000001):
         raise _bad('STATUS_1', 2, x2)
-    acc |= (round(x2 / 0.01) & 262143) << 12
+    n2: int = round(f2 / 0.01)
+    acc |= (n2 & 262143) << 12
     try:
         x3 = s['velocity_mm_s']
     except KeyError:
         _keys('STATUS_1', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'velocity_mm_s', 'STATUS_1')
-    if not (-300.0000001 <= x3 <= 300.0000001):
+    f3: float = x3
+    if not (-300.0000001 <= f3 <= 300.0000001):
         raise _bad('STATUS_1', 3, x3)
-    acc |= (round(x3 / 0.1) & 8191) << 30
+    n3: int = round(f3 / 0.1)
+    acc |= (n3 & 8191) << 30
     try:
         x4 = s['voltage_v']
     except KeyError:
         _keys('STATUS_1', s)
     if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'voltage_v', 'STATUS_1')
-    if not (-12.800000050000001 <= x4 <= 12.75000005):
+    f4: float = x4
+    if not (-12.800000050000001 <= f4 <= 12.75000005):
         raise _bad('STATUS_1', 4, x4)
-    acc |= (round(x4 / 0.05) & 511) << 43
+    n4: int = round(f4 / 0.05)
+    acc |= (n4 & 511) << 43
     try:
         x5 = s['perf_index_mm_s']
     except KeyError:
         _keys('STATUS_1', s)
     if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'perf_index_mm_s', 'STATUS_1')
-    if not (-1e-06 <= x5 <= 4095.000001):
+    f5: float = x5
+    if not (-1e-06 <= f5 <= 4095.000001):
         raise _bad('STATUS_1', 5, x5)
-    acc |= (round(x5) & 4095) << 52
+    n5: int = round(f5)
+    acc |= (n5 & 4095) << 52
     return acc
 
 
@@ -735,52 +797,64 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['crc']
         if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'STATUS_2')
-        if not (-1e-06 <= x0 <= 255.000001):
+        f0: float = x0
+        if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('STATUS_2', 0, x0)
-        acc = (acc & -256) | ((round(x0) & 255) << 0)
+        n0: int = round(f0)
+        acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
         if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'STATUS_2')
-        if not (-1e-06 <= x1 <= 14.000001):
+        f1: float = x1
+        if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('STATUS_2', 1, x1)
-        acc = (acc & -3841) | ((round(x1) & 15) << 8)
+        n1: int = round(f1)
+        acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['length_mm']
     except KeyError:
         _keys('STATUS_2', s)
     if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'length_mm', 'STATUS_2')
-    if not (-1e-08 <= x2 <= 2000.00000001):
+    f2: float = x2
+    if not (-1e-08 <= f2 <= 2000.00000001):
         raise _bad('STATUS_2', 2, x2)
-    acc |= (round(x2 / 0.01) & 262143) << 12
+    n2: int = round(f2 / 0.01)
+    acc |= (n2 & 262143) << 12
     try:
         x3 = s['velocity_mm_s']
     except KeyError:
         _keys('STATUS_2', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'velocity_mm_s', 'STATUS_2')
-    if not (-300.0000001 <= x3 <= 300.0000001):
+    f3: float = x3
+    if not (-300.0000001 <= f3 <= 300.0000001):
         raise _bad('STATUS_2', 3, x3)
-    acc |= (round(x3 / 0.1) & 8191) << 30
+    n3: int = round(f3 / 0.1)
+    acc |= (n3 & 8191) << 30
     try:
         x4 = s['voltage_v']
     except KeyError:
         _keys('STATUS_2', s)
     if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'voltage_v', 'STATUS_2')
-    if not (-12.800000050000001 <= x4 <= 12.75000005):
+    f4: float = x4
+    if not (-12.800000050000001 <= f4 <= 12.75000005):
         raise _bad('STATUS_2', 4, x4)
-    acc |= (round(x4 / 0.05) & 511) << 43
+    n4: int = round(f4 / 0.05)
+    acc |= (n4 & 511) << 43
     try:
         x5 = s['perf_index_mm_s']
     except KeyError:
         _keys('STATUS_2', s)
     if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'perf_index_mm_s', 'STATUS_2')
-    if not (-1e-06 <= x5 <= 4095.000001):
+    f5: float = x5
+    if not (-1e-06 <= f5 <= 4095.000001):
         raise _bad('STATUS_2', 5, x5)
-    acc |= (round(x5) & 4095) << 52
+    n5: int = round(f5)
+    acc |= (n5 & 4095) << 52
     return acc
 
 
@@ -842,52 +916,64 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = s['crc']
         if type(x0) is not int and type(x0) is not float:
             x0 = _number(x0, 'crc', 'STATUS_3')
-        if not (-1e-06 <= x0 <= 255.000001):
+        f0: float = x0
+        if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('STATUS_3', 0, x0)
-        acc = (acc & -256) | ((round(x0) & 255) << 0)
+        n0: int = round(f0)
+        acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
         if type(x1) is not int and type(x1) is not float:
             x1 = _number(x1, 'alive', 'STATUS_3')
-        if not (-1e-06 <= x1 <= 14.000001):
+        f1: float = x1
+        if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('STATUS_3', 1, x1)
-        acc = (acc & -3841) | ((round(x1) & 15) << 8)
+        n1: int = round(f1)
+        acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['length_mm']
     except KeyError:
         _keys('STATUS_3', s)
     if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'length_mm', 'STATUS_3')
-    if not (-1e-08 <= x2 <= 2000.00000001):
+    f2: float = x2
+    if not (-1e-08 <= f2 <= 2000.00000001):
         raise _bad('STATUS_3', 2, x2)
-    acc |= (round(x2 / 0.01) & 262143) << 12
+    n2: int = round(f2 / 0.01)
+    acc |= (n2 & 262143) << 12
     try:
         x3 = s['velocity_mm_s']
     except KeyError:
         _keys('STATUS_3', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'velocity_mm_s', 'STATUS_3')
-    if not (-300.0000001 <= x3 <= 300.0000001):
+    f3: float = x3
+    if not (-300.0000001 <= f3 <= 300.0000001):
         raise _bad('STATUS_3', 3, x3)
-    acc |= (round(x3 / 0.1) & 8191) << 30
+    n3: int = round(f3 / 0.1)
+    acc |= (n3 & 8191) << 30
     try:
         x4 = s['voltage_v']
     except KeyError:
         _keys('STATUS_3', s)
     if type(x4) is not int and type(x4) is not float:
         x4 = _number(x4, 'voltage_v', 'STATUS_3')
-    if not (-12.800000050000001 <= x4 <= 12.75000005):
+    f4: float = x4
+    if not (-12.800000050000001 <= f4 <= 12.75000005):
         raise _bad('STATUS_3', 4, x4)
-    acc |= (round(x4 / 0.05) & 511) << 43
+    n4: int = round(f4 / 0.05)
+    acc |= (n4 & 511) << 43
     try:
         x5 = s['perf_index_mm_s']
     except KeyError:
         _keys('STATUS_3', s)
     if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'perf_index_mm_s', 'STATUS_3')
-    if not (-1e-06 <= x5 <= 4095.000001):
+    f5: float = x5
+    if not (-1e-06 <= f5 <= 4095.000001):
         raise _bad('STATUS_3', 5, x5)
-    acc |= (round(x5) & 4095) << 52
+    n5: int = round(f5)
+    acc |= (n5 & 4095) << 52
     return acc
 
 
@@ -949,36 +1035,44 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('COND_1', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'k_mm_s_v', 'COND_1')
-    if not (-1e-08 <= x0 <= 50.00000001):
+    f0: float = x0
+    if not (-1e-08 <= f0 <= 50.00000001):
         raise _bad('COND_1', 0, x0)
-    acc |= (round(x0 / 0.01) & 8191) << 0
+    n0: int = round(f0 / 0.01)
+    acc |= (n0 & 8191) << 0
     try:
         x1 = s['tau_s']
     except KeyError:
         _keys('COND_1', s)
     if type(x1) is not int and type(x1) is not float:
         x1 = _number(x1, 'tau_s', 'COND_1')
-    if not (-1e-09 <= x1 <= 30.000000001):
+    f1: float = x1
+    if not (-1e-09 <= f1 <= 30.000000001):
         raise _bad('COND_1', 1, x1)
-    acc |= (round(x1 / 0.001) & 32767) << 13
+    n1: int = round(f1 / 0.001)
+    acc |= (n1 & 32767) << 13
     try:
         x2 = s['resistance_ohm']
     except KeyError:
         _keys('COND_1', s)
     if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'resistance_ohm', 'COND_1')
-    if not (-1e-07 <= x2 <= 100.0000001):
+    f2: float = x2
+    if not (-1e-07 <= f2 <= 100.0000001):
         raise _bad('COND_1', 2, x2)
-    acc |= (round(x2 / 0.1) & 1023) << 28
+    n2: int = round(f2 / 0.1)
+    acc |= (n2 & 1023) << 28
     try:
         x3 = s['confidence_pct']
     except KeyError:
         _keys('COND_1', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'confidence_pct', 'COND_1')
-    if not (-1e-06 <= x3 <= 100.000001):
+    f3: float = x3
+    if not (-1e-06 <= f3 <= 100.000001):
         raise _bad('COND_1', 3, x3)
-    acc |= (round(x3) & 127) << 38
+    n3: int = round(f3)
+    acc |= (n3 & 127) << 38
     try:
         x4 = s['health']
     except KeyError:
@@ -987,16 +1081,19 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = _number(x4, 'health', 'COND_1')
     if x4 not in COND_1_E4:
         raise _bad('COND_1', 4, x4)
-    acc |= (round(x4) & 15) << 45
+    n4: int = round(x4)
+    acc |= (n4 & 15) << 45
     try:
         x5 = s['eps_s']
     except KeyError:
         _keys('COND_1', s)
     if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'eps_s', 'COND_1')
-    if not (-1e-09 <= x5 <= 15.000000001):
+    f5: float = x5
+    if not (-1e-09 <= f5 <= 15.000000001):
         raise _bad('COND_1', 5, x5)
-    acc |= (round(x5 / 0.001) & 16383) << 49
+    n5: int = round(f5 / 0.001)
+    acc |= (n5 & 16383) << 49
     return acc
 
 
@@ -1050,36 +1147,44 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('COND_2', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'k_mm_s_v', 'COND_2')
-    if not (-1e-08 <= x0 <= 50.00000001):
+    f0: float = x0
+    if not (-1e-08 <= f0 <= 50.00000001):
         raise _bad('COND_2', 0, x0)
-    acc |= (round(x0 / 0.01) & 8191) << 0
+    n0: int = round(f0 / 0.01)
+    acc |= (n0 & 8191) << 0
     try:
         x1 = s['tau_s']
     except KeyError:
         _keys('COND_2', s)
     if type(x1) is not int and type(x1) is not float:
         x1 = _number(x1, 'tau_s', 'COND_2')
-    if not (-1e-09 <= x1 <= 30.000000001):
+    f1: float = x1
+    if not (-1e-09 <= f1 <= 30.000000001):
         raise _bad('COND_2', 1, x1)
-    acc |= (round(x1 / 0.001) & 32767) << 13
+    n1: int = round(f1 / 0.001)
+    acc |= (n1 & 32767) << 13
     try:
         x2 = s['resistance_ohm']
     except KeyError:
         _keys('COND_2', s)
     if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'resistance_ohm', 'COND_2')
-    if not (-1e-07 <= x2 <= 100.0000001):
+    f2: float = x2
+    if not (-1e-07 <= f2 <= 100.0000001):
         raise _bad('COND_2', 2, x2)
-    acc |= (round(x2 / 0.1) & 1023) << 28
+    n2: int = round(f2 / 0.1)
+    acc |= (n2 & 1023) << 28
     try:
         x3 = s['confidence_pct']
     except KeyError:
         _keys('COND_2', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'confidence_pct', 'COND_2')
-    if not (-1e-06 <= x3 <= 100.000001):
+    f3: float = x3
+    if not (-1e-06 <= f3 <= 100.000001):
         raise _bad('COND_2', 3, x3)
-    acc |= (round(x3) & 127) << 38
+    n3: int = round(f3)
+    acc |= (n3 & 127) << 38
     try:
         x4 = s['health']
     except KeyError:
@@ -1088,16 +1193,19 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = _number(x4, 'health', 'COND_2')
     if x4 not in COND_2_E4:
         raise _bad('COND_2', 4, x4)
-    acc |= (round(x4) & 15) << 45
+    n4: int = round(x4)
+    acc |= (n4 & 15) << 45
     try:
         x5 = s['eps_s']
     except KeyError:
         _keys('COND_2', s)
     if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'eps_s', 'COND_2')
-    if not (-1e-09 <= x5 <= 15.000000001):
+    f5: float = x5
+    if not (-1e-09 <= f5 <= 15.000000001):
         raise _bad('COND_2', 5, x5)
-    acc |= (round(x5 / 0.001) & 16383) << 49
+    n5: int = round(f5 / 0.001)
+    acc |= (n5 & 16383) << 49
     return acc
 
 
@@ -1151,36 +1259,44 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         _keys('COND_3', s)
     if type(x0) is not int and type(x0) is not float:
         x0 = _number(x0, 'k_mm_s_v', 'COND_3')
-    if not (-1e-08 <= x0 <= 50.00000001):
+    f0: float = x0
+    if not (-1e-08 <= f0 <= 50.00000001):
         raise _bad('COND_3', 0, x0)
-    acc |= (round(x0 / 0.01) & 8191) << 0
+    n0: int = round(f0 / 0.01)
+    acc |= (n0 & 8191) << 0
     try:
         x1 = s['tau_s']
     except KeyError:
         _keys('COND_3', s)
     if type(x1) is not int and type(x1) is not float:
         x1 = _number(x1, 'tau_s', 'COND_3')
-    if not (-1e-09 <= x1 <= 30.000000001):
+    f1: float = x1
+    if not (-1e-09 <= f1 <= 30.000000001):
         raise _bad('COND_3', 1, x1)
-    acc |= (round(x1 / 0.001) & 32767) << 13
+    n1: int = round(f1 / 0.001)
+    acc |= (n1 & 32767) << 13
     try:
         x2 = s['resistance_ohm']
     except KeyError:
         _keys('COND_3', s)
     if type(x2) is not int and type(x2) is not float:
         x2 = _number(x2, 'resistance_ohm', 'COND_3')
-    if not (-1e-07 <= x2 <= 100.0000001):
+    f2: float = x2
+    if not (-1e-07 <= f2 <= 100.0000001):
         raise _bad('COND_3', 2, x2)
-    acc |= (round(x2 / 0.1) & 1023) << 28
+    n2: int = round(f2 / 0.1)
+    acc |= (n2 & 1023) << 28
     try:
         x3 = s['confidence_pct']
     except KeyError:
         _keys('COND_3', s)
     if type(x3) is not int and type(x3) is not float:
         x3 = _number(x3, 'confidence_pct', 'COND_3')
-    if not (-1e-06 <= x3 <= 100.000001):
+    f3: float = x3
+    if not (-1e-06 <= f3 <= 100.000001):
         raise _bad('COND_3', 3, x3)
-    acc |= (round(x3) & 127) << 38
+    n3: int = round(f3)
+    acc |= (n3 & 127) << 38
     try:
         x4 = s['health']
     except KeyError:
@@ -1189,16 +1305,19 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x4 = _number(x4, 'health', 'COND_3')
     if x4 not in COND_3_E4:
         raise _bad('COND_3', 4, x4)
-    acc |= (round(x4) & 15) << 45
+    n4: int = round(x4)
+    acc |= (n4 & 15) << 45
     try:
         x5 = s['eps_s']
     except KeyError:
         _keys('COND_3', s)
     if type(x5) is not int and type(x5) is not float:
         x5 = _number(x5, 'eps_s', 'COND_3')
-    if not (-1e-09 <= x5 <= 15.000000001):
+    f5: float = x5
+    if not (-1e-09 <= f5 <= 15.000000001):
         raise _bad('COND_3', 5, x5)
-    acc |= (round(x5 / 0.001) & 16383) << 49
+    n5: int = round(f5 / 0.001)
+    acc |= (n5 & 16383) << 49
     return acc
 
 
@@ -1254,7 +1373,8 @@ def HEARTBEAT_1_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = _number(x0, 'node_state', 'HEARTBEAT_1')
     if x0 not in HEARTBEAT_1_E0:
         raise _bad('HEARTBEAT_1', 0, x0)
-    acc |= (round(x0) & 255) << 0
+    n0: int = round(x0)
+    acc |= (n0 & 255) << 0
     return acc
 
 
@@ -1285,7 +1405,8 @@ def HEARTBEAT_2_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = _number(x0, 'node_state', 'HEARTBEAT_2')
     if x0 not in HEARTBEAT_2_E0:
         raise _bad('HEARTBEAT_2', 0, x0)
-    acc |= (round(x0) & 255) << 0
+    n0: int = round(x0)
+    acc |= (n0 & 255) << 0
     return acc
 
 
@@ -1316,7 +1437,8 @@ def HEARTBEAT_3_encode(s: Mapping[str, Any], alive: int) -> int:
         x0 = _number(x0, 'node_state', 'HEARTBEAT_3')
     if x0 not in HEARTBEAT_3_E0:
         raise _bad('HEARTBEAT_3', 0, x0)
-    acc |= (round(x0) & 255) << 0
+    n0: int = round(x0)
+    acc |= (n0 & 255) << 0
     return acc
 
 

@@ -111,21 +111,31 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
         if sig.enum is not None:
             enums[f"{p}{i}"] = sig.enum
             enc += [f"{ind}if {x} not in {p}E{i}:", f"{ind}    raise _bad({name}, {i}, {x})"]
+            v = x
         else:
-            enc += [f"{ind}if not ({lo!r} <= {x} <= {hi!r}):",
+            # the number (an int or a float now) in a float-typed local: compiled, the
+            # range check and the scaling are machine operations (an int is converted
+            # exactly: every range here is far inside 2**53); interpreted, the same
+            # object under another name
+            v = f"f{i}"
+            enc += [f"{ind}{v}: float = {x}",
+                    f"{ind}if not ({lo!r} <= {v} <= {hi!r}):",
                     f"{ind}    raise _bad({name}, {i}, {x})"]
         # cantools: round((value - offset) / scale); x - 0 == x exactly, so drop it
         if sig.integer:
-            raw = f"round({x})" if sig.offset == 0 else f"round({x} - {int(sig.offset)})"
+            raw = f"round({v})" if sig.offset == 0 else f"round({v} - {int(sig.offset)})"
         elif sig.offset == 0:
-            raw = f"round({x} / {sig.scale!r})"
+            raw = f"round({v} / {sig.scale!r})"
         else:
-            raw = f"round(({x} - {sig.offset!r}) / {sig.scale!r})"
+            raw = f"round(({v} - {sig.offset!r}) / {sig.scale!r})"
+        # the raw value in an int-typed local: compiled (mypyc), the masking and shifting
+        # are then machine-integer operations, not generic ones on an Any
+        enc.append(f"{ind}n{i}: int = {raw}")
         if sig.name in optional:  # replaces the default put in above
             keep = ~(mask << sig.start)
-            enc.append(f"{ind}acc = (acc & {keep}) | (({raw} & {mask}) << {sig.start})")
+            enc.append(f"{ind}acc = (acc & {keep}) | ((n{i} & {mask}) << {sig.start})")
         else:
-            enc.append(f"    acc |= ({raw} & {mask}) << {sig.start}")
+            enc.append(f"    acc |= (n{i} & {mask}) << {sig.start}")
         # decoder
         dec.append(f"    r = (v >> {sig.start}) & {mask}")
         if sig.signed:
