@@ -68,7 +68,7 @@ from __future__ import annotations
 
 import math
 from enum import StrEnum
-from typing import Any
+from typing import Any, Final
 
 from ftcnet.checks import require_int_in_range
 from ftcnet.coordinator.config import CoordinatorConfig
@@ -82,20 +82,21 @@ from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender
 from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.frame import new_tuple as _new
 
 __all__ = ["Command", "Coordinator", "Phase"]
 
-_RUN = int(Mode.RUN)
-_RECONFIGURE = int(Mode.RECONFIGURE)
-_SAFE_STOP = int(Mode.SAFE_STOP)
-_HOLD = int(Mode.HOLD)
-_HEALTHY = int(FaultClass.HEALTHY)
-_LOE_VALUE = int(FaultClass.LOSS_OF_EFFECTIVENESS)
-_TOTAL_FAILURE_VALUES = frozenset(
+_RUN: Final = int(Mode.RUN)
+_RECONFIGURE: Final = int(Mode.RECONFIGURE)
+_SAFE_STOP: Final = int(Mode.SAFE_STOP)
+_HOLD: Final = int(Mode.HOLD)
+_HEALTHY: Final = int(FaultClass.HEALTHY)
+_LOE_VALUE: Final = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+_TOTAL_FAILURE_VALUES: Final = frozenset(
     int(c) for c in (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OVER)
 )
-_OPERATIONAL = int(NodeState.OPERATIONAL)
-_FAULT_CLASS_VALUES = frozenset(int(c) for c in FaultClass)
+_OPERATIONAL: Final = int(NodeState.OPERATIONAL)
+_FAULT_CLASS_VALUES: Final = frozenset(int(c) for c in FaultClass)
 
 
 def _state_name(state: int) -> str:
@@ -107,13 +108,13 @@ def _state_name(state: int) -> str:
 
 #: While stronger evidence than the diagnosis's may come, it is looked for every this
 #: many cycles.
-_RECHECK_CYCLES = 10
+_RECHECK_CYCLES: Final = 10
 
 #: Strength of the isolation rules (ftcnet.coordinator.isolation, strongest last).
 _RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4}
 
 #: Largest reference the CMD signal carries, mm (ftcnet.dbc: reference_mm in [0, 2000]).
-_REF_MAX_MM = 2000.0
+_REF_MAX_MM: Final = 2000.0
 
 
 class Phase(StrEnum):
@@ -129,12 +130,12 @@ class Phase(StrEnum):
 
 # The members as plain module constants for the per-cycle code (step, _fill_commands):
 # reading a member off the Enum class costs a metaclass lookup, ~70 ns, every time.
-_MONITORING = Phase.MONITORING
-_ISOLATING = Phase.ISOLATING
-_LOCAL_WAIT = Phase.LOCAL_WAIT
-_RECONFIGURING = Phase.RECONFIGURING
-_HOLDING = Phase.HOLDING
-_STOPPED = Phase.STOPPED
+_MONITORING: Final = Phase.MONITORING
+_ISOLATING: Final = Phase.ISOLATING
+_LOCAL_WAIT: Final = Phase.LOCAL_WAIT
+_RECONFIGURING: Final = Phase.RECONFIGURING
+_HOLDING: Final = Phase.HOLDING
+_STOPPED: Final = Phase.STOPPED
 
 
 class Command:
@@ -222,8 +223,10 @@ class Coordinator:
 
     def __init__(
         self,
-        config: CoordinatorConfig,
-        reference: ReferenceProfile,
+        # "| Any": a compiled build (mypyc) would check these types itself, with a
+        # TypeError, before the checks below that name the parameter
+        config: CoordinatorConfig | Any,
+        reference: ReferenceProfile | Any,
         codec: Codec | None = None,
         n_nodes: int = 3,
     ) -> None:
@@ -323,7 +326,8 @@ class Coordinator:
         sender = self._e2e_sender
         # SYNC is one unsigned 32-bit little-endian counter at bit 0 (ftcnet.dbc);
         # packing it directly gives the codec's bytes (tested) at a fraction of the cost.
-        out = [Frame(self._sync_id, (self.cycle & 0xFFFFFFFF).to_bytes(4, "little"))]
+        # (new_tuple: Frame(...) without the NamedTuple's Python-level __new__)
+        out = [_new(Frame, (self._sync_id, (self.cycle & 0xFFFFFFFF).to_bytes(4, "little"), 0.0))]
         sig = self._cmd_signals
         last = self._last_cmd
         ids = self._cmd_ids
@@ -350,7 +354,7 @@ class Coordinator:
                 key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration)
                 if key == shared_key:
                     # the previous node's encoding with this node's id, counter and CRC
-                    fr = sender.protect(Frame(ids[i], shared_data))
+                    fr = sender.protect(_new(Frame, (ids[i], shared_data, 0.0)))
                 else:
                     sig["reference_mm"] = r
                     sig["mode"] = c.mode
