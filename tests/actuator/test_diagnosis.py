@@ -262,3 +262,22 @@ def test_identifier_is_exact_with_samples_spanning_lost_cycles() -> None:
     exact_plant_lost_samples(naive, 5.94, 9.2, 2.9, levels, 6000, lost, with_dt=False)
     assert abs(naive.tau_s / 5.94 - 1.0) > 0.5
 
+
+
+def test_speed_observer_over_a_multi_period_sample() -> None:
+    # A sample after a lost SYNC spans 2 periods under the held voltage: predicting 2
+    # periods and correcting once is exactly a predict-only period (no reading) followed
+    # by an ordinary one
+    from ftcnet.actuator.diagnosis import SpeedObserver
+
+    def observer() -> SpeedObserver:
+        o = SpeedObserver(period_s=0.01, k=9.43, tau_s=4.0, noise_mm=3.0)
+        for i in range(50):
+            o.update(400.0 + 0.3 * i, 2.0)
+        return o
+
+    one, two = observer(), observer()
+    one.update(None, 2.5)
+    v1 = one.update(416.2, 2.5)
+    v2 = two.update(416.2, 2.5, periods=2)
+    assert v2 == v1 and (two.x, two.v, two.d) == (one.x, one.v, one.d)

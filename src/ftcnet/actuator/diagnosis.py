@@ -480,8 +480,10 @@ class SpeedObserver:
         self.d = 0.0
         self._started = False
 
-    def update(self, y_mm: float | None, u_prev_v: float) -> float:
-        """Advance one period under ``u_prev_v``, correct with ``y_mm`` (None: no valid
+    def update(self, y_mm: float | None, u_prev_v: float, periods: int = 1) -> float:
+        """Advance ``periods`` periods under ``u_prev_v`` (a sample after lost SYNCs
+        spans several, the voltage held all through them: the one-period transition
+        applied that many times is exact), correct with ``y_mm`` (None: no valid
         reading, predict only); return the speed estimate, mm/s."""
         if not self._started:
             if y_mm is None:
@@ -492,6 +494,9 @@ class SpeedObserver:
         x, v, d = self.x, self.v, self.d
         xp = a[0][0] * x + a[0][1] * v + a[0][2] * d + b[0] * u_prev_v
         vp = a[1][0] * x + a[1][1] * v + a[1][2] * d + b[1] * u_prev_v
+        for _ in range(periods - 1):
+            xp, vp = (a[0][0] * xp + a[0][1] * vp + a[0][2] * d + b[0] * u_prev_v,
+                      a[1][0] * xp + a[1][1] * vp + a[1][2] * d + b[1] * u_prev_v)
         dp = d
         if y_mm is not None:
             e = y_mm - xp

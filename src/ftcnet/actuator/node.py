@@ -428,9 +428,9 @@ class SmartActuator:
             v = dx_enc / T
         elif self._x_enc is None and th is not None:
             v = 0.0  # the encoder just failed or restarted: no speed this cycle
-            self.observer.update(y if good else None, self.u_v)
+            self.observer.update(y if good else None, self.u_v, round(T / self._T))
         else:
-            v = self.observer.update(y if good else None, self.u_v)
+            v = self.observer.update(y if good else None, self.u_v, round(T / self._T))
         cur = self._read_current()
         if cur is not None and not cur - cur == 0.0:  # inf, NaN
             self.counters["current_rejected"] += 1
