@@ -163,20 +163,32 @@ def test_local_strategy_restores_the_nominal_step_response(resistance_ohm: float
     assert errors["none"] > errors["local"]
 
 
+def _slowed_node_1(cfg: NodeConfig, noise_mm: float) -> Rig:
+    """Three nodes, node 1 slowed by fault type 2 from the start, after 14 s of a
+    100 mm square wave (the identifiers confident)."""
+    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
+                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
+              noise_mm=noise_mm, seed=3)
+    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    return rig
+
+
+def _reconfigure_for_node_1(rig: Rig) -> None:
+    """The coordinator's RECONFIGURE naming node 1 (LoE), iteration 1 (scripted)."""
+    rig.mode = Mode.RECONFIGURE
+    rig.faulty_node = 1
+    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
+    rig.iteration = 1
+
+
 def test_paper_strategy_retunes_healthy_nodes_on_reconfigure() -> None:
     # Node 1 slowed by fault type 2; the coordinator (scripted here) sends RECONFIGURE
     # naming node 1. Nodes 2 and 3 solve (27) and slow down (eps > nominal), within the
     # admissible interval; node 1 (the faulty one) keeps its eps; an iteration number
     # is solved once.
     cfg = NodeConfig(strategy="paper")
-    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
-                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
-              noise_mm=1.0, seed=3)
-    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
-    rig.mode = Mode.RECONFIGURE
-    rig.faulty_node = 1
-    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
-    rig.iteration = 1
+    rig = _slowed_node_1(cfg, noise_mm=1.0)
+    _reconfigure_for_node_1(rig)
     rig.run(1.0, lambda t: 400.0)
     assert rig.nodes[0].eps_s == cfg.eps_s
     for node in rig.nodes[1:]:
@@ -251,15 +263,9 @@ def test_retune_from_state_follows_the_faulty_loop_where_it_is() -> None:
     # 1's (from its STATUS) over the next rho, the reference extrapolated; node 1 lags,
     # so they slow down (eps above nominal) within the admissible interval.
     cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0)
-    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
-                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
-              noise_mm=0.5, seed=3)
-    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    rig = _slowed_node_1(cfg, noise_mm=0.5)
     rig.run(4.0, lambda t: 400.0 + 20.0 * (t - 14.0))  # a ramp of 20 mm/s
-    rig.mode = Mode.RECONFIGURE
-    rig.faulty_node = 1
-    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
-    rig.iteration = 1
+    _reconfigure_for_node_1(rig)
     rig.run(0.02, lambda t: 400.0 + 20.0 * (t - 14.0))
     assert rig.nodes[0].eps_s == cfg.eps_s
     for node in rig.nodes[1:]:
@@ -278,15 +284,9 @@ def test_retune_from_state_needs_a_confident_model_of_the_faulty_node() -> None:
     # reported min_confidence_pct.
     cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0,
                      min_confidence_pct=100.0)
-    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
-                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
-              noise_mm=0.5, seed=3)
-    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    rig = _slowed_node_1(cfg, noise_mm=0.5)
     assert all(not n.peers[1].was_confident for n in rig.nodes[1:])
-    rig.mode = Mode.RECONFIGURE
-    rig.faulty_node = 1
-    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
-    rig.iteration = 1
+    _reconfigure_for_node_1(rig)
     rig.run(0.02, lambda t: 400.0)
     for node in rig.nodes[1:]:
         assert node.counters["reconfig_skipped"] == 1
@@ -339,14 +339,8 @@ def test_a_node_named_faulty_drops_the_eps_it_chose_for_another() -> None:
     # faulty one (a revised isolation): node 2 returns to its configured eps (its
     # retuning was for another node's fault), node 3 keeps its own until it solves again.
     cfg = NodeConfig(strategy="paper")
-    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
-                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
-              noise_mm=1.0, seed=3)
-    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
-    rig.mode = Mode.RECONFIGURE
-    rig.faulty_node = 1
-    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
-    rig.iteration = 1
+    rig = _slowed_node_1(cfg, noise_mm=1.0)
+    _reconfigure_for_node_1(rig)
     rig.run(1.0, lambda t: 400.0)
     eps3 = rig.nodes[2].eps_s
     assert rig.nodes[1].eps_s != cfg.eps_s and eps3 != cfg.eps_s
@@ -361,18 +355,12 @@ def test_retune_from_state_skips_a_stale_faulty_node() -> None:
     # Node 1's STATUS stops arriving (stale after stale_cycles): from its frozen length
     # the healthy nodes would chase a phantom, so they do not retune.
     cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0)
-    rig = Rig(configs=cfg, faults=[ResistanceChange(actuator=1, onset_s=0.0,
-                                                    resistance_ohm=FAULT_TYPE_2_OHM)],
-              noise_mm=0.5, seed=3)
-    rig.run(14.0, square_reference(400.0, 500.0, 3.5))
+    rig = _slowed_node_1(cfg, noise_mm=0.5)
     for node in rig.nodes[1:]:
         assert node.peers[1].was_confident
     rig.nodes[0] = _Silent(rig.nodes[0])  # node 1 sends nothing from now on
     rig.run(0.2, lambda t: 400.0)  # 20 cycles > stale_cycles = 5
-    rig.mode = Mode.RECONFIGURE
-    rig.faulty_node = 1
-    rig.fault_class = FaultClass.LOSS_OF_EFFECTIVENESS
-    rig.iteration = 1
+    _reconfigure_for_node_1(rig)
     rig.run(0.02, lambda t: 400.0)
     for node in rig.nodes[1:]:
         assert node.counters["reconfigurations"] == 0

@@ -127,13 +127,29 @@ class EpsMatch:
     def reduction_pct(self) -> float:
         """How much the best eps lowers J against no reconfiguration, percent (0 when
         there is no deviation to lower)."""
-        if self.J_same_mm <= 0.0:
-            return 0.0
-        return 100.0 * (self.J_same_mm - self.J_best_mm) / self.J_same_mm
+        return _reduction_pct(self.J_same_mm, self.J_best_mm)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields and ``reduction_pct``, JSON-ready."""
         return {**dataclasses.asdict(self), "reduction_pct": self.reduction_pct}
+
+
+def _grid(t_s: ArrayLike, r_mm: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A time grid and the reference on it, checked: 1-D, one length >= 2, finite."""
+    t = np.asarray(t_s, dtype=float)
+    r = np.asarray(r_mm, dtype=float)
+    if t.ndim != 1 or t.size < 2 or r.shape != t.shape:
+        raise ParameterError(
+            f"t_s and r_mm must be 1-D of the same length >= 2, got {t.shape} and {r.shape}"
+        )
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
+        raise ParameterError("t_s and r_mm must be finite (a NaN or inf is in them)")
+    return t, r
+
+
+def _reduction_pct(same_mm: float, left_mm: float) -> float:
+    """How much ``left_mm`` is below ``same_mm``, percent (0 with nothing to lower)."""
+    return 0.0 if same_mm <= 0.0 else 100.0 * (same_mm - left_mm) / same_mm
 
 
 def _response(
@@ -195,14 +211,7 @@ def eps_match(
     hi = require_positive("bounds_s[1]", bounds_s[1], "s", "eps_match")
     if not lo < hi:
         raise ParameterError(f"bounds_s must be increasing, got {bounds_s!r}")
-    t = np.asarray(t_s, dtype=float)
-    r = np.asarray(r_mm, dtype=float)
-    if t.ndim != 1 or t.size < 2 or r.shape != t.shape:
-        raise ParameterError(
-            f"t_s and r_mm must be 1-D of the same length >= 2, got {t.shape} and {r.shape}"
-        )
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
-        raise ParameterError("t_s and r_mm must be finite (a NaN or inf is in them)")
+    t, r = _grid(t_s, r_mm)
     mask = np.ones(t.size, dtype=bool)
     if window_s is not None:
         w0 = require_finite("window_s[0]", window_s[0], "s")
@@ -383,9 +392,7 @@ class RecedingMatch:
     @property
     def reduction_pct(self) -> float:
         """How much the varying eps lowers J against no reconfiguration, percent."""
-        if self.J_same_mm <= 0.0:
-            return 0.0
-        return 100.0 * (self.J_same_mm - self.J_receding_mm) / self.J_same_mm
+        return _reduction_pct(self.J_same_mm, self.J_receding_mm)
 
     def to_dict(self) -> dict[str, Any]:
         """The fields and ``reduction_pct``, JSON-ready."""
@@ -487,14 +494,7 @@ def receding_match(
         raise ParameterError(
             f"derivative must be 'error' or 'measurement', got {derivative!r}"
         )
-    t = np.asarray(t_s, dtype=float)
-    r = np.asarray(r_mm, dtype=float)
-    if t.ndim != 1 or t.size < 2 or r.shape != t.shape:
-        raise ParameterError(
-            f"t_s and r_mm must be 1-D of the same length >= 2, got {t.shape} and {r.shape}"
-        )
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(r))):
-        raise ParameterError("t_s and r_mm must be finite (a NaN or inf is in them)")
+    t, r = _grid(t_s, r_mm)
     h = float(t[1] - t[0])
     mask = (t >= window_s[0]) & (t < window_s[1])
     if not mask.any():
