@@ -208,7 +208,7 @@ def test_receding_without_mismatch_keeps_eps() -> None:
 
 
 def test_receding_goes_below_the_best_constant_eps() -> None:
-    # the shipped scenario: an eps chosen every 0.25 s over the next 3 s leaves less of
+    # the shipped scenario: an eps chosen every 0.25 s over the next 2.5 s leaves less of
     # either fault's two-loop J than the best constant eps of eps_match (19.5 % / 27.8 %
     # removed), using the whole admissible interval of the nodes (0.2 s .. 8 s)
     from ftcnet.analysis.limits import paper_fault_receding
@@ -216,7 +216,7 @@ def test_receding_goes_below_the_best_constant_eps() -> None:
     const = paper_fault_bounds("paper_fault_paper")
     rec = paper_fault_receding("paper_fault_paper")
     for c, r in zip(const, rec, strict=True):
-        assert r.label == c.label and (r.period_s, r.horizon_s) == (0.25, 3.0)
+        assert r.label == c.label and (r.period_s, r.horizon_s) == (0.25, 2.5)
         # the same two-loop J with eps unchanged, continuous (eps_match) or per period
         assert r.J_same_mm == pytest.approx(c.J_same_mm, rel=0.01)
         assert r.J_receding_mm < c.J_best_mm

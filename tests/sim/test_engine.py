@@ -311,8 +311,8 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
         assert none[w][0] >= 2.0 * j_normal
         # the paper's retuning helps, but cannot reach the normal J (scenario comments)
         assert paper[w][0] < none[w][0]
-        # repeated as a receding horizon it brings J within issue 6's +25 % of the
-        # normal J (3.55 / 4.23 mm against 14.46 / 13.69 mm), and the spread stays
+        # repeated as a receding horizon it brings J within the +25 % target of the
+        # normal J (3.32 / 4.25 mm against 14.46 / 13.69 mm), and the spread stays
         # within delta in the windows
         assert receding[w][0] <= 1.25 * j_normal
         assert receding[w][1] < 25.0

@@ -278,7 +278,7 @@ def paper_fault_receding(
     The loops as :func:`paper_fault_bounds` has them; the eps interval is the nodes'
     (``model_tau_s / noise_ratio`` to ``eps_max_s``, default 8 s), the period and the
     horizon the scenario's ``coordinator.evaluation_period_s`` and ``rho_s`` when it
-    repeats as a receding horizon, else 0.25 s and 3 s (``paper_fault_receding``'s),
+    repeats as a receding horizon, else 0.25 s and 2.5 s (``paper_fault_receding``'s),
     unless given.
 
     Raises
@@ -293,7 +293,7 @@ def paper_fault_receding(
     receding = cc.repeat == "receding"
     per = period_s if period_s is not None else (
         cc.evaluation_period_s if receding and cc.evaluation_period_s else 0.25)
-    hor = horizon_s if horizon_s is not None else (cc.rho_s if receding else 3.0)
+    hor = horizon_s if horizon_s is not None else (cc.rho_s if receding else 2.5)
     out = []
     for fl in _fault_loops(sc):
         spec = fl.spec
@@ -458,7 +458,7 @@ def receding_match(
     *,
     window_s: tuple[float, float],
     period_s: float = 0.25,
-    horizon_s: float = 3.0,
+    horizon_s: float = 2.5,
     bounds_s: tuple[float, float] = (0.2, 8.0),
     design: IntegratingLag | None = None,
     derivative: str = "error",
