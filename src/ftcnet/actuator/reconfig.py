@@ -149,11 +149,13 @@ class LoopModel:
 @dataclass(frozen=True, slots=True)
 class Prediction:
     """Predicted outputs (mm, one per step after the start), the performance index over
-    the horizon (mm s) and the largest unsaturated voltage magnitude (V)."""
+    the horizon (mm s), the largest unsaturated voltage magnitude (V), and the loop's
+    state ``(x, v, r_f)`` after the last step (None for a prediction made elsewhere)."""
 
     y_mm: list[float]
     e_index_mm_s: float
     u_peak_v: float
+    final: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,7 +254,7 @@ def predict_loop(
         v = a * v + one_a * s
         append(x)
         e_sum += abs(r - x)
-    return Prediction(ys, e_sum * h, u_peak)
+    return Prediction(ys, e_sum * h, u_peak, (x, v, rf))
 
 
 def retune_cost(

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 
+from ftcnet.actuator.reconfig import LoopModel, predict_loop
 from ftcnet.checks import require_finite, require_positive
 from ftcnet.errors import ParameterError, ScenarioError
 from ftcnet.imc import IntegratingLag
@@ -401,52 +402,29 @@ class RecedingMatch:
         return d
 
 
-@dataclass(frozen=True)
-class _Loop:
-    """One discrete IMC-PD loop as the nodes run it: plant ``k``, ``tau``, gains."""
-
-    k: float
-    tau: float
-    kp: float
-    kd: float
-
-
-def _loop(plant: IntegratingLag, design: IntegratingLag, eps_s: float) -> _Loop:
+def _loop(plant: IntegratingLag, design: IntegratingLag, eps_s: float) -> LoopModel:
     gains = paper_pd(design, eps_s)
-    return _Loop(plant.k, plant.tau, gains.kp, gains.kd)
+    return LoopModel(plant.k, plant.tau, 0.0, gains.kp, gains.kd)
 
 
 def _simulate(
-    loop: _Loop, z: tuple[float, float, float], r: NDArray[np.float64], h: float,
+    loop: LoopModel, z: tuple[float, float, float], r: NDArray[np.float64], h: float,
     derivative: str, ref_filter_s: float,
 ) -> tuple[NDArray[np.float64], tuple[float, float, float]]:
     """The outputs after each period under ``r`` (one value per period) and the last
-    state ``(x, v, r_f)``: the nodes' law each period (the derivative on the error of
-    the prefiltered reference ``r_f``, or on the measurement), the plant exact under a
-    zero-order hold of the voltage (as :func:`ftcnet.actuator.reconfig.predict_loop`),
-    no saturation."""
-    # scalar arithmetic: numpy's per-call overhead on 3 states would dominate, and
-    # receding_match takes ~10^6 periods
-    a = math.exp(-h / loop.tau)
-    one_a, lag = 1.0 - a, loop.tau * (1.0 - a)
-    k, kp, kd = loop.k, loop.kp, loop.kd
-    alpha, inv_tr = 1.0 - math.exp(-h / ref_filter_s), 1.0 / ref_filter_s
-    pre = derivative == "error"
-    x, v, f = z
-    out: list[float] = []
-    append = out.append
-    for ri in r.tolist():
-        if pre:
-            dr = ri - f
-            u = kp * (f - x) + kd * (dr * inv_tr - v)
-            f += alpha * dr
-        else:
-            u = kp * (ri - x) - kd * v
-        s = k * u
-        x += s * h + (v - s) * lag
-        v = a * v + one_a * s
-        append(x)
-    return np.array(out, dtype=np.float64), (x, v, f)
+    state ``(x, v, r_f)``: the nodes' own prediction of their loop
+    (:func:`ftcnet.actuator.reconfig.predict_loop`: their law each period, the plant
+    exact under a zero-order hold of the voltage), without saturation."""
+    if r.size == 0:
+        return np.empty(0), z
+    pred = predict_loop(
+        loop, r_mm=r.tolist(), y0_mm=z[0], v0_mm_s=z[1], rf0_mm=z[2], horizon_s=r.size * h,
+        step_s=h, u_max_v=math.inf,
+        derivative="prefiltered" if derivative == "error" else "measurement",
+        ref_filter_s=ref_filter_s,
+    )
+    assert pred.final is not None  # predict_loop always gives it
+    return np.array(pred.y_mm, dtype=np.float64), pred.final
 
 
 def receding_match(
@@ -505,7 +483,7 @@ def receding_match(
     z0 = (float(r[0]), 0.0, float(r[0]))
     lf, ls = _loop(faulty, model, eps), _loop(healthy, model, eps)
 
-    def sim(loop: _Loop, z: tuple[float, float, float], rr: NDArray[np.float64]) -> tuple[
+    def sim(loop: LoopModel, z: tuple[float, float, float], rr: NDArray[np.float64]) -> tuple[
             NDArray[np.float64], tuple[float, float, float]]:
         return _simulate(loop, z, rr, h, derivative, tr)
 
