@@ -15,6 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from codec_strategies import signal_values
 from ftcnet.errors import CodecError, E2EError
 from ftcnet.fieldbus import DBC_PATH, Codec, E2ESender, FaultClass, Frame, Mode, NodeState
 
@@ -114,21 +115,11 @@ def test_resolution_step_is_distinguishable():
     assert b["length_mm"] - a == pytest.approx(0.01, abs=1e-9)
 
 
-def _signal_values(spec):
-    parts = {}
-    for s in spec.signals:
-        if s.enum is not None:
-            parts[s.name] = st.sampled_from(list(s.enum))
-        else:
-            parts[s.name] = st.floats(s.minimum, s.maximum, allow_nan=False)
-    return st.fixed_dictionaries(parts)
-
-
 @pytest.mark.parametrize("spec", CODEC.specs, ids=lambda s: s.name)
 @settings(max_examples=150, deadline=None)
 @given(data=st.data())
 def test_bit_identical_to_cantools_on_random_signals(spec, data):
-    values = data.draw(_signal_values(spec))
+    values = data.draw(signal_values(spec))
     ours = CODEC.encode(spec.base, spec.node, values)
     theirs = DB.encode_message(spec.name, values, strict=True)
     assert ours.data == theirs

@@ -14,6 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from codec_strategies import signal_values
 from ftcnet.errors import CodecError
 from ftcnet.fieldbus import DBC_PATH, Codec, Frame, _generated_codec, _generated_stuffing, generate
 
@@ -58,21 +59,11 @@ def test_package_dbc_uses_the_generated_functions_another_dbc_compiles_its_own(e
     assert _generated_stuffing.BY_DLC[8].__name__ == "bits8"
 
 
-def _signal_values(spec):
-    parts = {}
-    for s in spec.signals:
-        if s.enum is not None:
-            parts[s.name] = st.sampled_from(list(s.enum))
-        else:
-            parts[s.name] = st.floats(s.minimum, s.maximum, allow_nan=False)
-    return st.fixed_dictionaries(parts)
-
-
 @pytest.mark.parametrize("spec", CODEC.specs, ids=lambda s: s.name)
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_exec_codec_equals_generated_codec(exec_codec, spec, data):
-    values = data.draw(_signal_values(spec))
+    values = data.draw(signal_values(spec))
     ours = CODEC.encode(spec.base, spec.node, values)
     theirs = exec_codec.encode(spec.base, spec.node, values)
     assert ours == theirs
