@@ -62,6 +62,13 @@ PARAMS = [pytest.param(*c, True, id=f"{c[0]}-current") for c in CASES] + [
 def test_fault_classified_within_delay(name: str, fault: object, expected: FaultClass,
                                        max_delay_s: float, measure_current: bool) -> None:
     rig = Rig(faults=[fault], ir_noise_v=0.003, seed=2, measure_current=measure_current)
+    _assert_classified(rig, expected, max_delay_s)
+
+
+def _assert_classified(rig: Rig, expected: FaultClass, max_delay_s: float) -> None:
+    """Run the square wave past the onset: node 1 healthy until the onset, then exactly
+    ``expected``, within the delay, and it stays (persistence: no toggling); the other
+    nodes healthy throughout."""
     history: list[tuple[float, FaultClass]] = []
 
     def watch(r: Rig) -> None:
@@ -72,8 +79,6 @@ def test_fault_classified_within_delay(name: str, fault: object, expected: Fault
         assert r.nodes[2].health == FaultClass.HEALTHY
 
     rig.run(ONSET + max_delay_s + 4.0, square_reference(400.0, 600.0, 5.0), watch)
-    # healthy until the onset, then exactly the expected class, within the delay, and
-    # it stays (persistence: no toggling)
     assert history[0][1] == FaultClass.HEALTHY
     assert len(history) == 2, history
     t_detect, cls = history[1]
@@ -192,23 +197,9 @@ def test_fault_classified_within_delay_with_lost_syncs(
     name: str, fault: object, expected: FaultClass, max_delay_s: float
 ) -> None:
     rig = Rig(faults=[fault], ir_noise_v=0.003, seed=2, sync_loss=0.12)
-    history: list[tuple[float, FaultClass]] = []
-
-    def watch(r: Rig) -> None:
-        h = r.nodes[0].health
-        if not history or history[-1][1] != h:
-            history.append((r.t, h))
-        assert r.nodes[1].health == FaultClass.HEALTHY
-        assert r.nodes[2].health == FaultClass.HEALTHY
-
-    rig.run(ONSET + max_delay_s + 4.0, square_reference(400.0, 600.0, 5.0), watch)
+    _assert_classified(rig, expected, max_delay_s)
     assert rig.syncs_lost > 0.1 * rig.cycle
     assert rig.nodes[0].counters["sync_gaps"] > 0.09 * rig.cycle
-    assert history[0][1] == FaultClass.HEALTHY
-    assert len(history) == 2, history
-    t_detect, cls = history[1]
-    assert cls == expected
-    assert ONSET < t_detect <= ONSET + max_delay_s
 
 
 @pytest.mark.parametrize("seed", [0, 1])
