@@ -205,17 +205,27 @@ def test_receding_repeat_needs_paper_and_two_iteration_numbers() -> None:
         CoordinatorConfig(repeat="receding", max_iterations=1)
 
 
+def _loe_reported_at_10s(retune: bool = True, **kw: float | str) -> tuple[Coordinator, LagPlant]:
+    """Three equal loops for 10 s, then node 1's supervisor reports a loss of
+    effectiveness (COND health and its EMCY at 10 s); ``retune``: RECONFIGURE moves the
+    healthy loops half-way to the faulty one (halfway_retune)."""
+    c = _coordinator(isolation_wait_s=1.0, **kw)
+    plant = LagPlant(c, [1.0, 1.0, 1.0])
+    if retune:
+        plant.on_reconfigure = halfway_retune
+    plant.run(10.0)
+    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
+    return c, plant
+
+
 def test_receding_repeat_starts_on_the_nodes_own_report() -> None:
     # A node's loss-of-effectiveness EMCY starts the procedure while the spread is
     # still within delta (no spread at all here); with repeat="resync" it is only
     # logged and the procedure waits for a detection.
     for repeat, started in (("receding", True), ("resync", False)):
-        c = _coordinator(repeat=repeat, isolation_wait_s=1.0)
-        plant = LagPlant(c, [1.0, 1.0, 1.0])
-        plant.run(10.0)
-        plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+        c, plant = _loe_reported_at_10s(retune=False, repeat=repeat)
         plant.tau_id[0] = 8.0
-        c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
         plant.run(15.0, t_start=10.0)
         kinds = _kinds(c)
         assert kinds[0] == "diagnosis"
@@ -233,13 +243,8 @@ def test_receding_repeat_ends_when_the_node_reports_health() -> None:
     # The faulty node's EMCY of HEALTHY (its fault cleared) ends the receding episode:
     # a recovery marked cleared, no diagnosis latched (CMD faulty_node 0, mode RUN), no
     # more iterations; a HEALTHY from another node changes nothing.
-    c = _coordinator(repeat="receding", isolation_wait_s=1.0, evaluation_period_s=1.0)
-    plant = LagPlant(c, [1.0, 1.0, 1.0])
-    plant.on_reconfigure = halfway_retune
-    plant.run(10.0)
-    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
+    c, plant = _loe_reported_at_10s(repeat="receding", evaluation_period_s=1.0)
     plant.tau_id[0] = 8.0
-    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
     plant.run(15.0, t_start=10.0)
     c.observe_emergency(2, 15.0, 0x0000, int(FaultClass.HEALTHY), 5)
     plant.run(16.0, t_start=15.0)
@@ -549,12 +554,7 @@ def test_config_validation_names_parameter() -> None:
 def test_receding_episode_ends_on_cond_health_when_the_emcy_is_lost() -> None:
     # The faulty node's HEALTHY EMCY never arrives (a lost frame), but its COND, sent
     # every 100 ms, says HEALTHY: the next iteration ends the episode all the same.
-    c = _coordinator(repeat="receding", isolation_wait_s=1.0, evaluation_period_s=1.0)
-    plant = LagPlant(c, [1.0, 1.0, 1.0])
-    plant.on_reconfigure = halfway_retune
-    plant.run(10.0)
-    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
-    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
+    c, plant = _loe_reported_at_10s(repeat="receding", evaluation_period_s=1.0)
     plant.run(14.5, t_start=10.0)
     plant.health[0] = FaultClass.HEALTHY  # COND only
     plant.run(17.0, t_start=14.5)
@@ -570,13 +570,8 @@ def test_total_failure_of_the_node_under_accommodation_is_answered(repeat: str) 
     # lock-in-place: evidence as strong as the diagnosis's, but a total failure of the
     # same node, so the coordinator re-classifies and holds every node at the stuck rope
     # (receding: during the episode; resync: the episode has ended, a new detection).
-    c = _coordinator(repeat=repeat, isolation_wait_s=1.0, evaluation_period_s=1.0)
-    plant = LagPlant(c, [1.0, 1.0, 1.0])
-    plant.on_reconfigure = halfway_retune
-    plant.run(10.0)
+    c, plant = _loe_reported_at_10s(repeat=repeat, evaluation_period_s=1.0)
     plant.T[0] = 5.0
-    plant.health[0] = FaultClass.LOSS_OF_EFFECTIVENESS
-    c.observe_emergency(1, 10.0, 0x8110, int(FaultClass.LOSS_OF_EFFECTIVENESS), 5)
     plant.run(40.0, t_start=10.0)
     assert c.events.of_kind("reconfiguration")
     plant.health[0] = FaultClass.LOCK_IN_PLACE
