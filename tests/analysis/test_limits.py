@@ -221,9 +221,12 @@ def test_receding_goes_below_the_best_constant_eps() -> None:
         assert r.J_same_mm == pytest.approx(c.J_same_mm, rel=0.01)
         assert r.J_receding_mm < c.J_best_mm
         assert 0.2 <= r.eps_range_s[0] < 3.0 < r.eps_range_s[1] <= 8.0
-    # the receding scenario's own period and horizon are read from it
-    sc = load_scenario("paper_fault_receding", ["coordinator.evaluation_period_s=1.0"])
+    # the scenario's own period and horizon are read from it; a scenario that retunes
+    # once per excursion gets the shipped 0.25 s and 2.5 s
+    sc = load_scenario("paper_fault_paper", ["coordinator.evaluation_period_s=1.0"])
     assert {m.period_s for m in paper_fault_receding(sc)} == {1.0}
+    assert {(m.period_s, m.horizon_s) for m in paper_fault_receding("paper_fault_oneoff")} == {
+        (0.25, 2.5)}
 
 
 @pytest.mark.parametrize(

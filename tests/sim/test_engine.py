@@ -306,23 +306,25 @@ def test_paper_experiment_local_strategy_meets_issue_6() -> None:
     none = windows("paper_fault_none")
     local = windows("paper_fault_local")
     paper = windows("paper_fault_paper")
-    receding = windows("paper_fault_receding")
+    oneoff = windows("paper_fault_oneoff")
     for w in ("fault1", "fault2"):
         assert none[w][0] >= 2.0 * j_normal
-        # the paper's retuning helps, but cannot reach the normal J (scenario comments)
-        assert paper[w][0] < none[w][0]
-        # repeated as a receding horizon it brings J within the +25 % target of the
-        # normal J (3.32 / 4.25 mm against 14.46 / 13.69 mm), and the spread stays
-        # within delta in the windows
-        assert receding[w][0] <= 1.25 * j_normal
-        assert receding[w][1] < 25.0
+        # one retuning per excursion helps, but cannot reach the normal J (scenario
+        # comments: no constant eps matches a resistance fault's loop)
+        assert oneoff[w][0] < none[w][0]
+        assert oneoff[w][0] > 1.25 * j_normal
+        # Fig. 7 repeated every 0.25 s brings J within the +25 % target of the normal J
+        # (3.32 / 4.25 mm against 14.46 / 13.69 mm), and the spread stays within delta
+        # in the windows
+        assert paper[w][0] <= 1.25 * j_normal
+        assert paper[w][1] < 25.0
         assert local[w][0] <= 1.10 * j_normal
         assert local[w][1] < 25.0
     # each fault's detection is reported, also where the spread never reaches delta:
     # node 1 diagnoses fault 1 by its supervisor and fault 2 (same class) by the
     # identifier's change detection, which repeats its EMCY
     for name in ("paper_fault_none", "paper_fault_paper", "paper_fault_local",
-                 "paper_fault_receding"):
+                 "paper_fault_oneoff"):
         one, two = faults[name]
         assert (one["onset_s"], two["onset_s"]) == (30.0, 90.0)
         for f in (one, two):
@@ -448,7 +450,7 @@ def test_receding_episode_ends_when_the_fault_clears() -> None:
     configured eps 3 s and the ropes stay together."""
     from ftcnet.sim.engine import Engine
 
-    sc = load_scenario("paper_fault_receding", [
+    sc = load_scenario("paper_fault_paper", [
         "duration_s=100.0", "windows=[]",
         'faults=[{kind="resistance", actuator=1, onset_s=30.0, end_s=90.0, '
         'resistance_ohm=8.0}]',

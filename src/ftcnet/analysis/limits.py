@@ -279,7 +279,7 @@ def paper_fault_receding(
     The loops as :func:`paper_fault_bounds` has them; the eps interval is the nodes'
     (``model_tau_s / noise_ratio`` to ``eps_max_s``, default 8 s), the period and the
     horizon the scenario's ``coordinator.evaluation_period_s`` and ``rho_s`` when it
-    repeats as a receding horizon, else 0.25 s and 2.5 s (``paper_fault_receding``'s),
+    repeats as a receding horizon, else 0.25 s and 2.5 s (``paper_fault_paper``'s),
     unless given.
 
     Raises

@@ -6,17 +6,19 @@
 ``paper_normal``             normal condition (Fig. 9; Table 2 "Normal case", 15-45 s)
 ``paper_fault_none``         fault type 1 at 30 s, type 2 at 90 s on actuator 1, no
                              reconfiguration (Fig. 10; windows 35-65 s and 100-130 s)
-``paper_fault_paper``        the same with the paper's reconfiguration (Fig. 11)
+``paper_fault_paper``        the same with the paper's reconfiguration (Fig. 11): Fig. 7
+                             repeated every 0.25 s while the diagnosis stands
+``paper_fault_oneoff``       the paper's reconfiguration read literally: one retuning
+                             per excursion of the spread above delta
 ``paper_fault_local``        the same with the nodes' local retuning (beyond the paper)
 ``paper_fault_combined``     local retuning first, the paper's iteration after it
-``paper_fault_receding``     the paper's retuning repeated as a receding horizon
 ===========================  ==========================================================
 
 and writes, atomically, ``table2.csv`` and ``table2.md`` (our J of eq. 29 beside the
 paper's, and the change against our normal J as Table 2 gives it against the paper's)
 and the figures ``fig9_normal.png``, ``fig10_without_reconfiguration.png``,
-``fig11_with_reconfiguration.png``, ``fig11_local.png``, ``fig11_combined.png`` and
-``fig11_receding.png``.
+``fig11_with_reconfiguration.png``, ``fig11_oneoff.png``, ``fig11_local.png`` and
+``fig11_combined.png``.
 """
 
 from __future__ import annotations
@@ -60,8 +62,8 @@ CASES: tuple[tuple[str, str, str], ...] = (
     ("fault2_local", "paper_fault_local", "fault2"),
     ("fault1_combined", "paper_fault_combined", "fault1"),
     ("fault2_combined", "paper_fault_combined", "fault2"),
-    ("fault1_receding", "paper_fault_receding", "fault1"),
-    ("fault2_receding", "paper_fault_receding", "fault2"),
+    ("fault1_paper_oneoff", "paper_fault_oneoff", "fault1"),
+    ("fault2_paper_oneoff", "paper_fault_oneoff", "fault2"),
 )
 
 #: figure file -> (scenario, title)
@@ -71,14 +73,15 @@ FIGURES: dict[str, tuple[str, str]] = {
         "paper_fault_none", "Fig. 10: responses without reconfiguration (faults at 30 s, 90 s)",
     ),
     "fig11_with_reconfiguration.png": (
-        "paper_fault_paper", "Fig. 11: responses with the paper's reconfiguration",
+        "paper_fault_paper",
+        "Fig. 11: responses with the paper's reconfiguration (Fig. 7 every 0.25 s)",
+    ),
+    "fig11_oneoff.png": (
+        "paper_fault_oneoff", "Fig. 11, one retuning per excursion above delta",
     ),
     "fig11_local.png": ("paper_fault_local", "Beyond Fig. 11: local retuning of the faulty node"),
     "fig11_combined.png": (
         "paper_fault_combined", "Beyond Fig. 11: local retuning, then the paper's iteration",
-    ),
-    "fig11_receding.png": (
-        "paper_fault_receding", "Beyond Fig. 11: the paper's retuning as a receding horizon",
     ),
 }
 

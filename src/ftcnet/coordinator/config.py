@@ -58,12 +58,13 @@ class CoordinatorConfig:
     max_iterations:
         Iteration bound of step 7 (1..15: the CMD ``iteration`` signal is 4 bits).
     repeat:
-        ``"resync"`` (the paper's step 7): an episode of iterations ends when the spread
-        is back within delta, or at the bound. ``"receding"`` (strategy ``"paper"``,
-        ``max_iterations >= 2``): a node's own loss-of-effectiveness report starts the
-        procedure, and an episode on that report goes on every ``evaluation_period_s``
-        until the node reports health again (the nodes then solve (27) from the loops'
-        current state: ``NodeConfig.retune_from="state"``).
+        ``"resync"`` (the paper's step 7 read literally): an episode of iterations ends
+        when the spread is back within delta, or at the bound. ``"receding"`` (Fig. 7
+        repeated with fresh condition data, as the shipped ``paper_fault_paper``;
+        strategy ``"paper"``, ``max_iterations >= 2``): a node's own loss-of-effectiveness
+        report starts the procedure, and an episode on that report goes on every
+        ``evaluation_period_s`` until the node reports health again (the nodes then
+        solve (27) from the loops' current state: ``NodeConfig.retune_from="state"``).
     local_grace_s:
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.

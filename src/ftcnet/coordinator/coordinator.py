@@ -38,7 +38,9 @@ The procedure (states of :class:`Phase`):
   iteration is given ``evaluation_period_s``; when the spread has stayed within delta
   for ``resync_s`` the episode ends (``recovery``), otherwise the next iteration
   starts, up to ``max_iterations`` (then ``alarm``).
-  With ``repeat="receding"`` (beyond the paper's reading of step 7) the iterations
+  With ``repeat="receding"`` (our reading of Fig. 7, run "at sample time k" with fresh
+  condition data: the shipped ``paper_fault_paper``; ``"resync"`` is the literal
+  reading, one episode per excursion, ``paper_fault_oneoff``) the iterations
   go on every ``evaluation_period_s`` for as long as the diagnosis stands, without an
   end on re-synchronisation or an iteration bound (the number cycles 1..
   ``max_iterations``), and the nodes solve (27) from where the loops are now over the

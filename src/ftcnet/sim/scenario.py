@@ -291,8 +291,9 @@ class CoordinatorSpec(_Strict):
     ``local_grace_s``, ``model_tolerance``; omitted: the defaults of
     ``ftcnet.coordinator.CoordinatorConfig``) configure the coordinator; ``w1``, ``w2``,
     ``rho_s`` (eq. 26-27) and ``cond_every`` are passed to every node. ``repeat``:
-    ``"resync"`` (the paper's step 7: iterations until the spread is back within
-    delta) or ``"receding"`` (iterations every ``evaluation_period_s`` while the
+    ``"resync"`` (the paper's step 7 read literally: iterations until the spread is back
+    within delta; ``paper_fault_oneoff``) or ``"receding"`` (``paper_fault_paper``:
+    iterations every ``evaluation_period_s`` while the
     diagnosis stands, each solved from the loops' current state over the next
     ``rho_s``, started by a node's own report; sets the nodes' ``retune_from="state"``).
     """
