@@ -20,9 +20,7 @@
 
 from __future__ import annotations
 
-import itertools
 import math
-import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -207,31 +205,42 @@ def predict_loop(
     """
     h = step_s
     if isinstance(r_mm, int | float):
-        refs: Sequence[float] | None = None
         r_const = float(r_mm)
-        n = max(1, round(horizon_s / h))
+        refs = [r_const] * max(1, round(horizon_s / h))
     else:
-        refs = r_mm
-        n = len(refs)
-        if n == 0:
+        refs = [float(r) for r in r_mm]
+        if not refs:
             raise ReconfigurationError("r_mm must hold at least one reference value")
-        r_const = float(refs[0])
-    a = math.exp(-h / loop.tau_s)
+    ys, e_index, u_peak, final = _predict(
+        loop.k, loop.tau_s, loop.c_mm_s, loop.kp, loop.kd, refs, y0_mm, v0_mm_s, rf0_mm, h,
+        u_max_v, derivative == "prefiltered", ref_filter_s, offset_v, offset_decay,
+    )
+    return Prediction(ys, e_index, u_peak, final)
+
+
+def _predict(
+    k: float, tau_s: float, c: float, kp: float, kd: float, refs: list[float],
+    y0_mm: float, v0_mm_s: float, rf0_mm: float, h: float, u_max_v: float, pre: bool,
+    ref_filter_s: float, offset_v: float, offset_decay: float,
+) -> tuple[list[float], float, float, tuple[float, float, float]]:
+    """:func:`predict_loop`'s loop: outputs, E over the horizon, peak |u|, final state.
+
+    Positional floats and a list of references: the golden section calls it about 20
+    times per retuning, and the compiled build unboxes every local here.
+    """
+    a = math.exp(-h / tau_s)
     one_a = 1.0 - a
-    lag = loop.tau_s * one_a
-    k, c, kp, kd = loop.k, loop.c_mm_s, loop.kp, loop.kd
-    pre = derivative == "prefiltered"
+    lag = tau_s * one_a
     alpha = 1.0 - math.exp(-h / ref_filter_s) if pre else 1.0
     inv_tr = 1.0 / ref_filter_s if pre else 0.0
-    x, v, rf = y0_mm, v0_mm_s, rf0_mm if pre else r_const
+    x, v, rf = y0_mm, v0_mm_s, rf0_mm if pre else refs[0]
     ys: list[float] = []
     append = ys.append
     e_sum = 0.0
     u_peak = 0.0
     u_min_v = -u_max_v
-    # the references step by step (a constant one: the same float n times)
     b = offset_v
-    for r in itertools.repeat(r_const, n) if refs is None else refs:
+    for r in refs:
         if pre:
             dr = r - rf
             u = kp * (rf - x) + kd * (dr * inv_tr - v)
@@ -254,7 +263,14 @@ def predict_loop(
         v = a * v + one_a * s
         append(x)
         e_sum += abs(r - x)
-    return Prediction(ys, e_sum * h, u_peak, (x, v, rf))
+    return ys, e_sum * h, u_peak, (x, v, rf)
+
+
+def _abs_diff_sum(ya: list[float], yb: list[float]) -> float:
+    """sum |ya - yb|, correctly rounded (fsum: the same sum whatever the terms' order)."""
+    if len(ya) != len(yb):
+        raise ValueError(f"the predictions must have one length, got {len(ya)} and {len(yb)}")
+    return math.fsum([abs(p - q) for p, q in zip(ya, yb, strict=True)])
 
 
 def retune_cost(
@@ -283,11 +299,7 @@ def retune_cost(
         loop_args = {**loop_args, "offset_v": bumpless.offset_after(kp, kd),
                      "offset_decay": bumpless.decay}
     pk = predict_loop(loop, **loop_args)
-    ya, yb = pk.y_mm, faulty.y_mm
-    if len(ya) != len(yb):
-        raise ValueError(f"the predictions must have one length, got {len(ya)} and {len(yb)}")
-    # fsum is correctly rounded: the same sum as over a generator of abs(a - b)
-    dev = math.fsum(map(abs, map(operator.sub, ya, yb)))
+    dev = _abs_diff_sum(pk.y_mm, faulty.y_mm)
     return w1 * abs(pk.e_index_mm_s - faulty.e_index_mm_s) + w2 * dev / len(pk.y_mm)
 
 
@@ -328,12 +340,27 @@ def solve_eps(
     fy, fv, frf = faulty_state
     fpred = predict_loop(faulty, y0_mm=fy, v0_mm_s=fv, rf0_mm=frf, **common)
     oy, ov, orf = own_state
+    # retune_cost for every candidate, on _predict's positional path: a prediction
+    # with the references once as a list, no keyword dicts per evaluation
+    if isinstance(r_mm, int | float):
+        refs = [float(r_mm)] * max(1, round(horizon_s / step_s))
+    else:
+        refs = [float(r) for r in r_mm]
+    fys, fe = fpred.y_mm, fpred.e_index_mm_s
+    pre = derivative == "prefiltered"
+    k, tau, c = own.k, own.tau_s, own.c_mm_s
 
     def cost(eps: float) -> float:
-        return retune_cost(
-            eps, own=own, faulty=fpred, design_k=design_k, design_tau_s=design_tau_s,
-            w1=w1, w2=w2, bumpless=bumpless, y0_mm=oy, v0_mm_s=ov, rf0_mm=orf, **common,
+        kp, kd = imc_pd_gains(design_k, design_tau_s, eps)
+        if bumpless is None:
+            off, decay = 0.0, 1.0
+        else:
+            off, decay = bumpless.offset_after(kp, kd), bumpless.decay
+        ys, e_index, _u, _final = _predict(
+            k, tau, c, kp, kd, refs, oy, ov, orf, step_s, u_max_v, pre, ref_filter_s,
+            off, decay,
         )
+        return w1 * abs(e_index - fe) + w2 * _abs_diff_sum(ys, fys) / len(ys)
 
     return golden_section(cost, lower_s, upper_s, xtol=xtol)
 
