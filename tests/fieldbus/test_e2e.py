@@ -194,3 +194,36 @@ def test_receive_counts_as_check_does(ops):
         assert by_receive.counters == by_check.counters
         assert by_receive.is_stale(aid) == by_check.is_stale(aid)
         assert by_receive.missed_cycles(aid) == by_check.missed_cycles(aid)
+
+
+@settings(max_examples=100, deadline=None)
+@given(events=st.lists(st.sampled_from(["cycle", "ok", "skip", "repeat", "corrupt"]),
+                       max_size=40))
+def test_receive_shared_counts_as_receive_and_shares_the_codec_payload(events):
+    # the same sequence of cycles and frames through receive() and receive_shared():
+    # the same counts, freshness and values; the shared payload is the codec's own
+    frames = _status_frames(60)
+    aid = frames[0].arbitration_id
+    a, b = E2EReceiver(CODEC, stale_after_cycles=2), E2EReceiver(CODEC, stale_after_cycles=2)
+    k = 0
+    for ev in events:
+        if ev == "cycle":
+            a.new_cycle()
+            b.new_cycle()
+        else:
+            if ev == "skip":
+                k += 1
+            f = frames[k % len(frames)]
+            if ev == "corrupt":
+                f = Frame(aid, bytes([f.data[0] ^ 1]) + f.data[1:])
+            if ev != "repeat":
+                k += 1
+            da, pb = a.receive(f), b.receive_shared(f)
+            assert (da is None) == (pb is None)
+            if pb is not None:
+                assert da == pb.decoded(f.timestamp)
+                assert pb is CODEC.decode_shared(f)
+                assert da.signals is not pb.signals
+        assert a.counters == b.counters
+        assert a.missed_cycles(aid) == b.missed_cycles(aid)
+        assert a.is_stale(aid) == b.is_stale(aid)

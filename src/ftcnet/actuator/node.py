@@ -309,7 +309,7 @@ class SmartActuator:
         return []  # a known frame not meant for this node
 
     def _on_cmd(self, frame: Frame) -> None:
-        d = self._rx.receive(frame)
+        d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
         if d is None:
             self.counters["cmd_rejected"] += 1
             return
@@ -344,7 +344,7 @@ class SmartActuator:
                 self._reconfigure(fn, it)
 
     def _on_status(self, p: PeerData, frame: Frame) -> None:
-        d = self._rx.receive(frame)
+        d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
         if d is None:
             self.counters["peer_rejected"] += 1
             return
@@ -357,8 +357,11 @@ class SmartActuator:
 
     def _on_cond(self, p: PeerData, frame: Frame) -> None:
         try:
-            d = self.codec.decode(frame)
+            d = self.codec.decode_shared(frame)  # the codec's payload: never changed
         except CodecError:
+            self.counters["peer_rejected"] += 1
+            return
+        if d.crc_ok is False:  # what codec.decode raises for (E2EError)
             self.counters["peer_rejected"] += 1
             return
         s = d.signals

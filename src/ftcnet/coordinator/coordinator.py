@@ -383,7 +383,7 @@ class Coordinator:
         rx = self._e2e_receiver
         if rx is None:
             raise ParameterError("handle needs a codec; use observe_status() without frames")
-        decoded = rx.receive(frame)
+        decoded = rx.receive_shared(frame)  # the codec's payload: read, never changed
         if decoded is None:
             self.frames_rejected += 1
             return

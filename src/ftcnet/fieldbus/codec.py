@@ -30,7 +30,7 @@ from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE, E2ESender, e2e_crc
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
 
-__all__ = ["Codec", "Decoded"]
+__all__ = ["Codec", "Decoded", "DecodedPayload"]
 
 SignalValue = int | float
 Encoder = Callable[[Mapping[str, Any], int], int]
@@ -56,6 +56,44 @@ class Decoded(NamedTuple):
     node: int | None
     signals: dict[str, Any]
     timestamp: float = 0.0
+
+
+class DecodedPayload:
+    """The decoded payload of one arbitration id, shared by every receiver of it.
+
+    :meth:`Codec.decode_shared` returns it: the codec keeps the last payload of each
+    id with its decoded signals, so a broadcast frame is decoded once however many
+    receivers it has. It belongs to the codec: read it, never change it
+    (:meth:`decoded` gives a :class:`Decoded` of one's own).
+
+    Attributes
+    ----------
+    data:
+        The payload.
+    name, node:
+        Base message name and node, as in :class:`Decoded`.
+    signals:
+        Physical values by signal name (the codec's dict: not to be changed).
+    crc_ok:
+        For E2E messages whether the CRC is right, else None.
+    """
+
+    # a class with slots, not a tuple: compiled (mypyc), its attributes are native
+    __slots__ = ("crc_ok", "data", "name", "node", "signals")
+
+    def __init__(
+        self, data: bytes, name: str, node: int | None, signals: dict[str, Any],
+        crc_ok: bool | None,
+    ) -> None:
+        self.data = data
+        self.name = name
+        self.node = node
+        self.signals = signals
+        self.crc_ok = crc_ok
+
+    def decoded(self, timestamp: float) -> Decoded:
+        """A :class:`Decoded` of this payload with its own copy of the signals."""
+        return _new(Decoded, (self.name, self.node, self.signals.copy(), timestamp))
 
 
 def _number(value: object, signal: str, message: str) -> int | float:
@@ -214,7 +252,7 @@ class Codec:
             self._by_key[(spec.base, spec.node)] = c
             self._by_id[spec.arbitration_id] = c
         self.specs: tuple[MessageSpec, ...] = specs
-        self._cache: dict[int, tuple[bytes, str, int | None, dict[str, Any], bool | None]] = {}
+        self._cache: dict[int, DecodedPayload] = {}
         self.e2e_ids: frozenset[int] = frozenset(s.arbitration_id for s in specs if s.e2e)
         self.nodes: tuple[int, ...] = tuple(
             sorted({s.node for s in specs if s.node is not None})
@@ -323,21 +361,31 @@ class Codec:
     def decode_e2e(self, frame: Frame) -> tuple[Decoded, bool | None]:
         """Decode one frame and report its CRC: True/False for E2E messages, else None.
 
+        Raises
+        ------
+        CodecError
+            Unknown id, wrong length, a raw value outside its signal's range.
+        """
+        p = self.decode_shared(frame)
+        return p.decoded(frame.timestamp), p.crc_ok
+
+    def decode_shared(self, frame: Frame) -> DecodedPayload:
+        """Decode one frame into the codec's shared :class:`DecodedPayload`.
+
         A broadcast frame is decoded by every receiver: the codec keeps the last
         payload of each id with its result, so the receivers after the first pay one
-        bytes comparison and a dict copy instead of a decode and a CRC.
+        bytes comparison instead of a decode and a CRC. The result is the codec's:
+        read it, never change it.
 
         Raises
         ------
         CodecError
             Unknown id, wrong length, a raw value outside its signal's range.
         """
-        aid, data, stamp = frame
+        aid, data, _stamp = frame
         hit = self._cache.get(aid)
-        if hit is not None:
-            cached, base, node, signals, crc_ok = hit
-            if cached == data:
-                return _new(Decoded, (base, node, signals.copy(), stamp)), crc_ok
+        if hit is not None and hit.data == data:
+            return hit
         c = self._by_id.get(aid)
         if c is None:
             raise CodecError(f"arbitration id 0x{aid:03X} is not in the database")
@@ -350,8 +398,9 @@ class Codec:
             data = bytes(data)
         signals = dec(data)
         crc_ok = (crc(data) == data[0]) if crc is not None else None
-        self._cache[aid] = (data, base, node, signals, crc_ok)
-        return _new(Decoded, (base, node, signals.copy(), stamp)), crc_ok
+        hit = DecodedPayload(data, base, node, signals, crc_ok)
+        self._cache[aid] = hit
+        return hit
 
     def decode_name(self, frame: Frame) -> str:
         """The DBC name (``STATUS_1``) of the frame's message."""

@@ -24,7 +24,7 @@ from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
 
 if TYPE_CHECKING:
-    from ftcnet.fieldbus.codec import Codec, Decoded
+    from ftcnet.fieldbus.codec import Codec, Decoded, DecodedPayload
 
 __all__ = [
     "ALIVE_MODULUS",
@@ -209,8 +209,12 @@ class E2EReceiver:
             protected_ids = codec.e2e_ids
         self._protected = protected_ids
         self._last: dict[int, int] = {}
-        self._missed: dict[int, int] = {}
-        self._seen_this_cycle: set[int] = set()
+        # freshness by cycle stamps, so that new_cycle is O(1) (it runs for every
+        # receiver every cycle): _closed counts the calls of new_cycle, _stamp holds
+        # each sender's _closed at its last accepted frame; the cycle of that frame is
+        # closed by the next new_cycle, so missed = max(0, _closed - stamp - 1)
+        self._closed = 0
+        self._stamp: dict[int, int] = {}
         self._accepted = 0
         self._crc = 0
         self._repeated = 0
@@ -231,25 +235,26 @@ class E2EReceiver:
     # --- freshness ------------------------------------------------------------------
     def new_cycle(self) -> None:
         """Close a cycle: every sender without an accepted frame in it missed one."""
-        seen = self._seen_this_cycle
-        missed = self._missed
-        for key in missed:
-            if key not in seen:
-                missed[key] += 1
-        seen.clear()
+        self._closed += 1
+
+    def _missed(self, arbitration_id: int) -> int | None:
+        stamp = self._stamp.get(arbitration_id)
+        if stamp is None:
+            return None
+        m = self._closed - stamp - 1
+        return m if m > 0 else 0
 
     def missed_cycles(self, arbitration_id: int) -> int | None:
         """Cycles since the last accepted frame of ``arbitration_id`` (None: never)."""
-        return self._missed.get(arbitration_id)
+        return self._missed(arbitration_id)
 
     def is_stale(self, arbitration_id: int) -> bool:
         """True before the first accepted frame and after ``stale_after_cycles`` misses."""
-        m = self._missed.get(arbitration_id)
-        return m is None or m >= self.stale_after_cycles
+        stamp = self._stamp.get(arbitration_id)
+        return stamp is None or self._closed - stamp - 1 >= self.stale_after_cycles
 
     def _fresh(self, arbitration_id: int) -> None:
-        self._missed[arbitration_id] = 0
-        self._seen_this_cycle.add(arbitration_id)
+        self._stamp[arbitration_id] = self._closed
         self._accepted += 1
 
     # --- checking -------------------------------------------------------------------
@@ -277,16 +282,14 @@ class E2EReceiver:
             return E2EStatus.WRONG_CRC
         last = self._last.get(aid)
         self._last[aid] = counter
-        missed = self._missed.get(aid)
-        if last is None or missed is None or missed >= self.stale_after_cycles:
+        if last is None or self.is_stale(aid):
             self._fresh(aid)
             return E2EStatus.INITIAL
         delta = (counter - last) % ALIVE_MODULUS
         if delta == 0:
             self._repeated += 1
             return E2EStatus.REPEATED
-        self._missed[aid] = 0
-        self._seen_this_cycle.add(aid)
+        self._stamp[aid] = self._closed
         self._accepted += 1
         if delta == 1:
             return E2EStatus.OK
@@ -298,20 +301,33 @@ class E2EReceiver:
 
         This is the consumer's path: it never raises for a bad frame from the bus.
         """
+        p = self.receive_shared(frame)
+        if p is None:
+            return None
+        return p.decoded(frame.timestamp)
+
+    def receive_shared(self, frame: Frame) -> DecodedPayload | None:
+        """:meth:`receive` without a copy: the codec's shared decoded payload.
+
+        The counts and freshness are those of :meth:`receive`. The payload, its
+        ``signals`` included, is the codec's own (:meth:`Codec.decode_shared`): read
+        it, never change it. The engine's nodes and coordinator take this path: a
+        STATUS reaches three receivers, and each would otherwise copy its signals.
+        """
         codec = self._codec
         if codec is None:
             raise CodecError("E2EReceiver.receive needs a codec, got codec=None")
         try:
-            decoded, crc_ok = codec.decode_e2e(frame)
+            payload = codec.decode_shared(frame)
         except CodecError:
             self._malformed += 1
             return None
+        crc_ok = payload.crc_ok
         aid, data, _stamp = frame
         if crc_ok is None:
-            self._missed[aid] = 0
-            self._seen_this_cycle.add(aid)
+            self._stamp[aid] = self._closed
             self._accepted += 1
-            return decoded
+            return payload
         counter = data[1] & 0x0F
         if not crc_ok or counter >= ALIVE_MODULUS:
             self._check(aid, counter, crc_ok)  # counts the rejection
@@ -319,15 +335,15 @@ class E2EReceiver:
         # the rest of _check, inline: the same counts without building a status
         last = self._last.get(aid)
         self._last[aid] = counter
-        missed = self._missed.get(aid)
-        if last is not None and missed is not None and missed < self.stale_after_cycles:
+        stamp = self._stamp.get(aid)
+        if (last is not None and stamp is not None
+                and self._closed - stamp - 1 < self.stale_after_cycles):
             delta = (counter - last) % ALIVE_MODULUS
             if delta == 0:
                 self._repeated += 1
                 return None
             if delta != 1:
                 self._lost += delta - 1
-        self._missed[aid] = 0
-        self._seen_this_cycle.add(aid)
+        self._stamp[aid] = self._closed
         self._accepted += 1
-        return decoded
+        return payload
