@@ -55,7 +55,11 @@ from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.imc import IntegratingLag, ParameterIntervals, admissible_eps, paper_pd
 
-__all__ = ["FAULT_CODES", "PeerData", "SmartActuator"]
+__all__ = ["FAULT_CODES", "TRACE_FIELDS", "PeerData", "SmartActuator"]
+
+#: The signals of :meth:`SmartActuator.trace_row`, in :meth:`SmartActuator.trace_into`'s
+#: order.
+TRACE_FIELDS: Final = ("r", "y", "u", "eps", "k_hat", "tau_hat", "R_hat", "E", "health")
 
 #: EMCY ``fault_code`` per health class (CiA 301 error-code groups: 0x0000 no error,
 #: 0x2300 output current, 0x5000 device hardware, 0x7300 sensor / position, 0x8100
@@ -799,16 +803,23 @@ class SmartActuator:
         ``r`` (mm), ``y`` (measured, mm), ``u`` (V), ``eps`` (s), ``k_hat`` (mm/s/V),
         ``tau_hat`` (s), ``R_hat`` (ohm), ``E`` (mm s), ``health`` (FaultClass value).
         """
+        row: list[float] = []
+        self.trace_into(row)
+        return dict(zip(TRACE_FIELDS, row, strict=True))
+
+    def trace_into(self, out: list[float]) -> None:
+        """Append the values of :meth:`trace_row` to ``out``, in :data:`TRACE_FIELDS`
+        order (the engine records every cycle so: one flat list, no dict per row)."""
         th = self.ident.theta  # (tau, k, c)
         r = self.reference_mm
-        return {
-            "r": _NAN if r is None else r,
-            "y": self.y_mm,
-            "u": self.u_v,
-            "eps": self.eps_s,
-            "k_hat": th[1],
-            "tau_hat": th[0],
-            "R_hat": self.resistance.theta[0] if self.current_a is not None else _NAN,
-            "E": self.perf.value,
-            "health": float(self.health),  # IntEnum: int.__float__, the value
-        }
+        out.extend((
+            _NAN if r is None else r,
+            self.y_mm,
+            self.u_v,
+            self.eps_s,
+            th[1],
+            th[0],
+            self.resistance.theta[0] if self.current_a is not None else _NAN,
+            self.perf.value,
+            float(self.health),  # IntEnum: int.__float__, the value
+        ))

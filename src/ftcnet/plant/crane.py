@@ -281,6 +281,7 @@ class Crane:
         self._base: tuple[WinchPhysics, ...] = tuple(base)
         self._supply = wp.supply_v
         self._rope_mm = np.array([p.rope_m_per_rad * 1e3 for p in base])
+        self._rope_mm_list: list[float] = self._rope_mm.tolist()
         self._theta_min = wp.min_length_mm / self._rope_mm
         self._theta_max = wp.max_length_mm / self._rope_mm
         self._theta_min_list: list[float] = self._theta_min.tolist()
@@ -339,6 +340,12 @@ class Crane:
     def length_mm(self) -> np.ndarray:
         """True rope lengths, mm, ``(n,)``."""
         return self._theta * self._rope_mm
+
+    def lengths_mm_into(self, out: list[float]) -> None:
+        """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
+        Python floats (the same products), without an array (the engine records them
+        every cycle)."""
+        out.extend([th * r for th, r in zip(self._theta.tolist(), self._rope_mm_list, strict=True)])
 
     @property
     def speed_mm_s(self) -> np.ndarray:

@@ -37,7 +37,8 @@ if TYPE_CHECKING:
 
 __all__ = ["TRACE_NODE_FIELDS", "Engine", "run"]
 
-#: Per-node trace columns taken from ``SmartActuator.trace_row()`` (name -> column).
+#: Per-node trace columns taken from ``SmartActuator.trace_row()`` (name -> column;
+#: the engine records them with ``SmartActuator.trace_into``).
 TRACE_NODE_FIELDS: dict[str, str] = {
     "r": "r{n}_mm",
     "y": "ym{n}_mm",
@@ -82,6 +83,16 @@ def _plant_fault(f: FaultSpec) -> Any:
         viscous_factor=1.0 if f.viscous_factor is None else f.viscous_factor,
         coulomb_nm=0.0 if f.coulomb_nm is None else f.coulomb_nm,
     )
+
+
+def _row_table(rows: list[dict[str, Any]], fields: list[str]) -> np.ndarray:
+    """``(len(rows), len(fields))`` floats of trace rows; a missing field or None: NaN."""
+    get = operator.itemgetter(*fields)
+    try:  # every field in every row: one conversion
+        return np.array(list(map(get, rows)), dtype=float)
+    except KeyError:  # a missing field has no value: None, NaN below
+        # None (no value) converts to NaN with dtype=float
+        return np.array([[r.get(f) for f in fields] for r in rows], dtype=float)
 
 
 class Engine:
@@ -282,19 +293,33 @@ class Engine:
 
         The summary metrics are computed from it by :func:`ftcnet.analysis.score`.
         """
+        from ftcnet.actuator.node import TRACE_FIELDS, SmartActuator
+
         sc = self.scenario
         n_cycles = sc.n_cycles
         t_arr = np.arange(n_cycles, dtype=float) * self.period_s
-        lengths: list[np.ndarray] = []
+        # every cycle's values appended to flat lists of floats (no dict or array per
+        # cycle), converted once at the end: a node whose trace_row is SmartActuator's
+        # own records with trace_into, the same values; one with another trace_row
+        # (a subclass's, or one set on the instance) with its rows
+        lengths: list[float] = []
+        flat: list[list[float]] = [[] for _ in self.nodes]
         rows: list[list[dict[str, Any]]] = [[] for _ in self.nodes]
-        appenders = [r.append for r in rows]
-        pairs = list(zip(self.nodes, appenders, strict=True))
-        crane = self.crane
+        flat_pairs: list[tuple[SmartActuator, list[float]]] = []
+        row_pairs: list[tuple[SmartActuator, list[dict[str, Any]]]] = []
+        for node, f, r in zip(self.nodes, flat, rows, strict=True):
+            if type(node).trace_row is SmartActuator.trace_row and (
+                "trace_row" not in getattr(node, "__dict__", ())
+            ):
+                flat_pairs.append((node, f))
+            else:
+                row_pairs.append((node, r))
+        record_lengths = self.crane.lengths_mm_into
         step = self.step
         for t in t_arr.tolist():
             try:
                 # True rope lengths at the sample instant, then the cycle.
-                lengths.append(crane.length_mm)
+                record_lengths(lengths)
                 step(t)
             except FtcError:
                 raise
@@ -302,22 +327,22 @@ class Engine:
                 raise SimulationError(
                     f"{type(exc).__name__}: {exc}", t_s=t, scenario=sc.name
                 ) from exc
-            for node, append in pairs:
-                append(node.trace_row())
+            for node, f in flat_pairs:
+                node.trace_into(f)
+            for node, r in row_pairs:
+                r.append(node.trace_row())
         cols: dict[str, np.ndarray] = {"t_s": t_arr}
         y = np.array(lengths, dtype=float).reshape(n_cycles, self.n)
         fields = list(TRACE_NODE_FIELDS)
-        get = operator.itemgetter(*fields)
         for k in range(self.n):
             cols[f"y{k + 1}_mm"] = np.ascontiguousarray(y[:, k])
-            node_rows = rows[k]
-            try:  # every field in every row: one (n_cycles, fields) conversion
-                table = np.array(list(map(get, node_rows)), dtype=float)
-            except KeyError:  # a missing field has no value: None, NaN below
-                table = np.array([[r.get(f) for f in fields] for r in node_rows], dtype=float)
+            if rows[k]:
+                table = _row_table(rows[k], fields)
+            else:  # columns in TRACE_FIELDS order: TRACE_NODE_FIELDS' by name
+                table = np.array(flat[k], dtype=float).reshape(n_cycles, len(TRACE_FIELDS))
+                table = table[:, [TRACE_FIELDS.index(f) for f in fields]]
             table = table.reshape(n_cycles, len(fields))
             for j, tmpl in enumerate(TRACE_NODE_FIELDS.values()):
-                # None (no value) converts to NaN with dtype=float
                 cols[tmpl.format(n=k + 1)] = np.ascontiguousarray(table[:, j])
         return self._result(cols)
 
