@@ -178,6 +178,19 @@ class E2ECounters:
         return self.crc_errors + self.repeated + self.malformed
 
 
+class _Sender:
+    """What an :class:`E2EReceiver` keeps of one sender (one data id)."""
+
+    # a class with slots, not two dicts by id: compiled (mypyc), native int attributes
+    __slots__ = ("last", "stamp")
+
+    def __init__(self) -> None:
+        #: the last counter that passed the CRC, -1 before the first
+        self.last = -1
+        #: the receiver's cycle count at the last accepted frame, -1 before the first
+        self.stamp = -1
+
+
 class E2EReceiver:
     """Checks frames of any number of senders; the consumer side of E2E protection.
 
@@ -208,13 +221,13 @@ class E2EReceiver:
         if protected_ids is None and codec is not None:
             protected_ids = codec.e2e_ids
         self._protected = protected_ids
-        self._last: dict[int, int] = {}
         # freshness by cycle stamps, so that new_cycle is O(1) (it runs for every
-        # receiver every cycle): _closed counts the calls of new_cycle, _stamp holds
-        # each sender's _closed at its last accepted frame; the cycle of that frame is
-        # closed by the next new_cycle, so missed = max(0, _closed - stamp - 1)
+        # receiver every cycle): _closed counts the calls of new_cycle, a sender's
+        # stamp is _closed at its last accepted frame; the cycle of that frame is closed
+        # by the next new_cycle, so missed = max(0, _closed - stamp - 1)
         self._closed = 0
-        self._stamp: dict[int, int] = {}
+        # one record per sender (its last counter and stamp): one lookup per frame
+        self._senders: dict[int, _Sender] = {}
         self._accepted = 0
         self._crc = 0
         self._repeated = 0
@@ -238,10 +251,10 @@ class E2EReceiver:
         self._closed += 1
 
     def _missed(self, arbitration_id: int) -> int | None:
-        stamp = self._stamp.get(arbitration_id)
-        if stamp is None:
+        st = self._senders.get(arbitration_id)
+        if st is None or st.stamp < 0:
             return None
-        m = self._closed - stamp - 1
+        m = self._closed - st.stamp - 1
         return m if m > 0 else 0
 
     def missed_cycles(self, arbitration_id: int) -> int | None:
@@ -250,11 +263,19 @@ class E2EReceiver:
 
     def is_stale(self, arbitration_id: int) -> bool:
         """True before the first accepted frame and after ``stale_after_cycles`` misses."""
-        stamp = self._stamp.get(arbitration_id)
-        return stamp is None or self._closed - stamp - 1 >= self.stale_after_cycles
+        st = self._senders.get(arbitration_id)
+        return st is None or st.stamp < 0 or (
+            self._closed - st.stamp - 1 >= self.stale_after_cycles
+        )
+
+    def _sender(self, arbitration_id: int) -> _Sender:
+        st = self._senders.get(arbitration_id)
+        if st is None:
+            st = self._senders[arbitration_id] = _Sender()
+        return st
 
     def _fresh(self, arbitration_id: int) -> None:
-        self._stamp[arbitration_id] = self._closed
+        self._sender(arbitration_id).stamp = self._closed
         self._accepted += 1
 
     # --- checking -------------------------------------------------------------------
@@ -280,16 +301,17 @@ class E2EReceiver:
         if not crc_ok:
             self._crc += 1
             return E2EStatus.WRONG_CRC
-        last = self._last.get(aid)
-        self._last[aid] = counter
-        if last is None or self.is_stale(aid):
+        st = self._sender(aid)
+        last = st.last
+        st.last = counter
+        if last < 0 or self.is_stale(aid):
             self._fresh(aid)
             return E2EStatus.INITIAL
         delta = (counter - last) % ALIVE_MODULUS
         if delta == 0:
             self._repeated += 1
             return E2EStatus.REPEATED
-        self._stamp[aid] = self._closed
+        st.stamp = self._closed
         self._accepted += 1
         if delta == 1:
             return E2EStatus.OK
@@ -317,33 +339,38 @@ class E2EReceiver:
         codec = self._codec
         if codec is None:
             raise CodecError("E2EReceiver.receive needs a codec, got codec=None")
-        try:
-            payload = codec.decode_shared(frame)
-        except CodecError:
-            self._malformed += 1
-            return None
-        crc_ok = payload.crc_ok
         aid, data, _stamp = frame
+        # the codec's cache looked up here, as codec.decode_shared would: a broadcast
+        # frame's receivers after the first find their payload without a call
+        payload = codec._cache.get(aid)
+        if payload is None or payload.data != data:
+            try:
+                payload = codec.decode_shared(frame)
+            except CodecError:
+                self._malformed += 1
+                return None
+        crc_ok = payload.crc_ok
         if crc_ok is None:
-            self._stamp[aid] = self._closed
-            self._accepted += 1
+            self._fresh(aid)
             return payload
         counter = data[1] & 0x0F
         if not crc_ok or counter >= ALIVE_MODULUS:
             self._check(aid, counter, crc_ok)  # counts the rejection
             return None
         # the rest of _check, inline: the same counts without building a status
-        last = self._last.get(aid)
-        self._last[aid] = counter
-        stamp = self._stamp.get(aid)
-        if (last is not None and stamp is not None
-                and self._closed - stamp - 1 < self.stale_after_cycles):
+        st = self._senders.get(aid)
+        if st is None:
+            st = self._senders[aid] = _Sender()
+        last = st.last
+        st.last = counter
+        if last >= 0 and st.stamp >= 0 and (
+                self._closed - st.stamp - 1 < self.stale_after_cycles):
             delta = (counter - last) % ALIVE_MODULUS
             if delta == 0:
                 self._repeated += 1
                 return None
             if delta != 1:
                 self._lost += delta - 1
-        self._stamp[aid] = self._closed
+        st.stamp = self._closed
         self._accepted += 1
         return payload
