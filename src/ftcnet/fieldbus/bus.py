@@ -28,6 +28,8 @@ from typing import Final, Literal
 from ftcnet._mypyc import mypyc_attr
 from ftcnet.checks import require_in_range, require_positive
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError
+from ftcnet.fieldbus._generated_stuffing import bits6 as _bits6
+from ftcnet.fieldbus._generated_stuffing import bits8 as _bits8
 from ftcnet.fieldbus.faults import BusFault
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
@@ -326,8 +328,18 @@ class FieldBus(ABC):
             counters = _COUNTERS
             for aid, _seq, src, frame, _was_delayed in pending:
                 data = frame.data
-                # the counter of its DLC is stuffed_frame_bits (send allows <= 8 bytes)
-                nbits += counters[len(data)](aid, data) if exact else worst[len(data)]
+                # the counter of its DLC is stuffed_frame_bits (send allows <= 8 bytes);
+                # the DLCs of STATUS / COND (8) and CMD (6) called by name: compiled
+                # (mypyc), a direct call instead of one through the tuple
+                dlc = len(data)
+                if not exact:
+                    nbits += worst[dlc]
+                elif dlc == 8:
+                    nbits += _bits8(aid, data)
+                elif dlc == 6:
+                    nbits += _bits6(aid, data)
+                else:
+                    nbits += counters[dlc](aid, data)
                 # tuple.__new__ is what Frame(...) calls, without its Python-level __new__
                 out = _new(Frame, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
                 deliver(src, out)
