@@ -390,10 +390,10 @@ class SmartActuator:
 
     def _fresh_lengths(self) -> list[float]:
         """The fresh peers' lengths, mm, in node order (:meth:`fresh_peers`)."""
-        is_stale = self._rx.is_stale
+        rx = self._rx  # rx.is_stale called on rx: compiled, a native call
         out = []
         for aid, p in self._peer_rows:
-            if p.has_status and not is_stale(aid):
+            if p.has_status and not rx.is_stale(aid):
                 out.append(p.length_mm)
         return out
 

@@ -321,7 +321,6 @@ class FieldBus(ABC):
         worst = _WORST_BITS
         names = self._names
         listeners = self._listeners
-        deliver = self._deliver
         nbits = 0
         if not rules:
             # no fault injection active: every frame goes out and is delivered
@@ -342,7 +341,8 @@ class FieldBus(ABC):
                     nbits += counters[dlc](aid, data)
                 # tuple.__new__ is what Frame(...) calls, without its Python-level __new__
                 out = _new(Frame, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
-                deliver(src, out)
+                # called on self, not bound to a local: compiled, a native method call
+                self._deliver(src, out)
                 if listeners:
                     for fn in listeners:
                         fn(out, names[src])
@@ -374,7 +374,7 @@ class FieldBus(ABC):
             out = Frame(aid, data, start + (nbits - _IFS_BITS) * bit_s)
             self._frames += 1
             if deliver_it:
-                deliver(src, out)
+                self._deliver(src, out)
             if listeners:
                 for fn in listeners:
                     fn(out, names[src])

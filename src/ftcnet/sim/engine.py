@@ -268,20 +268,21 @@ class Engine:
 
     def step(self, t_s: float) -> None:
         """Run one control period starting at simulated time ``t_s``."""
-        transmit = self.bus.transmit_window
+        # (methods called on their objects, not bound to locals: compiled, native calls)
+        bus = self.bus
         coord_ep = self.coord_ep
-        coord_ep.send_all(self.coordinator.start_cycle(t_s))
-        transmit(t_s)
+        coordinator = self.coordinator
+        coord_ep.send_all(coordinator.start_cycle(t_s))
+        bus.transmit_window(t_s)
         # a node's frames are only queued here (the bus sends them in the next window),
         # so sending each as it is returned is the same as sending them after the loop
         for node, ep in self._node_io:
             for rx in ep.drain():
                 for o in node.handle(rx, t_s):
                     ep.send(o)
-        transmit(t_s)
-        handle_coord = self.coordinator.handle
+        bus.transmit_window(t_s)
         for rx in coord_ep.drain():
-            handle_coord(rx, t_s)
+            coordinator.handle(rx, t_s)
         self.crane.step(t_s, self.period_s, self._applied_voltages())
 
     def _applied_voltages(self) -> list[float]:
