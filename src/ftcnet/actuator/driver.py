@@ -12,11 +12,14 @@ counter) implements the same four methods.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ftcnet.actuator.interface import ActuatorDriver
 from ftcnet.checks import require_finite
 from ftcnet.errors import ConfigurationError, ParameterError
+
+if TYPE_CHECKING:
+    from ftcnet.plant.crane import Crane
 
 __all__ = ["ActuatorDriver", "SimulatedDriver"]
 
@@ -156,15 +159,17 @@ class _CraneState:
 
     ``Crane.length_mm``, ``current_a`` and ``motor_angle_rad`` build an array of every
     winch per call (about 1 us each); a node reads three scalars of its own winch every
-    period. The crane keeps its state as ``_x = [i_1, omega_1, theta_1, i_2, ...]`` and
+    period. The crane keeps its state as ``_x = [i_1, omega_1, theta_1, i_2, ...]``
+    (as Python floats: :meth:`Crane.state_list`, one list per step) and
     ``length_mm = theta * _rope_mm``; :meth:`of` checks that layout against the public
     properties and returns None (the driver then uses the properties) where it does
-    not hold. ``_x`` is looked up on every read: :meth:`Crane.reset` replaces it.
+    not hold, or for a crane that is not an :class:`ftcnet.plant.Crane`.
     """
 
     __slots__ = ("_crane", "_k", "_rope_mm")
 
-    def __init__(self, crane: Any, index: int, rope_mm: float) -> None:
+    def __init__(self, crane: Crane, index: int, rope_mm: float) -> None:
+        # typed Crane: compiled (mypyc), its state_list is a native call
         self._crane = crane
         self._k = 3 * index
         self._rope_mm = rope_mm
@@ -172,6 +177,10 @@ class _CraneState:
     @classmethod
     def of(cls, crane: Any, index: int) -> _CraneState | None:
         """The reader of winch ``index``, or None where the layout does not match."""
+        from ftcnet.plant.crane import Crane
+
+        if not isinstance(crane, Crane):
+            return None
         try:
             x = crane._x
             st = cls(crane, index, float(crane._rope_mm[index]))
@@ -186,10 +195,10 @@ class _CraneState:
         return st if ok else None
 
     def length_mm(self) -> float:
-        return self._crane._x.item(self._k + 2) * self._rope_mm
+        return self._crane.state_list()[self._k + 2] * self._rope_mm
 
     def current_a(self) -> float:
-        return self._crane._x.item(self._k)
+        return self._crane.state_list()[self._k]
 
     def angle_rad(self) -> float:
-        return self._crane._x.item(self._k + 2)
+        return self._crane.state_list()[self._k + 2]

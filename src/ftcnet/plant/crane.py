@@ -316,6 +316,9 @@ class Crane:
             )
         self._t = _time("t_s", t_s)
         n = self.n
+        #: the state x as Python floats, made by state_list; None (to be made) once the
+        #: state may have changed: set so by reset, step and simulate before they change it
+        self._xl: list[float] | None = None
         # z = [x (3n), applied voltages (n), 1]; x is a view that is never rebound
         self._z = np.zeros(4 * n + 1)
         self._z[-1] = 1.0
@@ -341,11 +344,24 @@ class Crane:
         """True rope lengths, mm, ``(n,)``."""
         return self._theta * self._rope_mm
 
+    def state_list(self) -> list[float]:
+        """The state ``[i_1, omega_1, theta_1, i_2, ...]`` (A, rad/s, rad) as Python floats.
+
+        One list per step, shared by the callers until the state changes: the drivers
+        read three values of their winch every period, from a list instead of an array
+        (``ndarray.item``). Read it, never change it.
+        """
+        xl = self._xl
+        if xl is None:
+            xl = self._xl = self._x.tolist()
+        return xl
+
     def lengths_mm_into(self, out: list[float]) -> None:
         """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
         Python floats (the same products), without an array (the engine records them
         every cycle)."""
-        out.extend([th * r for th, r in zip(self._theta.tolist(), self._rope_mm_list, strict=True)])
+        th = self.state_list()[2::3]
+        out.extend([t * r for t, r in zip(th, self._rope_mm_list, strict=True)])
 
     @property
     def speed_mm_s(self) -> np.ndarray:
@@ -577,6 +593,7 @@ class Crane:
         voltages_v:
             ``(n,)`` commanded voltages, V (finite).
         """
+        self._xl = None  # the state changes from here on (state_list)
         # the engine calls this 15 000 times a run: plain floats, no small-array ufuncs
         if (
             not isinstance(t_s, float)  # float or numpy.float64
@@ -747,6 +764,7 @@ class Crane:
         voltages_v:
             ``(steps, n)`` commands, V: row ``k`` is held over step ``k``.
         """
+        self._xl = None  # the state changes from here on (state_list)
         volts = np.asarray(voltages_v, dtype=float)
         if volts.ndim != 2 or volts.shape[1] != self.n:
             raise ParameterError(
