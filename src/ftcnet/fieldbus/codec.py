@@ -125,16 +125,26 @@ def _limit(sig: SignalSpec, name: str) -> object:
     return getattr(sig, name)
 
 
-class _Compiled(NamedTuple):
-    spec: MessageSpec
-    encode: Encoder
-    decode: Decoder
-    crc: Callable[[bytes], int] | None
-    #: the spec's arbitration id, DLC, base name and node, for the hot paths
-    arbitration_id: int
-    dlc: int
-    base: str
-    node: int | None
+class _Compiled:
+    """One message's spec, encoder, decoder and CRC, and what the hot paths read of it
+    (arbitration id, DLC, base name, node)."""
+
+    # a class with slots, not a NamedTuple: compiled (mypyc), the hot paths read a few
+    # native attributes instead of unpacking the whole tuple
+    __slots__ = ("arbitration_id", "base", "crc", "decode", "dlc", "encode", "node", "spec")
+
+    def __init__(
+        self, spec: MessageSpec, encode: Encoder, decode: Decoder,
+        crc: Callable[[bytes], int] | None,
+    ) -> None:
+        self.spec = spec
+        self.encode = encode
+        self.decode = decode
+        self.crc = crc
+        self.arbitration_id = spec.arbitration_id
+        self.dlc = spec.dlc
+        self.base = spec.base
+        self.node = spec.node
 
 
 def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compiled:
@@ -166,7 +176,7 @@ def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compile
         exec(compile(source, f"<ftcnet codec {spec.name}>", "exec"), ns)
         p = spec.name
         enc, dec, crc = ns[f"{p}_encode"], ns[f"{p}_decode"], ns.get(f"{p}_crc")
-    return _Compiled(spec, enc, dec, crc, spec.arbitration_id, spec.dlc, spec.base, spec.node)
+    return _Compiled(spec, enc, dec, crc)
 
 
 def _spec_named(message: str) -> MessageSpec:
@@ -320,7 +330,10 @@ class Codec:
         c = self._by_key.get((message, node))
         if c is None:
             c = self._lookup(message, node)  # raises the error that names the choices
-        _spec, enc, _dec, crc, aid, dlc, _base, _node = c
+        enc = c.encode
+        crc = c.crc
+        aid = c.arbitration_id
+        dlc = c.dlc
         if signals is None:
             signals = {}
         if crc is not None:  # an E2E message
@@ -389,16 +402,17 @@ class Codec:
         c = self._by_id.get(aid)
         if c is None:
             raise CodecError(f"arbitration id 0x{aid:03X} is not in the database")
-        spec, _enc, dec, crc, _aid, dlc, base, node = c
+        dlc = c.dlc
         if len(data) != dlc:
             raise CodecError(
-                f"{spec.name} (0x{aid:03X}) must have {dlc} data bytes, got {len(data)}"
+                f"{c.spec.name} (0x{aid:03X}) must have {dlc} data bytes, got {len(data)}"
             )
         if type(data) is not bytes:
             data = bytes(data)
-        signals = dec(data)
+        signals = c.decode(data)
+        crc = c.crc
         crc_ok = (crc(data) == data[0]) if crc is not None else None
-        hit = DecodedPayload(data, base, node, signals, crc_ok)
+        hit = DecodedPayload(data, c.base, c.node, signals, crc_ok)
         self._cache[aid] = hit
         return hit
 
