@@ -360,8 +360,12 @@ class Crane:
         """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
         Python floats (the same products), without an array (the engine records them
         every cycle)."""
-        th = self.state_list()[2::3]
-        out.extend([t * r for t, r in zip(th, self._rope_mm_list, strict=True)])
+        xl = self.state_list()
+        k = 2
+        # an index loop, not a zip over slices: compiled (mypyc), native float products
+        for r in self._rope_mm_list:
+            out.append(xl[k] * r)
+            k += 3
 
     @property
     def speed_mm_s(self) -> np.ndarray:

@@ -315,13 +315,13 @@ class Engine:
                 flat_pairs.append((node, f))
             else:
                 row_pairs.append((node, r))
-        record_lengths = self.crane.lengths_mm_into
-        step = self.step
+        crane = self.crane
         for t in t_arr.tolist():
             try:
-                # True rope lengths at the sample instant, then the cycle.
-                record_lengths(lengths)
-                step(t)
+                # True rope lengths at the sample instant, then the cycle. (Methods
+                # called on their objects, not bound to locals: compiled, native calls.)
+                crane.lengths_mm_into(lengths)
+                self.step(t)
             except FtcError:
                 raise
             except Exception as exc:  # carry the simulated time into the report
@@ -333,14 +333,18 @@ class Engine:
             for node, r in row_pairs:
                 r.append(node.trace_row())
         cols: dict[str, np.ndarray] = {"t_s": t_arr}
-        y = np.array(lengths, dtype=float).reshape(n_cycles, self.n)
+        # np.fromiter: the same float64 values as np.array of the list, without its
+        # search for nested sequences
+        y = np.fromiter(lengths, dtype=float, count=len(lengths)).reshape(n_cycles, self.n)
         fields = list(TRACE_NODE_FIELDS)
         for k in range(self.n):
             cols[f"y{k + 1}_mm"] = np.ascontiguousarray(y[:, k])
             if rows[k]:
                 table = _row_table(rows[k], fields)
             else:  # columns in TRACE_FIELDS order: TRACE_NODE_FIELDS' by name
-                table = np.array(flat[k], dtype=float).reshape(n_cycles, len(TRACE_FIELDS))
+                values = flat[k]
+                table = np.fromiter(values, dtype=float, count=len(values))
+                table = table.reshape(n_cycles, len(TRACE_FIELDS))
                 table = table[:, [TRACE_FIELDS.index(f) for f in fields]]
             table = table.reshape(n_cycles, len(fields))
             for j, tmpl in enumerate(TRACE_NODE_FIELDS.values()):
