@@ -268,6 +268,10 @@ class SmartActuator:
         self._rope_mm_per_rad = c.rope_mm_per_rad
         self._cond_every = c.cond_every
         self._heartbeat_every = c.heartbeat_every
+        # read for every CMD: attributes of the node (compiled, native ones), not of the
+        # configuration (a frozen dataclass)
+        self._n_nodes = c.n_nodes
+        self._eps_nominal = c.eps_s
 
     # ------------------------------------------------------------------ frames
     def handle(self, frame: Frame, t_s: float) -> list[Frame]:
@@ -319,7 +323,7 @@ class SmartActuator:
             return
         s = d.signals
         fn = s["faulty_node"]
-        if fn > self.config.n_nodes:
+        if fn > self._n_nodes:
             self.counters["cmd_unknown_node"] += 1
             self.counters["cmd_rejected"] += 1
             return
@@ -328,11 +332,11 @@ class SmartActuator:
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
-        if self.eps_s != self.config.eps_s and fn != self.faulty_node and (
+        if self.eps_s != self._eps_nominal and fn != self.faulty_node and (
                 fn == 0 or fn == self.node_id):
             # the episode is over, or this node is now the faulty one (its eps retuned
             # for another must not stay): nominal tuning again
-            self._set_eps(self.config.eps_s)
+            self._set_eps(self._eps_nominal)
         self.reference_mm = ref
         self.mode = mode
         self.faulty_node = fn

@@ -246,6 +246,11 @@ class Coordinator:
                 f"got {n_nodes}"
             )
         self.config = config
+        # read for every STATUS: attributes of the coordinator (compiled, native ones),
+        # not of the configuration (a frozen dataclass)
+        self._stuck_speed_mm_s: float = config.stuck_speed_mm_s
+        self._runaway_speed_mm_s: float = config.runaway_speed_mm_s
+        self._drive_v: float = config.drive_v
         self.reference = reference
         self.codec = codec
         self.events = EventLog()
@@ -429,11 +434,10 @@ class Coordinator:
         perf_index_mm_s: float,
     ) -> None:
         """Record node ``node``'s STATUS (the decoded signals)."""
-        cfg = self.config
         v = self.views[node - 1]
         v.update_status(t_s, float(length_mm), float(velocity_mm_s), float(voltage_v),
-                        float(perf_index_mm_s), cfg.stuck_speed_mm_s,
-                        cfg.runaway_speed_mm_s, cfg.drive_v)
+                        float(perf_index_mm_s), self._stuck_speed_mm_s,
+                        self._runaway_speed_mm_s, self._drive_v)
         self._y[node - 1] = v.length_mm
         if v.silent:
             v.silent = False
