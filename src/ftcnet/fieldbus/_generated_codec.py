@@ -13,7 +13,7 @@ from typing import Any, Final
 
 from ftcnet.fieldbus.codec import _bad_named as _bad
 from ftcnet.fieldbus.codec import _keys_named as _keys
-from ftcnet.fieldbus.codec import _number
+from ftcnet.fieldbus.codec import _number, _round
 from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE as T
 from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 
@@ -78,7 +78,7 @@ def SYNC_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-06 <= f0 <= 4294967295.000001):
         raise _bad('SYNC', 0, x0)
-    n0: int = round(f0)
+    n0: int = _round(f0)
     acc |= (n0 & 4294967295) << 0
     return acc
 
@@ -108,7 +108,7 @@ def EMCY_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-06 <= f0 <= 65535.000001):
         raise _bad('EMCY_1', 0, x0)
-    n0: int = round(f0)
+    n0: int = _round(f0)
     acc |= (n0 & 65535) << 0
     try:
         x1 = s['fault_class']
@@ -170,7 +170,7 @@ def EMCY_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-06 <= f0 <= 65535.000001):
         raise _bad('EMCY_2', 0, x0)
-    n0: int = round(f0)
+    n0: int = _round(f0)
     acc |= (n0 & 65535) << 0
     try:
         x1 = s['fault_class']
@@ -232,7 +232,7 @@ def EMCY_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-06 <= f0 <= 65535.000001):
         raise _bad('EMCY_3', 0, x0)
-    n0: int = round(f0)
+    n0: int = _round(f0)
     acc |= (n0 & 65535) << 0
     try:
         x1 = s['fault_class']
@@ -294,7 +294,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         f0: float = x0
         if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('CMD_1', 0, x0)
-        n0: int = round(f0)
+        n0: int = _round(f0)
         acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
@@ -303,7 +303,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         f1: float = x1
         if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('CMD_1', 1, x1)
-        n1: int = round(f1)
+        n1: int = _round(f1)
         acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['mode']
@@ -324,7 +324,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-1e-08 <= f3 <= 2000.00000001):
         raise _bad('CMD_1', 3, x3)
-    n3: int = round(f3 / 0.01)
+    n3: int = _round(f3 / 0.01)
     acc |= (n3 & 262143) << 16
     try:
         x4 = s['faulty_node']
@@ -335,7 +335,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f4: float = x4
     if not (-1e-06 <= f4 <= 15.000001):
         raise _bad('CMD_1', 4, x4)
-    n4: int = round(f4)
+    n4: int = _round(f4)
     acc |= (n4 & 15) << 34
     try:
         x5 = s['fault_class']
@@ -356,7 +356,7 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f6: float = x6
     if not (-1e-06 <= f6 <= 15.000001):
         raise _bad('CMD_1', 6, x6)
-    n6: int = round(f6)
+    n6: int = _round(f6)
     acc |= (n6 & 15) << 42
     return acc
 
@@ -423,7 +423,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         f0: float = x0
         if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('CMD_2', 0, x0)
-        n0: int = round(f0)
+        n0: int = _round(f0)
         acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
@@ -432,7 +432,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         f1: float = x1
         if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('CMD_2', 1, x1)
-        n1: int = round(f1)
+        n1: int = _round(f1)
         acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['mode']
@@ -453,7 +453,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-1e-08 <= f3 <= 2000.00000001):
         raise _bad('CMD_2', 3, x3)
-    n3: int = round(f3 / 0.01)
+    n3: int = _round(f3 / 0.01)
     acc |= (n3 & 262143) << 16
     try:
         x4 = s['faulty_node']
@@ -464,7 +464,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f4: float = x4
     if not (-1e-06 <= f4 <= 15.000001):
         raise _bad('CMD_2', 4, x4)
-    n4: int = round(f4)
+    n4: int = _round(f4)
     acc |= (n4 & 15) << 34
     try:
         x5 = s['fault_class']
@@ -485,7 +485,7 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f6: float = x6
     if not (-1e-06 <= f6 <= 15.000001):
         raise _bad('CMD_2', 6, x6)
-    n6: int = round(f6)
+    n6: int = _round(f6)
     acc |= (n6 & 15) << 42
     return acc
 
@@ -552,7 +552,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         f0: float = x0
         if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('CMD_3', 0, x0)
-        n0: int = round(f0)
+        n0: int = _round(f0)
         acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
@@ -561,7 +561,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         f1: float = x1
         if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('CMD_3', 1, x1)
-        n1: int = round(f1)
+        n1: int = _round(f1)
         acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['mode']
@@ -582,7 +582,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-1e-08 <= f3 <= 2000.00000001):
         raise _bad('CMD_3', 3, x3)
-    n3: int = round(f3 / 0.01)
+    n3: int = _round(f3 / 0.01)
     acc |= (n3 & 262143) << 16
     try:
         x4 = s['faulty_node']
@@ -593,7 +593,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f4: float = x4
     if not (-1e-06 <= f4 <= 15.000001):
         raise _bad('CMD_3', 4, x4)
-    n4: int = round(f4)
+    n4: int = _round(f4)
     acc |= (n4 & 15) << 34
     try:
         x5 = s['fault_class']
@@ -614,7 +614,7 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f6: float = x6
     if not (-1e-06 <= f6 <= 15.000001):
         raise _bad('CMD_3', 6, x6)
-    n6: int = round(f6)
+    n6: int = _round(f6)
     acc |= (n6 & 15) << 42
     return acc
 
@@ -681,7 +681,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         f0: float = x0
         if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('STATUS_1', 0, x0)
-        n0: int = round(f0)
+        n0: int = _round(f0)
         acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
@@ -690,7 +690,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
         f1: float = x1
         if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('STATUS_1', 1, x1)
-        n1: int = round(f1)
+        n1: int = _round(f1)
         acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['length_mm']
@@ -701,7 +701,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f2: float = x2
     if not (-1e-08 <= f2 <= 2000.00000001):
         raise _bad('STATUS_1', 2, x2)
-    n2: int = round(f2 / 0.01)
+    n2: int = _round(f2 / 0.01)
     acc |= (n2 & 262143) << 12
     try:
         x3 = s['velocity_mm_s']
@@ -712,7 +712,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-300.0000001 <= f3 <= 300.0000001):
         raise _bad('STATUS_1', 3, x3)
-    n3: int = round(f3 / 0.1)
+    n3: int = _round(f3 / 0.1)
     acc |= (n3 & 8191) << 30
     try:
         x4 = s['voltage_v']
@@ -723,7 +723,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f4: float = x4
     if not (-12.800000050000001 <= f4 <= 12.75000005):
         raise _bad('STATUS_1', 4, x4)
-    n4: int = round(f4 / 0.05)
+    n4: int = _round(f4 / 0.05)
     acc |= (n4 & 511) << 43
     try:
         x5 = s['perf_index_mm_s']
@@ -734,7 +734,7 @@ def STATUS_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f5: float = x5
     if not (-1e-06 <= f5 <= 4095.000001):
         raise _bad('STATUS_1', 5, x5)
-    n5: int = round(f5)
+    n5: int = _round(f5)
     acc |= (n5 & 4095) << 52
     return acc
 
@@ -800,7 +800,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         f0: float = x0
         if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('STATUS_2', 0, x0)
-        n0: int = round(f0)
+        n0: int = _round(f0)
         acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
@@ -809,7 +809,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
         f1: float = x1
         if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('STATUS_2', 1, x1)
-        n1: int = round(f1)
+        n1: int = _round(f1)
         acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['length_mm']
@@ -820,7 +820,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f2: float = x2
     if not (-1e-08 <= f2 <= 2000.00000001):
         raise _bad('STATUS_2', 2, x2)
-    n2: int = round(f2 / 0.01)
+    n2: int = _round(f2 / 0.01)
     acc |= (n2 & 262143) << 12
     try:
         x3 = s['velocity_mm_s']
@@ -831,7 +831,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-300.0000001 <= f3 <= 300.0000001):
         raise _bad('STATUS_2', 3, x3)
-    n3: int = round(f3 / 0.1)
+    n3: int = _round(f3 / 0.1)
     acc |= (n3 & 8191) << 30
     try:
         x4 = s['voltage_v']
@@ -842,7 +842,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f4: float = x4
     if not (-12.800000050000001 <= f4 <= 12.75000005):
         raise _bad('STATUS_2', 4, x4)
-    n4: int = round(f4 / 0.05)
+    n4: int = _round(f4 / 0.05)
     acc |= (n4 & 511) << 43
     try:
         x5 = s['perf_index_mm_s']
@@ -853,7 +853,7 @@ def STATUS_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f5: float = x5
     if not (-1e-06 <= f5 <= 4095.000001):
         raise _bad('STATUS_2', 5, x5)
-    n5: int = round(f5)
+    n5: int = _round(f5)
     acc |= (n5 & 4095) << 52
     return acc
 
@@ -919,7 +919,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         f0: float = x0
         if not (-1e-06 <= f0 <= 255.000001):
             raise _bad('STATUS_3', 0, x0)
-        n0: int = round(f0)
+        n0: int = _round(f0)
         acc = (acc & -256) | ((n0 & 255) << 0)
     if 'alive' in s:
         x1 = s['alive']
@@ -928,7 +928,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
         f1: float = x1
         if not (-1e-06 <= f1 <= 14.000001):
             raise _bad('STATUS_3', 1, x1)
-        n1: int = round(f1)
+        n1: int = _round(f1)
         acc = (acc & -3841) | ((n1 & 15) << 8)
     try:
         x2 = s['length_mm']
@@ -939,7 +939,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f2: float = x2
     if not (-1e-08 <= f2 <= 2000.00000001):
         raise _bad('STATUS_3', 2, x2)
-    n2: int = round(f2 / 0.01)
+    n2: int = _round(f2 / 0.01)
     acc |= (n2 & 262143) << 12
     try:
         x3 = s['velocity_mm_s']
@@ -950,7 +950,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-300.0000001 <= f3 <= 300.0000001):
         raise _bad('STATUS_3', 3, x3)
-    n3: int = round(f3 / 0.1)
+    n3: int = _round(f3 / 0.1)
     acc |= (n3 & 8191) << 30
     try:
         x4 = s['voltage_v']
@@ -961,7 +961,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f4: float = x4
     if not (-12.800000050000001 <= f4 <= 12.75000005):
         raise _bad('STATUS_3', 4, x4)
-    n4: int = round(f4 / 0.05)
+    n4: int = _round(f4 / 0.05)
     acc |= (n4 & 511) << 43
     try:
         x5 = s['perf_index_mm_s']
@@ -972,7 +972,7 @@ def STATUS_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f5: float = x5
     if not (-1e-06 <= f5 <= 4095.000001):
         raise _bad('STATUS_3', 5, x5)
-    n5: int = round(f5)
+    n5: int = _round(f5)
     acc |= (n5 & 4095) << 52
     return acc
 
@@ -1038,7 +1038,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-08 <= f0 <= 50.00000001):
         raise _bad('COND_1', 0, x0)
-    n0: int = round(f0 / 0.01)
+    n0: int = _round(f0 / 0.01)
     acc |= (n0 & 8191) << 0
     try:
         x1 = s['tau_s']
@@ -1049,7 +1049,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f1: float = x1
     if not (-1e-09 <= f1 <= 30.000000001):
         raise _bad('COND_1', 1, x1)
-    n1: int = round(f1 / 0.001)
+    n1: int = _round(f1 / 0.001)
     acc |= (n1 & 32767) << 13
     try:
         x2 = s['resistance_ohm']
@@ -1060,7 +1060,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f2: float = x2
     if not (-1e-07 <= f2 <= 100.0000001):
         raise _bad('COND_1', 2, x2)
-    n2: int = round(f2 / 0.1)
+    n2: int = _round(f2 / 0.1)
     acc |= (n2 & 1023) << 28
     try:
         x3 = s['confidence_pct']
@@ -1071,7 +1071,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-1e-06 <= f3 <= 100.000001):
         raise _bad('COND_1', 3, x3)
-    n3: int = round(f3)
+    n3: int = _round(f3)
     acc |= (n3 & 127) << 38
     try:
         x4 = s['health']
@@ -1092,7 +1092,7 @@ def COND_1_encode(s: Mapping[str, Any], alive: int) -> int:
     f5: float = x5
     if not (-1e-09 <= f5 <= 15.000000001):
         raise _bad('COND_1', 5, x5)
-    n5: int = round(f5 / 0.001)
+    n5: int = _round(f5 / 0.001)
     acc |= (n5 & 16383) << 49
     return acc
 
@@ -1150,7 +1150,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-08 <= f0 <= 50.00000001):
         raise _bad('COND_2', 0, x0)
-    n0: int = round(f0 / 0.01)
+    n0: int = _round(f0 / 0.01)
     acc |= (n0 & 8191) << 0
     try:
         x1 = s['tau_s']
@@ -1161,7 +1161,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f1: float = x1
     if not (-1e-09 <= f1 <= 30.000000001):
         raise _bad('COND_2', 1, x1)
-    n1: int = round(f1 / 0.001)
+    n1: int = _round(f1 / 0.001)
     acc |= (n1 & 32767) << 13
     try:
         x2 = s['resistance_ohm']
@@ -1172,7 +1172,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f2: float = x2
     if not (-1e-07 <= f2 <= 100.0000001):
         raise _bad('COND_2', 2, x2)
-    n2: int = round(f2 / 0.1)
+    n2: int = _round(f2 / 0.1)
     acc |= (n2 & 1023) << 28
     try:
         x3 = s['confidence_pct']
@@ -1183,7 +1183,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-1e-06 <= f3 <= 100.000001):
         raise _bad('COND_2', 3, x3)
-    n3: int = round(f3)
+    n3: int = _round(f3)
     acc |= (n3 & 127) << 38
     try:
         x4 = s['health']
@@ -1204,7 +1204,7 @@ def COND_2_encode(s: Mapping[str, Any], alive: int) -> int:
     f5: float = x5
     if not (-1e-09 <= f5 <= 15.000000001):
         raise _bad('COND_2', 5, x5)
-    n5: int = round(f5 / 0.001)
+    n5: int = _round(f5 / 0.001)
     acc |= (n5 & 16383) << 49
     return acc
 
@@ -1262,7 +1262,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f0: float = x0
     if not (-1e-08 <= f0 <= 50.00000001):
         raise _bad('COND_3', 0, x0)
-    n0: int = round(f0 / 0.01)
+    n0: int = _round(f0 / 0.01)
     acc |= (n0 & 8191) << 0
     try:
         x1 = s['tau_s']
@@ -1273,7 +1273,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f1: float = x1
     if not (-1e-09 <= f1 <= 30.000000001):
         raise _bad('COND_3', 1, x1)
-    n1: int = round(f1 / 0.001)
+    n1: int = _round(f1 / 0.001)
     acc |= (n1 & 32767) << 13
     try:
         x2 = s['resistance_ohm']
@@ -1284,7 +1284,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f2: float = x2
     if not (-1e-07 <= f2 <= 100.0000001):
         raise _bad('COND_3', 2, x2)
-    n2: int = round(f2 / 0.1)
+    n2: int = _round(f2 / 0.1)
     acc |= (n2 & 1023) << 28
     try:
         x3 = s['confidence_pct']
@@ -1295,7 +1295,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f3: float = x3
     if not (-1e-06 <= f3 <= 100.000001):
         raise _bad('COND_3', 3, x3)
-    n3: int = round(f3)
+    n3: int = _round(f3)
     acc |= (n3 & 127) << 38
     try:
         x4 = s['health']
@@ -1316,7 +1316,7 @@ def COND_3_encode(s: Mapping[str, Any], alive: int) -> int:
     f5: float = x5
     if not (-1e-09 <= f5 <= 15.000000001):
         raise _bad('COND_3', 5, x5)
-    n5: int = round(f5 / 0.001)
+    n5: int = _round(f5 / 0.001)
     acc |= (n5 & 16383) << 49
     return acc
 

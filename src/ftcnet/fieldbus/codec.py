@@ -105,6 +105,24 @@ def _number(value: object, signal: str, message: str) -> int | float:
     return int(value) if isinstance(value, Integral) else float(value)
 
 
+def _round(x: float) -> int:
+    """``round(x)``: the nearest int, ties to even (a float, or an int as it is).
+
+    Compiled (mypyc), ``round`` is a call of the builtin through its name with a boxed
+    float; this is machine arithmetic. Exact: ``n = int(x)`` truncates, and
+    ``x - n`` is exact for every finite float (Sterbenz), so the tie test is exact too;
+    infinity and NaN raise what ``round`` raises (``int(x)``'s OverflowError and
+    ValueError). The codec's tests compare it with ``round``.
+    """
+    n = int(x)
+    d = x - n
+    if d > 0.5 or (d == 0.5 and n & 1):
+        return n + 1
+    if d < -0.5 or (d == -0.5 and n & 1):
+        return n - 1
+    return n
+
+
 def _out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:
     unit = f" {sig.unit}" if sig.unit else ""
     if sig.enum is not None:
@@ -165,6 +183,7 @@ def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compile
             "Mapping": Mapping,
             "T": CRC8_J1850_TABLE,
             "_number": _number,
+            "_round": _round,
             "_bad": lambda _m, i, value: _out_of_range(spec.name, spec.signals[i], value),
             "_keys": lambda _m, signals: _check_keys(spec, signals),
         }

@@ -62,7 +62,8 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
     The functions are ``{name}_encode(s, alive) -> int``, ``{name}_decode(d) -> dict``
     and ``{name}_crc(d) -> int`` (``name`` the DBC name, ``STATUS_1``). They refer to
     ``_number``, ``_bad(message, index, value)`` and ``_keys(message, signals)`` (the
-    codec's slow paths), ``T`` (the CRC-8 table) and, per enumerated signal ``i``,
+    codec's slow paths), ``_round`` (the codec's rounding of a number),
+    ``T`` (the CRC-8 table) and, per enumerated signal ``i``,
     ``{name}_E{i}`` (its values), ``{name}_M{i}`` (value -> member) and the enum class
     by its name; the second element maps each ``{name}_{i}`` stem to its enum.
     """
@@ -121,13 +122,16 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
             enc += [f"{ind}{v}: float = {x}",
                     f"{ind}if not ({lo!r} <= {v} <= {hi!r}):",
                     f"{ind}    raise _bad({name}, {i}, {x})"]
-        # cantools: round((value - offset) / scale); x - 0 == x exactly, so drop it
+        # cantools: round((value - offset) / scale); x - 0 == x exactly, so drop it. A
+        # number is rounded by _round (round's value, but compiled a machine operation:
+        # mypyc calls the builtin round through its name), an enum member by round
+        rnd = "round" if sig.enum is not None else "_round"
         if sig.integer:
-            raw = f"round({v})" if sig.offset == 0 else f"round({v} - {int(sig.offset)})"
+            raw = f"{rnd}({v})" if sig.offset == 0 else f"{rnd}({v} - {int(sig.offset)})"
         elif sig.offset == 0:
-            raw = f"round({v} / {sig.scale!r})"
+            raw = f"{rnd}({v} / {sig.scale!r})"
         else:
-            raw = f"round(({v} - {sig.offset!r}) / {sig.scale!r})"
+            raw = f"{rnd}(({v} - {sig.offset!r}) / {sig.scale!r})"
         # the raw value in an int-typed local: compiled (mypyc), the masking and shifting
         # are then machine-integer operations, not generic ones on an Any
         enc.append(f"{ind}n{i}: int = {raw}")
@@ -216,7 +220,7 @@ def codec_module_source(dbc_path: str | Path | None = None) -> str:
         "",
         "from ftcnet.fieldbus.codec import _bad_named as _bad",
         "from ftcnet.fieldbus.codec import _keys_named as _keys",
-        "from ftcnet.fieldbus.codec import _number",
+        "from ftcnet.fieldbus.codec import _number, _round",
         "from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE as T",
         *(f"from {mod} import {', '.join(sorted(names))}"
           for mod, names in sorted(imports.items())),
