@@ -120,7 +120,8 @@ class SimulatedDriver:
 
     def apply_voltage(self, volts: float) -> None:
         """Hold ``volts`` (finite) for the crane's next step (the crane saturates it)."""
-        if type(volts) is not float or not math.isfinite(volts):
+        # x - x == 0.0: finite (math.isfinite is a generic call when compiled)
+        if type(volts) is not float or not volts - volts == 0.0:
             volts = require_finite("volts", volts, "V", "SimulatedDriver.apply_voltage")
         self.voltage_v = volts
 

@@ -661,9 +661,9 @@ class Crane:
         if self._any_stop:
             self._release_stops()
         z = self._z
-        xs, us, ths = self._slices
+        xs, _us, ths = self._slices
         # one element at a time: a slice assignment converts the list to an array first
-        k = us.start
+        k = 3 * n  # us.start (an int, not the slice's attribute: native when compiled)
         for ui in u:
             z[k] = ui
             k += 1
