@@ -661,7 +661,7 @@ class Crane:
         if self._any_stop:
             self._release_stops()
         z = self._z
-        xs, _us, ths = self._slices
+        xs = self._slices[0]
         # one element at a time: a slice assignment converts the list to an array first
         k = 3 * n  # us.start (an int, not the slice's attribute: native when compiled)
         for ui in u:
@@ -673,10 +673,19 @@ class Crane:
             z[xs] = self._mats(h, self._mech).g.dot(z)
         self._applied = list(u)
         lo, hi = self._theta_min_list, self._theta_max_list
-        for i, th in enumerate(z[ths].tolist()):
+        # the new state as Python floats: the stop check reads its angles, and it is
+        # state_list's until a stop clamps the state
+        xl = self._x.tolist()
+        k = 2
+        for i in range(n):
+            th = xl[k]
             if th > hi[i] or th < lo[i]:
                 self._clamp_stops()
+                self._xl = None
                 break
+            k += 3
+        else:
+            self._xl = xl
 
     def _drive_torque(self) -> np.ndarray:
         """Torque on each drum at standstill (motor plus payload), N m at the motor."""
