@@ -272,6 +272,7 @@ class SmartActuator:
         # configuration (a frozen dataclass)
         self._n_nodes = c.n_nodes
         self._eps_nominal = c.eps_s
+        self._status_signals: dict[str, float] = {}
 
     # ------------------------------------------------------------------ frames
     def handle(self, frame: Frame, t_s: float) -> list[Frame]:
@@ -590,9 +591,14 @@ class SmartActuator:
         e = self.perf.value
         if not 0.0 <= e <= 4095.0:
             e = _clip(e, 0.0, 4095.0)
-        frames.append(codec.encode("STATUS", n, {
-            "length_mm": y, "velocity_mm_s": v, "voltage_v": u, "perf_index_mm_s": e,
-        }, e2e=self._e2e_tx, timestamp=t_s))
+        # one dict of the STATUS signals, its values replaced every cycle (the codec
+        # keeps nothing of it): no dict made and freed per cycle
+        sig = self._status_signals
+        sig["length_mm"] = y
+        sig["velocity_mm_s"] = v
+        sig["voltage_v"] = u
+        sig["perf_index_mm_s"] = e
+        frames.append(codec.encode("STATUS", n, sig, e2e=self._e2e_tx, timestamp=t_s))
         if cyc % self._cond_every == 0:
             frames.append(codec.encode("COND", n, {
                 "k_mm_s_v": _clip(self.ident.k, 0.0, 50.0),
