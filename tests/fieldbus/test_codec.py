@@ -244,3 +244,33 @@ def test_codec_round_raises_as_round(x, error):
     with pytest.raises(error) as builtin:
         round(x)
     assert str(ours.value) == str(builtin.value)
+
+
+@pytest.mark.parametrize("spec", [s for s in Codec().specs if s.e2e], ids=lambda s: s.name)
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_decode_shared_after_another_payload_is_a_fresh_decode(spec, data):
+    # decode_shared reuses the cached payload's signals when only the CRC byte and the
+    # alive counter changed: the result must be what a codec that never saw the first
+    # payload decodes (signals, their order, CRC verdict, or the same error)
+    codec = Codec()
+    values = data.draw(signal_values(spec))
+    first = codec.encode(spec.base, spec.node, values)
+    b = bytearray(first.data)
+    if data.draw(st.booleans()):  # only CRC and alive changed
+        b[0] = data.draw(st.integers(0, 255))
+        b[1] = (b[1] & 0xF0) | data.draw(st.integers(0, 15))
+    else:
+        b = bytearray(data.draw(st.binary(min_size=spec.dlc, max_size=spec.dlc)))
+    second = Frame(first.arbitration_id, bytes(b))
+    codec.decode_shared(first)
+
+    def outcome(c: Codec) -> object:
+        try:
+            p = c.decode_shared(second)
+        except CodecError as exc:
+            return str(exc)
+        return [(k, type(v), v) for k, v in p.signals.items()], p.crc_ok, p.name, p.node
+
+    assert codec._by_key[(spec.base, spec.node)].e2e_reuse  # the package DBC's CMD, STATUS
+    assert outcome(codec) == outcome(Codec())
