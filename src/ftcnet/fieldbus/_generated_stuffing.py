@@ -41,7 +41,10 @@ def bits1(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 1)
     c, e, k = h
-    b0, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 1:
+        b0, = b
+    b0 = b[0]
     c ^= Z0[b0]
     e = S8[e | b0]
     k += e & 15
@@ -55,7 +58,11 @@ def bits2(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 2)
     c, e, k = h
-    b0, b1, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 2:
+        b0, b1, = b
+    b0 = b[0]
+    b1 = b[1]
     c ^= Z1[b0] ^ Z0[b1]
     e = S8[e | b0]
     k += e & 15
@@ -71,7 +78,12 @@ def bits3(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 3)
     c, e, k = h
-    b0, b1, b2, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 3:
+        b0, b1, b2, = b
+    b0 = b[0]
+    b1 = b[1]
+    b2 = b[2]
     c ^= Z2[b0] ^ Z1[b1] ^ Z0[b2]
     e = S8[e | b0]
     k += e & 15
@@ -89,7 +101,13 @@ def bits4(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 4)
     c, e, k = h
-    b0, b1, b2, b3, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 4:
+        b0, b1, b2, b3, = b
+    b0 = b[0]
+    b1 = b[1]
+    b2 = b[2]
+    b3 = b[3]
     c ^= Z3[b0] ^ Z2[b1] ^ Z1[b2] ^ Z0[b3]
     e = S8[e | b0]
     k += e & 15
@@ -109,7 +127,14 @@ def bits5(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 5)
     c, e, k = h
-    b0, b1, b2, b3, b4, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 5:
+        b0, b1, b2, b3, b4, = b
+    b0 = b[0]
+    b1 = b[1]
+    b2 = b[2]
+    b3 = b[3]
+    b4 = b[4]
     c ^= Z4[b0] ^ Z3[b1] ^ Z2[b2] ^ Z1[b3] ^ Z0[b4]
     e = S8[e | b0]
     k += e & 15
@@ -131,7 +156,15 @@ def bits6(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 6)
     c, e, k = h
-    b0, b1, b2, b3, b4, b5, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 6:
+        b0, b1, b2, b3, b4, b5, = b
+    b0 = b[0]
+    b1 = b[1]
+    b2 = b[2]
+    b3 = b[3]
+    b4 = b[4]
+    b5 = b[5]
     c ^= Z5[b0] ^ Z4[b1] ^ Z3[b2] ^ Z2[b3] ^ Z1[b4] ^ Z0[b5]
     e = S8[e | b0]
     k += e & 15
@@ -155,7 +188,16 @@ def bits7(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 7)
     c, e, k = h
-    b0, b1, b2, b3, b4, b5, b6, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 7:
+        b0, b1, b2, b3, b4, b5, b6, = b
+    b0 = b[0]
+    b1 = b[1]
+    b2 = b[2]
+    b3 = b[3]
+    b4 = b[4]
+    b5 = b[5]
+    b6 = b[6]
     c ^= Z6[b0] ^ Z5[b1] ^ Z4[b2] ^ Z3[b3] ^ Z2[b4] ^ Z1[b5] ^ Z0[b6]
     e = S8[e | b0]
     k += e & 15
@@ -181,7 +223,17 @@ def bits8(aid: int, d: bytes | bytearray) -> int:
     if h is None:
         h = head(aid, 8)
     c, e, k = h
-    b0, b1, b2, b3, b4, b5, b6, b7, = d
+    b: bytes = d if type(d) is bytes else bytes(d)
+    if len(b) != 8:
+        b0, b1, b2, b3, b4, b5, b6, b7, = b
+    b0 = b[0]
+    b1 = b[1]
+    b2 = b[2]
+    b3 = b[3]
+    b4 = b[4]
+    b5 = b[5]
+    b6 = b[6]
+    b7 = b[7]
     c ^= Z7[b0] ^ Z6[b1] ^ Z5[b2] ^ Z4[b3] ^ Z3[b4] ^ Z2[b5] ^ Z1[b6] ^ Z0[b7]
     e = S8[e | b0]
     k += e & 15

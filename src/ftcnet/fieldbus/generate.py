@@ -261,8 +261,14 @@ def stuffing_source() -> str:
                  f"        h = head(aid, {n})",
                  "    c, e, k = h"]
         if n:
+            # the bytes read by index from a bytes-typed local: compiled (mypyc), a
+            # machine read each, where unpacking iterates the object; another length
+            # raises what unpacking raises
             names = [f"b{i}" for i in range(n)]
-            lines.append(f"    {', '.join(names)}, = d")
+            lines.append("    b: bytes = d if type(d) is bytes else bytes(d)")
+            lines.append(f"    if len(b) != {n}:")
+            lines.append(f"        {', '.join(names)}, = b")
+            lines += [f"    b{i} = b[{i}]" for i in range(n)]
             lines.append("    c ^= " + " ^ ".join(f"Z{n - 1 - i}[b{i}]" for i in range(n)))
             lines.append("    e = S8[e | b0]")
             lines.append("    k += e & 15")
