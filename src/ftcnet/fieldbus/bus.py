@@ -45,6 +45,9 @@ __all__ = ["BusStats", "Endpoint", "FieldBus", "FrameListener"]
 FrameListener = Callable[[Frame, str], None]
 
 _IFS_BITS: Final = 3
+#: Frame as a final name: compiled (mypyc), a static where the imported name is looked
+#: up in the module's globals on every use (the per-frame paths build frames with it)
+_FRAME: Final = Frame
 #: A queued frame: (id, sequence number, sender index, frame, already delayed once).
 _Entry = tuple[int, int, int, Frame, bool]
 _WORST_BITS: Final = tuple(worst_case_frame_bits(n) for n in range(9))
@@ -340,7 +343,7 @@ class FieldBus(ABC):
                 else:
                     nbits += counters[dlc](aid, data)
                 # tuple.__new__ is what Frame(...) calls, without its Python-level __new__
-                out = _new(Frame, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
+                out = _new(_FRAME, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
                 # called on self, not bound to a local: compiled, a native method call
                 self._deliver(src, out)
                 if listeners:

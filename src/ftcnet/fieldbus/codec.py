@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from numbers import Integral, Real
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple
 
 from ftcnet.errors import CodecError, E2EError
 from ftcnet.fieldbus.database import MessageSpec, SignalSpec, message_specs
@@ -31,6 +31,10 @@ from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
 
 __all__ = ["Codec", "Decoded", "DecodedPayload"]
+
+#: Frame as a final name: compiled (mypyc), a static where the imported name is looked
+#: up in the module's globals on every use (the per-frame paths build frames with it)
+_FRAME: Final = Frame
 
 SignalValue = int | float
 Encoder = Callable[[Mapping[str, Any], int], int]
@@ -384,8 +388,8 @@ class Codec:
             acc = enc(signals, alive)
             if "crc" not in signals:  # byte 0 is 0 in acc: compute the CRC, OR it in
                 acc |= crc(acc.to_bytes(dlc, "little"))
-            return _new(Frame, (aid, acc.to_bytes(dlc, "little"), timestamp))
-        return _new(Frame, (aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp))
+            return _new(_FRAME, (aid, acc.to_bytes(dlc, "little"), timestamp))
+        return _new(_FRAME, (aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp))
 
     def decode(self, frame: Frame, *, check_crc: bool = True) -> Decoded:
         """Decode one frame.
