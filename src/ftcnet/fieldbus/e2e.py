@@ -124,10 +124,18 @@ class E2ESender:
                 f"frame 0x{frame.arbitration_id:03X} must have >= 2 data bytes for E2E, "
                 f"got {len(frame.data)}"
             )
-        b = bytearray(frame.data)
-        b[1] = (b[1] & 0xF0) | self.next_counter(frame.arbitration_id)
-        b[0] = e2e_crc(frame.arbitration_id, b)
-        return _new(Frame, (frame.arbitration_id, bytes(b), frame.timestamp))
+        aid, data, stamp = frame
+        b1 = (data[1] & 0xF0) | self.next_counter(aid)
+        # e2e_crc over the new payload, without building it first: data id, the new
+        # byte 1, then the unchanged bytes (compiled, machine reads of the bytes)
+        t = CRC8_J1850_TABLE
+        crc = t[0xFF ^ (aid & 0xFF)]
+        crc = t[crc ^ ((aid >> 8) & 0xFF)]
+        crc = t[crc ^ b1]
+        for i in range(2, len(data)):
+            crc = t[crc ^ data[i]]
+        head = ((crc ^ 0xFF) | (b1 << 8)).to_bytes(2, "little")
+        return _new(Frame, (aid, head + data[2:], stamp))
 
 
 class E2EStatus(IntEnum):
