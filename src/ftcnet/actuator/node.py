@@ -55,7 +55,11 @@ from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.imc import IntegratingLag, ParameterIntervals, admissible_eps, paper_pd
 
-__all__ = ["FAULT_CODES", "PeerData", "SmartActuator"]
+__all__ = ["FAULT_CODES", "TRACE_FIELDS", "PeerData", "SmartActuator"]
+
+#: The signals of :meth:`SmartActuator.trace_row`, in :meth:`SmartActuator.trace_into`'s
+#: order.
+TRACE_FIELDS: Final = ("r", "y", "u", "eps", "k_hat", "tau_hat", "R_hat", "E", "health")
 
 #: EMCY ``fault_code`` per health class (CiA 301 error-code groups: 0x0000 no error,
 #: 0x2300 output current, 0x5000 device hardware, 0x7300 sensor / position, 0x8100
@@ -264,6 +268,11 @@ class SmartActuator:
         self._rope_mm_per_rad = c.rope_mm_per_rad
         self._cond_every = c.cond_every
         self._heartbeat_every = c.heartbeat_every
+        # read for every CMD: attributes of the node (compiled, native ones), not of the
+        # configuration (a frozen dataclass)
+        self._n_nodes = c.n_nodes
+        self._eps_nominal = c.eps_s
+        self._status_signals: dict[str, float] = {}
 
     # ------------------------------------------------------------------ frames
     def handle(self, frame: Frame, t_s: float) -> list[Frame]:
@@ -309,13 +318,13 @@ class SmartActuator:
         return []  # a known frame not meant for this node
 
     def _on_cmd(self, frame: Frame) -> None:
-        d = self._rx.receive(frame)
+        d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
         if d is None:
             self.counters["cmd_rejected"] += 1
             return
         s = d.signals
         fn = s["faulty_node"]
-        if fn > self.config.n_nodes:
+        if fn > self._n_nodes:
             self.counters["cmd_unknown_node"] += 1
             self.counters["cmd_rejected"] += 1
             return
@@ -324,11 +333,11 @@ class SmartActuator:
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
-        if self.eps_s != self.config.eps_s and fn != self.faulty_node and (
+        if self.eps_s != self._eps_nominal and fn != self.faulty_node and (
                 fn == 0 or fn == self.node_id):
             # the episode is over, or this node is now the faulty one (its eps retuned
             # for another must not stay): nominal tuning again
-            self._set_eps(self.config.eps_s)
+            self._set_eps(self._eps_nominal)
         self.reference_mm = ref
         self.mode = mode
         self.faulty_node = fn
@@ -344,7 +353,7 @@ class SmartActuator:
                 self._reconfigure(fn, it)
 
     def _on_status(self, p: PeerData, frame: Frame) -> None:
-        d = self._rx.receive(frame)
+        d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
         if d is None:
             self.counters["peer_rejected"] += 1
             return
@@ -357,8 +366,11 @@ class SmartActuator:
 
     def _on_cond(self, p: PeerData, frame: Frame) -> None:
         try:
-            d = self.codec.decode(frame)
+            d = self.codec.decode_shared(frame)  # the codec's payload: never changed
         except CodecError:
+            self.counters["peer_rejected"] += 1
+            return
+        if d.crc_ok is False:  # what codec.decode raises for (E2EError)
             self.counters["peer_rejected"] += 1
             return
         s = d.signals
@@ -383,10 +395,10 @@ class SmartActuator:
 
     def _fresh_lengths(self) -> list[float]:
         """The fresh peers' lengths, mm, in node order (:meth:`fresh_peers`)."""
-        is_stale = self._rx.is_stale
+        rx = self._rx  # rx.is_stale called on rx: compiled, a native call
         out = []
         for aid, p in self._peer_rows:
-            if p.has_status and not is_stale(aid):
+            if p.has_status and not rx.is_stale(aid):
                 out.append(p.length_mm)
         return out
 
@@ -579,9 +591,14 @@ class SmartActuator:
         e = self.perf.value
         if not 0.0 <= e <= 4095.0:
             e = _clip(e, 0.0, 4095.0)
-        frames.append(codec.encode("STATUS", n, {
-            "length_mm": y, "velocity_mm_s": v, "voltage_v": u, "perf_index_mm_s": e,
-        }, e2e=self._e2e_tx, timestamp=t_s))
+        # one dict of the STATUS signals, its values replaced every cycle (the codec
+        # keeps nothing of it): no dict made and freed per cycle
+        sig = self._status_signals
+        sig["length_mm"] = y
+        sig["velocity_mm_s"] = v
+        sig["voltage_v"] = u
+        sig["perf_index_mm_s"] = e
+        frames.append(codec.encode("STATUS", n, sig, e2e=self._e2e_tx, timestamp=t_s))
         if cyc % self._cond_every == 0:
             frames.append(codec.encode("COND", n, {
                 "k_mm_s_v": _clip(self.ident.k, 0.0, 50.0),
@@ -796,16 +813,23 @@ class SmartActuator:
         ``r`` (mm), ``y`` (measured, mm), ``u`` (V), ``eps`` (s), ``k_hat`` (mm/s/V),
         ``tau_hat`` (s), ``R_hat`` (ohm), ``E`` (mm s), ``health`` (FaultClass value).
         """
+        row: list[float] = []
+        self.trace_into(row)
+        return dict(zip(TRACE_FIELDS, row, strict=True))
+
+    def trace_into(self, out: list[float]) -> None:
+        """Append the values of :meth:`trace_row` to ``out``, in :data:`TRACE_FIELDS`
+        order (the engine records every cycle so: one flat list, no dict per row)."""
         th = self.ident.theta  # (tau, k, c)
         r = self.reference_mm
-        return {
-            "r": _NAN if r is None else r,
-            "y": self.y_mm,
-            "u": self.u_v,
-            "eps": self.eps_s,
-            "k_hat": th[1],
-            "tau_hat": th[0],
-            "R_hat": self.resistance.theta[0] if self.current_a is not None else _NAN,
-            "E": self.perf.value,
-            "health": float(self.health),  # IntEnum: int.__float__, the value
-        }
+        out.extend((
+            _NAN if r is None else r,
+            self.y_mm,
+            self.u_v,
+            self.eps_s,
+            th[1],
+            th[0],
+            self.resistance.theta[0] if self.current_a is not None else _NAN,
+            self.perf.value,
+            float(self.health),  # IntEnum: int.__float__, the value
+        ))

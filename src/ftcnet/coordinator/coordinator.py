@@ -248,6 +248,11 @@ class Coordinator:
                 f"got {n_nodes}"
             )
         self.config = config
+        # read for every STATUS: attributes of the coordinator (compiled, native ones),
+        # not of the configuration (a frozen dataclass)
+        self._stuck_speed_mm_s: float = config.stuck_speed_mm_s
+        self._runaway_speed_mm_s: float = config.runaway_speed_mm_s
+        self._drive_v: float = config.drive_v
         self.reference = reference
         self.codec = codec
         self.events = EventLog()
@@ -385,7 +390,7 @@ class Coordinator:
         rx = self._e2e_receiver
         if rx is None:
             raise ParameterError("handle needs a codec; use observe_status() without frames")
-        decoded = rx.receive(frame)
+        decoded = rx.receive_shared(frame)  # the codec's payload: read, never changed
         if decoded is None:
             self.frames_rejected += 1
             return
@@ -431,11 +436,10 @@ class Coordinator:
         perf_index_mm_s: float,
     ) -> None:
         """Record node ``node``'s STATUS (the decoded signals)."""
-        cfg = self.config
         v = self.views[node - 1]
         v.update_status(t_s, float(length_mm), float(velocity_mm_s), float(voltage_v),
-                        float(perf_index_mm_s), cfg.stuck_speed_mm_s,
-                        cfg.runaway_speed_mm_s, cfg.drive_v)
+                        float(perf_index_mm_s), self._stuck_speed_mm_s,
+                        self._runaway_speed_mm_s, self._drive_v)
         self._y[node - 1] = v.length_mm
         if v.silent:
             v.silent = False

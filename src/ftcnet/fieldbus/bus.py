@@ -28,6 +28,8 @@ from typing import Final, Literal
 from ftcnet._mypyc import mypyc_attr
 from ftcnet.checks import require_in_range, require_positive
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError
+from ftcnet.fieldbus._generated_stuffing import bits6 as _bits6
+from ftcnet.fieldbus._generated_stuffing import bits8 as _bits8
 from ftcnet.fieldbus.faults import BusFault
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
@@ -43,6 +45,9 @@ __all__ = ["BusStats", "Endpoint", "FieldBus", "FrameListener"]
 FrameListener = Callable[[Frame, str], None]
 
 _IFS_BITS: Final = 3
+#: Frame as a final name: compiled (mypyc), a static where the imported name is looked
+#: up in the module's globals on every use (the per-frame paths build frames with it)
+_FRAME: Final = Frame
 #: A queued frame: (id, sequence number, sender index, frame, already delayed once).
 _Entry = tuple[int, int, int, Frame, bool]
 _WORST_BITS: Final = tuple(worst_case_frame_bits(n) for n in range(9))
@@ -319,18 +324,28 @@ class FieldBus(ABC):
         worst = _WORST_BITS
         names = self._names
         listeners = self._listeners
-        deliver = self._deliver
         nbits = 0
         if not rules:
             # no fault injection active: every frame goes out and is delivered
             counters = _COUNTERS
             for aid, _seq, src, frame, _was_delayed in pending:
                 data = frame.data
-                # the counter of its DLC is stuffed_frame_bits (send allows <= 8 bytes)
-                nbits += counters[len(data)](aid, data) if exact else worst[len(data)]
+                # the counter of its DLC is stuffed_frame_bits (send allows <= 8 bytes);
+                # the DLCs of STATUS / COND (8) and CMD (6) called by name: compiled
+                # (mypyc), a direct call instead of one through the tuple
+                dlc = len(data)
+                if not exact:
+                    nbits += worst[dlc]
+                elif dlc == 8:
+                    nbits += _bits8(aid, data)
+                elif dlc == 6:
+                    nbits += _bits6(aid, data)
+                else:
+                    nbits += counters[dlc](aid, data)
                 # tuple.__new__ is what Frame(...) calls, without its Python-level __new__
-                out = _new(Frame, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
-                deliver(src, out)
+                out = _new(_FRAME, (aid, data, start + (nbits - _IFS_BITS) * bit_s))
+                # called on self, not bound to a local: compiled, a native method call
+                self._deliver(src, out)
                 if listeners:
                     for fn in listeners:
                         fn(out, names[src])
@@ -362,7 +377,7 @@ class FieldBus(ABC):
             out = Frame(aid, data, start + (nbits - _IFS_BITS) * bit_s)
             self._frames += 1
             if deliver_it:
-                deliver(src, out)
+                self._deliver(src, out)
             if listeners:
                 for fn in listeners:
                     fn(out, names[src])

@@ -22,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from numbers import Integral, Real
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple
 
 from ftcnet.errors import CodecError, E2EError
 from ftcnet.fieldbus.database import MessageSpec, SignalSpec, message_specs
@@ -30,7 +30,11 @@ from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE, E2ESender, e2e_crc
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
 
-__all__ = ["Codec", "Decoded"]
+__all__ = ["Codec", "Decoded", "DecodedPayload"]
+
+#: Frame as a final name: compiled (mypyc), a static where the imported name is looked
+#: up in the module's globals on every use (the per-frame paths build frames with it)
+_FRAME: Final = Frame
 
 SignalValue = int | float
 Encoder = Callable[[Mapping[str, Any], int], int]
@@ -58,6 +62,44 @@ class Decoded(NamedTuple):
     timestamp: float = 0.0
 
 
+class DecodedPayload:
+    """The decoded payload of one arbitration id, shared by every receiver of it.
+
+    :meth:`Codec.decode_shared` returns it: the codec keeps the last payload of each
+    id with its decoded signals, so a broadcast frame is decoded once however many
+    receivers it has. It belongs to the codec: read it, never change it
+    (:meth:`decoded` gives a :class:`Decoded` of one's own).
+
+    Attributes
+    ----------
+    data:
+        The payload.
+    name, node:
+        Base message name and node, as in :class:`Decoded`.
+    signals:
+        Physical values by signal name (the codec's dict: not to be changed).
+    crc_ok:
+        For E2E messages whether the CRC is right, else None.
+    """
+
+    # a class with slots, not a tuple: compiled (mypyc), its attributes are native
+    __slots__ = ("crc_ok", "data", "name", "node", "signals")
+
+    def __init__(
+        self, data: bytes, name: str, node: int | None, signals: dict[str, Any],
+        crc_ok: bool | None,
+    ) -> None:
+        self.data = data
+        self.name = name
+        self.node = node
+        self.signals = signals
+        self.crc_ok = crc_ok
+
+    def decoded(self, timestamp: float) -> Decoded:
+        """A :class:`Decoded` of this payload with its own copy of the signals."""
+        return _new(Decoded, (self.name, self.node, self.signals.copy(), timestamp))
+
+
 def _number(value: object, signal: str, message: str) -> int | float:
     """Slow path of the encoder for values that are not exactly int or float."""
     if isinstance(value, bool) or not isinstance(value, Real):
@@ -65,6 +107,24 @@ def _number(value: object, signal: str, message: str) -> int | float:
             f"{message}.{signal} must be a real number, got {value!r}"
         )
     return int(value) if isinstance(value, Integral) else float(value)
+
+
+def _round(x: float) -> int:
+    """``round(x)``: the nearest int, ties to even (a float, or an int as it is).
+
+    Compiled (mypyc), ``round`` is a call of the builtin through its name with a boxed
+    float; this is machine arithmetic. Exact: ``n = int(x)`` truncates, and
+    ``x - n`` is exact for every finite float (Sterbenz), so the tie test is exact too;
+    infinity and NaN raise what ``round`` raises (``int(x)``'s OverflowError and
+    ValueError). The codec's tests compare it with ``round``.
+    """
+    n = int(x)
+    d = x - n
+    if d > 0.5 or (d == 0.5 and n & 1):
+        return n + 1
+    if d < -0.5 or (d == -0.5 and n & 1):
+        return n - 1
+    return n
 
 
 def _out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:
@@ -87,16 +147,50 @@ def _limit(sig: SignalSpec, name: str) -> object:
     return getattr(sig, name)
 
 
-class _Compiled(NamedTuple):
-    spec: MessageSpec
-    encode: Encoder
-    decode: Decoder
-    crc: Callable[[bytes], int] | None
-    #: the spec's arbitration id, DLC, base name and node, for the hot paths
-    arbitration_id: int
-    dlc: int
-    base: str
-    node: int | None
+class _Compiled:
+    """One message's spec, encoder, decoder and CRC, and what the hot paths read of it
+    (arbitration id, DLC, base name, node)."""
+
+    # a class with slots, not a NamedTuple: compiled (mypyc), the hot paths read a few
+    # native attributes instead of unpacking the whole tuple
+    __slots__ = (
+        "alive_max", "alive_min", "arbitration_id", "base", "crc", "decode", "dlc",
+        "e2e_reuse", "encode", "node", "spec",
+    )
+
+    def __init__(
+        self, spec: MessageSpec, encode: Encoder, decode: Decoder,
+        crc: Callable[[bytes], int] | None,
+    ) -> None:
+        self.spec = spec
+        self.encode = encode
+        self.decode = decode
+        self.crc = crc
+        self.arbitration_id = spec.arbitration_id
+        self.dlc = spec.dlc
+        self.base = spec.base
+        self.node = spec.node
+        #: whether a payload that differs from another only in the CRC byte and the
+        #: alive counter decodes to the other's signals with crc and alive replaced
+        #: (Codec.decode_shared): an E2E message whose crc and alive are raw unsigned
+        #: ints (the codec checks they are bits 0-7 and 8-11), crc never out of range,
+        #: alive within integral limits, and every other signal at bit 12 or above
+        self.e2e_reuse = False
+        self.alive_min = self.alive_max = 0
+        if spec.e2e:
+            crc_sig, alive_sig = spec.signal("crc"), spec.signal("alive")
+            raw = all(
+                not s.signed and s.enum is None and s.scale == 1 and s.offset == 0
+                for s in (crc_sig, alive_sig)
+            )
+            lo, hi = alive_sig.minimum, alive_sig.maximum
+            self.e2e_reuse = (
+                raw and crc_sig.minimum <= 0 and crc_sig.maximum >= 255
+                and lo == int(lo) and hi == int(hi)
+                and all(s.start >= 12 for s in spec.signals if s.name not in ("crc", "alive"))
+            )
+            if self.e2e_reuse:
+                self.alive_min, self.alive_max = int(lo), int(hi)
 
 
 def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compiled:
@@ -117,6 +211,7 @@ def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compile
             "Mapping": Mapping,
             "T": CRC8_J1850_TABLE,
             "_number": _number,
+            "_round": _round,
             "_bad": lambda _m, i, value: _out_of_range(spec.name, spec.signals[i], value),
             "_keys": lambda _m, signals: _check_keys(spec, signals),
         }
@@ -128,7 +223,7 @@ def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compile
         exec(compile(source, f"<ftcnet codec {spec.name}>", "exec"), ns)
         p = spec.name
         enc, dec, crc = ns[f"{p}_encode"], ns[f"{p}_decode"], ns.get(f"{p}_crc")
-    return _Compiled(spec, enc, dec, crc, spec.arbitration_id, spec.dlc, spec.base, spec.node)
+    return _Compiled(spec, enc, dec, crc)
 
 
 def _spec_named(message: str) -> MessageSpec:
@@ -214,7 +309,7 @@ class Codec:
             self._by_key[(spec.base, spec.node)] = c
             self._by_id[spec.arbitration_id] = c
         self.specs: tuple[MessageSpec, ...] = specs
-        self._cache: dict[int, tuple[bytes, str, int | None, dict[str, Any], bool | None]] = {}
+        self._cache: dict[int, DecodedPayload] = {}
         self.e2e_ids: frozenset[int] = frozenset(s.arbitration_id for s in specs if s.e2e)
         self.nodes: tuple[int, ...] = tuple(
             sorted({s.node for s in specs if s.node is not None})
@@ -282,7 +377,10 @@ class Codec:
         c = self._by_key.get((message, node))
         if c is None:
             c = self._lookup(message, node)  # raises the error that names the choices
-        _spec, enc, _dec, crc, aid, dlc, _base, _node = c
+        enc = c.encode
+        crc = c.crc
+        aid = c.arbitration_id
+        dlc = c.dlc
         if signals is None:
             signals = {}
         if crc is not None:  # an E2E message
@@ -290,8 +388,8 @@ class Codec:
             acc = enc(signals, alive)
             if "crc" not in signals:  # byte 0 is 0 in acc: compute the CRC, OR it in
                 acc |= crc(acc.to_bytes(dlc, "little"))
-            return _new(Frame, (aid, acc.to_bytes(dlc, "little"), timestamp))
-        return _new(Frame, (aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp))
+            return _new(_FRAME, (aid, acc.to_bytes(dlc, "little"), timestamp))
+        return _new(_FRAME, (aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp))
 
     def decode(self, frame: Frame, *, check_crc: bool = True) -> Decoded:
         """Decode one frame.
@@ -323,35 +421,64 @@ class Codec:
     def decode_e2e(self, frame: Frame) -> tuple[Decoded, bool | None]:
         """Decode one frame and report its CRC: True/False for E2E messages, else None.
 
+        Raises
+        ------
+        CodecError
+            Unknown id, wrong length, a raw value outside its signal's range.
+        """
+        p = self.decode_shared(frame)
+        return p.decoded(frame.timestamp), p.crc_ok
+
+    def decode_shared(self, frame: Frame) -> DecodedPayload:
+        """Decode one frame into the codec's shared :class:`DecodedPayload`.
+
         A broadcast frame is decoded by every receiver: the codec keeps the last
         payload of each id with its result, so the receivers after the first pay one
-        bytes comparison and a dict copy instead of a decode and a CRC.
+        bytes comparison instead of a decode and a CRC. The result is the codec's:
+        read it, never change it.
 
         Raises
         ------
         CodecError
             Unknown id, wrong length, a raw value outside its signal's range.
         """
-        aid, data, stamp = frame
+        aid, data, _stamp = frame
         hit = self._cache.get(aid)
-        if hit is not None:
-            cached, base, node, signals, crc_ok = hit
-            if cached == data:
-                return _new(Decoded, (base, node, signals.copy(), stamp)), crc_ok
+        if hit is not None and hit.data == data:
+            return hit
         c = self._by_id.get(aid)
         if c is None:
             raise CodecError(f"arbitration id 0x{aid:03X} is not in the database")
-        spec, _enc, dec, crc, _aid, dlc, base, node = c
+        dlc = c.dlc
         if len(data) != dlc:
             raise CodecError(
-                f"{spec.name} (0x{aid:03X}) must have {dlc} data bytes, got {len(data)}"
+                f"{c.spec.name} (0x{aid:03X}) must have {dlc} data bytes, got {len(data)}"
             )
         if type(data) is not bytes:
             data = bytes(data)
-        signals = dec(data)
+        crc = c.crc
+        if hit is not None and c.e2e_reuse:
+            old = hit.data
+            alive = data[1] & 0x0F
+            if (
+                not (data[1] ^ old[1]) & 0xF0
+                and data[2:] == old[2:]
+                and c.alive_min <= alive <= c.alive_max
+            ):
+                # only the CRC byte and the alive counter differ from the cached payload
+                # (a command held over cycles): every other signal decodes as it did
+                signals = hit.signals.copy()
+                signals["crc"] = data[0]
+                signals["alive"] = alive
+                assert crc is not None  # e2e_reuse: an E2E message
+                hit = DecodedPayload(data, c.base, c.node, signals, crc(data) == data[0])
+                self._cache[aid] = hit
+                return hit
+        signals = c.decode(data)
         crc_ok = (crc(data) == data[0]) if crc is not None else None
-        self._cache[aid] = (data, base, node, signals, crc_ok)
-        return _new(Decoded, (base, node, signals.copy(), stamp)), crc_ok
+        hit = DecodedPayload(data, c.base, c.node, signals, crc_ok)
+        self._cache[aid] = hit
+        return hit
 
     def decode_name(self, frame: Frame) -> str:
         """The DBC name (``STATUS_1``) of the frame's message."""

@@ -24,7 +24,7 @@ from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
 
 if TYPE_CHECKING:
-    from ftcnet.fieldbus.codec import Codec, Decoded
+    from ftcnet.fieldbus.codec import Codec, Decoded, DecodedPayload
 
 __all__ = [
     "ALIVE_MODULUS",
@@ -124,10 +124,18 @@ class E2ESender:
                 f"frame 0x{frame.arbitration_id:03X} must have >= 2 data bytes for E2E, "
                 f"got {len(frame.data)}"
             )
-        b = bytearray(frame.data)
-        b[1] = (b[1] & 0xF0) | self.next_counter(frame.arbitration_id)
-        b[0] = e2e_crc(frame.arbitration_id, b)
-        return _new(Frame, (frame.arbitration_id, bytes(b), frame.timestamp))
+        aid, data, stamp = frame
+        b1 = (data[1] & 0xF0) | self.next_counter(aid)
+        # e2e_crc over the new payload, without building it first: data id, the new
+        # byte 1, then the unchanged bytes (compiled, machine reads of the bytes)
+        t = CRC8_J1850_TABLE
+        crc = t[0xFF ^ (aid & 0xFF)]
+        crc = t[crc ^ ((aid >> 8) & 0xFF)]
+        crc = t[crc ^ b1]
+        for i in range(2, len(data)):
+            crc = t[crc ^ data[i]]
+        head = ((crc ^ 0xFF) | (b1 << 8)).to_bytes(2, "little")
+        return _new(Frame, (aid, head + data[2:], stamp))
 
 
 class E2EStatus(IntEnum):
@@ -178,6 +186,19 @@ class E2ECounters:
         return self.crc_errors + self.repeated + self.malformed
 
 
+class _Sender:
+    """What an :class:`E2EReceiver` keeps of one sender (one data id)."""
+
+    # a class with slots, not two dicts by id: compiled (mypyc), native int attributes
+    __slots__ = ("last", "stamp")
+
+    def __init__(self) -> None:
+        #: the last counter that passed the CRC, -1 before the first
+        self.last = -1
+        #: the receiver's cycle count at the last accepted frame, -1 before the first
+        self.stamp = -1
+
+
 class E2EReceiver:
     """Checks frames of any number of senders; the consumer side of E2E protection.
 
@@ -208,9 +229,13 @@ class E2EReceiver:
         if protected_ids is None and codec is not None:
             protected_ids = codec.e2e_ids
         self._protected = protected_ids
-        self._last: dict[int, int] = {}
-        self._missed: dict[int, int] = {}
-        self._seen_this_cycle: set[int] = set()
+        # freshness by cycle stamps, so that new_cycle is O(1) (it runs for every
+        # receiver every cycle): _closed counts the calls of new_cycle, a sender's
+        # stamp is _closed at its last accepted frame; the cycle of that frame is closed
+        # by the next new_cycle, so missed = max(0, _closed - stamp - 1)
+        self._closed = 0
+        # one record per sender (its last counter and stamp): one lookup per frame
+        self._senders: dict[int, _Sender] = {}
         self._accepted = 0
         self._crc = 0
         self._repeated = 0
@@ -231,25 +256,34 @@ class E2EReceiver:
     # --- freshness ------------------------------------------------------------------
     def new_cycle(self) -> None:
         """Close a cycle: every sender without an accepted frame in it missed one."""
-        seen = self._seen_this_cycle
-        missed = self._missed
-        for key in missed:
-            if key not in seen:
-                missed[key] += 1
-        seen.clear()
+        self._closed += 1
+
+    def _missed(self, arbitration_id: int) -> int | None:
+        st = self._senders.get(arbitration_id)
+        if st is None or st.stamp < 0:
+            return None
+        m = self._closed - st.stamp - 1
+        return m if m > 0 else 0
 
     def missed_cycles(self, arbitration_id: int) -> int | None:
         """Cycles since the last accepted frame of ``arbitration_id`` (None: never)."""
-        return self._missed.get(arbitration_id)
+        return self._missed(arbitration_id)
 
     def is_stale(self, arbitration_id: int) -> bool:
         """True before the first accepted frame and after ``stale_after_cycles`` misses."""
-        m = self._missed.get(arbitration_id)
-        return m is None or m >= self.stale_after_cycles
+        st = self._senders.get(arbitration_id)
+        return st is None or st.stamp < 0 or (
+            self._closed - st.stamp - 1 >= self.stale_after_cycles
+        )
+
+    def _sender(self, arbitration_id: int) -> _Sender:
+        st = self._senders.get(arbitration_id)
+        if st is None:
+            st = self._senders[arbitration_id] = _Sender()
+        return st
 
     def _fresh(self, arbitration_id: int) -> None:
-        self._missed[arbitration_id] = 0
-        self._seen_this_cycle.add(arbitration_id)
+        self._sender(arbitration_id).stamp = self._closed
         self._accepted += 1
 
     # --- checking -------------------------------------------------------------------
@@ -275,18 +309,17 @@ class E2EReceiver:
         if not crc_ok:
             self._crc += 1
             return E2EStatus.WRONG_CRC
-        last = self._last.get(aid)
-        self._last[aid] = counter
-        missed = self._missed.get(aid)
-        if last is None or missed is None or missed >= self.stale_after_cycles:
+        st = self._sender(aid)
+        last = st.last
+        st.last = counter
+        if last < 0 or self.is_stale(aid):
             self._fresh(aid)
             return E2EStatus.INITIAL
         delta = (counter - last) % ALIVE_MODULUS
         if delta == 0:
             self._repeated += 1
             return E2EStatus.REPEATED
-        self._missed[aid] = 0
-        self._seen_this_cycle.add(aid)
+        st.stamp = self._closed
         self._accepted += 1
         if delta == 1:
             return E2EStatus.OK
@@ -298,36 +331,54 @@ class E2EReceiver:
 
         This is the consumer's path: it never raises for a bad frame from the bus.
         """
+        p = self.receive_shared(frame)
+        if p is None:
+            return None
+        return p.decoded(frame.timestamp)
+
+    def receive_shared(self, frame: Frame) -> DecodedPayload | None:
+        """:meth:`receive` without a copy: the codec's shared decoded payload.
+
+        The counts and freshness are those of :meth:`receive`. The payload, its
+        ``signals`` included, is the codec's own (:meth:`Codec.decode_shared`): read
+        it, never change it. The engine's nodes and coordinator take this path: a
+        STATUS reaches three receivers, and each would otherwise copy its signals.
+        """
         codec = self._codec
         if codec is None:
             raise CodecError("E2EReceiver.receive needs a codec, got codec=None")
-        try:
-            decoded, crc_ok = codec.decode_e2e(frame)
-        except CodecError:
-            self._malformed += 1
-            return None
         aid, data, _stamp = frame
+        # the codec's cache looked up here, as codec.decode_shared would: a broadcast
+        # frame's receivers after the first find their payload without a call
+        payload = codec._cache.get(aid)
+        if payload is None or payload.data != data:
+            try:
+                payload = codec.decode_shared(frame)
+            except CodecError:
+                self._malformed += 1
+                return None
+        crc_ok = payload.crc_ok
         if crc_ok is None:
-            self._missed[aid] = 0
-            self._seen_this_cycle.add(aid)
-            self._accepted += 1
-            return decoded
+            self._fresh(aid)
+            return payload
         counter = data[1] & 0x0F
         if not crc_ok or counter >= ALIVE_MODULUS:
             self._check(aid, counter, crc_ok)  # counts the rejection
             return None
         # the rest of _check, inline: the same counts without building a status
-        last = self._last.get(aid)
-        self._last[aid] = counter
-        missed = self._missed.get(aid)
-        if last is not None and missed is not None and missed < self.stale_after_cycles:
+        st = self._senders.get(aid)
+        if st is None:
+            st = self._senders[aid] = _Sender()
+        last = st.last
+        st.last = counter
+        if last >= 0 and st.stamp >= 0 and (
+                self._closed - st.stamp - 1 < self.stale_after_cycles):
             delta = (counter - last) % ALIVE_MODULUS
             if delta == 0:
                 self._repeated += 1
                 return None
             if delta != 1:
                 self._lost += delta - 1
-        self._missed[aid] = 0
-        self._seen_this_cycle.add(aid)
+        st.stamp = self._closed
         self._accepted += 1
-        return decoded
+        return payload

@@ -281,6 +281,7 @@ class Crane:
         self._base: tuple[WinchPhysics, ...] = tuple(base)
         self._supply = wp.supply_v
         self._rope_mm = np.array([p.rope_m_per_rad * 1e3 for p in base])
+        self._rope_mm_list: list[float] = self._rope_mm.tolist()
         self._theta_min = wp.min_length_mm / self._rope_mm
         self._theta_max = wp.max_length_mm / self._rope_mm
         self._theta_min_list: list[float] = self._theta_min.tolist()
@@ -315,6 +316,9 @@ class Crane:
             )
         self._t = _time("t_s", t_s)
         n = self.n
+        #: the state x as Python floats, made by state_list; None (to be made) once the
+        #: state may have changed: set so by reset, step and simulate before they change it
+        self._xl: list[float] | None = None
         # z = [x (3n), applied voltages (n), 1]; x is a view that is never rebound
         self._z = np.zeros(4 * n + 1)
         self._z[-1] = 1.0
@@ -339,6 +343,29 @@ class Crane:
     def length_mm(self) -> np.ndarray:
         """True rope lengths, mm, ``(n,)``."""
         return self._theta * self._rope_mm
+
+    def state_list(self) -> list[float]:
+        """The state ``[i_1, omega_1, theta_1, i_2, ...]`` (A, rad/s, rad) as Python floats.
+
+        One list per step, shared by the callers until the state changes: the drivers
+        read three values of their winch every period, from a list instead of an array
+        (``ndarray.item``). Read it, never change it.
+        """
+        xl = self._xl
+        if xl is None:
+            xl = self._xl = self._x.tolist()
+        return xl
+
+    def lengths_mm_into(self, out: list[float]) -> None:
+        """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
+        Python floats (the same products), without an array (the engine records them
+        every cycle)."""
+        xl = self.state_list()
+        k = 2
+        # an index loop, not a zip over slices: compiled (mypyc), native float products
+        for r in self._rope_mm_list:
+            out.append(xl[k] * r)
+            k += 3
 
     @property
     def speed_mm_s(self) -> np.ndarray:
@@ -570,6 +597,7 @@ class Crane:
         voltages_v:
             ``(n,)`` commanded voltages, V (finite).
         """
+        self._xl = None  # the state changes from here on (state_list)
         # the engine calls this 15 000 times a run: plain floats, no small-array ufuncs
         if (
             not isinstance(t_s, float)  # float or numpy.float64
@@ -633,9 +661,9 @@ class Crane:
         if self._any_stop:
             self._release_stops()
         z = self._z
-        xs, us, ths = self._slices
+        xs = self._slices[0]
         # one element at a time: a slice assignment converts the list to an array first
-        k = us.start
+        k = 3 * n  # us.start (an int, not the slice's attribute: native when compiled)
         for ui in u:
             z[k] = ui
             k += 1
@@ -645,10 +673,19 @@ class Crane:
             z[xs] = self._mats(h, self._mech).g.dot(z)
         self._applied = list(u)
         lo, hi = self._theta_min_list, self._theta_max_list
-        for i, th in enumerate(z[ths].tolist()):
+        # the new state as Python floats: the stop check reads its angles, and it is
+        # state_list's until a stop clamps the state
+        xl = self._x.tolist()
+        k = 2
+        for i in range(n):
+            th = xl[k]
             if th > hi[i] or th < lo[i]:
                 self._clamp_stops()
+                self._xl = None
                 break
+            k += 3
+        else:
+            self._xl = xl
 
     def _drive_torque(self) -> np.ndarray:
         """Torque on each drum at standstill (motor plus payload), N m at the motor."""
@@ -740,6 +777,7 @@ class Crane:
         voltages_v:
             ``(steps, n)`` commands, V: row ``k`` is held over step ``k``.
         """
+        self._xl = None  # the state changes from here on (state_list)
         volts = np.asarray(voltages_v, dtype=float)
         if volts.ndim != 2 or volts.shape[1] != self.n:
             raise ParameterError(
