@@ -42,7 +42,7 @@ HOT_PATH = [
     "actuator/diagnosis.py", "actuator/supervisor.py", "actuator/reconfig.py",
     "coordinator/coordinator.py", "coordinator/monitor.py", "coordinator/reference.py",
     "coordinator/view.py", "coordinator/isolation.py",
-    "plant/crane.py", "plant/sensor.py", "sim/engine.py",
+    "plant/crane.py", "plant/sensor.py", "sim/engine.py", "rounding.py",
 ]
 
 #: What building the compiled wheel needs besides setuptools.

@@ -218,34 +218,6 @@ def test_enum_signals_decode_as_their_enums():
     assert sig["mode"] is Mode.SAFE_STOP and sig["fault_class"] is FaultClass.LOCK_IN_PLACE
 
 
-# Python's own round is the reference: _round (the generated encoders' rounding) must
-# give its value for every float, the ties (k + 0.5) and the extremes included
-_TIES = [k + 0.5 for k in range(-6, 6)] + [0.5, -0.5, 2.0**52 + 1.0, -(2.0**52) - 1.0]
-
-
-@settings(max_examples=2000, deadline=None)
-@given(x=st.floats(allow_nan=False, allow_infinity=False)
-       | st.sampled_from(_TIES)
-       | st.integers(-(10**6), 10**6).map(lambda k: k / 2 + 1e-9 * (k % 3 - 1)))
-def test_codec_round_is_round(x):
-    from ftcnet.fieldbus.codec import _round
-
-    assert _round(x) == round(x)
-    assert type(_round(x)) is int
-
-
-@pytest.mark.parametrize(("x", "error"), [(math.inf, OverflowError), (-math.inf, OverflowError),
-                                          (math.nan, ValueError)])
-def test_codec_round_raises_as_round(x, error):
-    from ftcnet.fieldbus.codec import _round
-
-    with pytest.raises(error) as ours:
-        _round(x)
-    with pytest.raises(error) as builtin:
-        round(x)
-    assert str(ours.value) == str(builtin.value)
-
-
 @pytest.mark.parametrize("spec", [s for s in Codec().specs if s.e2e], ids=lambda s: s.name)
 @settings(max_examples=150, deadline=None)
 @given(data=st.data())

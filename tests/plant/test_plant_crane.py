@@ -66,3 +66,39 @@ def test_positive_voltage_pays_out() -> None:
     assert length[0] > 900.0 and length[1] < 700.0
     # at 0 V the payload's weight pays rope out slowly (its 0.30 V equivalent)
     assert 800.0 < length[2] < 820.0
+
+
+def _floats_match_the_properties(crane: Crane) -> None:
+    # Crane.state_floats (the drivers' and the engine's reads) against the public
+    # properties, which read the state array itself
+    x = crane.state_floats()
+    assert x[0::3] == tuple(crane.current_a.tolist())
+    assert x[1::3] == tuple(crane.motor_speed_rad_s.tolist())
+    assert x[2::3] == tuple(crane.motor_angle_rad.tolist())
+    out: list[float] = []
+    crane.lengths_mm_into(out)
+    assert out == crane.length_mm.tolist()
+
+
+def test_state_floats_follow_every_change_of_the_state() -> None:
+    from ftcnet.plant import Float, LockInPlace, LossOfEffectiveness
+
+    crane = Crane(seed=3)
+    for _ in range(5):
+        crane.step(crane.t_s, 0.01, [6.0, 8.0, 10.0])
+        _floats_match_the_properties(crane)
+    # simulate: one step split by a fault event, then a block written over the state
+    crane.add_fault(LossOfEffectiveness(actuator=1, onset_s=crane.t_s + 0.015, gamma=0.5))
+    crane.simulate(crane.t_s, 0.01, np.full((100, 3), 9.0))
+    _floats_match_the_properties(crane)
+    # faults whose onset is now: the open driver's current and the brake's speed are 0
+    crane.add_fault(Float(actuator=2, onset_s=crane.t_s))
+    _floats_match_the_properties(crane)
+    assert crane.state_floats()[3] == 0.0
+    crane.add_fault(LockInPlace(actuator=3, onset_s=crane.t_s))
+    _floats_match_the_properties(crane)
+    assert crane.state_floats()[7] == 0.0
+    crane.step(crane.t_s, 0.01, [6.0, 8.0, 10.0])
+    _floats_match_the_properties(crane)
+    crane.reset([500.0, 600.0, 700.0], t_s=crane.t_s)
+    _floats_match_the_properties(crane)

@@ -4,8 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from ftcnet.errors import ParameterError
 from ftcnet.plant.sensor import Compensation, CurrentSensor, Encoder, IRSensor
@@ -146,14 +144,3 @@ def test_block_drawn_noise_is_the_per_reading_stream() -> None:
         cur.read_a(float("inf"))
     with pytest.raises(ParameterError, match="angle_rad"):
         Encoder().read_counts(float("nan"))
-
-
-@settings(max_examples=2000, deadline=None)
-@given(x=st.floats(allow_nan=False, allow_infinity=False)
-       | st.sampled_from([k + 0.5 for k in range(-6, 6)])
-       | st.integers(-(10**6), 10**6).map(lambda k: k / 2))
-def test_sensor_round_is_round(x):
-    # the sensors' rounding of counts and of the current: Python's round is the reference
-    from ftcnet.plant.sensor import _round
-
-    assert _round(x) == round(x)

@@ -129,6 +129,33 @@ def test_trace_columns_are_the_nodes_trace_rows() -> None:
     assert not np.isnan(res.traces["ym2_mm"]).any()
 
 
+def test_flat_trace_path_equals_the_rows_and_a_new_field_is_nan(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The engine records a plain SmartActuator with trace_into (flat floats) and any
+    # other with trace_row: the same run through both gives the same bytes in every
+    # column; a field added to TRACE_NODE_FIELDS that no node records is NaN on both.
+    from ftcnet.actuator.node import TRACE_FIELDS, SmartActuator
+
+    sc = load_scenario("paper_fault_none", (
+        "duration_s=2.0", "windows=[]", "faults[0].onset_s=0.5", "faults[0].end_s=1.0",
+        "faults[1].onset_s=1.0"))
+    node = Engine(sc).nodes[0]
+    assert tuple(node.trace_row()) == TRACE_FIELDS  # one list of names for both paths
+    monkeypatch.setitem(TRACE_NODE_FIELDS, "not_recorded", "extra{n}")
+    flat = Engine(sc).run()
+    eng = Engine(sc)
+    for nd in eng.nodes:  # on the instance: the engine takes the row path
+        nd.trace_row = SmartActuator.trace_row.__get__(nd)  # type: ignore[method-assign]
+    rows = eng.run()
+    assert set(flat.traces) == set(rows.traces)
+    for name, col in flat.traces.items():
+        assert col.tobytes() == rows.traces[name].tobytes(), name
+    for k in (1, 2, 3):
+        assert np.isnan(flat.traces[f"extra{k}"]).all()
+        assert not np.isnan(flat.traces[f"u{k}_v"]).any()
+
+
 def test_bus_frames_and_load_match_the_schedule() -> None:
     import cantools
 

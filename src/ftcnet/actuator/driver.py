@@ -161,7 +161,7 @@ class _CraneState:
     ``Crane.length_mm``, ``current_a`` and ``motor_angle_rad`` build an array of every
     winch per call (about 1 us each); a node reads three scalars of its own winch every
     period. The crane keeps its state as ``_x = [i_1, omega_1, theta_1, i_2, ...]``
-    (as Python floats: :meth:`Crane.state_list`, one list per step) and
+    (as Python floats: :meth:`Crane.state_floats`, one tuple per step) and
     ``length_mm = theta * _rope_mm``; :meth:`of` checks that layout against the public
     properties and returns None (the driver then uses the properties) where it does
     not hold, or for a crane that is not an :class:`ftcnet.plant.Crane`.
@@ -170,7 +170,7 @@ class _CraneState:
     __slots__ = ("_crane", "_k", "_rope_mm")
 
     def __init__(self, crane: Crane, index: int, rope_mm: float) -> None:
-        # typed Crane: compiled (mypyc), its state_list is a native call
+        # typed Crane: compiled (mypyc), its state_floats is a native call
         self._crane = crane
         self._k = 3 * index
         self._rope_mm = rope_mm
@@ -196,10 +196,10 @@ class _CraneState:
         return st if ok else None
 
     def length_mm(self) -> float:
-        return self._crane.state_list()[self._k + 2] * self._rope_mm
+        return self._crane.state_floats()[self._k + 2] * self._rope_mm
 
     def current_a(self) -> float:
-        return self._crane.state_list()[self._k]
+        return self._crane.state_floats()[self._k]
 
     def angle_rad(self) -> float:
-        return self._crane.state_list()[self._k + 2]
+        return self._crane.state_floats()[self._k + 2]

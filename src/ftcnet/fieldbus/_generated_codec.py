@@ -13,9 +13,10 @@ from typing import Any, Final
 
 from ftcnet.fieldbus.codec import _bad_named as _bad
 from ftcnet.fieldbus.codec import _keys_named as _keys
-from ftcnet.fieldbus.codec import _number, _round
+from ftcnet.fieldbus.codec import _number
 from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE as T
 from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
+from ftcnet.rounding import round_half_even as _round
 
 Encoder = Callable[[Mapping[str, Any], int], int]
 Decoder = Callable[[bytes], dict[str, Any]]

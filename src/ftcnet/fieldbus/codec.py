@@ -29,6 +29,7 @@ from ftcnet.fieldbus.database import MessageSpec, SignalSpec, message_specs
 from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE, E2ESender, e2e_crc
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
+from ftcnet.rounding import round_half_even as _round
 
 __all__ = ["Codec", "Decoded", "DecodedPayload"]
 
@@ -107,24 +108,6 @@ def _number(value: object, signal: str, message: str) -> int | float:
             f"{message}.{signal} must be a real number, got {value!r}"
         )
     return int(value) if isinstance(value, Integral) else float(value)
-
-
-def _round(x: float) -> int:
-    """``round(x)``: the nearest int, ties to even (a float, or an int as it is).
-
-    Compiled (mypyc), ``round`` is a call of the builtin through its name with a boxed
-    float; this is machine arithmetic. Exact: ``n = int(x)`` truncates, and
-    ``x - n`` is exact for every finite float (Sterbenz), so the tie test is exact too;
-    infinity and NaN raise what ``round`` raises (``int(x)``'s OverflowError and
-    ValueError). The codec's tests compare it with ``round``.
-    """
-    n = int(x)
-    d = x - n
-    if d > 0.5 or (d == 0.5 and n & 1):
-        return n + 1
-    if d < -0.5 or (d == -0.5 and n & 1):
-        return n - 1
-    return n
 
 
 def _out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:

@@ -62,8 +62,9 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
     The functions are ``{name}_encode(s, alive) -> int``, ``{name}_decode(d) -> dict``
     and ``{name}_crc(d) -> int`` (``name`` the DBC name, ``STATUS_1``). They refer to
     ``_number``, ``_bad(message, index, value)`` and ``_keys(message, signals)`` (the
-    codec's slow paths), ``_round`` (the codec's rounding of a number),
-    ``T`` (the CRC-8 table) and, per enumerated signal ``i``,
+    codec's slow paths), ``_round`` (the rounding of a number:
+    :func:`ftcnet.rounding.round_half_even`), ``T`` (the CRC-8 table) and, per enumerated
+    signal ``i``,
     ``{name}_E{i}`` (its values), ``{name}_M{i}`` (value -> member) and the enum class
     by its name; the second element maps each ``{name}_{i}`` stem to its enum.
     """
@@ -123,8 +124,9 @@ def message_source(spec: MessageSpec) -> tuple[str, dict[str, type[IntEnum]]]:
                     f"{ind}if not ({lo!r} <= {v} <= {hi!r}):",
                     f"{ind}    raise _bad({name}, {i}, {x})"]
         # cantools: round((value - offset) / scale); x - 0 == x exactly, so drop it. A
-        # number is rounded by _round (round's value, but compiled a machine operation:
-        # mypyc calls the builtin round through its name), an enum member by round
+        # number is rounded by _round (round_half_even: round's value, but compiled a
+        # machine operation: mypyc calls the builtin round through its name), an enum
+        # member by round
         rnd = "round" if sig.enum is not None else "_round"
         if sig.integer:
             raw = f"{rnd}({v})" if sig.offset == 0 else f"{rnd}({v} - {int(sig.offset)})"
@@ -220,10 +222,11 @@ def codec_module_source(dbc_path: str | Path | None = None) -> str:
         "",
         "from ftcnet.fieldbus.codec import _bad_named as _bad",
         "from ftcnet.fieldbus.codec import _keys_named as _keys",
-        "from ftcnet.fieldbus.codec import _number, _round",
+        "from ftcnet.fieldbus.codec import _number",
         "from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE as T",
         *(f"from {mod} import {', '.join(sorted(names))}"
           for mod, names in sorted(imports.items())),
+        "from ftcnet.rounding import round_half_even as _round",
         "",
         "Encoder = Callable[[Mapping[str, Any], int], int]",
         "Decoder = Callable[[bytes], dict[str, Any]]",

@@ -316,9 +316,9 @@ class Crane:
             )
         self._t = _time("t_s", t_s)
         n = self.n
-        #: the state x as Python floats, made by state_list; None (to be made) once the
+        #: the state x as Python floats, made by state_floats; None (to be made) once the
         #: state may have changed: set so by reset, step and simulate before they change it
-        self._xl: list[float] | None = None
+        self._xl: tuple[float, ...] | None = None
         # z = [x (3n), applied voltages (n), 1]; x is a view that is never rebound
         self._z = np.zeros(4 * n + 1)
         self._z[-1] = 1.0
@@ -344,23 +344,23 @@ class Crane:
         """True rope lengths, mm, ``(n,)``."""
         return self._theta * self._rope_mm
 
-    def state_list(self) -> list[float]:
-        """The state ``[i_1, omega_1, theta_1, i_2, ...]`` (A, rad/s, rad) as Python floats.
+    def state_floats(self) -> tuple[float, ...]:
+        """The state ``(i_1, omega_1, theta_1, i_2, ...)`` (A, rad/s, rad) as Python floats.
 
-        One list per step, shared by the callers until the state changes: the drivers
-        read three values of their winch every period, from a list instead of an array
-        (``ndarray.item``). Read it, never change it.
+        One tuple per step, shared by the callers until the state changes: the drivers
+        read three values of their winch every period, from a tuple instead of an array
+        (``ndarray.item``).
         """
         xl = self._xl
         if xl is None:
-            xl = self._xl = self._x.tolist()
+            xl = self._xl = tuple(self._x.tolist())
         return xl
 
     def lengths_mm_into(self, out: list[float]) -> None:
         """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
         Python floats (the same products), without an array (the engine records them
         every cycle)."""
-        xl = self.state_list()
+        xl = self.state_floats()
         k = 2
         # an index loop, not a zip over slices: compiled (mypyc), native float products
         for r in self._rope_mm_list:
@@ -521,6 +521,7 @@ class Crane:
                 self._x[3 * i + 1] = 0.0  # the brake stops the drum
             if now == Mechanism.FLOAT and was != Mechanism.FLOAT:
                 self._x[3 * i] = 0.0  # the driver opens: no current
+        self._xl = None  # the onset effects above change the state (state_floats)
         self._cfg = new
         self._fast: tuple[float, tuple[int, ...], _Mats] | None = None
         self._mech = self._mechanisms()
@@ -597,7 +598,7 @@ class Crane:
         voltages_v:
             ``(n,)`` commanded voltages, V (finite).
         """
-        self._xl = None  # the state changes from here on (state_list)
+        self._xl = None  # the state changes from here on (state_floats)
         # the engine calls this 15 000 times a run: plain floats, no small-array ufuncs
         if (
             not isinstance(t_s, float)  # float or numpy.float64
@@ -674,7 +675,7 @@ class Crane:
         self._applied = list(u)
         lo, hi = self._theta_min_list, self._theta_max_list
         # the new state as Python floats: the stop check reads its angles, and it is
-        # state_list's until a stop clamps the state
+        # state_floats' until a stop clamps the state
         xl = self._x.tolist()
         k = 2
         for i in range(n):
@@ -685,7 +686,7 @@ class Crane:
                 break
             k += 3
         else:
-            self._xl = xl
+            self._xl = tuple(xl)
 
     def _drive_torque(self) -> np.ndarray:
         """Torque on each drum at standstill (motor plus payload), N m at the motor."""
@@ -701,6 +702,7 @@ class Crane:
         self._stops_changed()
 
     def _clamp_stops(self) -> None:
+        self._xl = None  # the state changes (state_floats)
         th = self._x[2::3]
         for i in range(self.n):
             if th[i] > self._theta_max[i]:
@@ -777,7 +779,7 @@ class Crane:
         voltages_v:
             ``(steps, n)`` commands, V: row ``k`` is held over step ``k``.
         """
-        self._xl = None  # the state changes from here on (state_list)
+        self._xl = None  # the state changes from here on (state_floats)
         volts = np.asarray(voltages_v, dtype=float)
         if volts.ndim != 2 or volts.shape[1] != self.n:
             raise ParameterError(
@@ -833,6 +835,7 @@ class Crane:
                 u = u[:seg]
             applied[k : k + seg] = u
             self._x[:] = block[-1]
+            self._xl = None  # the state changes (state_floats)
             self._applied = u[-1].tolist()
             k += seg
         self._t = t0 + steps * dt

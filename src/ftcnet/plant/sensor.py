@@ -51,6 +51,7 @@ from numpy.polynomial import polynomial as P
 
 from ftcnet.checks import require_finite, require_nonnegative, require_positive
 from ftcnet.errors import ParameterError
+from ftcnet.rounding import round_half_even
 
 __all__ = ["Compensation", "CurrentSensor", "Encoder", "IRSensor"]
 
@@ -65,24 +66,6 @@ _PEAK_V: Final = CURVE_A_V_CM / (PEAK_CM + CURVE_D0_CM) + CURVE_C_V
 RANGE_MM = (200.0, 1500.0)
 #: Standard normal draws taken from a sensor's generator at a time.
 NOISE_BLOCK: Final = 1024
-
-
-def _round(x: float) -> int:
-    """``round(x)`` of a float: the nearest int, ties to even.
-
-    Compiled (mypyc), ``round`` is a call of the builtin through its name; this is
-    machine arithmetic, with the same value: ``int(x)`` truncates and ``x - int(x)`` is
-    exact for every finite float (infinity and NaN raise as in ``round``). The same
-    function as the codec's ``ftcnet.fieldbus.codec._round`` (plant and fieldbus do not
-    import each other); the tests compare both with ``round``.
-    """
-    n = int(x)
-    d = x - n
-    if d > 0.5 or (d == 0.5 and n & 1):
-        return n + 1
-    if d < -0.5 or (d == -0.5 and n & 1):
-        return n - 1
-    return n
 
 
 class _Normals:
@@ -217,7 +200,7 @@ class IRSensor:
         if noise > 0.0:
             v += noise * self._noise.next()
         fs = self.full_scale
-        c = _round(v / self.adc_ref_v * fs)
+        c = round_half_even(v / self.adc_ref_v * fs)
         return 0 if c < 0 else c if c < fs else fs
 
     def read_counts_array(self, length_mm: np.ndarray) -> np.ndarray:
@@ -408,4 +391,4 @@ class CurrentSensor:
         if noise > 0.0:
             i += noise * self._noise.next()
         q = self.resolution_a
-        return _round(i / q) * q
+        return round_half_even(i / q) * q

@@ -337,15 +337,20 @@ class Engine:
         # search for nested sequences
         y = np.fromiter(lengths, dtype=float, count=len(lengths)).reshape(n_cycles, self.n)
         fields = list(TRACE_NODE_FIELDS)
+        position = {name: j for j, name in enumerate(TRACE_FIELDS)}
         for k in range(self.n):
             cols[f"y{k + 1}_mm"] = np.ascontiguousarray(y[:, k])
             if rows[k]:
                 table = _row_table(rows[k], fields)
             else:  # columns in TRACE_FIELDS order: TRACE_NODE_FIELDS' by name
                 values = flat[k]
-                table = np.fromiter(values, dtype=float, count=len(values))
-                table = table.reshape(n_cycles, len(TRACE_FIELDS))
-                table = table[:, [TRACE_FIELDS.index(f) for f in fields]]
+                full = np.fromiter(values, dtype=float, count=len(values))
+                full = full.reshape(n_cycles, len(TRACE_FIELDS))
+                # a field trace_into does not record has no value: NaN, as in _row_table
+                table = np.full((n_cycles, len(fields)), np.nan)
+                for j, name in enumerate(fields):
+                    if name in position:
+                        table[:, j] = full[:, position[name]]
             table = table.reshape(n_cycles, len(fields))
             for j, tmpl in enumerate(TRACE_NODE_FIELDS.values()):
                 cols[tmpl.format(n=k + 1)] = np.ascontiguousarray(table[:, j])
