@@ -222,9 +222,10 @@ def test_enum_signals_decode_as_their_enums():
 @settings(max_examples=150, deadline=None)
 @given(data=st.data())
 def test_decode_shared_after_another_payload_is_a_fresh_decode(spec, data):
-    # decode_shared reuses the cached payload's signals when only the CRC byte and the
-    # alive counter changed: the result must be what a codec that never saw the first
-    # payload decodes (signals, their order, CRC verdict, or the same error)
+    # decode_shared keeps the last payload of each id: after another payload of the id
+    # (or one whose CRC byte and alive counter alone differ) the result must be what a
+    # codec that never saw the first payload decodes (signals, their order, CRC verdict,
+    # or the same error)
     codec = Codec()
     values = data.draw(signal_values(spec))
     first = codec.encode(spec.base, spec.node, values)
@@ -244,5 +245,4 @@ def test_decode_shared_after_another_payload_is_a_fresh_decode(spec, data):
             return str(exc)
         return [(k, type(v), v) for k, v in p.signals.items()], p.crc_ok, p.name, p.node
 
-    assert codec._by_key[(spec.base, spec.node)].e2e_reuse  # the package DBC's CMD, STATUS
     assert outcome(codec) == outcome(Codec())

@@ -370,7 +370,7 @@ class SmartActuator:
         except CodecError:
             self.counters["peer_rejected"] += 1
             return
-        if d.crc_ok is False:  # what codec.decode raises for (E2EError)
+        if d.crc_ok is False:  # codec.decode's E2EError: for a DBC that protects COND
             self.counters["peer_rejected"] += 1
             return
         s = d.signals

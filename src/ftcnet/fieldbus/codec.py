@@ -136,10 +136,7 @@ class _Compiled:
 
     # a class with slots, not a NamedTuple: compiled (mypyc), the hot paths read a few
     # native attributes instead of unpacking the whole tuple
-    __slots__ = (
-        "alive_max", "alive_min", "arbitration_id", "base", "crc", "decode", "dlc",
-        "e2e_reuse", "encode", "node", "spec",
-    )
+    __slots__ = ("arbitration_id", "base", "crc", "decode", "dlc", "encode", "node", "spec")
 
     def __init__(
         self, spec: MessageSpec, encode: Encoder, decode: Decoder,
@@ -153,27 +150,6 @@ class _Compiled:
         self.dlc = spec.dlc
         self.base = spec.base
         self.node = spec.node
-        #: whether a payload that differs from another only in the CRC byte and the
-        #: alive counter decodes to the other's signals with crc and alive replaced
-        #: (Codec.decode_shared): an E2E message whose crc and alive are raw unsigned
-        #: ints (the codec checks they are bits 0-7 and 8-11), crc never out of range,
-        #: alive within integral limits, and every other signal at bit 12 or above
-        self.e2e_reuse = False
-        self.alive_min = self.alive_max = 0
-        if spec.e2e:
-            crc_sig, alive_sig = spec.signal("crc"), spec.signal("alive")
-            raw = all(
-                not s.signed and s.enum is None and s.scale == 1 and s.offset == 0
-                for s in (crc_sig, alive_sig)
-            )
-            lo, hi = alive_sig.minimum, alive_sig.maximum
-            self.e2e_reuse = (
-                raw and crc_sig.minimum <= 0 and crc_sig.maximum >= 255
-                and lo == int(lo) and hi == int(hi)
-                and all(s.start >= 12 for s in spec.signals if s.name not in ("crc", "alive"))
-            )
-            if self.e2e_reuse:
-                self.alive_min, self.alive_max = int(lo), int(hi)
 
 
 def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compiled:
@@ -439,25 +415,8 @@ class Codec:
             )
         if type(data) is not bytes:
             data = bytes(data)
-        crc = c.crc
-        if hit is not None and c.e2e_reuse:
-            old = hit.data
-            alive = data[1] & 0x0F
-            if (
-                not (data[1] ^ old[1]) & 0xF0
-                and data[2:] == old[2:]
-                and c.alive_min <= alive <= c.alive_max
-            ):
-                # only the CRC byte and the alive counter differ from the cached payload
-                # (a command held over cycles): every other signal decodes as it did
-                signals = hit.signals.copy()
-                signals["crc"] = data[0]
-                signals["alive"] = alive
-                assert crc is not None  # e2e_reuse: an E2E message
-                hit = DecodedPayload(data, c.base, c.node, signals, crc(data) == data[0])
-                self._cache[aid] = hit
-                return hit
         signals = c.decode(data)
+        crc = c.crc
         crc_ok = (crc(data) == data[0]) if crc is not None else None
         hit = DecodedPayload(data, c.base, c.node, signals, crc_ok)
         self._cache[aid] = hit

@@ -346,17 +346,13 @@ class E2EReceiver:
         """
         codec = self._codec
         if codec is None:
-            raise CodecError("E2EReceiver.receive needs a codec, got codec=None")
+            raise CodecError("E2EReceiver needs a codec to decode frames, got codec=None")
         aid, data, _stamp = frame
-        # the codec's cache looked up here, as codec.decode_shared would: a broadcast
-        # frame's receivers after the first find their payload without a call
-        payload = codec._cache.get(aid)
-        if payload is None or payload.data != data:
-            try:
-                payload = codec.decode_shared(frame)
-            except CodecError:
-                self._malformed += 1
-                return None
+        try:
+            payload = codec.decode_shared(frame)
+        except CodecError:
+            self._malformed += 1
+            return None
         crc_ok = payload.crc_ok
         if crc_ok is None:
             self._fresh(aid)
