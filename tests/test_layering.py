@@ -6,8 +6,8 @@ sim <-> analysis cycle of review finding 6) and under ``if TYPE_CHECKING:``. An 
 of another ftcnet package is allowed only if that package's layer is strictly below
 the importing package's layer (a package may always import itself). The table is
 DESIGN.md §2's; ``ftcnet.checks`` and ``ftcnet.atomic`` sit with ``ftcnet.errors`` at
-the bottom (they import only the exception tree), as does ``ftcnet._mypyc`` (the
-compiled build's decorator), ``python -m ftcnet`` at the top.
+the bottom (they import only the exception tree), as do ``ftcnet._mypyc`` (the
+compiled build's decorator) and ``ftcnet.rounding``; ``python -m ftcnet`` at the top.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "ftcnet"
 LAYERS: dict[str, float] = {
     "errors": 1,
     "_mypyc": 1,  # the compiled build's decorator (imports nothing of ftcnet)
+    "rounding": 1,  # round_half_even, for the encoders and the sensors (imports nothing)
     "checks": 1.5,  # argument checks raising ftcnet.errors
     "atomic": 1.5,  # atomic file and folder writes (DESIGN.md §5)
     "imc": 2,

@@ -30,6 +30,10 @@ def _suffix(unit: str, where: str | None) -> tuple[str, str]:
 
 def require_finite(name: str, value: object, unit: str = "", where: str | None = None) -> float:
     """Return ``value`` as a float if it is a finite real number, else raise."""
+    if type(value) is float and math.isfinite(value):
+        # the common case first: no ABC isinstance and no message built (the retuning's
+        # golden section checks its gains some 20 000 times a run)
+        return value
     _, w = _suffix(unit, where)
     u = f" (in {unit})" if unit else ""  # "a finite number (in s)", not "number s"
     if isinstance(value, bool) or not isinstance(value, Real):

@@ -222,11 +222,15 @@ def _predict(
     k: float, tau_s: float, c: float, kp: float, kd: float, refs: list[float],
     y0_mm: float, v0_mm_s: float, rf0_mm: float, h: float, u_max_v: float, pre: bool,
     ref_filter_s: float, offset_v: float, offset_decay: float,
+    against: list[float] | None = None,
 ) -> tuple[list[float], float, float, tuple[float, float, float]]:
     """:func:`predict_loop`'s loop: outputs, E over the horizon, peak |u|, final state.
 
     Positional floats and a list of references: the golden section calls it about 20
-    times per retuning, and the compiled build unboxes every local here.
+    times per retuning, and the compiled build unboxes every local here. With
+    ``against`` (another prediction's outputs, as long as ``refs``) the list holds
+    ``|y - against|`` per step instead of ``y`` (the cost's terms, without a second
+    pass over both lists).
     """
     a = math.exp(-h / tau_s)
     one_a = 1.0 - a
@@ -240,6 +244,7 @@ def _predict(
     u_peak = 0.0
     u_min_v = -u_max_v
     b = offset_v
+    i = 0
     for r in refs:
         if pre:
             dr = r - rf
@@ -261,7 +266,11 @@ def _predict(
         s = k * u + c
         x += s * h + (v - s) * lag
         v = a * v + one_a * s
-        append(x)
+        if against is None:
+            append(x)
+        else:
+            append(abs(x - against[i]))
+            i += 1
         e_sum += abs(r - x)
     return ys, e_sum * h, u_peak, (x, v, rf)
 
@@ -347,6 +356,8 @@ def solve_eps(
     else:
         refs = [float(r) for r in r_mm]
     fys, fe = fpred.y_mm, fpred.e_index_mm_s
+    if len(fys) != len(refs):  # pragma: no cover - the same references for both
+        raise ValueError(f"the predictions must have one length, got {len(refs)} and {len(fys)}")
     pre = derivative == "prefiltered"
     k, tau, c = own.k, own.tau_s, own.c_mm_s
 
@@ -356,11 +367,12 @@ def solve_eps(
             off, decay = 0.0, 1.0
         else:
             off, decay = bumpless.offset_after(kp, kd), bumpless.decay
-        ys, e_index, _u, _final = _predict(
+        dev, e_index, _u, _final = _predict(
             k, tau, c, kp, kd, refs, oy, ov, orf, step_s, u_max_v, pre, ref_filter_s,
-            off, decay,
+            off, decay, fys,
         )
-        return w1 * abs(e_index - fe) + w2 * _abs_diff_sum(ys, fys) / len(ys)
+        # fsum is correctly rounded: retune_cost's sum of the same terms
+        return w1 * abs(e_index - fe) + w2 * math.fsum(dev) / len(dev)
 
     return golden_section(cost, lower_s, upper_s, xtol=xtol)
 
