@@ -2,13 +2,14 @@
 
 Run from the repository root (needs mypy, from the ``dev`` extra, and a C compiler)::
 
-    .venv/bin/python benchmarks/bench_compiled.py [--scenario paper_fault_paper] [--repeat 5]
+    .venv/bin/python benchmarks/bench_compiled.py [--scenario NAME ...] [--repeat 5]
 
 A copy of the project in a temporary folder is built the way ``FTCNET_COMPILE=1 pip
 install .`` builds the wheel (setup.py's extension modules: the modules of
 ``HOT_PATH`` in build_backend/ftcnet_build.py compiled with mypyc), with
-``setup.py build_ext --inplace`` in the copy; the script then runs the same scenario
-with the pure package and with the compiled copy, each in its own process, and prints
+``setup.py build_ext --inplace`` in the copy; the script then runs each scenario (by
+default the six shipped 150 s ``paper_*`` runs) with the pure package and with the
+compiled copy, each in its own process, and prints
 the compile time, the best wall time of each (and its main thread's CPU time, the
 figure a busy machine disturbs least), the real-time factors, their ratio, and whether
 every trace column, the events and the bus statistics are bit-identical. Nothing in
@@ -32,6 +33,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "build_backend"))
 from ftcnet_build import HOT_PATH  # noqa: E402 - the build's own list of modules
+
+#: The shipped 150 s runs of the paper's experiment (ftcnet reproduce's scenarios).
+PAPER_SCENARIOS = ("paper_normal", "paper_fault_none", "paper_fault_paper",
+                   "paper_fault_oneoff", "paper_fault_local", "paper_fault_combined")
 
 #: Run in a child process: best wall time of ``repeat`` runs and a hash per trace column.
 _CHILD = r"""
@@ -70,7 +75,8 @@ def _run(pythonpath: Path, scenario: str, repeat: int) -> dict[str, object]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenario", default="paper_fault_paper")
+    ap.add_argument("--scenario", action="append", metavar="NAME",
+                    help="a scenario to time (repeatable; default the six paper_* runs)")
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     if shutil.which("cc") is None and shutil.which("gcc") is None:
@@ -94,25 +100,23 @@ def main() -> int:
             print(build.stdout[-3000:], build.stderr[-3000:], sep="\n", file=sys.stderr)
             print(f"mypyc failed (exit {build.returncode})", file=sys.stderr)
             return 1
-        pure = _run(ROOT / "src", args.scenario, args.repeat)
-        fast = _run(work / "src", args.scenario, args.repeat)
-    sim = float(pure["simulated_s"])  # type: ignore[arg-type]
-    wp, wf = float(pure["wall_s"]), float(fast["wall_s"])  # type: ignore[arg-type]
-    cp, cf = float(pure["cpu_s"]), float(fast["cpu_s"])  # type: ignore[arg-type]
-    same = {k: pure[k] == fast[k] for k in ("hashes", "events", "bus")}
+        names = args.scenario or list(PAPER_SCENARIOS)
+        runs = [(name, _run(ROOT / "src", name, args.repeat), _run(work / "src", name, args.repeat))
+                for name in names]
     print(f"mypyc: {len(HOT_PATH)} modules compiled in {compile_s:.0f} s "
-          f"(compiled engine imported: {fast['compiled']})")
-    print(f"engine  {args.scenario}, best of {args.repeat}:")
-    print(f"  pure      {wp:.3f} s wall = {sim / wp:.0f}x real time "
-          f"(main thread CPU {cp:.3f} s = {sim / cp:.0f}x)")
-    print(f"  compiled  {wf:.3f} s wall = {sim / wf:.0f}x real time "
-          f"(main thread CPU {cf:.3f} s = {sim / cf:.0f}x)")
-    print(f"  speed-up  {wp / wf:.2f} wall, {cp / cf:.2f} CPU; 300x real time is "
-          f"{sim / 300:.2f} s")
-    print(f"bit-identical: traces {'yes' if same['hashes'] else 'NO'} "
-          f"({len(pure['hashes'])} columns), "  # type: ignore[arg-type]
-          f"events {'yes' if same['events'] else 'NO'}, "
-          f"bus statistics {'yes' if same['bus'] else 'NO'}")
+          f"(compiled engine imported: {all(f['compiled'] for _, _, f in runs)})")
+    print(f"engine, best of {args.repeat} (wall; main thread CPU in brackets); "
+          f"target 300x real time")
+    for name, pure, fast in runs:
+        sim = float(pure["simulated_s"])  # type: ignore[arg-type]
+        wp, wf = float(pure["wall_s"]), float(fast["wall_s"])  # type: ignore[arg-type]
+        cp, cf = float(pure["cpu_s"]), float(fast["cpu_s"])  # type: ignore[arg-type]
+        same = all(pure[k] == fast[k] for k in ("hashes", "events", "bus"))
+        print(f"  {name:22s} pure {wp:.3f} s ({cp:.3f}) = {sim / wp:4.0f}x   "
+              f"compiled {wf:.3f} s ({cf:.3f}) = {sim / wf:4.0f}x   "
+              f"speed-up {wp / wf:.2f}   bit-identical "
+              f"{'yes' if same else 'NO'} ({len(pure['hashes'])} trace columns, "  # type: ignore[arg-type]
+              f"events, bus statistics)")
     return 0
 
 

@@ -2,17 +2,18 @@
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/bench_engine.py [--scenario paper_fault_paper]
+    .venv/bin/python benchmarks/bench_engine.py [--scenario NAME ...]
         [--repeat 3] [--profile] [--no-reproduce] [--false-alarm-runs 20 [--lossy]]
 
 Prints, for the lockstep engine (plant + drivers + nodes + coordinator + CAN bus,
 every frame encoded, arbitrated, decoded and E2E-checked):
 
-- wall time of the 150 s scenario (best of ``--repeat``) and the speed-up over real
-  time (target: >= 300x);
+- wall time of each 150 s scenario (best of ``--repeat``; by default the paper's
+  normal run and its fault run with the paper's strategy, Fig. 7 repeated every
+  0.25 s) and the speed-up over real time (target: >= 300x);
 - with ``--profile``, where the time goes (cProfile, top functions by own time);
 - python-control's ``input_output_response`` simulating just the three saturated PD
-  loops (eq. 9-10, the nominal k/(s(tau s + 1)) of each winch, the scenario's
+  loops (eq. 9-10, the nominal k/(s(tau s + 1)) of each winch, the first scenario's
   reference) on the same 10 ms grid, and the ratio of the two wall times;
 - ``ftcnet reproduce`` end to end (target: < 15 s);
 - with ``--false-alarm-runs N``, N seeded fault-free runs of ``paper_normal`` (seeds
@@ -154,7 +155,9 @@ def _false_alarms(n: int, lossy: bool = False) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="paper_fault_paper")
+    ap.add_argument("--scenario", action="append", metavar="NAME",
+                    help="a scenario to time (repeatable; default paper_normal and "
+                    "paper_fault_paper)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--no-reproduce", action="store_true")
@@ -163,19 +166,24 @@ def main() -> None:
                     help="the false-alarm runs on a bus that drops and delays frames")
     args = ap.parse_args()
 
-    wall, sim_s, result = _bench_engine(args.scenario, args.repeat)
-    frames = result.bus.frames if result is not None else 0  # type: ignore[attr-defined]
-    print(f"engine  {args.scenario}: {sim_s:g} s simulated in {wall:.3f} s "
-          f"(best of {args.repeat}) = {sim_s / wall:.0f}x real time (target >= 300x); "
-          f"{frames} frames, {1e6 * wall / (sim_s / 0.01):.1f} us per 10 ms cycle")
-    if args.profile:
-        print(_profile(args.scenario))
+    names = args.scenario or ["paper_normal", "paper_fault_paper"]
+    first_wall = 0.0
+    for name in names:
+        wall, sim_s, result = _bench_engine(name, args.repeat)
+        first_wall = first_wall or wall
+        frames = result.bus.frames if result is not None else 0  # type: ignore[attr-defined]
+        print(f"engine  {name}: {sim_s:g} s simulated in {wall:.3f} s "
+              f"(best of {args.repeat}) = {sim_s / wall:.0f}x real time (target >= 300x); "
+              f"{frames} frames, {1e6 * wall / (sim_s / 0.01):.1f} us per 10 ms cycle")
+        if args.profile:
+            print(_profile(name))
 
-    pc_wall, travel = _bench_python_control(args.scenario)
+    wall = first_wall
+    pc_wall, travel = _bench_python_control(names[0])
     print(f"python-control input_output_response, 3 saturated PD loops, same grid: "
           f"{pc_wall:.3f} s ({sim_s / pc_wall:.0f}x real time; rope 1 travels "
           f"{travel:.0f} mm)")
-    print(f"ratio python-control / engine wall time: {pc_wall / wall:.2f}")
+    print(f"ratio python-control / engine wall time ({names[0]}): {pc_wall / wall:.2f}")
 
     if not args.no_reproduce:
         from ftcnet.analysis.reproduce import CASES, FIGURES, reproduce
