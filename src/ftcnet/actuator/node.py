@@ -137,7 +137,8 @@ class SmartActuator:
     driver:
         The hardware (:class:`~ftcnet.actuator.driver.ActuatorDriver`).
     config:
-        The node's configuration.
+        The node's configuration, fixed for the node's life (it keeps values of it as
+        attributes: make a new node for another configuration).
     codec:
         The message codec (:class:`ftcnet.fieldbus.Codec`).
     """

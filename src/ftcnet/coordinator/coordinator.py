@@ -190,7 +190,8 @@ class Coordinator:
     Parameters
     ----------
     config:
-        Thresholds, strategy and timings (:class:`CoordinatorConfig`).
+        Thresholds, strategy and timings (:class:`CoordinatorConfig`), fixed for the
+        coordinator's life (it keeps values of it as attributes).
     reference:
         The reference rope length r(t) for every node.
     codec:
