@@ -747,7 +747,7 @@ class SmartActuator:
             self.counters["reconfig_skipped"] += 1
             return
         h = self._pred_dec * c.period_s
-        refs = list(self._ref_hist)
+        hist = self._ref_hist
         if c.retune_from == "state":
             if not p.was_confident or self._rx.is_stale(self._peer_status_id[j]):
                 # from the loops' current state, a guessed model of node j would steer
@@ -758,7 +758,9 @@ class SmartActuator:
                 self.counters["reconfig_skipped"] += 1
                 return
             r_now = self.reference_mm if self.reference_mm is not None else self.y_mm
-            slope = (refs[-1] - refs[-2]) / h if len(refs) >= 2 else 0.0
+            # the last two references only (not a copy of the whole history: this runs
+            # every 0.25 s on every healthy node)
+            slope = (hist[-1] - hist[-2]) / h if len(hist) >= 2 else 0.0
             refs = [r_now + slope * h * q for q in range(1, max(1, round(c.rho_s / h)) + 1)]
             ctl = self.controller
             rf = ctl.r_f if c.derivative == "prefiltered" else r_now
@@ -769,6 +771,7 @@ class SmartActuator:
             bumpless = Bumpless(ctl.offset_v, ctl.kp, ctl.kd, ctl.e, ctl.de,
                                 math.exp(-h / c.bumpless_s))
         else:
+            refs = list(hist)
             if not refs:
                 refs = [self.reference_mm if self.reference_mm is not None else 0.0]
             if max(refs) - min(refs) < 0.2 * c.delta_mm:
