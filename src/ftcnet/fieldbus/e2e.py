@@ -85,11 +85,23 @@ def crc8_sae_j1850(data: bytes | bytearray, init: int = 0xFF, xor_out: int = 0xF
 
 def e2e_crc(data_id: int, payload: bytes | bytearray) -> int:
     """The E2E CRC of a frame: over data id (low, high byte) and ``payload[1:]``."""
+    if len(payload) < 2:  # no byte 1: the data id alone
+        return _crc_data_id(data_id) ^ 0xFF
+    return _crc_with_byte1(data_id, payload[1], payload)
+
+
+def _crc_data_id(data_id: int) -> int:
     t = CRC8_J1850_TABLE
-    crc = t[0xFF ^ (data_id & 0xFF)]
-    crc = t[crc ^ ((data_id >> 8) & 0xFF)]
-    for b in payload[1:]:
-        crc = t[crc ^ b]
+    return t[t[0xFF ^ (data_id & 0xFF)] ^ ((data_id >> 8) & 0xFF)]
+
+
+def _crc_with_byte1(data_id: int, byte1: int, payload: bytes | bytearray) -> int:
+    """:func:`e2e_crc` with ``byte1`` in place of ``payload[1]``: the CRC of a payload
+    whose alive counter is about to change, without building that payload first."""
+    t = CRC8_J1850_TABLE
+    crc = t[_crc_data_id(data_id) ^ byte1]
+    for i in range(2, len(payload)):  # compiled, machine reads of the bytes
+        crc = t[crc ^ payload[i]]
     return crc ^ 0xFF
 
 
@@ -126,15 +138,7 @@ class E2ESender:
             )
         aid, data, stamp = frame
         b1 = (data[1] & 0xF0) | self.next_counter(aid)
-        # e2e_crc over the new payload, without building it first: data id, the new
-        # byte 1, then the unchanged bytes (compiled, machine reads of the bytes)
-        t = CRC8_J1850_TABLE
-        crc = t[0xFF ^ (aid & 0xFF)]
-        crc = t[crc ^ ((aid >> 8) & 0xFF)]
-        crc = t[crc ^ b1]
-        for i in range(2, len(data)):
-            crc = t[crc ^ data[i]]
-        head = ((crc ^ 0xFF) | (b1 << 8)).to_bytes(2, "little")
+        head = (_crc_with_byte1(aid, b1, data) | (b1 << 8)).to_bytes(2, "little")
         return _new(Frame, (aid, head + data[2:], stamp))
 
 
@@ -362,9 +366,7 @@ class E2EReceiver:
             self._check(aid, counter, crc_ok)  # counts the rejection
             return None
         # the rest of _check, inline: the same counts without building a status
-        st = self._senders.get(aid)
-        if st is None:
-            st = self._senders[aid] = _Sender()
+        st = self._sender(aid)
         last = st.last
         st.last = counter
         if last >= 0 and st.stamp >= 0 and (
