@@ -204,18 +204,23 @@ def predict_loop(
     ``offset_decay`` every step (``exp(-step_s / bumpless_s)``).
     """
     h = step_s
-    if isinstance(r_mm, int | float):
-        r_const = float(r_mm)
-        refs = [r_const] * max(1, round(horizon_s / h))
-    else:
-        refs = [float(r) for r in r_mm]
-        if not refs:
-            raise ReconfigurationError("r_mm must hold at least one reference value")
+    refs = _references(r_mm, horizon_s, h)
     ys, e_index, u_peak, final = _predict(
         loop.k, loop.tau_s, loop.c_mm_s, loop.kp, loop.kd, refs, y0_mm, v0_mm_s, rf0_mm, h,
         u_max_v, derivative == "prefiltered", ref_filter_s, offset_v, offset_decay,
     )
     return Prediction(ys, e_index, u_peak, final)
+
+
+def _references(r_mm: float | Sequence[float], horizon_s: float, step_s: float) -> list[float]:
+    """The reference of every prediction step: a constant one over the horizon, or the
+    values given (their number sets the steps)."""
+    if isinstance(r_mm, int | float):
+        return [float(r_mm)] * max(1, round(horizon_s / step_s))
+    refs = [float(r) for r in r_mm]
+    if not refs:
+        raise ReconfigurationError("r_mm must hold at least one reference value")
+    return refs
 
 
 def _predict(
@@ -351,13 +356,8 @@ def solve_eps(
     oy, ov, orf = own_state
     # retune_cost for every candidate, on _predict's positional path: a prediction
     # with the references once as a list, no keyword dicts per evaluation
-    if isinstance(r_mm, int | float):
-        refs = [float(r_mm)] * max(1, round(horizon_s / step_s))
-    else:
-        refs = [float(r) for r in r_mm]
+    refs = _references(r_mm, horizon_s, step_s)  # fpred's: as many steps
     fys, fe = fpred.y_mm, fpred.e_index_mm_s
-    if len(fys) != len(refs):  # pragma: no cover - the same references for both
-        raise ValueError(f"the predictions must have one length, got {len(refs)} and {len(fys)}")
     pre = derivative == "prefiltered"
     k, tau, c = own.k, own.tau_s, own.c_mm_s
 
