@@ -33,6 +33,7 @@ LAYERS: dict[str, float] = {
     "coordinator": 3,
     "sim": 4,
     "analysis": 5,
+    "campaign": 5.5,  # campaigns: runs the engine and scores with ftcnet.analysis
     "cli": 6,
     "__main__": 7,
 }

@@ -33,6 +33,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "bound",
     "bus",
     "log",
+    "campaign",
 )
 
 

@@ -1,0 +1,226 @@
+"""Running a campaign's plan on dask.distributed, storing rows as they finish.
+
+:func:`run_campaign` plans the spec (every run validated first), skips the runs already
+stored when resuming, submits the rest to a Dask cluster (a LocalCluster of worker
+processes, or an existing cluster by its scheduler's address) and writes the finished
+rows in batches (:class:`ftcnet.campaign.store.CampaignStore`): a batch is written when
+it holds ``batch_size`` rows or ``flush_s`` seconds after its first row, and at the
+end. Runs are independent and deterministic, so the table does not depend on the
+number of workers or the order in which runs finish.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+import uuid
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ftcnet import __version__
+from ftcnet.campaign.progress import Progress
+from ftcnet.campaign.spec import CampaignError, CampaignSpec, PlannedRun
+from ftcnet.campaign.store import CampaignStore, stored_keys
+from ftcnet.campaign.worker import error_row, run_one, worker_info
+
+__all__ = ["CampaignOutcome", "run_campaign", "run_serial"]
+
+
+@dataclass
+class CampaignOutcome:
+    """What one ``campaign run`` session did.
+
+    Attributes
+    ----------
+    planned : int
+        Runs in the plan.
+    skipped : int
+        Runs already stored (``--resume``), not run again.
+    ran : int
+        Runs finished in this session (stored).
+    failed : int
+        Of those, runs that raised (stored with their error).
+    wall_s : float
+        Wall time of the session, s (planning excluded).
+    simulated_s : float
+        Simulated seconds of the runs of this session.
+    workers : int
+        Workers of the cluster.
+    batches : int
+        Batch files written.
+    worker_rss_bytes : list of int
+        Resident memory of each worker at the end.
+    scheduler : str
+        The scheduler's address.
+    """
+
+    planned: int = 0
+    skipped: int = 0
+    ran: int = 0
+    failed: int = 0
+    wall_s: float = 0.0
+    simulated_s: float = 0.0
+    workers: int = 0
+    batches: int = 0
+    worker_rss_bytes: list[int] = field(default_factory=list)
+    scheduler: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return dict(self.__dict__)
+
+
+class _Batcher:
+    def __init__(self, store: CampaignStore, batch_size: int, flush_s: float) -> None:
+        self.store = store
+        self.batch_size = batch_size
+        self.flush_s = flush_s
+        self.rows: list[dict[str, Any]] = []
+        self.first_at = 0.0
+        self.written = 0
+
+    def add(self, row: dict[str, Any]) -> None:
+        if not self.rows:
+            self.first_at = time.perf_counter()
+        self.rows.append(row)
+        if len(self.rows) >= self.batch_size or time.perf_counter() - self.first_at >= self.flush_s:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.rows:
+            self.store.write_batch(self.rows)
+            self.written += 1
+            self.rows = []
+
+
+def run_serial(runs: Sequence[PlannedRun]) -> list[dict[str, Any]]:
+    """Run a plan in this process, one run after the other (the benchmark's reference)."""
+    return [run_one(r.payload()) for r in runs]
+
+
+def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise CampaignError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+        return client, None
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    cluster = LocalCluster(
+        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    return Client(cluster), cluster
+
+
+def _check_workers(client: Any, scheduler: str | None) -> dict[str, Any]:
+    try:
+        client.wait_for_workers(1, timeout=30)
+    except TimeoutError:
+        raise CampaignError(f"--scheduler {scheduler}: no worker connected in 30 s") from None
+    info: dict[str, Any] = client.run(worker_info)
+    for addr, i in info.items():
+        if i["ftcnet_version"] != __version__:
+            raise CampaignError(
+                f"worker {addr} runs ftcnet {i['ftcnet_version']}, this is {__version__}: "
+                "install the same version on every worker"
+            )
+    return info
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    out: str | os.PathLike[str],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    batch_size: int = 16,
+    flush_s: float = 5.0,
+    progress: bool = True,
+    plan: Sequence[PlannedRun] | None = None,
+) -> CampaignOutcome:
+    """Run (or resume) a campaign into the folder ``out``.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+        The campaign.
+    out : str or os.PathLike
+        The campaign folder.
+    workers : int, optional
+        Worker processes of the LocalCluster (default: the number of cores); ignored
+        with ``scheduler``.
+    scheduler : str, optional
+        Address of an existing cluster's scheduler (``tcp://host:port``).
+    resume : bool
+        Skip the runs already stored in ``out`` (by key).
+    batch_size, flush_s : int, float
+        A batch is written at ``batch_size`` rows or ``flush_s`` s after its first row.
+    progress : bool
+        Report progress on stderr.
+    plan : sequence of PlannedRun, optional
+        ``spec.plan()`` if already computed.
+
+    Raises
+    ------
+    CampaignError
+        A bad spec (before anything runs), a folder of another campaign, a cluster that
+        cannot be reached or runs another ftcnet version.
+    """
+    if batch_size < 1:
+        raise CampaignError(f"--batch must be >= 1, got {batch_size}")
+    if workers is not None and workers < 1:
+        raise CampaignError(f"--workers must be >= 1, got {workers}")
+    runs = list(plan) if plan is not None else spec.plan()
+    store = CampaignStore(out)
+    store.open(spec.name, spec.text, len(runs), resume=resume)
+    done = stored_keys(out) if resume else set()
+    todo = [r for r in runs if r.key not in done]
+    outcome = CampaignOutcome(planned=len(runs), skipped=len(runs) - len(todo))
+    if not todo:
+        return outcome
+    from distributed import as_completed
+
+    start = time.perf_counter()
+    client, cluster = _client(workers, scheduler)
+    try:
+        info = _check_workers(client, scheduler)
+        outcome.workers = len(info)
+        outcome.scheduler = str(client.scheduler.address)
+        token = uuid.uuid4().hex[:8]
+        payloads = {f"ftcnet-run-{token}-{r.index}": r.payload() for r in todo}
+        futures = client.map(run_one, list(payloads.values()), key=list(payloads), pure=False)
+        batcher = _Batcher(store, batch_size, flush_s)
+        bar = Progress(len(todo), enabled=progress)
+        try:
+            for fut in as_completed(futures):
+                payload = payloads.pop(fut.key)
+                try:
+                    row = fut.result()
+                except Exception as exc:  # a lost worker (KilledWorker), not the run
+                    row = error_row(payload, exc, None)
+                fut.release()
+                batcher.add(row)
+                outcome.ran += 1
+                outcome.failed += 0 if row["ok"] else 1
+                outcome.simulated_s += row["simulated_s"] or 0.0
+                bar.update(bool(row["ok"]), row["simulated_s"])
+        finally:
+            batcher.flush()
+            bar.close()
+        outcome.batches = batcher.written
+        outcome.wall_s = time.perf_counter() - start
+        outcome.worker_rss_bytes = [
+            int(i["rss_bytes"]) for i in client.run(worker_info).values()
+        ]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return outcome
+

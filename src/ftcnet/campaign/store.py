@@ -1,0 +1,223 @@
+"""The results of a campaign: a Parquet dataset of one row per run, written in batches.
+
+Layout of a campaign folder::
+
+    DIR/campaign.toml      the spec as it was run (its text)
+    DIR/manifest.json      campaign name, ftcnet version, planned runs
+    DIR/runs/part-*.parquet  one file per batch of finished runs
+
+Every file is written through :mod:`ftcnet.atomic` (a temporary sibling renamed into
+place), so a killed campaign leaves whole batch files only: it loses the runs that were
+running or waiting in the unwritten batch, never a stored one. A run's row is keyed by
+:func:`ftcnet.campaign.spec.run_key`; :func:`read_runs` keeps one row per key (a batch
+written twice by a resumed campaign adds nothing), and :func:`stored_keys` is what
+``--resume`` skips. The schema is fixed (:data:`SCHEMA`), the same for every batch.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import uuid
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ftcnet.atomic import atomic_with, atomic_write
+from ftcnet.errors import InputError
+
+__all__ = [
+    "FAULT_TYPE",
+    "SCHEMA",
+    "WINDOW_TYPE",
+    "CampaignStore",
+    "read_runs",
+    "stored_keys",
+]
+
+WINDOW_TYPE = pa.struct([
+    ("name", pa.string()),
+    ("start_s", pa.float64()),
+    ("end_s", pa.float64()),
+    ("J_mm", pa.float64()),
+    ("max_deviation_mm", pa.float64()),
+    ("above_delta_s", pa.float64()),
+])
+
+FAULT_TYPE = pa.struct([
+    ("index", pa.int64()),
+    ("kind", pa.string()),
+    ("actuator", pa.int64()),
+    ("onset_s", pa.float64()),
+    ("end_s", pa.float64()),
+    ("resistance_ohm", pa.float64()),
+    ("gamma", pa.float64()),
+    ("direction", pa.int64()),
+    ("viscous_factor", pa.float64()),
+    ("fault_class", pa.string()),
+    ("detected", pa.bool_()),
+    ("detected_s", pa.float64()),
+    ("delay_s", pa.float64()),
+    ("detected_by", pa.string()),
+    ("diagnosed_s", pa.float64()),
+    ("isolated_node", pa.int64()),
+    ("isolation_correct", pa.bool_()),
+    ("isolated_s", pa.float64()),
+    ("isolation_delay_s", pa.float64()),
+    ("isolated_by", pa.string()),
+    ("classified_as", pa.string()),
+    ("classification_correct", pa.bool_()),
+    ("classified_s", pa.float64()),
+    ("classified_by", pa.string()),
+    ("resync_s", pa.float64()),
+])
+
+#: One row per run (docs/campaigns.md lists what each column means).
+SCHEMA = pa.schema([
+    ("key", pa.string()),
+    ("baseline_key", pa.string()),
+    ("case", pa.string()),
+    ("index", pa.int64()),
+    ("point", pa.int64()),
+    ("replicate", pa.int64()),
+    ("ftcnet_version", pa.string()),
+    ("params", pa.string()),
+    ("scenario", pa.string()),
+    ("seed", pa.int64()),
+    ("strategy", pa.string()),
+    ("repeat", pa.string()),
+    ("delta_mm", pa.float64()),
+    ("reference_kind", pa.string()),
+    ("duration_s", pa.float64()),
+    ("n_faults", pa.int64()),
+    ("fault_kinds", pa.string()),
+    ("first_onset_s", pa.float64()),
+    ("ok", pa.bool_()),
+    ("error_class", pa.string()),
+    ("error_message", pa.string()),
+    ("wall_s", pa.float64()),
+    ("simulated_s", pa.float64()),
+    ("J_mm", pa.float64()),
+    ("max_deviation_mm", pa.float64()),
+    ("above_delta_s", pa.float64()),
+    ("above_delta_frac", pa.float64()),
+    ("above_delta_after_onset_s", pa.float64()),
+    ("max_deviation_after_onset_mm", pa.float64()),
+    ("detections", pa.int64()),
+    ("false_detections", pa.int64()),
+    ("exposure_s", pa.float64()),
+    ("tracking_iae_mm_s", pa.list_(pa.float64())),
+    ("windows", pa.list_(WINDOW_TYPE)),
+    ("faults", pa.list_(FAULT_TYPE)),
+])
+
+_RUNS = "runs"
+
+
+class CampaignStore:
+    """A campaign folder: its spec, manifest and batches of rows.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The campaign folder (created by :meth:`open`).
+    """
+
+    def __init__(self, folder: str | os.PathLike[str]) -> None:
+        self.folder = Path(folder)
+        self.runs = self.folder / _RUNS
+
+    def open(self, name: str, spec_text: str, planned: int, *, resume: bool) -> None:
+        """Create the folder, or check it for a resumed campaign; write spec and manifest.
+
+        Raises
+        ------
+        InputError
+            The folder holds another campaign's results (a different name), holds
+            results and ``resume`` is False, or is not a folder.
+        """
+        f = self.folder
+        if f.exists() and not f.is_dir():
+            raise InputError(f"--out {f}: exists and is not a folder")
+        manifest = f / "manifest.json"
+        if f.is_dir() and any(f.iterdir()):
+            if not manifest.is_file():
+                raise InputError(f"--out {f}: exists, is not empty and holds no campaign")
+            old = json.loads(manifest.read_text(encoding="utf-8"))
+            if not resume:
+                raise InputError(
+                    f"--out {f}: holds the results of campaign {old.get('name')!r}; "
+                    "use --resume to add the missing runs, or another folder"
+                )
+            if old.get("name") != name:
+                raise InputError(
+                    f"--out {f}: holds campaign {old.get('name')!r}, not {name!r}: "
+                    "resume it with its own spec"
+                )
+        self.runs.mkdir(parents=True, exist_ok=True)
+        with atomic_write(f / "campaign.toml") as fh:
+            fh.write(spec_text)
+        from ftcnet import __version__
+
+        with atomic_write(manifest) as fh:
+            json.dump({"name": name, "ftcnet_version": __version__, "planned": planned},
+                      fh, indent=1)
+            fh.write("\n")
+
+    def write_batch(self, rows: Iterable[Mapping[str, Any]]) -> Path | None:
+        """Write one batch of rows as a new Parquet file (atomically); None if empty."""
+        rows = list(rows)
+        if not rows:
+            return None
+        table = pa.Table.from_pylist(rows, schema=SCHEMA)
+        name = f"part-{time.time_ns():020d}-{uuid.uuid4().hex[:8]}.parquet"
+        path = self.runs / name
+        atomic_with(path, lambda tmp: pq.write_table(table, tmp))
+        return path
+
+    def manifest(self) -> dict[str, Any]:
+        """The manifest (campaign name, ftcnet version, planned runs)."""
+        p = self.folder / "manifest.json"
+        if not p.is_file():
+            raise InputError(f"{self.folder}: not a campaign folder (no manifest.json)")
+        data: dict[str, Any] = json.loads(p.read_text(encoding="utf-8"))
+        return data
+
+
+def _parts(folder: Path) -> list[Path]:
+    runs = folder / _RUNS
+    if not runs.is_dir():
+        raise InputError(f"{folder}: not a campaign folder (no {_RUNS}/)")
+    # temporary files of an interrupted write start with a dot: never read
+    return sorted(p for p in runs.glob("part-*.parquet") if not p.name.startswith("."))
+
+
+def read_runs(folder: str | os.PathLike[str]) -> pa.Table:
+    """Every stored run of a campaign folder, one row per key (in write order)."""
+    parts = _parts(Path(folder))
+    if not parts:
+        return SCHEMA.empty_table()
+    table = pa.concat_tables([pq.read_table(p, schema=SCHEMA) for p in parts])
+    keys = table.column("key").to_pylist()
+    seen: set[str] = set()
+    keep = []
+    for i, k in enumerate(keys):
+        if k not in seen:
+            seen.add(k)
+            keep.append(i)
+    if len(keep) == len(keys):
+        return table
+    return table.take(pa.array(keep, type=pa.int64()))
+
+
+def stored_keys(folder: str | os.PathLike[str]) -> set[str]:
+    """The keys of the runs stored in a campaign folder (what ``--resume`` skips)."""
+    parts = _parts(Path(folder))
+    out: set[str] = set()
+    for p in parts:
+        out.update(pq.read_table(p, columns=["key"]).column("key").to_pylist())
+    return out
