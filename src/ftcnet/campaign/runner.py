@@ -110,9 +110,10 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
             raise CampaignError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         return client, None
     n = workers if workers is not None else (os.cpu_count() or 1)
+    # on this machine only (127.0.0.1), the HTTP server on a free port
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-        silence_logs=logging.ERROR,
+        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
     )
     return Client(cluster), cluster
 

@@ -602,6 +602,14 @@ def _parse_axes(table: dict[str, Any], where: str) -> dict[str, Axis]:
 def _parse_section(
     raw: dict[str, Any], where: str
 ) -> dict[str, Any]:
+    for sub in ("set", "axes", "vars", "draws", "derive"):
+        for k in ("require", "count", "name"):
+            if isinstance(raw.get(sub), dict) and k in raw[sub]:
+                raise CampaignError(
+                    f"{where}{sub}.{k}: {k!r} belongs to the {'case' if where else 'spec'}; "
+                    "write it before the first table header (TOML puts a key written after "
+                    "[...] into that table)"
+                )
     sets = _flatten(_table(raw.get("set"), f"{where}set"), f"{where}set", lambda v: False)
     axes = _parse_axes(_table(raw.get("axes"), f"{where}axes"), f"{where}axes")
     vars_t = _table(raw.get("vars"), f"{where}vars")
@@ -687,14 +695,21 @@ def parse_campaign(
             own = _parse_section(c, f"{where}.")
         except CampaignError as exc:
             raise CampaignError(f"{source}: {exc}") from None
-        axes = {**top["axes"], **own["axes"]}
+        # a path the case varies itself (axis, draw, derived value) replaces every
+        # top-level axis, draw or derived value of that path
+        mine = {p for a in own["axes"].values() for p in a.paths}
+        mine |= {p for p, _ in own["draws"]} | {p for p, _ in own["derive"]}
+        axes = {
+            **{n: a for n, a in top["axes"].items() if not mine & set(a.paths)},
+            **own["axes"],
+        }
         cases.append(Case(
             name=cname,
             sets=[*top["sets"], *own["sets"]],
             axes=list(axes.values()),
             variables=[*top["variables"], *own["variables"]],
-            draws=[*top["draws"], *own["draws"]],
-            derive=[*top["derive"], *own["derive"]],
+            draws=[*((p, d) for p, d in top["draws"] if p not in mine), *own["draws"]],
+            derive=[*((p, e) for p, e in top["derive"] if p not in mine), *own["derive"]],
             require=[*top["require"], *own["require"]],
             count=own["count"] or top["count"] or 1,
         ))

@@ -1,0 +1,123 @@
+"""Campaigns on real Dask clusters: a LocalCluster of 2 worker processes, an external
+``dask scheduler`` / ``dask worker`` used by address, and a campaign killed with SIGKILL
+then resumed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import psutil
+import pytest
+
+from ftcnet.campaign.runner import run_campaign
+from ftcnet.campaign.spec import load_campaign
+from ftcnet.campaign.store import read_runs
+from ftcnet.cli import main
+
+from .conftest import write_spec
+
+#: Columns that depend on the machine, not on the run.
+TIMING = ("wall_s",)
+
+
+def _rows(folder: Path) -> dict[str, dict[str, Any]]:
+    return {
+        r["key"]: {k: v for k, v in r.items() if k not in TIMING}
+        for r in read_runs(folder).to_pylist()
+    }
+
+
+def test_two_workers_and_an_external_cluster_give_the_same_table(
+    tmp_path: Path, dask_cluster: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec_path = write_spec(tmp_path)
+    spec = load_campaign(spec_path)
+    plan = spec.plan()
+    assert len(plan) == 8
+    a = run_campaign(spec, tmp_path / "a", workers=2, progress=False, plan=plan)
+    assert (a.workers, a.planned, a.ran, a.failed) == (2, 8, 8, 1)
+    # the same spec on the external cluster (one worker), from the command line
+    rc = main(["campaign", "run", str(spec_path), "--out", str(tmp_path / "b"),
+               "--scheduler", dask_cluster, "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0 and out["workers"] == 1 and out["ran"] == 8 and out["failed"] == 1
+    assert out["scheduler"] == dask_cluster
+    ra, rb = _rows(tmp_path / "a"), _rows(tmp_path / "b")
+    assert set(ra) == {p.key for p in plan}
+    assert ra == rb  # every value of every row, whatever the number of workers
+    # the run that raised is stored with its error, the others went on
+    (bad,) = [r for r in ra.values() if not r["ok"]]
+    assert bad["case"] == "overlap" and bad["error_class"] == "FaultError"
+    assert "overlaps" in bad["error_message"]
+    assert sum(r["ok"] for r in ra.values()) == 7
+
+
+SLOW_SPEC = """
+name = "killed"
+scenario = "paper_normal"
+seed = 1
+[set]
+duration_s = 15.0
+windows = []
+[axes]
+seed = { integers = [1, 10] }
+"""
+
+
+def _session_processes(sid: int) -> list[psutil.Process]:
+    out = []
+    for p in psutil.process_iter():
+        try:
+            if os.getsid(p.pid) == sid:
+                out.append(p)
+        except (ProcessLookupError, psutil.NoSuchProcess, PermissionError):
+            continue
+    return out
+
+
+@pytest.mark.slow  # about 15 s alone, 35 s on the shared machine: two cluster starts
+def test_resume_after_sigkill_keeps_every_row_and_runs_only_the_rest(
+    tmp_path: Path, dask_cluster: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec_path = write_spec(tmp_path, SLOW_SPEC, "killed.toml")
+    out = tmp_path / "out"
+    ftcnet = str(Path(sys.executable).parent / "ftcnet")
+    proc = subprocess.Popen(
+        [ftcnet, "campaign", "run", str(spec_path), "--out", str(out), "--workers", "1",
+         "--batch", "1"],
+        start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 180.0
+        while not list((out / "runs").glob("part-*.parquet")):  # the first stored batch
+            assert proc.poll() is None, "the campaign ended before a batch was stored"
+            assert time.monotonic() < deadline, "no batch stored in 180 s"
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the campaign and its cluster's processes
+        proc.wait(timeout=30)
+    psutil.wait_procs(_session_processes(proc.pid), timeout=30)
+    assert _session_processes(proc.pid) == []  # no orphan worker
+    before = _rows(out)
+    assert 1 <= len(before) < 10
+    rc = main(["campaign", "run", str(spec_path), "--out", str(out), "--resume",
+               "--scheduler", dask_cluster, "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    assert data["skipped"] == len(before) and data["ran"] == 10 - len(before)
+    after = _rows(out)
+    assert set(after) == {p.key for p in load_campaign(spec_path).plan()}
+    assert all(after[k] == v for k, v in before.items())  # stored rows kept as they were
+    # resuming a complete campaign runs nothing; without --resume the folder is refused
+    rc = main(["campaign", "run", str(spec_path), "--out", str(out), "--resume",
+               "--scheduler", dask_cluster, "--json"])
+    assert rc == 0 and json.loads(capsys.readouterr().out)["ran"] == 0
+    assert main(["campaign", "run", str(spec_path), "--out", str(out), "--workers", "1"]) == 2
+    assert "use --resume" in capsys.readouterr().err

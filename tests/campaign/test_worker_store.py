@@ -1,0 +1,101 @@
+"""One run in a worker (a real short run) and the Parquet store of a campaign folder."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from ftcnet.campaign.spec import load_campaign
+from ftcnet.campaign.store import SCHEMA, CampaignStore, read_runs, stored_keys
+from ftcnet.campaign.worker import run_one
+from ftcnet.errors import InputError
+from ftcnet.sim.engine import run
+from ftcnet.sim.scenario import Scenario
+
+from .conftest import write_spec
+
+
+def _hash(res) -> str:  # type: ignore[no-untyped-def]
+    h = hashlib.sha1()
+    for name, col in res.traces.items():
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(col).tobytes())
+    for e in res.events:
+        h.update(f"{e.t_s!r}{e.kind}{e.node}{e.fault_class}".encode())
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def plan(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    return load_campaign(write_spec(tmp_path_factory.mktemp("spec"))).plan()
+
+
+def test_a_planned_scenario_runs_the_same_trajectory_as_its_table(plan) -> None:  # type: ignore[no-untyped-def]
+    # the worker re-validates the plan's dump: same scenario, same trajectory
+    r = next(p for p in plan if p.case == "resistance")
+    direct = Scenario.from_mapping(r.scenario)
+    again = Scenario.from_mapping(Scenario.from_mapping(r.scenario).model_dump(mode="json"))
+    assert _hash(run(direct)) == _hash(run(again))
+
+
+def test_a_row_holds_the_runs_metrics(plan) -> None:  # type: ignore[no-untyped-def]
+    r = next(p for p in plan if p.case == "resistance")
+    row = run_one(r.payload())
+    assert row["ok"] and row["error_class"] is None
+    res = run(Scenario.from_mapping(r.scenario))
+    y = res.lengths_mm()
+    spread = y.max(axis=1) - y.min(axis=1)
+    # J of (29) is the mean spread; the time above delta counts samples x period
+    assert row["J_mm"] == pytest.approx(float(np.mean(spread)), rel=1e-12)
+    delta = r.scenario["coordinator"]["delta_mm"]
+    assert row["above_delta_s"] == pytest.approx(np.count_nonzero(spread > delta) * 0.01)
+    (w,) = row["windows"]
+    sel = (res.t_s >= 2.5) & (res.t_s < 4.0)
+    assert w["J_mm"] == pytest.approx(float(np.mean(spread[sel])), rel=1e-12)
+    (f,) = row["faults"]
+    fs = r.scenario["faults"][0]
+    assert (f["kind"], f["actuator"], f["onset_s"]) == ("resistance", fs["actuator"], fs["onset_s"])
+    assert row["exposure_s"] == pytest.approx(fs["onset_s"])
+    assert row["simulated_s"] == pytest.approx(4.0)
+
+
+def test_a_run_that_raises_is_a_row_with_its_error(plan) -> None:  # type: ignore[no-untyped-def]
+    r = next(p for p in plan if p.case == "overlap")
+    row = run_one(r.payload())
+    assert row["ok"] is False
+    assert row["error_class"] == "FaultError" and "overlaps" in row["error_message"]
+    assert row["n_faults"] == 2 and row["key"] == r.key
+
+
+def test_store_round_trip_keeps_one_row_per_key(tmp_path: Path, plan) -> None:  # type: ignore[no-untyped-def]
+    rows = [run_one(p.payload()) for p in plan[:2]]
+    store = CampaignStore(tmp_path / "c")
+    store.open("small", "x", len(plan), resume=False)
+    store.write_batch(rows)
+    store.write_batch(rows[:1])  # a batch written again (a resumed campaign's race)
+    (store.runs / ".part-x.parquet.part").write_bytes(b"half")  # an interrupted write
+    table = read_runs(tmp_path / "c")
+    assert table.schema.equals(SCHEMA)
+    assert table.num_rows == 2 and stored_keys(tmp_path / "c") == {r["key"] for r in rows}
+    back = table.to_pylist()
+    for a, b in zip(rows, back, strict=True):
+        assert a["J_mm"] == b["J_mm"] and a["faults"] == b["faults"] and a["key"] == b["key"]
+    assert all(pq.read_table(p).num_rows >= 1 for p in store.runs.glob("part-*.parquet"))
+
+
+def test_a_folder_of_results_is_not_overwritten(tmp_path: Path) -> None:
+    store = CampaignStore(tmp_path / "c")
+    store.open("small", "x", 1, resume=False)
+    store.write_batch([])
+    (tmp_path / "c" / "runs" / "keep").write_text("x")
+    with pytest.raises(InputError, match="use --resume"):
+        CampaignStore(tmp_path / "c").open("small", "x", 1, resume=False)
+    with pytest.raises(InputError, match="holds campaign 'small', not 'other'"):
+        CampaignStore(tmp_path / "c").open("other", "x", 1, resume=True)
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InputError, match="not a folder"):
+        CampaignStore(tmp_path / "f").open("small", "x", 1, resume=False)
