@@ -40,6 +40,7 @@ HOT_PATH = [
     "fieldbus/bitstuffing.py",
     "actuator/node.py", "actuator/driver.py", "actuator/controller.py",
     "actuator/diagnosis.py", "actuator/supervisor.py", "actuator/reconfig.py",
+    "actuator/measurement.py", "actuator/accommodation.py",
     "coordinator/coordinator.py", "coordinator/monitor.py", "coordinator/reference.py",
     "coordinator/view.py", "coordinator/isolation.py",
     "plant/crane.py", "plant/sensor.py", "sim/engine.py", "rounding.py",

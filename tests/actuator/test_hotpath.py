@@ -14,7 +14,6 @@ import pytest
 
 from ftcnet.actuator import NodeConfig
 from ftcnet.actuator.reconfig import LoopModel, Prediction, predict_loop, retune_cost
-from ftcnet.actuator.supervisor import Supervisor
 
 
 def _config() -> NodeConfig:
@@ -22,32 +21,6 @@ def _config() -> NodeConfig:
         model_k_mm_s_v=9.43, model_tau_s=4.0, eps_s=3.0, noise_ratio=20.0, period_s=0.01,
         u_max_v=12.0,
     )
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_supervisor_halves_are_update(seed: int) -> None:
-    """add_sample + close_window (what the node calls) equal update, state for state."""
-    rnd = random.Random(seed)
-    whole, halves = Supervisor(_config()), Supervisor(_config())
-    for _ in range(3000):
-        u = rnd.uniform(-12.0, 12.0) if rnd.random() < 0.7 else 0.0
-        v = rnd.gauss(0.0, 40.0) if rnd.random() < 0.8 else 0.0
-        cur = rnd.gauss(0.0, 0.3) if rnd.random() < 0.9 else None
-        omega = rnd.gauss(0.0, 50.0) if rnd.random() < 0.9 else None
-        k, tau, conf = rnd.uniform(5.0, 12.0), rnd.uniform(2.0, 6.0), rnd.uniform(0.0, 100.0)
-        offset = rnd.gauss(0.0, 2.0)
-        for s in (whole, halves):
-            s.offset_mm_s = offset
-        changed = whole.update(u, v, cur, omega_rad_s=omega, k_hat=k, tau_hat_s=tau,
-                               confidence_pct=conf)
-        changed_h = halves.add_sample(u, v, cur, omega) and halves.close_window(k, tau, conf)
-        assert changed_h == changed
-        assert (halves.state, halves.indication, halves.changes) == (
-            whole.state, whole.indication, whole.changes
-        )
-    # the random inputs did drive the supervisor through a change of class (else the
-    # comparison above would only have seen the initial state)
-    assert whole.changes >= 1
 
 
 def _predict_by_index(loop: LoopModel, refs: list[float], y0: float, pre: bool) -> Prediction:

@@ -318,8 +318,8 @@ def test_local_retuning_from_the_resistance_estimate_before_the_identifier() -> 
         def watch(r: Rig, seen: list[tuple[float, float]] = seen) -> None:
             n = r.nodes[0]
             if not seen and r.t > 25.0 and n.counters["local_retunes"] > 0:
-                assert n._local_for is not None
-                seen.append((r.t, n._local_for[1]))
+                assert n.accommodation.model is not None
+                seen.append((r.t, n.accommodation.model[1]))
 
         rig.run(35.0, ramped_square(300.0, 900.0, 40.0, 60.0, 5.0), watch)
         assert seen, "no local retuning after the fault"

@@ -118,8 +118,8 @@ def test_persistence_and_hysteresis_on_synthetic_indications() -> None:
     def window(tau_hat: float) -> bool:
         changed = False
         for _ in range(per_window):
-            changed |= sup.update(0.0, 0.0, None, k_hat=9.43, tau_hat_s=tau_hat,
-                                  confidence_pct=90.0)
+            if sup.add_sample(0.0, 0.0, None):
+                changed |= sup.close_window(9.43, tau_hat, 90.0)
         return changed
 
     # two LoE windows (0.6 s) are not enough, the third (0.9 s) is

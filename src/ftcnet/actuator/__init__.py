@@ -7,6 +7,10 @@ supervisor, reconfiguration module, and the node that ties them to the bus.
   of (28), saturation, bumpless gain changes.
 - :mod:`ftcnet.actuator.diagnosis`: RLS identification of k and tau, resistance
   estimate, performance index (26).
+- :mod:`ftcnet.actuator.measurement`: :class:`Measurement`, what the node knows about
+  its plant (identification, resistance, performance index, judgements on them).
+- :mod:`ftcnet.actuator.accommodation`: :class:`LocalAccommodation`, the local
+  retuning decisions.
 - :mod:`ftcnet.actuator.supervisor`: health classification with persistence and
   hysteresis.
 - :mod:`ftcnet.actuator.reconfig`: golden-section search on (27) by prediction; the
@@ -18,6 +22,7 @@ Lengths are in mm and speeds in mm/s in this package (the units of the winch's d
 model and of the bus signals); everything else is SI.
 """
 
+from ftcnet.actuator.accommodation import LocalAccommodation
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.controller import (
     CrossCoupledSync,
@@ -35,6 +40,7 @@ from ftcnet.actuator.diagnosis import (
     VelocityIdentifier,
 )
 from ftcnet.actuator.driver import ActuatorDriver, SimulatedDriver
+from ftcnet.actuator.measurement import Measurement
 from ftcnet.actuator.node import FAULT_CODES, PeerData, SmartActuator
 from ftcnet.actuator.reconfig import golden_section, local_retune, predict_loop, solve_eps
 from ftcnet.actuator.supervisor import Supervisor
@@ -43,7 +49,9 @@ __all__ = [
     "FAULT_CODES",
     "ActuatorDriver",
     "CrossCoupledSync",
+    "LocalAccommodation",
     "LocalController",
+    "Measurement",
     "NoSync",
     "NodeConfig",
     "Paper28Sync",

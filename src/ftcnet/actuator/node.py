@@ -37,6 +37,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Final
 
+from ftcnet.actuator.accommodation import LocalAccommodation
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.controller import LocalController, imc_pd_gains, make_sync_law
 from ftcnet.actuator.diagnosis import (
@@ -46,7 +47,8 @@ from ftcnet.actuator.diagnosis import (
     VelocityIdentifier,
 )
 from ftcnet.actuator.driver import ActuatorDriver
-from ftcnet.actuator.reconfig import Bumpless, LoopModel, local_retune, solve_eps
+from ftcnet.actuator.measurement import Measurement
+from ftcnet.actuator.reconfig import Bumpless, LoopModel, solve_eps
 from ftcnet.actuator.supervisor import TOTAL_FAILURES, Supervisor
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError, TuningError
 from ftcnet.fieldbus.codec import Codec
@@ -200,16 +202,11 @@ class SmartActuator:
             ref_filter_s=c.ref_filter_s, bumpless_s=c.bumpless_s,
             sync=make_sync_law(c.sync_law, c.kf, c.delta_mm),
         )
-        self.ident = VelocityIdentifier(
-            period_s=c.period_s, window_cycles=c.window_cycles, forgetting=c.rls_forgetting,
-            min_dv_mm_s=c.rls_min_dv_mm_s, tau0_s=c.model_tau_s, k0=c.model_k_mm_s_v,
-        )
-        self.resistance = ResistanceEstimator(
-            ke_v_s_rad=c.ke_v_s_rad, forgetting=c.res_forgetting,
-            min_current_a=c.res_min_current_a, r0_ohm=c.model_resistance_ohm,
-        )
-        self.perf = PerformanceIndex(period_s=c.period_s, window_cycles=c.rho_cycles)
+        #: what the node knows about its plant (identification, R, performance index)
+        self.measurement = Measurement(c)
         self.supervisor = Supervisor(c)
+        #: the local retuning decisions
+        self.accommodation = LocalAccommodation(c)
         self.counters: dict[str, int] = dict.fromkeys(_COUNTERS, 0)
         # command state
         self.reference_mm: float | None = None
@@ -237,18 +234,12 @@ class SmartActuator:
         )
         self.health = FaultClass.HEALTHY
         self.state = NodeState.OPERATIONAL
-        self.local_gains: tuple[float, float] | None = None
-        self._local_for: tuple[float, float] | None = None
         # a repeated EMCY of the class (a new fault of it): pending after a plant change
         # under LoE, sent once the new plant is seen off nominal (_new_plant_faulty)
         self._repeat_pending = False
         self._repeat_from = 0
         self._emcy_seq = 0
-        self.authority = True
         self.last_reconfig: dict[str, Any] | None = None
-        self._local_on = c.strategy in ("local", "combined")
-        self._r_prev = c.model_resistance_ohm
-        self._r_settled = True
         self._pred_dec = c.prediction_cycles
         self._ref_hist: deque[float] = deque(
             maxlen=max(2, round(c.replay_s / (self._pred_dec * c.period_s)))
@@ -274,6 +265,26 @@ class SmartActuator:
         self._n_nodes = c.n_nodes
         self._eps_nominal = c.eps_s
         self._status_signals: dict[str, float] = {}
+
+    @property
+    def ident(self) -> VelocityIdentifier:
+        """The identification of ``(tau, k, c)`` (:attr:`measurement`'s)."""
+        return self.measurement.ident
+
+    @property
+    def resistance(self) -> ResistanceEstimator:
+        """The resistance estimate (:attr:`measurement`'s)."""
+        return self.measurement.resistance
+
+    @property
+    def perf(self) -> PerformanceIndex:
+        """The performance index of eq. (26) (:attr:`measurement`'s)."""
+        return self.measurement.perf
+
+    @property
+    def local_gains(self) -> tuple[float, float] | None:
+        """``(kp, kd)`` of the local retuning in use, None for the nominal gains."""
+        return self.accommodation.gains
 
     # ------------------------------------------------------------------ frames
     def handle(self, frame: Frame, t_s: float) -> list[Frame]:
@@ -469,7 +480,7 @@ class SmartActuator:
             periods = round(dt / self._T)  # the performance index's periods
             if dt > self._gap_max:
                 outage = True  # the supervisor's new window starts with the next sample
-                self.ident.reset_window()
+                self.measurement.ident.reset_window()
                 self.supervisor.discard_window()
             self.counters["sync_gaps"] += 1
         y, v, cur, omega = self._sample(dt)
@@ -486,77 +497,61 @@ class SmartActuator:
             self.controller.reset(y, y)
             self._started = True
         sup = self.supervisor
-        ident = self.ident
-        res = self.resistance
+        meas = self.measurement
+        ident = meas.ident
+        acc = self.accommodation
         x_enc = self._x_enc
         cyc = self.cycle
         # --- local diagnosis
-        if x_enc is not None and sup.state not in TOTAL_FAILURES:  # not sup.is_total_failure
-            # identification needs the encoder's clean motion; the sensor's length
-            # (1-6 mm noise) would bury the change of speed over a window
-            resets = ident.resets
-            if ident.update(x_enc, u_prev, dt) and c.load_feedforward and (
-                ident.confidence_pct() >= c.min_confidence_pct
-            ):
-                # load feedforward -c/k of the identified payload pull (config.py)
-                lim = 0.25 * c.u_max_v
-                self.controller.feedforward_v = _clip(
-                    -ident.offset_mm_s / ident.k, -lim, lim
-                )
-            if ident.resets != resets and self.health == _LOSS_OF_EFFECTIVENESS:
+        # identification needs the encoder's clean motion; the sensor's length (1-6 mm
+        # noise) would bury the change of speed over a window; none under a total failure
+        ff, changed = meas.identify(
+            x_enc if sup.state not in TOTAL_FAILURES else None, u_prev, dt
+        )
+        if ff:
+            self.controller.feedforward_v = meas.feedforward_v
+        if changed:
+            if self.health == _LOSS_OF_EFFECTIVENESS:
                 # the plant changed again under a diagnosed loss of effectiveness: a new
                 # fault of the class (fault type 2 after type 1), or the fault clearing;
-                # _repeat_emcy tells them apart from the new plant (below)
+                # Measurement.off_nominal tells them apart from the new plant (below)
                 self._repeat_pending = True
                 self._repeat_from = cyc + 20  # two settling checks of R_hat after it
-            if ident.resets != resets and self.local_gains is not None:
+            if acc.reset():
                 # the plant changed under the local retuning: back to the nominal gains
                 # until the new model is identified with confidence
-                self.local_gains = None
-                self._local_for = None
                 self._set_eps(self.eps_s)
-        else:
-            ident.reset_window()
         if cur is not None and omega is not None and sup.state != _HARD_OVER:
-            res.update(u_prev, cur, omega)
-        r_th = res.theta  # (R, Ke): res.r_ohm, res.ke_v_s_rad
+            meas.update_resistance(u_prev, cur, omega)
         if cyc % 10 == 0:  # the resistance estimate has settled (2 % in 10 cycles)
-            r_ohm = r_th[0]
-            self._r_settled = abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
-            self._r_prev = r_ohm
+            meas.check_settled()
         r = self.reference_mm
-        self.perf.update(abs(r - y), periods)
+        meas.perf.update(abs(r - y), periods)
         if cyc % self._pred_dec == 0:
             self._ref_hist.append(r)
-        sup.r_hat = r_th[0]
-        sup.ke_hat = r_th[1]
-        # sup.update in its two halves: the identified model (and what only the window's
-        # classification reads) is looked up when a window closes
-        if not outage and sup.add_sample(u_prev, v, cur, omega, dt):
+        r_th = meas.resistance.theta  # (R, Ke)
+        # the supervisor in its two halves: the identified model (and what only the
+        # window's classification reads) is looked up when a window closes
+        if not outage and sup.add_sample(u_prev, v, cur, omega, dt, r_th[0], r_th[1]):
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
-            sup.offset_mm_s = th[2] if ident.updates else 0.0
-            sup.noisy_speed = x_enc is None
-            if sup.close_window(th[1], th[0], ident.confidence_pct()):
+            if sup.close_window(th[1], th[0], ident.confidence_pct(),
+                                th[2] if ident.updates else 0.0, x_enc is None):
                 self.health = sup.state
                 self._emcy_seq = 0  # a new class: its base code
                 self._repeat_pending = False
                 frames.append(self._emcy(t_s))
-                self._on_health_change()
+                if acc.on_health(self.health):
+                    self._set_eps(self.eps_s)
         if self._repeat_pending and cyc >= self._repeat_from:
-            if self._new_plant_faulty(ident.confidence_pct()):
+            if meas.off_nominal(cur is not None):
                 self._repeat_pending = False
                 self._emcy_seq += 1
                 frames.append(self._emcy(t_s))
                 self.counters["emcy_repeats"] += 1
-        if self._local_on:
-            conf = ident.confidence_pct()
-            if self.health == _LOSS_OF_EFFECTIVENESS or (
-                self.health == _HEALTHY and self._model_changed(conf)
-            ):
-                # retune as soon as the own identification is confident that the plant
-                # changed, without waiting for the supervisor's persistence: every
-                # second of waiting lets the deviation grow at the mismatch's rate
-                self._local_strategy(conf)
+        gains = acc.decide(self.health, meas, cur is not None, self.eps_s)
+        if gains is not None:
+            self.controller.set_gains(*gains)
+            self.counters["local_retunes"] += 1
         # --- control
         if self.mode == _SAFE_STOP:
             r = self._stop_ref if self._stop_ref is not None else y
@@ -635,89 +630,9 @@ class SmartActuator:
 
     def _set_eps(self, eps: float) -> None:
         self.eps_s = eps
-        if self.local_gains is None:
+        if self.accommodation.gains is None:
             kp, kd = self._nominal_gains(eps)
             self.controller.set_gains(kp, kd)
-
-    def _new_plant_faulty(self, conf: float) -> bool:
-        """After a plant change under LoE: is the new plant off the nominal model?
-
-        With a current sensor, the settled resistance estimate decides (within a few
-        tenths of a second); otherwise the identifier, once confident, by its model.
-        Off means by more than ``loe_enter``, as for the first diagnosis. A plant back
-        at nominal (the fault cleared) is not a new fault: the supervisor reports
-        HEALTHY in its time.
-        """
-        c = self.config
-        if self.current_a is not None and self._r_settled and c.model_resistance_ohm > 0:
-            return abs(self.resistance.r_ohm / c.model_resistance_ohm - 1.0) > c.loe_enter
-        if conf >= c.min_confidence_pct:
-            return (abs(self.ident.tau_s / c.model_tau_s - 1.0) > c.loe_enter
-                    or abs(self.ident.k / c.model_k_mm_s_v - 1.0) > c.loe_enter)
-        return False
-
-    def _on_health_change(self) -> None:
-        if self.health == FaultClass.HEALTHY and self.local_gains is not None:
-            self.local_gains = None
-            self._local_for = None
-            self._set_eps(self.eps_s)
-
-    def _model_changed(self, conf: float) -> bool:
-        """The identifier saw the plant change (a covariance reset) and the model of
-        :meth:`_local_model` differs from the nominal by ``loe_enter``. (Without a
-        reset, the first identification from the weak prior could retune a healthy
-        node.)"""
-        c = self.config
-        if self.ident.resets == 0:
-            return False
-        m = self._local_model(conf)
-        if m is None:
-            return False
-        return (abs(m[1] / c.model_tau_s - 1.0) > c.loe_enter
-                or abs(m[0] / c.model_k_mm_s_v - 1.0) > c.loe_enter)
-
-    def _local_model(self, conf: float) -> tuple[float, float] | None:
-        """``(k, tau)`` for the local retuning: the confident identification, or, while
-        the identifier re-identifies after a plant change, the resistance model
-        ``tau = model_tau R_hat / model_R``, ``k = model_k`` (``resistance_model``:
-        the current gives R within a few tenths of a second, the identifier needs
-        five windows; used once the estimate has settled, 2 % in 10 cycles); None
-        when neither is available."""
-        c = self.config
-        if conf >= c.min_confidence_pct:
-            return self.ident.k, self.ident.tau_s
-        if (not c.resistance_model or self.ident.resets == 0 or self.current_a is None
-                or not self._r_settled):
-            return None
-        ratio = self.resistance.r_ohm / c.model_resistance_ohm
-        if abs(ratio - 1.0) <= c.loe_enter and self.local_gains is None:
-            return None
-        return c.model_k_mm_s_v, c.model_tau_s * max(ratio, 0.1)
-
-    def _local_strategy(self, conf: float) -> None:
-        c = self.config
-        model = self._local_model(conf)
-        if model is None:
-            return
-        k_hat, tau_hat = model
-        last = self._local_for
-        if last is not None and abs(k_hat / last[0] - 1.0) < 0.05 and (
-            abs(tau_hat / last[1] - 1.0) < 0.05
-        ):
-            return
-        gains = local_retune(
-            k_hat=k_hat, tau_hat_s=tau_hat, c_mm_s=self.ident.offset_mm_s, eps_s=self.eps_s,
-            nominal_tau_s=c.model_tau_s, probe_step_mm=c.probe_step_mm, horizon_s=c.rho_s,
-            step_s=min(c.prediction_step_s, 0.25 * self.eps_s), u_max_v=c.u_max_v,
-            derivative=c.derivative, ref_filter_s=c.ref_filter_s,
-        )
-        self._local_for = (k_hat, tau_hat)
-        self.authority = gains is not None
-        if gains is None:
-            return
-        self.local_gains = gains
-        self.controller.set_gains(*gains)
-        self.counters["local_retunes"] += 1
 
     def _reconfigure(self, j: int, iteration: int) -> None:
         """Fig. 7 steps 5-6 for faulty node ``j``: solve (27), apply the new eps.

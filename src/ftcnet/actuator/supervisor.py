@@ -89,18 +89,12 @@ class Supervisor:
         self._cand: FaultClass | None = None
         self._count = 0
         self._reset_window()
-        #: the identified speed offset (mm/s) and :attr:`noisy_speed` are read when a
-        #: window is classified: the node sets them before :meth:`close_window`
+        #: the identified speed offset (mm/s) and whether the speed is an observer's
+        #: (:meth:`close_window`), for the window being classified
         self.offset_mm_s = 0.0
-        #: the node's current estimates of R and Ke (for the expected current), read
-        #: every cycle
-        self.r_hat = c.model_resistance_ohm
-        self.ke_hat = c.ke_v_s_rad
-        #: True where the speed is an observer's estimate from the noisy sensor length
-        #: (no encoder): the tests comparing the change of speed with the model's
-        #: prediction are off (the observer's speed is partly that prediction, and a
-        #: stuck rope would read as a speed change against the command).
         self.noisy_speed = False
+        self._r_n = c.model_resistance_ohm
+        self._ke_n = c.ke_v_s_rad
 
     def discard_window(self) -> None:
         """Forget the partial window (the node does after an outage of the cycles too
@@ -125,28 +119,6 @@ class Supervisor:
         """True while the class is lock-in-place, float or hard-over."""
         return self.state in TOTAL_FAILURES
 
-    def update(
-        self,
-        u_prev_v: float,
-        v_mm_s: float,
-        current_a: float | None,
-        *,
-        omega_rad_s: float | None = None,
-        k_hat: float,
-        tau_hat_s: float,
-        confidence_pct: float,
-        dt_s: float | None = None,
-    ) -> bool:
-        """Feed one cycle: the voltage of the interval just ended and the rope speed over
-        it, the current now (None where not measured), the identified model, the
-        interval's length (None: one period; :meth:`add_sample`).
-
-        Returns True when the class changed.
-        """
-        if not self.add_sample(u_prev_v, v_mm_s, current_a, omega_rad_s, dt_s):
-            return False
-        return self.close_window(k_hat, tau_hat_s, confidence_pct)
-
     def add_sample(
         self,
         u_prev_v: float,
@@ -154,19 +126,39 @@ class Supervisor:
         current_a: float | None,
         omega_rad_s: float | None = None,
         dt_s: float | None = None,
+        r_hat_ohm: float | None = None,
+        ke_hat_v_s_rad: float | None = None,
     ) -> bool:
-        """The first half of :meth:`update`: add one cycle to the window.
+        """Add one cycle to the window.
 
-        ``dt_s`` is the time since the last cycle, s (None: one period). A cycle after a
+        Parameters
+        ----------
+        u_prev_v : float
+            The voltage of the interval just ended, V.
+        v_mm_s : float
+            The rope speed over it, mm/s.
+        current_a : float or None
+            The current now, A (None where not measured).
+        omega_rad_s : float or None
+            The motor speed from the encoder, rad/s (None without one).
+        dt_s : float or None
+            The time since the last cycle, s (None: one period).
+        r_hat_ohm, ke_hat_v_s_rad : float or None
+            The node's estimates of R and Ke, for the current the electrical equation
+            expects (None: the nominal values).
+
+        A cycle after a
         lost SYNC spans 2T or 3T under the voltage held all through it, with
         ``v_mm_s`` the mean speed over it: it weighs in the window's mean voltage and
         displacement with its length, and the window closes once it spans
         ``window_cycles`` periods (then W in the prediction of the change of speed is
         that time), however many cycles that took.
 
-        Returns True when the window is full: :meth:`close_window` must follow (the
-        node calls the two halves, so it reads the identified model only when a window
-        closes).
+        Returns
+        -------
+        bool
+            True when the window is full: :meth:`close_window` must follow (so the
+            identified model is read only when a window closes).
         """
         T = self.period_s
         if dt_s is None or dt_s == T:
@@ -188,16 +180,43 @@ class Supervisor:
             self._i_n += 1
             if omega_rad_s is not None:
                 # the current the electrical equation expects: (u - Ke w) / R
-                self._i_exp_sum += (u_prev_v - self.ke_hat * omega_rad_s) / self.r_hat
+                r_hat = self._r_n if r_hat_ohm is None else r_hat_ohm
+                ke_hat = self._ke_n if ke_hat_v_s_rad is None else ke_hat_v_s_rad
+                self._i_exp_sum += (u_prev_v - ke_hat * omega_rad_s) / r_hat
                 self._i_exp_n += 1
         # half a period below the window, so that round-off in the sum does not count
         return periods > self.window - 0.5
 
-    def close_window(self, k_hat: float, tau_hat_s: float, confidence_pct: float) -> bool:
-        """The second half of :meth:`update`: classify the full window, start the next.
+    def close_window(
+        self,
+        k_hat: float,
+        tau_hat_s: float,
+        confidence_pct: float,
+        offset_mm_s: float = 0.0,
+        noisy_speed: bool = False,
+    ) -> bool:
+        """Classify the full window (:meth:`add_sample`), start the next.
 
-        Returns True when the class changed.
+        Parameters
+        ----------
+        k_hat, tau_hat_s, confidence_pct : float
+            The identified gain (mm/s/V), time constant (s) and the identification's
+            confidence (%).
+        offset_mm_s : float
+            The identified speed offset (the payload's pull), mm/s.
+        noisy_speed : bool
+            The speed is an observer's estimate from the noisy sensor length (no
+            encoder): the tests comparing the change of speed with the model's
+            prediction are off (the observer's speed is partly that prediction, and a
+            stuck rope would read as a speed change against the command).
+
+        Returns
+        -------
+        bool
+            True when the class changed.
         """
+        self.offset_mm_s = offset_mm_s
+        self.noisy_speed = noisy_speed
         ind = self._indicate(k_hat, tau_hat_s, confidence_pct)
         self._reset_window()
         self.indication = ind
