@@ -41,7 +41,7 @@ HOT_PATH = [
     "actuator/node.py", "actuator/driver.py", "actuator/controller.py",
     "actuator/diagnosis.py", "actuator/supervisor.py", "actuator/reconfig.py",
     "coordinator/coordinator.py", "coordinator/monitor.py", "coordinator/reference.py",
-    "coordinator/view.py", "coordinator/isolation.py",
+    "coordinator/view.py", "coordinator/isolation.py", "coordinator/procedure.py",
     "plant/crane.py", "plant/sensor.py", "sim/engine.py", "rounding.py",
 ]
 

@@ -84,8 +84,8 @@ def test_cmd_frames_equal_a_fresh_encoding_per_node(codec: Codec) -> None:
     for k in range(90):
         t = k * DT
         if k == 70:  # what a safe stop sets: each node its own length, mode SAFE_STOP
-            c._hold_mm = [401.25, 402.5, 403.75]
-            c.phase = Phase.STOPPED
+            c.procedure.hold_mm = [401.25, 402.5, 403.75]
+            c.procedure.phase = Phase.STOPPED
         frames = c.start_cycle(t)
         for node, f in enumerate(frames[1:], start=1):
             cmd = c.commands[node - 1]

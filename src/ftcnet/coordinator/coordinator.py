@@ -1,82 +1,24 @@
-"""The control coordinator of Figs. 4a and 7.
+"""The control coordinator of Figs. 4a and 7: the frame protocol around the procedure.
 
 Each control period the engine (or the HIL runner) calls :meth:`Coordinator.start_cycle`,
-which checks synchronisation (25) on the latest statuses, advances the fault-handling
-procedure of Fig. 7, and returns the SYNC frame and one CMD frame per node. Frames from
+which checks the nodes' silence, lets the decision class
+(:class:`~ftcnet.coordinator.procedure.Procedure`, the Fig. 7 procedure) decide on the
+latest condition data, and returns the SYNC frame and one CMD frame per node. Frames from
 the nodes go to :meth:`Coordinator.handle`, which updates the coordinator's view of each
 node (:class:`~ftcnet.coordinator.view.NodeView`).
-
-The procedure (states of :class:`Phase`):
-
-- ``MONITORING``: Fig. 7 steps 1-2. A detection (the spread above delta for
-  ``confirm_cycles``) logs ``detection`` and moves to ``ISOLATING``.
-- ``ISOLATING``: step 3, :func:`~ftcnet.coordinator.isolation.isolate` each cycle until
-  the evidence is conclusive (or, after ``isolation_wait_s``, the position outlier);
-  logs ``isolation`` and ``classification`` and responds per strategy. A diagnosis on
-  the position alone (class UNKNOWN) is logged at once, but the response waits for
-  conclusive evidence for up to ``unknown_wait_s`` more, then treats it as a loss of
-  effectiveness (retuning for a node in hard-over would only detune the healthy ones):
-
-  ======================  ==================  ===========================================
-  class                   strategy            response
-  ======================  ==================  ===========================================
-  lock-in-place           paper, combined     HOLD: every node gets the stuck rope's
-                                              length as reference and mode HOLD (step 4)
-  float, hard-over        paper, combined     SAFE_STOP to every node, ``alarm``
-  loss of eff., unknown   paper               RECONFIGURE iterations (steps 5-7)
-  loss of eff., unknown   combined            wait ``local_grace_s`` for the nodes' own
-                                              retuning, then RECONFIGURE iterations
-  any                     none, local         log only (total failures raise ``alarm``)
-  ======================  ==================  ===========================================
-
-- ``LOCAL_WAIT`` (``combined``): mode RUN while the nodes retune themselves; after
-  ``local_grace_s`` without re-synchronisation, the paper's iteration starts.
-- ``RECONFIGURING``: CMD mode RECONFIGURE with the faulty node, its class and the
-  iteration number (1, 2, ...). The first cycle of an episode carries iteration 0
-  (no retuning: it tells the nodes a new episode starts, so that the iteration 1 that
-  follows is new to them even if the previous episode also ended at 1). Each
-  iteration is given ``evaluation_period_s``; when the spread has stayed within delta
-  for ``resync_s`` the episode ends (``recovery``), otherwise the next iteration
-  starts, up to ``max_iterations`` (then ``alarm``).
-  With ``repeat="receding"`` (our reading of Fig. 7, run "at sample time k" with fresh
-  condition data: the shipped ``paper_fault_paper``; ``"resync"`` is the literal
-  reading, one episode per excursion, ``paper_fault_oneoff``) the iterations
-  go on every ``evaluation_period_s`` for as long as the diagnosis stands, without an
-  end on re-synchronisation or an iteration bound (the number cycles 1..
-  ``max_iterations``), and the nodes solve (27) from where the loops are now over the
-  next ``rho`` (a receding horizon; strategy ``paper`` only). A node's own
-  loss-of-effectiveness report (EMCY) starts the procedure in ``MONITORING`` without
-  waiting for the spread to reach delta. An episode whose diagnosis rests on that
-  report (supervisor evidence) repeats until the node reports HEALTHY again (its EMCY,
-  or a later COND: ``recovery`` with ``cleared``; the diagnosis is dropped, so the nodes
-  return to their configured eps); one on weaker evidence ends as the paper's does.
-  In either repeat, a total failure the node under accommodation reports switches to
-  its response (HOLD or SAFE_STOP).
-- ``HOLDING`` and ``STOPPED`` are final.
-
-A diagnosis is revisited every 10 cycles (during an episode, in the final phases, and
-while the excursion lasts) until it rests on the strongest evidence, a supervisor's
-report: stronger evidence with another verdict logs a new ``classification`` (data
-``reclassified_from``, ``previous_evidence``), and a total failure switches to its
-response (a hold becomes a stop for float or hard-over; a stop stays a stop).
-
-Re-synchronisation in ``MONITORING``/``ISOLATING``/``LOCAL_WAIT`` also ends an episode
-with ``recovery``. After an episode the diagnosis stays latched in the CMD frames
-(``faulty_node``, ``fault_class``, mode RUN) and the next excursion above delta is a new
-detection.
 """
 
 from __future__ import annotations
 
 import math
-from enum import StrEnum
 from typing import Any, Final
 
 from ftcnet.checks import require_int_in_range
 from ftcnet.coordinator.config import CoordinatorConfig
 from ftcnet.coordinator.events import EventKind, EventLog
-from ftcnet.coordinator.isolation import Isolation, isolate
-from ftcnet.coordinator.monitor import DETECTED, RESYNCED, SyncMonitor
+from ftcnet.coordinator.isolation import Isolation
+from ftcnet.coordinator.monitor import SyncMonitor
+from ftcnet.coordinator.procedure import Episode, Phase, Procedure
 from ftcnet.coordinator.reference import ReferenceProfile
 from ftcnet.coordinator.view import NodeView
 from ftcnet.errors import ConfigurationError, ParameterError
@@ -88,15 +30,8 @@ from ftcnet.fieldbus.frame import new_tuple as _new
 
 __all__ = ["Command", "Coordinator", "Phase"]
 
-_RUN: Final = int(Mode.RUN)
-_RECONFIGURE: Final = int(Mode.RECONFIGURE)
-_SAFE_STOP: Final = int(Mode.SAFE_STOP)
-_HOLD: Final = int(Mode.HOLD)
 _HEALTHY: Final = int(FaultClass.HEALTHY)
-_LOE_VALUE: Final = int(FaultClass.LOSS_OF_EFFECTIVENESS)
-_TOTAL_FAILURE_VALUES: Final = frozenset(
-    int(c) for c in (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OVER)
-)
+_RUN: Final = int(Mode.RUN)
 _OPERATIONAL: Final = int(NodeState.OPERATIONAL)
 _FAULT_CLASS_VALUES: Final = frozenset(int(c) for c in FaultClass)
 
@@ -108,36 +43,8 @@ def _state_name(state: int) -> str:
         return str(state)
 
 
-#: While stronger evidence than the diagnosis's may come, it is looked for every this
-#: many cycles.
-_RECHECK_CYCLES: Final = 10
-
-#: Strength of the isolation rules (ftcnet.coordinator.isolation, strongest last).
-_RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4}
-
 #: Largest reference the CMD signal carries, mm (ftcnet.dbc: reference_mm in [0, 2000]).
 _REF_MAX_MM: Final = 2000.0
-
-
-class Phase(StrEnum):
-    """Where the coordinator is in the procedure of Fig. 7."""
-
-    MONITORING = "monitoring"
-    ISOLATING = "isolating"
-    LOCAL_WAIT = "local_wait"
-    RECONFIGURING = "reconfiguring"
-    HOLDING = "holding"
-    STOPPED = "stopped"
-
-
-# The members as plain module constants for the per-cycle code (step, _fill_commands):
-# reading a member off the Enum class costs a metaclass lookup, ~70 ns, every time.
-_MONITORING: Final = Phase.MONITORING
-_ISOLATING: Final = Phase.ISOLATING
-_LOCAL_WAIT: Final = Phase.LOCAL_WAIT
-_RECONFIGURING: Final = Phase.RECONFIGURING
-_HOLDING: Final = Phase.HOLDING
-_STOPPED: Final = Phase.STOPPED
 
 
 class Command:
@@ -209,15 +116,9 @@ class Coordinator:
         One :class:`NodeView` per node, in node order.
     commands:
         One :class:`Command` per node: the content of the last CMD frames.
-    monitor:
-        The :class:`~ftcnet.coordinator.monitor.SyncMonitor`.
-    phase:
-        The current :class:`Phase`.
-    diagnosis:
-        The latest :class:`~ftcnet.coordinator.isolation.Isolation` (latched), or
-        ``None`` before the first.
-    iteration:
-        The current RECONFIGURE iteration (0 outside an iteration).
+    procedure:
+        The decisions of Fig. 7 (:class:`~ftcnet.coordinator.procedure.Procedure`);
+        ``monitor``, ``phase``, ``episode``, ``diagnosis`` and ``iteration`` are its.
     cycle:
         Number of SYNC frames sent (the SYNC ``cycle`` signal, mod 2**32).
     frames_rejected:
@@ -259,35 +160,12 @@ class Coordinator:
         self.events = EventLog()
         self.views = [NodeView(i + 1) for i in range(self.n_nodes)]
         self.commands = [Command() for _ in range(self.n_nodes)]
-        self.monitor = SyncMonitor(
-            config.delta_mm,
-            confirm_cycles=config.confirm_cycles,
-            resync_cycles=config.cycles(config.resync_s),
-        )
-        self.phase = Phase.MONITORING
+        self.procedure = Procedure(config, self.events, self.n_nodes)
         self.cycle = 0
-        self.diagnosis: Isolation | None = None
-        self.iteration = 0
         self.frames_rejected = 0
         self._y = [math.nan] * self.n_nodes
-        self._t_detect = -math.inf
-        self._t_phase = -math.inf
-        self._hold_mm: list[float] = [0.0] * self.n_nodes
-        self._strategy = config.strategy
-        self._eval_cycles = config.cycles(config.evaluation_period_s)
-        self._receding = config.repeat == "receding"  # (strategy "paper" only: config)
-        self._early = False
-        # the current episode repeats as a receding horizon: the diagnosis rests on the
-        # faulty node's own report (supervisor evidence); set when the episode starts
-        self._rh = False
-        self._t_episode = -math.inf
-        self._escalate = False
-        self._phase_cycles = 0
         self._timeout_cycles = config.cycles(config.status_timeout_s)
         self._reported = False
-        self._arm = False
-        self._pending = False
-        self._unknown_deadline_s = config.isolation_wait_s + config.unknown_wait_s
         self._init_frames()
 
     def _all_reported(self) -> bool:
@@ -481,11 +359,8 @@ class Coordinator:
         new = None if fc == FaultClass.HEALTHY else fc
         code = int(fault_code)
         if new != v.emcy_class or (new is not None and code != v.emcy_code):
-            if self._receding and fc == _LOE_VALUE and self.phase is _MONITORING:
-                self._early = True  # the node's own diagnosis starts the procedure
-            if (fc in _TOTAL_FAILURE_VALUES and node == self._faulty
-                    and (self.phase is _RECONFIGURING or self.phase is _LOCAL_WAIT)):
-                self._escalate = True  # the node being accommodated failed totally
+            # the node's own diagnosis may start the procedure, or escalate it
+            self.procedure.report(node, fc)
             cls = FaultClass(fc) if fc in _FAULT_CLASS_VALUES else FaultClass.UNKNOWN
             self.events.record(t_s, EventKind.DIAGNOSIS, node, cls,
                                fault_code=int(fault_code), node_state=int(node_state))
@@ -508,272 +383,20 @@ class Coordinator:
     def step(self, t_s: float) -> None:
         """Advance the procedure of Fig. 7 to ``t_s`` and update :attr:`commands`."""
         self._check_silence(t_s)
-        y = self._y
-        edge = 0
-        if self._reported or self._all_reported():
-            edge = self.monitor.update(y)
-        phase = self.phase
-        self._phase_cycles += 1
-        if phase is _MONITORING:
-            if edge == DETECTED or self._early:
-                self._early = False
-                self._detect(t_s)
-            elif (not self.monitor.synchronised and self._revisable
-                  and self._phase_cycles % _RECHECK_CYCLES == 0):
-                self._revise(t_s)
-        elif phase is _ISOLATING:
-            if edge == RESYNCED:
-                self._recover(t_s, transient=True)
-            elif self._pending:
-                # isolated on the position only: wait for conclusive evidence
-                if self._phase_cycles % _RECHECK_CYCLES == 0:
-                    self._revise(t_s)
-                if self._pending and t_s - self._t_detect >= self._unknown_deadline_s:
-                    self._pending = False
-                    self._respond(t_s, self.diagnosis)  # type: ignore[arg-type]
-            else:
-                iso = isolate(
-                    self.views,
-                    self.config,
-                    allow_fallback=t_s - self._t_detect >= self.config.isolation_wait_s,
-                )
-                if iso is not None:
-                    self._isolated(t_s, iso)
-        elif phase is _LOCAL_WAIT or phase is _RECONFIGURING:
-            if self._escalate:
-                self._escalate = False
-                self._revise(t_s, escalate=True)  # to HOLDING / STOPPED
-            elif self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
-                self._revise(t_s)  # may switch to HOLDING / STOPPED
-            if self.phase is _LOCAL_WAIT:
-                if edge == RESYNCED:
-                    self._recover(t_s)
-                elif t_s - self._t_phase >= self.config.local_grace_s:
-                    self._start_iteration(t_s, 1)
-            elif self.phase is _RECONFIGURING:
-                if edge == RESYNCED and not self._rh:
-                    self._recover(t_s)
-                elif self._phase_cycles >= self._eval_cycles:
-                    self._next_iteration(t_s)
-        elif phase is _HOLDING or phase is _STOPPED:
-            if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
-                self._revise(t_s)
-            if edge == RESYNCED and self.phase is _HOLDING:
-                self.events.record(
-                    t_s, EventKind.RECOVERY, self._faulty, self._fault_class,
-                    deviation_mm=self.monitor.deviation_mm,
-                    after_s=t_s - self._t_detect, action="hold",
-                )
-        self._fill_commands(t_s)
-
-    @property
-    def _faulty(self) -> int:
-        return self.diagnosis.node if self.diagnosis is not None else 0
-
-    @property
-    def _fault_class(self) -> FaultClass | None:
-        return self.diagnosis.fault_class if self.diagnosis is not None else None
-
-    def _set_phase(self, phase: Phase, t_s: float) -> None:
-        self.phase = phase
-        self._t_phase = t_s
-        self._phase_cycles = 0
-
-    def _eps(self) -> list[float]:
-        return [v.eps_s for v in self.views]
-
-    def _detect(self, t_s: float) -> None:
-        m = self.monitor
-        self._t_detect = t_s
-        self.events.record(
-            t_s, EventKind.DETECTION, 0, None,
-            deviation_mm=m.deviation_mm, delta_mm=m.delta_mm,
-            highest=m.i_max + 1, lowest=m.i_min + 1,
-        )
-        self._set_phase(Phase.ISOLATING, t_s)
-
-    def _isolated(self, t_s: float, iso: Isolation) -> None:
-        self.diagnosis = iso
-        self.events.record(
-            t_s, EventKind.ISOLATION, iso.node, iso.fault_class,
-            evidence=iso.evidence, score=iso.score, after_detection_s=t_s - self._t_detect,
-        )
-        self._log_class(t_s, iso)
-        if iso.fault_class == FaultClass.UNKNOWN:
-            self._pending = True  # respond once the class is known, or at the deadline
+        y = self._y if (self._reported or self._all_reported()) else None
+        d = self.procedure.decide(t_s, self.views, y)
+        faulty = d.faulty_node
+        fclass = d.fault_class
+        mode = d.mode
+        hold = d.hold_mm
+        if hold is not None:
+            for c, r in zip(self.commands, hold, strict=True):
+                c.set(r, mode, faulty, fclass, 0)
             return
-        self._respond(t_s, iso)
-
-    def _respond(self, t_s: float, iso: Isolation) -> None:
-        """Fig. 7 steps 4-5 for the strategy; UNKNOWN is answered as LoE."""
-        strategy = self._strategy
-        if iso.total_failure:
-            self._respond_total(t_s, iso)
-        elif strategy == "paper":
-            self._start_iteration(t_s, 1)
-        elif strategy == "combined":
-            self._set_phase(Phase.LOCAL_WAIT, t_s)
-        else:
-            self._set_phase(Phase.MONITORING, t_s)
-
-    def _log_class(self, t_s: float, iso: Isolation, **extra: Any) -> None:
-        v = self.views[iso.node - 1]
-        self.events.record(
-            t_s, EventKind.CLASSIFICATION, iso.node, iso.fault_class,
-            evidence=iso.evidence, k_mm_s_v=v.k_mm_s_v, tau_s=v.tau_s,
-            resistance_ohm=v.resistance_ohm, confidence_pct=v.confidence_pct,
-            perf_index_mm_s=[w.perf_index_mm_s for w in self.views], **extra,
-        )
-
-    @property
-    def _revisable(self) -> bool:
-        d = self.diagnosis
-        return d is not None and _RANK[d.evidence] < _RANK["supervisor"]
-
-    def _revise(self, t_s: float, escalate: bool = False) -> None:
-        """Use stronger evidence when it arrives (a supervisor's report after a status
-        test, conclusive condition data after the position outlier): log a new
-        ``classification`` (and ``isolation`` if the node changes) and switch to the
-        response a total failure needs. ``escalate``: the node being accommodated
-        reported a total failure, evidence as strong as the diagnosis's."""
-        old = self.diagnosis
-        iso = isolate(self.views, self.config)
-        if iso is None or old is None:
-            return
-        worse = escalate and iso.node == old.node and iso.total_failure and (
-            not old.total_failure)
-        if _RANK[iso.evidence] <= _RANK[old.evidence] and not worse:
-            return
-        final = self.phase is Phase.HOLDING or self.phase is Phase.STOPPED
-        if final and (iso.node != old.node or not iso.total_failure):
-            return  # a hold or stop is only revised for the same node's total failure
-        self.diagnosis = iso
-        if iso.node == old.node and iso.fault_class == old.fault_class:
-            return  # same verdict, stronger evidence
-        if iso.node != old.node:
-            self.events.record(
-                t_s, EventKind.ISOLATION, iso.node, iso.fault_class,
-                evidence=iso.evidence, score=iso.score,
-                after_detection_s=t_s - self._t_detect, replaces_node=old.node,
-            )
-        self._log_class(t_s, iso, reclassified_from=old.fault_class.name,
-                        previous_evidence=old.evidence)
-        if self._pending:
-            self._pending = False
-            self._respond(t_s, iso)
-            return
-        if not iso.total_failure:
-            return
-        if self.phase is Phase.STOPPED:
-            return
-        if self.phase is Phase.HOLDING and iso.fault_class == FaultClass.LOCK_IN_PLACE:
-            return
-        self._respond_total(t_s, iso)
-
-    def _respond_total(self, t_s: float, iso: Isolation) -> None:
-        strategy = self._strategy
-        if strategy not in ("paper", "combined"):
-            self.events.record(
-                t_s, EventKind.ALARM, iso.node, iso.fault_class,
-                reason=f"total failure ({iso.fault_class.name}); strategy "
-                f"{strategy!r} does not respond",
-            )
-            self._set_phase(Phase.MONITORING, t_s)
-        elif iso.fault_class == FaultClass.LOCK_IN_PLACE:
-            safe = self.views[iso.node - 1].length_mm
-            self._hold_mm = [safe] * self.n_nodes
-            self.events.record(
-                t_s, EventKind.RECONFIGURATION, iso.node, iso.fault_class,
-                action="hold", safe_reference_mm=safe, eps_s=self._eps(),
-                deviation_mm=self.monitor.deviation_mm,
-            )
-            self._set_phase(Phase.HOLDING, t_s)
-        else:
-            self._hold_mm = [w.length_mm for w in self.views]
-            healthy = [w.node for w in self.views if w.node != iso.node]
-            self.events.record(
-                t_s, EventKind.SAFE_STOP, iso.node, iso.fault_class,
-                stopped=healthy, length_mm=list(self._hold_mm),
-            )
-            self.events.record(
-                t_s, EventKind.ALARM, iso.node, iso.fault_class,
-                reason=f"total failure ({iso.fault_class.name}): healthy actuators "
-                "stopped",
-            )
-            self._set_phase(Phase.STOPPED, t_s)
-
-    def _next_iteration(self, t_s: float) -> None:
-        if self._rh:
-            # no bound and no end on re-synchronisation: the episode lasts while the
-            # faulty node reports its fault; the iteration number cycles
-            # 1..max_iterations (a new number is what makes the nodes solve again), and
-            # only the episode's first iteration is announced with iteration 0
-            if self._reports_healthy(self._faulty, t_s):
-                self._recover(t_s, cleared=True)
-                return
-            self._start_iteration(t_s, self.iteration % self.config.max_iterations + 1)
-            self._arm = False
-            return
-        if self.iteration < self.config.max_iterations:
-            self._start_iteration(t_s, self.iteration + 1)
-            return
-        self.events.record(
-            t_s, EventKind.ALARM, self._faulty, self._fault_class,
-            reason="iteration bound reached without re-synchronisation",
-            iterations=self.iteration,
-            deviation_mm=self.monitor.deviation_mm,
-        )
-        self._end_episode()
-
-    def _start_iteration(self, t_s: float, iteration: int) -> None:
-        if self.iteration == 0:  # a new episode
-            d = self.diagnosis
-            self._rh = self._receding and d is not None and d.evidence == "supervisor"
-            self._t_episode = t_s
-        self.iteration = iteration
-        self._arm = iteration == 1
-        self.events.record(
-            t_s, EventKind.RECONFIGURATION, self._faulty, self._fault_class,
-            action="retune", iteration=iteration, eps_s=self._eps(),
-            deviation_mm=self.monitor.deviation_mm,
-        )
-        self._set_phase(Phase.RECONFIGURING, t_s)
-
-    def _recover(self, t_s: float, transient: bool = False, cleared: bool = False) -> None:
-        data: dict[str, Any] = {
-            "deviation_mm": self.monitor.deviation_mm,
-            "peak_mm": self.monitor.peak_mm,
-            "after_s": t_s - self._t_detect,
-            "eps_s": self._eps(),
-            "iterations": self.iteration,
-        }
-        if transient:
-            data["transient"] = True
-        if cleared:
-            data["cleared"] = True
-        self.events.record(t_s, EventKind.RECOVERY, self._faulty, self._fault_class, **data)
-        if cleared:
-            # the fault is gone, not accommodated: no diagnosis to latch, so the CMD
-            # frames name no faulty node and the nodes return to their own eps
-            self.diagnosis = None
-        self._end_episode()
-
-    def _reports_healthy(self, node: int, t_s: float) -> bool:
-        """Node ``node``'s own reports say it is healthy again: its last EMCY was
-        HEALTHY, or a COND received since the episode started says so (COND repeats
-        every 100 ms: a lost EMCY does not keep an episode alive)."""
-        v = self.views[node - 1]
-        if v.emcy_class is None:
-            return True
-        return v.health == _HEALTHY and (
-            v.t_cond_s > self._t_episode + 2.0 * self.config.period_s)
-
-    def _end_episode(self) -> None:
-        self._rh = False
-        self._pending = False
-        self.iteration = 0
-        self.phase = Phase.MONITORING
-        self._phase_cycles = 0
+        r = self.reference.value_mm(t_s)
+        it = d.iteration
+        for c in self.commands:
+            c.set(r, mode, faulty, fclass, it)
 
     def _check_silence(self, t_s: float) -> None:
         limit = self._timeout_cycles
@@ -791,31 +414,32 @@ class Coordinator:
                     last_status_s=v.t_status_s if v.t_status_s > -math.inf else None,
                 )
 
-    def _fill_commands(self, t_s: float) -> None:
-        phase = self.phase
-        diag = self.diagnosis
-        faulty = diag.node if diag is not None else 0
-        fclass = int(diag.fault_class) if diag is not None else _HEALTHY
-        if phase is _HOLDING or phase is _STOPPED:
-            mode = _HOLD if phase is _HOLDING else _SAFE_STOP
-            for c, r in zip(self.commands, self._hold_mm, strict=True):
-                c.set(r, mode, faulty, fclass, 0)
-            return
-        r = self.reference.value_mm(t_s)
-        if phase is _RECONFIGURING:
-            mode = _RECONFIGURE
-            if self._arm:  # first cycle of an episode: iteration 0 announces it
-                self._arm = False
-                it = 0
-            else:
-                it = self.iteration
-        else:
-            mode = _RUN
-            it = 0
-        for c in self.commands:
-            c.set(r, mode, faulty, fclass, it)
-
     # ------------------------------------------------------------------ queries
+    @property
+    def monitor(self) -> SyncMonitor:
+        """The synchronisation monitor of (25) (:attr:`Procedure.monitor`)."""
+        return self.procedure.monitor
+
+    @property
+    def phase(self) -> Phase:
+        """Where the procedure of Fig. 7 is (:attr:`Procedure.phase`)."""
+        return self.procedure.phase
+
+    @property
+    def episode(self) -> Episode:
+        """The record of the current fault episode (:attr:`Procedure.episode`)."""
+        return self.procedure.episode
+
+    @property
+    def diagnosis(self) -> Isolation | None:
+        """The diagnosis of the node under accommodation (latched), ``None`` before one."""
+        return self.procedure.diagnosis
+
+    @property
+    def iteration(self) -> int:
+        """The current RECONFIGURE iteration (0 outside an iteration)."""
+        return self.procedure.iteration
+
     def command(self, node: int) -> tuple[float, int, int, int, int]:
         """The last command of node ``node`` (1-based), see :meth:`Command.as_tuple`."""
         return self.commands[node - 1].as_tuple()
