@@ -150,6 +150,10 @@ _RUN_COLS = ["key", "baseline_key", "case", "seed", "strategy", "repeat", "delta
 def _frames(folder: str | os.PathLike[str]) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     table = read_runs(folder)
     runs = table.drop_columns(["windows", "faults", "tracking_iae_mm_s"]).to_pandas()
+    # the paper's strategy read literally (one retuning per excursion) apart from the
+    # receding one (paper_fault_oneoff against paper_fault_paper)
+    oneoff = (runs["strategy"] == "paper") & (runs["repeat"] == "resync")
+    runs.loc[oneoff, "strategy"] = "paper (one-off)"
     faults_rows: list[dict[str, Any]] = []
     windows_rows: list[dict[str, Any]] = []
     base = runs[_RUN_COLS].to_dict(orient="records")

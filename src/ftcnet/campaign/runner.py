@@ -23,7 +23,7 @@ from ftcnet import __version__
 from ftcnet.campaign.progress import Progress
 from ftcnet.campaign.spec import CampaignError, CampaignSpec, PlannedRun
 from ftcnet.campaign.store import CampaignStore, stored_keys
-from ftcnet.campaign.worker import error_row, run_one, worker_info
+from ftcnet.campaign.worker import error_row, prepare, run_one, worker_info
 
 __all__ = ["CampaignOutcome", "run_campaign", "run_serial"]
 
@@ -52,6 +52,10 @@ class CampaignOutcome:
         Batch files written.
     worker_rss_bytes : list of int
         Resident memory of each worker at the end.
+    worker_peak_rss_bytes : list of int
+        Peak resident memory of each worker process.
+    start_s : float
+        Of ``wall_s``, the time to start (or reach) the cluster and its workers.
     scheduler : str
         The scheduler's address.
     """
@@ -65,6 +69,8 @@ class CampaignOutcome:
     workers: int = 0
     batches: int = 0
     worker_rss_bytes: list[int] = field(default_factory=list)
+    worker_peak_rss_bytes: list[int] = field(default_factory=list)
+    start_s: float = 0.0
     scheduler: str = ""
 
     def to_dict(self) -> dict[str, Any]:
@@ -124,6 +130,7 @@ def _check_workers(client: Any, scheduler: str | None) -> dict[str, Any]:
     except TimeoutError:
         raise CampaignError(f"--scheduler {scheduler}: no worker connected in 30 s") from None
     info: dict[str, Any] = client.run(worker_info)
+    client.run(prepare)
     for addr, i in info.items():
         if i["ftcnet_version"] != __version__:
             raise CampaignError(
@@ -191,6 +198,7 @@ def run_campaign(
     client, cluster = _client(workers, scheduler)
     try:
         info = _check_workers(client, scheduler)
+        outcome.start_s = time.perf_counter() - start
         outcome.workers = len(info)
         outcome.scheduler = str(client.scheduler.address)
         token = uuid.uuid4().hex[:8]
@@ -216,9 +224,9 @@ def run_campaign(
             bar.close()
         outcome.batches = batcher.written
         outcome.wall_s = time.perf_counter() - start
-        outcome.worker_rss_bytes = [
-            int(i["rss_bytes"]) for i in client.run(worker_info).values()
-        ]
+        end_info = list(client.run(worker_info).values())
+        outcome.worker_rss_bytes = [int(i["rss_bytes"]) for i in end_info]
+        outcome.worker_peak_rss_bytes = [int(i["peak_rss_bytes"]) for i in end_info]
     finally:
         client.close()
         if cluster is not None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ftcnet import __version__
 
-__all__ = ["above_s", "error_row", "run_one", "worker_info"]
+__all__ = ["above_s", "error_row", "prepare", "run_one", "worker_info"]
 
 
 def _base_row(payload: Mapping[str, Any]) -> dict[str, Any]:
@@ -194,10 +194,24 @@ def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def worker_info() -> dict[str, Any]:
-    """The ftcnet version and resident memory of the process (run on each worker)."""
+    """The ftcnet version, resident and peak resident memory of the process (per worker)."""
     import os
+    import resource
 
     import psutil
 
     rss = psutil.Process(os.getpid()).memory_info().rss
-    return {"ftcnet_version": __version__, "rss_bytes": int(rss)}
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    return {"ftcnet_version": __version__, "rss_bytes": int(rss),
+            "peak_rss_bytes": int(peak_kib) * 1024}
+
+
+def prepare() -> None:
+    """Import what a run needs (python-control, scipy, the engine) once per process.
+
+    Run on every worker before the campaign starts, so that the first run of a worker
+    does not carry seconds of imports into its ``wall_s``.
+    """
+    import ftcnet.analysis.scoring
+    import ftcnet.imc
+    import ftcnet.sim.engine  # noqa: F401

@@ -1,0 +1,145 @@
+"""Campaign speed: N runs of the 150 s paper scenarios on Dask against one process.
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/bench_campaign.py --runs 1000 [--workers 2]
+        [--duration 150] [--no-serial]
+
+The campaign cycles through the paper's normal run and its fault run (fault type 1 at
+30 s, type 2 at 90 s on actuator 1; at 20 % and 60 % of a shorter run) under the
+strategies none, paper (Fig. 7 repeated) and local, on seeds 1, 2, ... (``--duration``
+shortens every run). It is run twice:
+
+- in this process, one run after the other (:func:`ftcnet.campaign.runner.run_serial`);
+- with ``ftcnet campaign run`` machinery on a LocalCluster of ``--workers`` processes,
+  storing every row in a temporary campaign folder.
+
+Printed: the wall time and runs per second of both; the cluster's start-up; the Dask
+overhead, i.e. the campaign's wall time (start-up excluded) times the workers against
+the one-process wall time (target <= 5 %; with 1 worker this is the pure cost of
+scheduling, transfer and storage, with 2 workers on a loaded machine it also holds the
+cores' contention); the runs' own compute time summed in the workers against the same
+in one process; and each worker's resident and peak memory.
+
+Timings are figures to read, not assertions: nothing here fails on a slow machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+
+def _spec_text(runs: int, duration_s: float) -> str:
+    per_case = -(-runs // 4)
+    t1, t2 = 0.2 * duration_s, 0.6 * duration_s  # 30 s and 90 s of the 150 s runs
+    faults = (
+        f'[{{ kind = "resistance", actuator = 1, onset_s = {t1}, end_s = {t2}, '
+        f'resistance_ohm = 8.0 }}, {{ kind = "resistance", actuator = 1, onset_s = {t2}, '
+        'resistance_ohm = 23.0 }]'
+    )
+    windows = "windows = []" if duration_s < 150.0 else ""
+    return f"""
+name = "bench"
+scenario = "paper_normal"
+seed = 1
+baselines = false
+[set]
+duration_s = {duration_s}
+{windows}
+[axes]
+seed = {{ integers = [1, {per_case}] }}
+[[cases]]
+name = "normal"
+[[cases]]
+name = "none"
+[cases.set]
+faults = {faults}
+[[cases]]
+name = "paper"
+[cases.set]
+faults = {faults}
+"coordinator.strategy" = "paper"
+"coordinator.repeat" = "receding"
+"coordinator.w1" = 0.0
+"coordinator.evaluation_period_s" = 0.25
+"coordinator.rho_s" = 2.5
+[[cases]]
+name = "local"
+[cases.set]
+faults = {faults}
+"coordinator.strategy" = "local"
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=1000, help="runs (rounded up to 4 cases)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--duration", type=float, default=150.0, help="simulated s per run")
+    ap.add_argument("--no-serial", action="store_true", help="skip the one-process pass")
+    args = ap.parse_args()
+
+    import tomllib
+
+    from ftcnet.campaign.runner import run_campaign, run_serial
+    from ftcnet.campaign.spec import parse_campaign
+    from ftcnet.campaign.store import read_runs
+    from ftcnet.campaign.worker import prepare
+
+    text = _spec_text(args.runs, args.duration)
+    spec = parse_campaign(tomllib.loads(text), "bench", text=text)
+    plan = spec.plan()
+    plan = plan[: args.runs] if len(plan) > args.runs else plan
+    n = len(plan)
+    sim_s = sum(p.scenario["duration_s"] for p in plan)
+    print(f"campaign: {n} runs of {args.duration:g} s ({sim_s / 3600:.2f} h simulated), "
+          f"{args.workers} workers, {os.cpu_count()} cores")
+
+    serial_wall = None
+    serial_compute = None
+    if not args.no_serial:
+        prepare()  # the imports, as on the workers before the campaign starts
+        t0 = time.perf_counter()
+        rows = run_serial(plan)
+        serial_wall = time.perf_counter() - t0
+        serial_compute = sum(r["wall_s"] for r in rows)
+        failed = sum(not r["ok"] for r in rows)
+        print(f"one process: {serial_wall:.1f} s wall, {n / serial_wall:.3f} runs/s, "
+              f"{sim_s / serial_wall:.0f} simulated s per s ({failed} failed)")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench"
+        t0 = time.perf_counter()
+        o = run_campaign(spec, out, workers=args.workers, progress=False, plan=plan)
+        total = time.perf_counter() - t0
+        stored = read_runs(out)
+        compute = sum(stored.column("wall_s").to_pylist())
+    run_wall = o.wall_s - o.start_s
+    print(f"dask ({o.workers} workers): {total:.1f} s wall in all, cluster start "
+          f"{o.start_s:.1f} s, runs {run_wall:.1f} s: {n / total:.3f} runs/s "
+          f"({n / run_wall:.3f} runs/s after the start), "
+          f"{sim_s / run_wall:.0f} simulated s per s, {o.failed} failed, "
+          f"{o.batches} batch files")
+    if serial_wall is not None and serial_compute is not None:
+        over = 100.0 * (run_wall * o.workers - serial_wall) / serial_wall
+        over_start = 100.0 * (o.wall_s * o.workers - serial_wall) / serial_wall
+        print(f"dask overhead against one process: {over:+.1f} % (workers x wall, start-up "
+              f"excluded; {over_start:+.1f} % with it; target <= 5 %)")
+        extra = 100.0 * (compute / serial_compute - 1.0)
+        extra = 100.0 * (compute / serial_compute - 1.0)
+        print(f"  the runs' own compute time: {compute:.1f} s in the workers, "
+              f"{serial_compute:.1f} s in one process ({extra:+.1f} %)")
+        print(f"  speed-up over one process: {serial_wall / run_wall:.2f}x on {o.workers} workers")
+    mib = 1024.0 * 1024.0
+    print("worker memory: " + ", ".join(
+        f"{r / mib:.0f} MiB resident ({p / mib:.0f} MiB peak)"
+        for r, p in zip(o.worker_rss_bytes, o.worker_peak_rss_bytes, strict=True)
+    ))
+
+
+if __name__ == "__main__":
+    main()
