@@ -90,8 +90,11 @@ def test_store_round_trip_keeps_one_row_per_key(tmp_path: Path, plan) -> None:  
 def test_a_folder_of_results_is_not_overwritten(tmp_path: Path) -> None:
     store = CampaignStore(tmp_path / "c")
     store.open("small", "x", 1, resume=False)
-    store.write_batch([])
-    (tmp_path / "c" / "runs" / "keep").write_text("x")
+    assert store.write_batch([]) is None
+    # a campaign that stored no row yet (no cluster reached) leaves a reusable folder
+    CampaignStore(tmp_path / "c").open("other", "x", 1, resume=False)
+    store.open("small", "x", 1, resume=False)
+    (tmp_path / "c" / "runs" / "part-0.parquet").write_bytes(b"")  # a stored batch
     with pytest.raises(InputError, match="use --resume"):
         CampaignStore(tmp_path / "c").open("small", "x", 1, resume=False)
     with pytest.raises(InputError, match="holds campaign 'small', not 'other'"):

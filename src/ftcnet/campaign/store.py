@@ -138,13 +138,17 @@ class CampaignStore:
         ------
         InputError
             The folder holds another campaign's results (a different name), holds
-            results and ``resume`` is False, or is not a folder.
+            results and ``resume`` is False, is not a folder, or is a non-empty folder
+            of something else.
         """
         f = self.folder
         if f.exists() and not f.is_dir():
             raise InputError(f"--out {f}: exists and is not a folder")
         manifest = f / "manifest.json"
-        if f.is_dir() and any(f.iterdir()):
+        # a folder whose campaign stored no row yet (it could not reach its cluster,
+        # say) is taken as new
+        has_rows = self.runs.is_dir() and any(self.runs.glob("part-*.parquet"))
+        if f.is_dir() and any(f.iterdir()) and (has_rows or not manifest.is_file()):
             if not manifest.is_file():
                 raise InputError(f"--out {f}: exists, is not empty and holds no campaign")
             old = json.loads(manifest.read_text(encoding="utf-8"))
