@@ -19,7 +19,10 @@ overhead, i.e. the campaign's wall time (start-up excluded) times the workers ag
 the one-process wall time (target <= 5 %; with 1 worker this is the pure cost of
 scheduling, transfer and storage, with 2 workers on a loaded machine it also holds the
 cores' contention); the runs' own compute time summed in the workers against the same
-in one process; and each worker's resident and peak memory.
+in one process; Dask's own share, the campaign's wall time (start-up excluded) times the
+workers against the runs' compute time in the workers (scheduling, transfer, storage
+and idle workers, whatever the machine's load); and each worker's resident and peak
+memory.
 
 Timings are figures to read, not assertions: nothing here fails on a slow machine.
 """
@@ -134,6 +137,9 @@ def main() -> None:
         print(f"  the runs' own compute time: {compute:.1f} s in the workers, "
               f"{serial_compute:.1f} s in one process ({extra:+.1f} %)")
         print(f"  speed-up over one process: {serial_wall / run_wall:.2f}x on {o.workers} workers")
+    share = 100.0 * (run_wall * o.workers - compute) / compute
+    print(f"dask's own share (workers x wall against the runs' compute in the workers): "
+          f"{share:+.1f} %")
     mib = 1024.0 * 1024.0
     print("worker memory: " + ", ".join(
         f"{r / mib:.0f} MiB resident ({p / mib:.0f} MiB peak)"

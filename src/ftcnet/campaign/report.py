@@ -459,6 +459,8 @@ def j_box_figure(rep: CampaignReport) -> Figure:
         labels = [f"{k}\n{s}" for (k, s), _ in groups]
         ax.boxplot(data, tick_labels=labels, showfliers=True)
         ax.axhline(SEVERE_PCT, ls=":", color="0.5", lw=0.8)
+        # total failures raise J by 10^4 %, resistance faults by tens: linear to +-25 %
+        ax.set_yscale("symlog", linthresh=SEVERE_PCT)
         ax.tick_params(axis="x", labelsize=7, rotation=30)
     ax.set_ylabel("J change against the fault-free twin (%)")
     ax.set_title(f"{rep.name}: J of (29) after the onset")
