@@ -330,11 +330,11 @@ def test_python_dash_m_ftcnet() -> None:
     assert done.returncode == 0 and done.stdout.strip() == f"ftcnet {__version__}"
 
 
-def test_engine_limits_name_the_scenario(capsys: pytest.CaptureFixture[str]) -> None:
+def test_config_limits_are_refused_at_validation(capsys: pytest.CaptureFixture[str]) -> None:
     # period_s = 1 s passes the schema but the nodes' identification window (0.3 s)
-    # needs two control periods: the one line names the scenario, not only NodeConfig
-    line = _one_line_error(capsys, ["run", "paper_normal", "--set", "period_s=1.0"])
-    assert line.startswith("ftcnet run: error: paper_normal: the engine refused the scenario: ")
+    # needs two control periods: NodeConfig's rule, reported by validate against the key
+    line = _one_line_error(capsys, ["validate", "paper_normal", "--set", "period_s=1.0"])
+    assert line.startswith("ftcnet validate: error: paper_normal: period_s: ")
     assert "2 control periods" in line
 
 
@@ -344,7 +344,7 @@ def test_validate_tau_range_is_reported_against_itself(
     line = _one_line_error(
         capsys, ["validate", "paper_normal", "--set", "actuators.0.tau_range_s=[5,1]"]
     )
-    assert "actuators[0]: tau_range_s must be [low, high] with 0 < low <= high s" in line
+    assert "actuators[0].tau_range_s: must be (low, high) with low <= high" in line
     assert "eps_s" not in line
 
 

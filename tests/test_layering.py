@@ -24,6 +24,7 @@ LAYERS: dict[str, float] = {
     "errors": 1,
     "_mypyc": 1,  # the compiled build's decorator (imports nothing of ftcnet)
     "rounding": 1,  # round_half_even, for the encoders and the sensors (imports nothing)
+    "strategy": 1,  # the strategies and the defaults nodes and coordinator share
     "checks": 1.5,  # argument checks raising ftcnet.errors
     "atomic": 1.5,  # atomic file and folder writes (DESIGN.md §5)
     "imc": 2,

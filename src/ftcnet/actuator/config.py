@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any, Literal
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
 
 from ftcnet.checks import (
     require_in_range,
@@ -21,15 +21,17 @@ from ftcnet.checks import (
     require_nonnegative,
     require_positive,
 )
-from ftcnet.errors import ConfigurationError, ParameterError
+from ftcnet.errors import ConfigurationError, ParameterError, TuningError
+from ftcnet.strategy import DELTA_MM, MAX_ITERATIONS, PERIOD_S, STRATEGIES
+
+if TYPE_CHECKING:
+    from ftcnet.imc import EpsInterval
 
 __all__ = ["DERIVATIVES", "STRATEGIES", "SYNC_LAWS", "NodeConfig"]
 
 #: Synchronisation laws of eq. (28): the reconstruction of DESIGN.md §3, a plain
 #: cross-coupled term, none.
 SYNC_LAWS = ("paper28", "cross", "none")
-#: Fault-accommodation strategies (DESIGN.md §3).
-STRATEGIES = ("none", "paper", "local", "combined")
 #: Where the derivative of the IMC-PD law acts (see :mod:`ftcnet.actuator.controller`).
 DERIVATIVES = ("prefiltered", "measurement")
 RETUNE_FROM = ("rest", "state")
@@ -157,7 +159,7 @@ class NodeConfig:
     noise_ratio: float = 20.0
     eps_max_s: float = 8.0
     tau_range_s: tuple[float, float] | None = None
-    period_s: float = 0.01
+    period_s: float = PERIOD_S
     u_max_v: float = 12.0
     derivative: Literal["prefiltered", "measurement"] = "prefiltered"
     ref_filter_s: float = 1.0
@@ -166,12 +168,12 @@ class NodeConfig:
     resistance_model: bool = True
     sync_law: Literal["paper28", "cross", "none"] = "paper28"
     kf: float = 0.0
-    delta_mm: float = 25.0
+    delta_mm: float = DELTA_MM
     strategy: Literal["none", "paper", "local", "combined"] = "paper"
     w1: float = 1.0
     w2: float = 1.0
     rho_s: float = 5.0
-    max_iterations: int = 8
+    max_iterations: int = MAX_ITERATIONS
     probe_step_mm: float = 10.0
     prediction_step_s: float = 0.05
     replay_s: float = 20.0
@@ -196,6 +198,8 @@ class NodeConfig:
     stall_speed_mm_s: float = 1.0
     float_current_a: float = 0.005
     sensor_noise_mm: float = 3.0
+    #: The admissible interval of eps for the nominal model (derived, not a parameter).
+    eps_interval: EpsInterval = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         w = "NodeConfig"
@@ -294,6 +298,27 @@ class NodeConfig:
                     f"{self.tau_range_s!r} ({w})"
                 )
             object.__setattr__(self, "tau_range_s", (lo_t, hi_t))
+        object.__setattr__(self, "eps_interval", self._admissible_interval())
+
+    def _admissible_interval(self) -> EpsInterval:
+        """The admissible interval of eps (``ftcnet.imc.admissible_eps``); eps_s in it."""
+        from ftcnet.imc import IntegratingLag, ParameterIntervals, admissible_eps
+
+        w = "NodeConfig"
+        nominal = IntegratingLag(k=self.model_k_mm_s_v, tau=self.model_tau_s)
+        unc = None if self.tau_range_s is None else ParameterIntervals(tau=self.tau_range_s)
+        try:
+            iv = admissible_eps(
+                nominal, noise_ratio=self.noise_ratio, uncertainty=unc, eps_max=self.eps_max_s
+            )
+        except TuningError as exc:
+            raise ConfigurationError(f"eps_s has no admissible interval: {exc} ({w})") from exc
+        if not iv.contains(self.eps_s):
+            raise ConfigurationError(
+                f"eps_s must lie in the admissible interval [{iv.lower:.6g}, {iv.upper:.6g}] s "
+                f"({iv.lower_reason}; {iv.upper_reason}), got {self.eps_s!r} ({w})"
+            )
+        return iv
 
     @property
     def window_cycles(self) -> int:
@@ -319,7 +344,7 @@ class NodeConfig:
         ConfigurationError
             If ``values`` holds a key that is not a field of :class:`NodeConfig`.
         """
-        known = {f.name for f in dataclasses.fields(cls)}
+        known = {f.name for f in dataclasses.fields(cls) if f.init}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ConfigurationError(
@@ -329,7 +354,7 @@ class NodeConfig:
 
     def replace(self, **changes: Any) -> NodeConfig:
         """A copy with ``changes`` applied (validated; unknown names rejected)."""
-        merged = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        merged = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
         unknown = sorted(set(changes) - set(merged))
         if unknown:
             raise ConfigurationError(f"unknown NodeConfig field(s) {unknown}")

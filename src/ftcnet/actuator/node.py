@@ -48,12 +48,12 @@ from ftcnet.actuator.diagnosis import (
 from ftcnet.actuator.driver import ActuatorDriver
 from ftcnet.actuator.reconfig import Bumpless, LoopModel, local_retune, solve_eps
 from ftcnet.actuator.supervisor import TOTAL_FAILURES, Supervisor
-from ftcnet.errors import CodecError, ConfigurationError, ParameterError, TuningError
+from ftcnet.errors import CodecError, ConfigurationError, ParameterError
 from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender
 from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.fieldbus.frame import Frame
-from ftcnet.imc import IntegratingLag, ParameterIntervals, admissible_eps, paper_pd
+from ftcnet.imc import IntegratingLag, paper_pd
 
 __all__ = ["FAULT_CODES", "TRACE_FIELDS", "PeerData", "SmartActuator"]
 
@@ -180,19 +180,7 @@ class SmartActuator:
         self._peer_status_id = {m: aid for aid, m in self._status_ids.items()}
         # design
         self.nominal = IntegratingLag(k=c.model_k_mm_s_v, tau=c.model_tau_s)
-        unc = None if c.tau_range_s is None else ParameterIntervals(tau=c.tau_range_s)
-        try:
-            self.eps_interval = admissible_eps(
-                self.nominal, noise_ratio=c.noise_ratio, uncertainty=unc, eps_max=c.eps_max_s
-            )
-        except TuningError as exc:
-            raise ConfigurationError(f"no admissible eps for node {node_id}: {exc}") from exc
-        if not self.eps_interval.contains(c.eps_s):
-            iv = self.eps_interval
-            raise ConfigurationError(
-                f"eps_s must lie in the admissible interval [{iv.lower:.6g}, {iv.upper:.6g}] s "
-                f"({iv.lower_reason}; {iv.upper_reason}), got {c.eps_s!r} (node {node_id})"
-            )
+        self.eps_interval = c.eps_interval  # (NodeConfig checks eps_s against it)
         self.eps_s = c.eps_s
         kp, kd = self._nominal_gains(c.eps_s)
         self.controller = LocalController(

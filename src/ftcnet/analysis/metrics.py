@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ftcnet.errors import ParameterError
+from ftcnet.strategy import DELTA_MM
 
 __all__ = [
     "DetectionScore",
@@ -221,7 +222,7 @@ def time_to_resync_s(
     t_s: ArrayLike,
     y_mm: ArrayLike,
     fault_s: float,
-    delta_mm: float = 25.0,
+    delta_mm: float = DELTA_MM,
     end_s: float | None = None,
 ) -> float:
     """Time from a fault until the spread stays below ``delta_mm`` to the window's end.

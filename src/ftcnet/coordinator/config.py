@@ -14,11 +14,10 @@ from ftcnet.checks import (
     require_positive,
 )
 from ftcnet.errors import ConfigurationError, ParameterError
+from ftcnet.strategy import DELTA_MM, MAX_ITERATIONS, PERIOD_S, STRATEGIES
 
 __all__ = ["REPEATS", "STRATEGIES", "CoordinatorConfig"]
 
-#: Fault-accommodation strategies (DESIGN.md §3).
-STRATEGIES = ("none", "paper", "local", "combined")
 REPEATS = ("resync", "receding")
 
 
@@ -71,6 +70,9 @@ class CoordinatorConfig:
     nominal_k_mm_s_v, nominal_tau_s:
         The nominal actuation model k / (s (tau s + 1)) the condition data are
         compared with.
+    node_models:
+        The nominal (k, tau) of each node 1..n in that order (each node's design
+        model), or None for ``(nominal_k_mm_s_v, nominal_tau_s)`` for every node.
     model_tolerance:
         Relative deviation of an identified k or tau from the nominal that counts as
         evidence of loss of effectiveness.
@@ -90,15 +92,15 @@ class CoordinatorConfig:
         A node whose STATUS has not arrived for this long raises an alarm, s.
     """
 
-    delta_mm: float = 25.0
+    delta_mm: float = DELTA_MM
     strategy: str = "paper"
-    period_s: float = 0.01
+    period_s: float = PERIOD_S
     confirm_cycles: int = 3
     resync_s: float = 1.0
     isolation_wait_s: float = 1.0
     unknown_wait_s: float = 4.0
     evaluation_period_s: float = 5.0
-    max_iterations: int = 8
+    max_iterations: int = MAX_ITERATIONS
     repeat: Literal["resync", "receding"] = "resync"
     local_grace_s: float = 5.0
     nominal_k_mm_s_v: float = 9.43
@@ -113,6 +115,7 @@ class CoordinatorConfig:
     hardover_speed_mm_s: float = 80.0
     runaway_s: float = 0.3
     status_timeout_s: float = 0.1
+    node_models: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"
@@ -174,6 +177,21 @@ class CoordinatorConfig:
                 f"resync_s must be >= period_s ({self.period_s!r} s), got {self.resync_s!r} "
                 f"({w})"
             )
+
+        if self.node_models is not None:
+            models = []
+            for i, (k, tau) in enumerate(self.node_models):
+                models.append((
+                    require_positive(f"node_models[{i}] k", k, "mm/s/V", w),
+                    require_positive(f"node_models[{i}] tau", tau, "s", w),
+                ))
+            object.__setattr__(self, "node_models", tuple(models))
+
+    def nominal(self, node: int) -> tuple[float, float]:
+        """The nominal ``(k_mm_s_v, tau_s)`` of node ``node`` (1-based)."""
+        if self.node_models is not None and 1 <= node <= len(self.node_models):
+            return self.node_models[node - 1]
+        return self.nominal_k_mm_s_v, self.nominal_tau_s
 
     def cycles(self, duration_s: float) -> int:
         """A duration as a whole number of control periods (at least 1)."""

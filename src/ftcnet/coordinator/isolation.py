@@ -148,9 +148,10 @@ def isolate(
         if not (v.confidence_pct >= config.min_confidence_pct and math.isfinite(v.tau_s)
                 and math.isfinite(v.k_mm_s_v)):
             continue
+        k_nominal, tau_nominal = config.nominal(v.node)
         dev = max(
-            abs(v.tau_s / config.nominal_tau_s - 1.0),
-            abs(v.k_mm_s_v / config.nominal_k_mm_s_v - 1.0),
+            abs(v.tau_s / tau_nominal - 1.0),
+            abs(v.k_mm_s_v / k_nominal - 1.0),
         )
         if dev > config.model_tolerance and (best is None or dev > best.score):
             best = Isolation(v.node, FaultClass.LOSS_OF_EFFECTIVENESS, "model", dev)

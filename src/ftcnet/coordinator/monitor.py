@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from typing import Final
 
 from ftcnet.checks import require_int_in_range, require_positive
+from ftcnet.strategy import DELTA_MM
 
 __all__ = ["DETECTED", "NOTHING", "RESYNCED", "SyncMonitor"]
 
@@ -71,7 +72,7 @@ class SyncMonitor:
     )
 
     def __init__(
-        self, delta_mm: float = 25.0, *, confirm_cycles: int = 3, resync_cycles: int = 100
+        self, delta_mm: float = DELTA_MM, *, confirm_cycles: int = 3, resync_cycles: int = 100
     ) -> None:
         self.delta_mm = require_positive("delta_mm", delta_mm, "mm")
         self.confirm_cycles = require_int_in_range("confirm_cycles", confirm_cycles, 1, 10**6)

@@ -29,7 +29,7 @@ import numpy as np
 
 from ftcnet.errors import FtcError, SimulationError
 from ftcnet.sim.result import BusSummary, EventRecord, Result
-from ftcnet.sim.scenario import FaultSpec, Scenario
+from ftcnet.sim.scenario import Scenario
 
 if TYPE_CHECKING:
     from ftcnet.actuator import SimulatedDriver, SmartActuator
@@ -59,30 +59,6 @@ _FAULT_CLASS_OF_KIND = {
     "float": "FLOAT",
     "hard_over": "HARD_OVER",
 }
-
-
-def _plant_fault(f: FaultSpec) -> Any:
-    """The :mod:`ftcnet.plant.faults` object of a scenario fault."""
-    from ftcnet.plant import faults as pf
-
-    a, on, end = f.actuator, f.onset_s, f.end_s
-    if f.kind == "resistance":
-        assert f.resistance_ohm is not None  # the schema requires it
-        return pf.ResistanceChange(a, on, end, resistance_ohm=f.resistance_ohm)
-    if f.kind == "loss_of_effectiveness":
-        assert f.gamma is not None
-        return pf.LossOfEffectiveness(a, on, end, gamma=f.gamma)
-    if f.kind == "lock_in_place":
-        return pf.LockInPlace(a, on, end)
-    if f.kind == "float":
-        return pf.Float(a, on, end)
-    if f.kind == "hard_over":
-        return pf.HardOver(a, on, end, direction=f.direction or 1)
-    return pf.FrictionIncrease(
-        a, on, end,
-        viscous_factor=1.0 if f.viscous_factor is None else f.viscous_factor,
-        coulomb_nm=0.0 if f.coulomb_nm is None else f.coulomb_nm,
-    )
 
 
 def _row_table(rows: list[dict[str, Any]], fields: list[str]) -> np.ndarray:
@@ -142,48 +118,22 @@ class Engine:
         if keep_can_log is None:
             keep_can_log = scenario.outputs.can_log != "none"
         self.keep_can_log = keep_can_log
-        seeds = np.random.SeedSequence(scenario.seed).spawn(3 + 2 * self.n)
-        self._build(seeds)
+        self._build()
         self._cycle = 0
 
     # -- wiring --------------------------------------------------------------------------
 
-    def _build(self, seeds: list[np.random.SeedSequence]) -> None:
-        from ftcnet.actuator import NodeConfig, SimulatedDriver, SmartActuator
-        from ftcnet.coordinator import Coordinator, CoordinatorConfig
+    def _build(self) -> None:
+        from ftcnet.actuator import SmartActuator
+        from ftcnet.coordinator import Coordinator
         from ftcnet.fieldbus import Codec, LockstepBus
-        from ftcnet.plant import Crane, CraneParams, WinchParams
-        from ftcnet.plant.sensor import Compensation, IRSensor
+        from ftcnet.sim import wiring
 
         sc = self.scenario
-        plant_seed, bus_seed, _spare = (int(s.generate_state(1)[0]) for s in seeds[:3])
-        node_seeds = [int(s.generate_state(1)[0]) for s in seeds[3:]]
-        sensor_seeds, driver_seeds = node_seeds[: self.n], node_seeds[self.n :]
-
+        seeds = wiring.run_seeds(sc)
         self.codec = Codec()
-        self.crane = Crane(
-            CraneParams(
-                winch=WinchParams(
-                    external_resistance_ohm=sc.plant.external_resistor_ohm,
-                    supply_v=sc.plant.supply_v,
-                ),
-                n=self.n,
-                spread=sc.plant.spread_pct / 100.0,
-            ),
-            seed=plant_seed,
-        )
-        self.crane.reset(length_mm=np.asarray(sc.plant.initial_length_mm, dtype=float))
-        for f in sc.faults:
-            self.crane.add_fault(_plant_fault(f))
-
-        self.bus = (self._bus_factory or LockstepBus)(
-            bitrate=sc.bus.bitrate,
-            seed=bus_seed,
-            drop_prob=sc.bus.drop_prob,
-            corrupt_prob=sc.bus.corrupt_prob,
-            delay_prob=sc.bus.delay_prob,
-            period_s=sc.period_s,
-        )
+        self.crane = wiring.build_crane(sc, seeds)
+        self.bus = (self._bus_factory or LockstepBus)(**wiring.bus_options(sc, seeds))
         self.can_log: list[tuple[float, int, bytes]] | None = None
         if self.keep_can_log:
             log: list[tuple[float, int, bytes]] = []
@@ -196,57 +146,24 @@ class Engine:
         self.coord_ep = self.bus.endpoint("coordinator")
         reference = sc.reference.to_profile(sc.duration_s)
         self.reference = reference
-        cc = sc.coordinator
         self.coordinator = Coordinator(
-            CoordinatorConfig(period_s=sc.period_s, **cc.coordinator_config_values()),
-            reference,
-            codec=self.codec,
-            n_nodes=self.n,
+            wiring.coordinator_config(sc), reference, codec=self.codec, n_nodes=self.n
         )
 
         self.drivers: list[SimulatedDriver] = []
         self.nodes: list[SmartActuator] = []
         self.node_eps: list[Endpoint] = []
-        for idx, spec in enumerate(sorted(sc.actuators, key=lambda a: a.node)):
-            sensor = IRSensor(noise_v=sc.sensor.noise_v, seed=sensor_seeds[idx])
-            comp = Compensation.calibrate(sensor) if sc.sensor.compensate else None
-            driver = SimulatedDriver(
-                self.crane,
-                index=idx,
-                sensor=sensor,
-                compensation=comp,
-                measure_current=sc.sensor.measure_current,
-                encoder=sc.sensor.encoder,
-                seed=driver_seeds[idx],
-            )
-            config = NodeConfig(
-                model_k_mm_s_v=spec.model_k_mm_s_v,
-                model_tau_s=spec.model_tau_s,
-                eps_s=spec.eps_s,
-                noise_ratio=spec.noise_ratio,
-                tau_range_s=spec.tau_range_s,
-                period_s=sc.period_s,
-                u_max_v=sc.plant.supply_v,
-                sync_law=spec.sync_law,
-                kf=spec.kf,
-                derivative=spec.derivative,
-                ref_filter_s=spec.ref_filter_s,
-                delta_mm=cc.delta_mm,
-                strategy=cc.strategy.value,
-                w1=cc.w1,
-                w2=cc.w2,
-                rho_s=cc.rho_s,
-                max_iterations=cc.max_iterations,
-                retune_from="state" if cc.repeat == "receding" else "rest",
-                cond_every=cc.cond_every,
-                n_nodes=self.n,
-            )
+        for node in sorted(a.node for a in sc.actuators):
+            driver = wiring.driver_for(sc, node, self.crane, seeds)
             self.drivers.append(driver)
             self.nodes.append(
-                SmartActuator(node_id=spec.node, driver=driver, config=config, codec=self.codec)
+                SmartActuator(
+                    node_id=node, driver=driver, config=wiring.node_config(sc, node),
+                    codec=self.codec,
+                )
             )
             self.node_eps.append(
-                self.bus.endpoint(f"node{spec.node}", accept=self._node_accept(spec.node))
+                self.bus.endpoint(f"node{node}", accept=self._node_accept(node))
             )
         # (node, its endpoint), for the cycle loop
         self._node_io = list(zip(self.nodes, self.node_eps, strict=True))

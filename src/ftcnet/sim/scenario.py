@@ -23,14 +23,16 @@ import math
 import re
 import tomllib
 from collections.abc import Mapping, Sequence
-from enum import StrEnum
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from ftcnet.actuator.config import NodeConfig
+from ftcnet.coordinator.config import CoordinatorConfig
 from ftcnet.errors import ScenarioError
+from ftcnet.strategy import PERIOD_S, Strategy
 
 __all__ = [
     "ActuatorSpec",
@@ -63,19 +65,20 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False, allow_inf_nan=False)
 
 
+def _node_default(name: str) -> Any:
+    """The default of a NodeConfig field: the scenario's default of the same key."""
+    return NodeConfig.__dataclass_fields__[name].default
+
+
+def _coordinator_default(name: str) -> Any:
+    """The default of a CoordinatorConfig field: the scenario's default of the key."""
+    return CoordinatorConfig.__dataclass_fields__[name].default
+
+
 def _finite(name: str, v: float) -> float:
     if not math.isfinite(v):
         raise ValueError(f"{name} must be finite, got {v!r}")
     return v
-
-
-class Strategy(StrEnum):
-    """Fault-accommodation strategy of the coordinator (DESIGN.md §3)."""
-
-    NONE = "none"
-    PAPER = "paper"
-    LOCAL = "local"
-    COMBINED = "combined"
 
 
 class PlantSpec(_Strict):
@@ -134,7 +137,7 @@ class ActuatorSpec(_Strict):
         N of eq. (14)-(15), in [10, 20]: the high-to-low frequency gain bound of the
         controller; it gives the lower bound eps >= tau / N.
     eps_max_s:
-        The slowest closed loop accepted (upper bound of the interval), or None.
+        The slowest closed loop accepted (upper bound of the interval), s.
     model_k_mm_s_v, model_tau_s:
         The node's design model k / (s (tau s + 1)) (eq. 8): k in mm/s per V, tau in s.
     tau_range_s:
@@ -152,28 +155,16 @@ class ActuatorSpec(_Strict):
     """
 
     node: Annotated[int, Field(ge=1, le=N_ACTUATORS)]
-    eps_s: Annotated[float, Field(gt=0.0)] = 1.0
-    noise_ratio: Annotated[float, Field(ge=10.0, le=20.0)] = 20.0
-    eps_max_s: Annotated[float, Field(gt=0.0)] | None = None
-    model_k_mm_s_v: Annotated[float, Field(gt=0.0)] = 9.43
-    model_tau_s: Annotated[float, Field(gt=0.0)] = 4.0
-    tau_range_s: tuple[float, float] | None = None
-    kf: Annotated[float, Field(ge=0.0)] = 0.0
-    sync_law: Literal["paper28", "cross", "none"] = "paper28"
-    derivative: Literal["prefiltered", "measurement"] = "prefiltered"
-    ref_filter_s: Annotated[float, Field(gt=0.0)] = 1.0
-
-    @model_validator(mode="after")
-    def _check_tau_range(self) -> ActuatorSpec:
-        # reported against tau_range_s itself, not later against eps_s's interval
-        if self.tau_range_s is not None:
-            lo, hi = self.tau_range_s
-            if not 0.0 < lo <= hi:
-                raise ValueError(
-                    f"tau_range_s must be [low, high] with 0 < low <= high s, "
-                    f"got {[lo, hi]!r}"
-                )
-        return self
+    eps_s: float = _node_default("eps_s")
+    noise_ratio: float = _node_default("noise_ratio")
+    eps_max_s: float = _node_default("eps_max_s")
+    model_k_mm_s_v: float = _node_default("model_k_mm_s_v")
+    model_tau_s: float = _node_default("model_tau_s")
+    tau_range_s: tuple[float, float] | None = _node_default("tau_range_s")
+    kf: float = _node_default("kf")
+    sync_law: Literal["paper28", "cross", "none"] = _node_default("sync_law")
+    derivative: Literal["prefiltered", "measurement"] = _node_default("derivative")
+    ref_filter_s: float = _node_default("ref_filter_s")
 
 
 class FaultSpec(_Strict):
@@ -298,51 +289,20 @@ class CoordinatorSpec(_Strict):
     ``rho_s``, started by a node's own report; sets the nodes' ``retune_from="state"``).
     """
 
-    delta_mm: Annotated[float, Field(gt=0.0)] = 25.0
-    strategy: Strategy = Strategy.PAPER
-    w1: Annotated[float, Field(ge=0.0)] = 1.0
-    w2: Annotated[float, Field(ge=0.0)] = 1.0
-    rho_s: Annotated[float, Field(gt=0.0)] = 5.0
-    max_iterations: Annotated[int, Field(ge=1, le=15)] = 8
-    repeat: Literal["resync", "receding"] = "resync"
-    cond_every: Annotated[int, Field(ge=1)] = 10
-    confirm_cycles: Annotated[int, Field(ge=1)] | None = None
-    resync_s: Annotated[float, Field(gt=0.0)] | None = None
-    isolation_wait_s: Annotated[float, Field(ge=0.0)] | None = None
-    evaluation_period_s: Annotated[float, Field(gt=0.0)] | None = None
-    local_grace_s: Annotated[float, Field(ge=0.0)] | None = None
-    model_tolerance: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
-
-    @model_validator(mode="after")
-    def _check_repeat(self) -> CoordinatorSpec:
-        # reported against repeat itself (CoordinatorConfig has the same rules)
-        if self.repeat == "receding" and self.strategy != Strategy.PAPER:
-            raise ValueError(
-                f"repeat = 'receding' needs strategy 'paper', got {self.strategy.value!r}"
-            )
-        if self.repeat == "receding" and self.max_iterations < 2:
-            raise ValueError(
-                "repeat = 'receding' needs max_iterations >= 2 (the nodes solve again "
-                f"on a new iteration number), got {self.max_iterations!r}"
-            )
-        return self
-
-    def coordinator_config_values(self) -> dict[str, Any]:
-        """The fields of ``ftcnet.coordinator.CoordinatorConfig`` set by the scenario."""
-        values: dict[str, Any] = {
-            "delta_mm": self.delta_mm,
-            "strategy": self.strategy.value,
-            "max_iterations": self.max_iterations,
-            "repeat": self.repeat,
-        }
-        for name in (
-            "confirm_cycles", "resync_s", "isolation_wait_s", "evaluation_period_s",
-            "local_grace_s", "model_tolerance",
-        ):
-            v = getattr(self, name)
-            if v is not None:
-                values[name] = v
-        return values
+    delta_mm: float = _coordinator_default("delta_mm")
+    strategy: Strategy = Strategy(_coordinator_default("strategy"))
+    w1: float = _node_default("w1")
+    w2: float = _node_default("w2")
+    rho_s: float = _node_default("rho_s")
+    max_iterations: int = _coordinator_default("max_iterations")
+    repeat: Literal["resync", "receding"] = _coordinator_default("repeat")
+    cond_every: int = _node_default("cond_every")
+    confirm_cycles: int | None = None
+    resync_s: float | None = None
+    isolation_wait_s: float | None = None
+    evaluation_period_s: float | None = None
+    local_grace_s: float | None = None
+    model_tolerance: float | None = None
 
 
 class BusSpec(_Strict):
@@ -388,7 +348,7 @@ class Scenario(_Strict):
     name: Annotated[str, Field(min_length=1)]
     description: str = ""
     duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)]
-    period_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
+    period_s: Annotated[float, Field(gt=0.0, le=1.0)] = PERIOD_S
     seed: Annotated[int, Field(ge=0)] = 0
     plant: PlantSpec = Field(default_factory=PlantSpec)
     sensor: SensorSpec = Field(default_factory=SensorSpec)
@@ -466,8 +426,9 @@ def _check_semantics(s: Scenario, source: str) -> None:
     names = [w.name for w in s.windows]
     if len(set(names)) != len(names):
         raise ScenarioError(f"{source}: windows: names must be unique, got {names}")
-    for i, a in enumerate(s.actuators):
-        _check_eps(a, f"actuators[{i}].eps_s", source)
+    from ftcnet.sim import wiring
+
+    wiring.check(s, source)
     from ftcnet.errors import ParameterError
 
     try:
@@ -506,36 +467,17 @@ def _check_schedule(s: Scenario, source: str) -> None:
 
 
 def admissible_interval(a: ActuatorSpec) -> Any:
-    """The admissible interval of eps for an actuator's design model (ftcnet.imc).
+    """The admissible interval of eps for an actuator's design model.
 
-    Returns an :class:`ftcnet.imc.EpsInterval`.
+    Returns
+    -------
+    ftcnet.imc.EpsInterval
+        ``NodeConfig.eps_interval`` of a node with the actuator's keys.
     """
-    from ftcnet.imc import IntegratingLag, admissible_eps
-    from ftcnet.imc.bounds import ParameterIntervals
-
-    model = IntegratingLag(k=a.model_k_mm_s_v, tau=a.model_tau_s)
-    uncertainty = None
-    if a.tau_range_s is not None:
-        uncertainty = ParameterIntervals(tau=(a.tau_range_s[0], a.tau_range_s[1]))
-    return admissible_eps(
-        model, noise_ratio=a.noise_ratio, uncertainty=uncertainty, eps_max=a.eps_max_s
-    )
-
-
-def _check_eps(a: ActuatorSpec, key: str, source: str) -> None:
-    """Check eps against the admissible interval of ftcnet.imc for the nominal model."""
-    from ftcnet.errors import FtcError
-
-    try:
-        iv = admissible_interval(a)
-    except (FtcError, ValueError) as exc:
-        raise ScenarioError(f"{source}: {key}: no admissible interval: {exc}") from None
-    if not iv.contains(a.eps_s):
-        raise ScenarioError(
-            f"{source}: {key}: must lie in the admissible interval "
-            f"[{iv.lower:.4g}, {iv.upper:.4g}] s ({iv.lower_reason}; {iv.upper_reason}), "
-            f"got {a.eps_s!r}"
-        )
+    values = {k: getattr(a, k) for k in (
+        "model_k_mm_s_v", "model_tau_s", "noise_ratio", "eps_max_s", "tau_range_s"
+    )}
+    return NodeConfig(**values, eps_s=a.eps_s).eps_interval
 
 
 def _loc(loc: Sequence[int | str]) -> str:
