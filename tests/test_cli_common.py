@@ -1,4 +1,4 @@
-"""Command-line conventions (DESIGN.md §5): exit 2 with one line on stderr on usage errors."""
+"""Command-line conventions (docs/design.md §11): exit 2 with one line on stderr on usage errors."""
 
 import pytest
 

@@ -1,6 +1,6 @@
 """``ftcnet validate``, ``ftcnet run`` and ``ftcnet reproduce`` on the command line.
 
-DESIGN.md §5: exit 0 on success; 2 on bad input with one line on stderr naming the
+docs/design.md §11: exit 0 on success; 2 on bad input with one line on stderr naming the
 file, the key and the rule and no traceback; ``--json`` prints one JSON object.
 """
 
@@ -163,7 +163,7 @@ def test_run_human_summary(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert out.startswith("paper_normal: 8 s simulated in ")
     assert "window fault1 [4, 6) s: J = " in out
-    assert "bus: 6080 frames" in out  # 800 cycles x 7 + 80 x 6 (DESIGN.md §4 schedule)
+    assert "bus: 6080 frames" in out  # 800 cycles x 7 + 80 x 6 (docs/design.md §5 schedule)
 
 
 def test_reproduce_json_rows(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -71,7 +71,7 @@ def test_integrating_lag_pid_variant(capsys: pytest.CaptureFixture[str]) -> None
 
 
 def test_uncertainty_prints_interval(capsys: pytest.CaptureFixture[str]) -> None:
-    # tau' in [1.5, 6] for tau = 4: eps* = tau - 2 tau'_min = 1.0 (DESIGN.md §3 closed form)
+    # tau' in [1.5, 6] for tau = 4: eps* = tau - 2 tau'_min = 1.0 (docs/design.md §6.2 closed form)
     code, out, _ = _run(capsys, "--model", "integrating-lag", "--k", "9.43", "--tau", "4",
                         "--uncertainty", "tau=1.5:6", "--noise-ratio", "10", "--eps", "0.5",
                         "--json")

@@ -1,4 +1,4 @@
-"""The exception tree (STYLE.md): every error is an FtcError and the matching built-in."""
+"""The exception tree (docs/design.md §11): every error is an FtcError and the matching built-in."""
 
 import pytest
 

@@ -1,11 +1,11 @@
-"""The layering of DESIGN.md §2, checked on the source: no module imports upward.
+"""The layering of docs/design.md §2, checked on the source: no module imports upward.
 
 Every module of ``src/ftcnet`` is parsed and every import in it is collected, at any
 depth: module level, inside functions and methods (the "lazy" imports that hid the
 sim <-> analysis cycle of review finding 6) and under ``if TYPE_CHECKING:``. An import
 of another ftcnet package is allowed only if that package's layer is strictly below
 the importing package's layer (a package may always import itself). The table is
-DESIGN.md §2's; ``ftcnet.checks`` and ``ftcnet.atomic`` sit with ``ftcnet.errors`` at
+docs/design.md §2's; ``ftcnet.checks`` and ``ftcnet.atomic`` sit with ``ftcnet.errors`` at
 the bottom (they import only the exception tree), as do ``ftcnet._mypyc`` (the
 compiled build's decorator) and ``ftcnet.rounding``; ``python -m ftcnet`` at the top.
 """
@@ -19,14 +19,14 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "ftcnet"
 
-#: DESIGN.md §2, lowest first. Same-layer packages may not import each other either.
+#: docs/design.md §2, lowest first. Same-layer packages may not import each other either.
 LAYERS: dict[str, float] = {
     "errors": 1,
     "_mypyc": 1,  # the compiled build's decorator (imports nothing of ftcnet)
     "rounding": 1,  # round_half_even, for the encoders and the sensors (imports nothing)
     "strategy": 1,  # the strategies and the defaults nodes and coordinator share
     "checks": 1.5,  # argument checks raising ftcnet.errors
-    "atomic": 1.5,  # atomic file and folder writes (DESIGN.md §5)
+    "atomic": 1.5,  # atomic file and folder writes (docs/design.md §12)
     "imc": 2,
     "plant": 2,
     "fieldbus": 2,
@@ -39,7 +39,7 @@ LAYERS: dict[str, float] = {
 }
 #: The top-level package itself (``ftcnet/__init__.py``: the version) is below all.
 ROOT_LAYER = 0
-#: Same-layer imports DESIGN.md §2 allows: the plant's models are ftcnet.imc process
+#: Same-layer imports docs/design.md §2 allows: the plant's models are ftcnet.imc process
 #: models (imc "must not know plants", not the other way round).
 SAME_LAYER_ALLOWED: frozenset[tuple[str, str]] = frozenset({("plant", "imc")})
 
@@ -99,7 +99,7 @@ def _modules() -> list[Path]:
 
 def test_every_package_has_a_layer() -> None:
     unknown = sorted({_package_of(p) for p in _modules()} - {"", *LAYERS})
-    assert not unknown, f"add these packages to DESIGN.md §2 and LAYERS: {unknown}"
+    assert not unknown, f"add these packages to docs/design.md §2 and LAYERS: {unknown}"
 
 
 def test_the_walk_sees_function_local_and_type_checking_imports() -> None:

@@ -1,4 +1,4 @@
-"""Atomic file and folder writes: a temporary sibling, then a rename (DESIGN.md §5).
+"""Atomic file and folder writes: a temporary sibling, then a rename (docs/design.md §12).
 
 Every file ftcnet writes goes through this module, so that an interrupted run never
 leaves a half-written file, or a results folder mixing two runs, under a final name.

@@ -303,7 +303,7 @@ def test_local_retuning_from_the_resistance_estimate_before_the_identifier() -> 
     # changes, so u = R i + Ke w separates R from Ke; at constant speed they are
     # confounded). The identifier resets and needs five windows for confidence; the
     # resistance estimate settles in a few tenths of a second, and for this motor tau
-    # is proportional to R (DESIGN.md §3: tau = 4 s * 8 / 15.5 = 2.06 s, k does not
+    # is proportional to R (docs/design.md §7.1: tau = 4 s * 8 / 15.5 = 2.06 s, k does not
     # depend on R). With resistance_model the first local retuning comes earlier (here
     # 0.6 s against 1.7 s after the fault) and uses that tau, to 15 % (it takes the
     # estimate once it moves less than 2 % in 0.1 s, before it has fully converged).

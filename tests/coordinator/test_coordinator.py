@@ -1,7 +1,7 @@
 """The Fig. 7 procedure on a closed-form plant, and the coordinator's frames.
 
 The plant of these tests is the closed loop the IMC-PD design gives on a perfect model,
-y_i / r = 1 / (T_i s + 1) (DESIGN.md §3, eq. 10), discretised exactly under a
+y_i / r = 1 / (T_i s + 1) (docs/design.md §6.1, eq. 10), discretised exactly under a
 zero-order hold: y[k+1] = y[k] + (1 - exp(-dt / T_i)) (r[k] - y[k]). On a ramp of slope
 a the steady lag of loop i is a T_i, so two loops with constants T_1 and T_2 drift
 apart by a |T_1 - T_2|: this sets up desynchronisation with a known size.

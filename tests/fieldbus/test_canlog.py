@@ -118,7 +118,7 @@ def test_cli_bus_analyze(capsys):
     sync = data["messages"][0]
     assert sync["name"] == "SYNC" and sync["response_us"] == pytest.approx(460.0)
     # at 125 kbit/s and a 2 ms cycle the schedule is overloaded: a result, reported with
-    # exit 0 (DESIGN.md §5 keeps 1 for internal errors, review finding 8)
+    # exit 0 (docs/design.md §11 keeps 1 for internal errors, review finding 8)
     assert main(["bus", "analyze", "--bitrate", "125000", "--period-ms", "2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["schedulable"] is False
     assert main(["bus", "analyze", "--bitrate", "125000", "--period-ms", "2"]) == 0

@@ -1,6 +1,6 @@
 """The DBC and the compiled codec.
 
-Sources: the message table of docs/interfaces.md and DESIGN.md §4 (ids, names,
+Sources: the message table of docs/interfaces.md and docs/design.md §5 (ids, names,
 enums); cantools 45 (``Database.encode_message(strict=True)`` and
 ``decode_message``) as the independent implementation the fast codec must match
 bit for bit.
@@ -63,7 +63,7 @@ def test_signal_ranges_and_resolution_cover_the_design():
                 lo, hi = REQUIRED_RANGES[s.name]
                 assert s.minimum <= lo and s.maximum >= hi, (spec.name, s.name)
             if s.name in ("length_mm", "reference_mm"):
-                assert s.scale == 0.01  # 0.01 mm, DESIGN.md §4
+                assert s.scale == 0.01  # 0.01 mm, docs/design.md §5
 
 
 def test_enum_value_tables_match_the_enums():

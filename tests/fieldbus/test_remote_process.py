@@ -1,5 +1,5 @@
 """A node in another process over python-can-remote (the cross-process bus of
-DESIGN.md §4): the same codec and E2E code on both sides of a process boundary.
+docs/design.md §5): the same codec and E2E code on both sides of a process boundary.
 
 The server runs in a subprocess (conftest.py); the node runs in a second subprocess
 and answers each SYNC with a STATUS whose length is 100 mm + the cycle number. The

@@ -1,6 +1,6 @@
 """Filter-constant bounds: noise (14)-(15) and robust stability (11)-(13).
 
-Closed form (DESIGN.md §3): for the paper's PD on k/(s(tau s+1)) with the true time
+Closed form (docs/design.md §6.2): for the paper's PD on k/(s(tau s+1)) with the true time
 constant tau', l_m(w) = |tau - tau'| w / |1 + j w tau'| and H = 1/(1 + j w eps), so
 ||H l_m||_inf = |tau - tau'| / (tau' + eps) (peak at w = 1/sqrt(tau' eps)); hence the
 robust lower bound for tau' in [lo, hi] is eps* = max(0, tau - 2 lo).

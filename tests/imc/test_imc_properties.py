@@ -1,6 +1,6 @@
 """Property tests (hypothesis) of the paper's claims, checked through python-control.
 
-DESIGN.md §3: with a perfect model k/(s(tau s + 1)) the PD (10) gives exactly the
+docs/design.md §6.1: with a perfect model k/(s(tau s + 1)) the PD (10) gives exactly the
 closed loop 1/(eps s + 1), whose unit-step IAE is int_0^inf exp(-t/eps) dt = eps.
 """
 

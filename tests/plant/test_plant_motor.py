@@ -11,7 +11,7 @@ from ftcnet.plant.motor import MotorParams, no_load_friction_nm
 
 
 def test_table1_units() -> None:
-    # Paper Table 1 converted by hand (DESIGN.md section 3):
+    # Paper Table 1 converted by hand (docs/design.md §6.6):
     # Ke = 1.85 mV/rpm * 60 / (2 pi); Kt = 0.17 kgf cm/A * 9.80665 N/kgf * 0.01 m/cm
     m = MotorParams.table1()
     assert m.ke_v_s_rad == pytest.approx(1.85e-3 * 60.0 / (2.0 * math.pi), rel=1e-12)

@@ -1,7 +1,7 @@
 """The same nodes and coordinator on every bus: lockstep, python-can ``virtual`` and
 python-can ``remote``.
 
-DESIGN.md §2: "the same node and coordinator objects run on the lockstep bus
+docs/design.md §2: "the same node and coordinator objects run on the lockstep bus
 (simulation) and on any python-can bus"; §6: "the same scenario and seed give
 bit-identical traces on every bus". The engine runs the real ``SmartActuator`` nodes
 and the ``Coordinator`` with the crane stepped in simulated time; with
@@ -116,7 +116,7 @@ def test_lockstep_run_exercises_the_closed_loop(
     lockstep: tuple[Result, list[tuple[float, int, bytes]]],
 ) -> None:
     # What the comparison below covers: the detection, isolation and safe stop of the
-    # hard-over (node 2), and 400 cycles of SYNC + 3 CMD + 3 STATUS (DESIGN.md §4),
+    # hard-over (node 2), and 400 cycles of SYNC + 3 CMD + 3 STATUS (docs/design.md §5),
     # plus COND and HEARTBEAT of each node every 10th cycle and the EMCY frames.
     res, received = lockstep
     kinds = [e.kind for e in res.events]

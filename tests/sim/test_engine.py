@@ -2,7 +2,7 @@
 
 Sources of the expected numbers:
 
-- frame counts: the schedule of DESIGN.md §4 (SYNC, 3 CMD and 3 STATUS every 10 ms
+- frame counts: the schedule of docs/design.md §5 (SYNC, 3 CMD and 3 STATUS every 10 ms
   cycle; COND and HEARTBEAT of each node every 100 ms);
 - bus load bounds: CAN 2.0A frame length 44 + 8 DLC bits without stuffing and
   44 + 8 DLC + floor((34 + 8 DLC - 1) / 4) with worst-case stuffing, plus the 3-bit

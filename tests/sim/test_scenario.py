@@ -63,7 +63,7 @@ def test_the_repository_scenarios_are_the_package_scenarios() -> None:
 
 
 def test_paper_fault_run_has_the_papers_faults() -> None:
-    # DESIGN.md §3: fault type 1 at 30 s (8.0 ohm) then type 2 at 90 s (23.0 ohm),
+    # docs/design.md §7.1: fault type 1 at 30 s (8.0 ohm) then type 2 at 90 s (23.0 ohm),
     # both on actuator 1.
     s = load_scenario(REPO / "scenarios" / "paper_fault_paper.toml")
     assert [(f.actuator, f.onset_s, f.resistance_ohm) for f in s.faults] == [

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DERIVATIVES", "STRATEGIES", "SYNC_LAWS", "NodeConfig"]
 
-#: Synchronisation laws of eq. (28): the reconstruction of DESIGN.md §3, a plain
+#: Synchronisation laws of eq. (28): the reconstruction of docs/design.md §7.3, a plain
 #: cross-coupled term, none.
 SYNC_LAWS = ("paper28", "cross", "none")
 #: Where the derivative of the IMC-PD law acts (see :mod:`ftcnet.actuator.controller`).
@@ -84,7 +84,7 @@ class NodeConfig:
         estimate, ``tau = model_tau_s R_hat / model_resistance_ohm`` and
         ``k = model_k_mm_s_v`` (a DC motor without friction: the mechanical time
         constant is proportional to R, the velocity gain 1/Ke does not depend on it,
-        DESIGN.md §3). Needs the current measurement.
+        docs/design.md §7.1). Needs the current measurement.
     sync_law, kf, delta_mm:
         Synchronisation term of eq. (28) (``"paper28"``, ``"cross"``, ``"none"``), its
         gain in V/mm and the synchronisation bound delta of eq. (25), mm.

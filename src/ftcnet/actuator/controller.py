@@ -111,7 +111,7 @@ class CrossCoupledSync:
 
 
 class Paper28Sync:
-    """The reconstruction of eq. (28) (DESIGN.md §3).
+    """The reconstruction of eq. (28) (docs/design.md §7.3).
 
     With the direction of motion ``d = sign(r - y)``, the slowest output ``y_s`` (the
     one furthest behind along ``d``) and the fastest ``y_f`` among the node and its

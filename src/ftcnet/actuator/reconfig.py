@@ -9,7 +9,7 @@
 - :func:`predict_loop` simulates one closed loop (the node's IMC-PD law, exact ZOH
   discretisation of ``k/(s(tau s+1))`` plus a speed offset, saturation) over a horizon.
 - :func:`retune_cost` is ``J(eps_k)`` of eq. (27), evaluated by prediction
-  (DESIGN.md §3): ``w1 |E_k - E_j| + w2 mean|y_k - y_j|`` over the horizon rho, with the
+  (docs/design.md §7.4): ``w1 |E_k - E_j| + w2 mean|y_k - y_j|`` over the horizon rho, with the
   healthy loop under the candidate eps and the faulty loop with node j's identified
   ``(k, tau)`` and its eps in use, both from their current outputs under the current
   reference.

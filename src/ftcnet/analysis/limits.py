@@ -19,7 +19,7 @@ and with the derivative on the error:
 
 With ``eps_h = g eps`` the two loops have the same ramp lag, and what is left is
 ``T_f - T_h = g eps (tau - tau') s^2 / ((...)(g eps s + 1))``: the reference's
-acceleration drives it, and no ``eps_h`` removes it. A resistance fault of DESIGN.md §3
+acceleration drives it, and no ``eps_h`` removes it. A resistance fault of docs/design.md §7.1
 changes ``tau`` (``tau`` is proportional to R) and leaves ``k`` (``k = 1/Ke`` without
 friction), so ``g = 1`` and the whole mismatch is of that kind; a gain fault (``k``
 changed, ``tau`` not) is matched exactly. :func:`eps_match` finds the best ``eps_h`` by a

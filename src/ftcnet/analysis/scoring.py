@@ -1,7 +1,7 @@
 """The summary metrics of one run, computed from its :class:`~ftcnet.sim.result.Result`.
 
 The engine (layer 4) returns traces and events only; the metrics of a run belong to
-this layer (DESIGN.md §2). :func:`score` computes what ``ftcnet run`` reports and
+this layer (docs/design.md §2). :func:`score` computes what ``ftcnet run`` reports and
 ``summary.json`` holds; the command line, the paper reproduction and the benchmarks
 call it and attach the result as ``Result.metrics``.
 """

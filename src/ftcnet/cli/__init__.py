@@ -1,7 +1,7 @@
 """The ``ftcnet`` command: one console script, one subcommand per job.
 
 Every subcommand prints a human summary, or with ``--json`` one JSON object on stdout.
-Exit codes (DESIGN.md §5): 0 success; 2 bad input or usage, with one line on stderr
+Exit codes (docs/design.md §11): 0 success; 2 bad input or usage, with one line on stderr
 naming what and why and no traceback; 1 an internal error (traceback with ``--debug``).
 ``python -m ftcnet`` is the same command (``ftcnet/__main__.py``).
 

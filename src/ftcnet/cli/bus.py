@@ -1,12 +1,12 @@
 """``ftcnet bus analyze``: worst-case response times and load of the CAN schedule.
 
-Builds the time-triggered schedule (DESIGN.md §4) for the given number of nodes and
+Builds the time-triggered schedule (docs/design.md §5) for the given number of nodes and
 periods and prints, per message, the worst-case transmission time C, period T,
 deadline D and worst-case response time R by the revised CAN schedulability analysis
 of Davis, Burns, Bril and Lukkien (2007), the bus load of the schedule, and whether
 every deadline holds. A missed deadline is a result, not an error: it is reported
 ("every deadline holds: NO", ``"schedulable": false`` in the JSON) with exit code 0;
-exit 1 stays reserved for internal errors and 2 for bad input (DESIGN.md §5).
+exit 1 stays reserved for internal errors and 2 for bad input (docs/design.md §11).
 
 Example: ``ftcnet bus analyze`` (3 nodes, 10 ms, 500 kbit/s) reports a mean load of
 18.1 % and a peak of 25.0 % with worst-case stuffing, all deadlines met.

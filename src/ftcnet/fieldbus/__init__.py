@@ -1,6 +1,6 @@
 """The CAN fieldbus: message database, codec, E2E protection, schedule, buses, timing.
 
-Layer 2 of ftcnet (DESIGN.md §2, §4; docs/interfaces.md). The same producers and
+Layer 2 of ftcnet (docs/design.md §2, §4; docs/interfaces.md). The same producers and
 consumers run on the simulated-time :class:`LockstepBus` and, through
 :class:`PythonCanBus`, on any python-can bus (virtual, remote, socketcan, hardware).
 

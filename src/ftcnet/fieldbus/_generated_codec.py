@@ -23,7 +23,7 @@ Decoder = Callable[[bytes], dict[str, Any]]
 Crc = Callable[[bytes], int]
 
 #: The DBC this file was generated from (the codec uses it only for that file).
-DBC_SHA256: Final = '0e7b14427b0ad4f7b865908086ed361705e9f36cfdfcfbe7c9a2ed15762446f3'
+DBC_SHA256: Final = 'df72549f660886074d136eddbbf7bfd28cec78ffc236be35b2760b6fae00f3a9'
 
 EMCY_1_E1: Final = frozenset(int(m) for m in FaultClass)
 EMCY_1_M1: Final = {int(m): m for m in FaultClass}

@@ -5,7 +5,7 @@ frame on the wire to a Vector BLF or ASC file with its simulation timestamp. Bot
 python-can writers make timestamps relative to the first object they log; the writer
 logs a marker at t = 0 first, so the file's times are the simulated times. The file
 is written under a temporary name and renamed on :meth:`CanLogWriter.close`, so an
-interrupted run never leaves a half-written log (DESIGN.md §5).
+interrupted run never leaves a half-written log (docs/design.md §12).
 
 Resolution: BLF stores integer nanoseconds (the writer rounds to the nearest), ASC
 six decimals (microseconds).

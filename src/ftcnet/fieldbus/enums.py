@@ -12,7 +12,7 @@ __all__ = ["FaultClass", "Mode", "NodeState"]
 
 
 class FaultClass(IntEnum):
-    """Class of an actuator fault (DESIGN.md §3, eqs. 16-18)."""
+    """Class of an actuator fault (docs/design.md §6.3, eqs. 16-18)."""
 
     HEALTHY = 0
     LOSS_OF_EFFECTIVENESS = 1

@@ -28,7 +28,7 @@ from ftcnet.fieldbus.timing import (
 
 __all__ = ["Schedule", "ScheduleLoad", "ScheduledMessage"]
 
-#: Base identifiers (DESIGN.md §4); node n adds n.
+#: Base identifiers (docs/design.md §5); node n adds n.
 BASE_IDS: dict[str, int] = {
     "SYNC": 0x080,
     "EMCY": 0x080,
@@ -125,7 +125,7 @@ class Schedule:
         heartbeat_offset: int | None = None,
         dbc_path: str | Path | None = None,
     ) -> Schedule:
-        """The schedule of DESIGN.md §4 for ``n_nodes`` actuators.
+        """The schedule of docs/design.md §5 for ``n_nodes`` actuators.
 
         Parameters
         ----------

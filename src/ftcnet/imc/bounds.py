@@ -14,7 +14,7 @@ Two criteria bound ``eps`` from below:
   plants, python-control for transfer functions; ``|H| = |f|``, ``G+`` being all-pass)
   and refined between grid points.  For a time-constant mismatch ``tau -> tau'`` of
   the integrating lag the peak has the closed form ``|tau - tau'| / (tau' + eps)``
-  (DESIGN.md §3), so ``eps* = max(0, tau - 2 tau'_min)``.
+  (docs/design.md §6.2), so ``eps* = max(0, tau - 2 tau'_min)``.
 
 An upper bound comes from the application (``eps_max``: the slowest closed loop it
 accepts).  :func:`admissible_eps` returns the interval with the reason for each end.
@@ -231,7 +231,7 @@ class EpsInterval:
 def tau_mismatch_peak(tau: float, tau_true: float, eps: float) -> float:
     """Closed form of ``||H l_m||_inf`` for the paper's PD under ``tau -> tau'``.
 
-    ``|tau - tau'| / (tau' + eps)`` (DESIGN.md §3, from (13) with
+    ``|tau - tau'| / (tau' + eps)`` (docs/design.md §6.2, from (13) with
     ``l_m = |tau - tau'| w / |1 + j w tau'|`` and ``H = 1 / (1 + j w eps)``; the peak
     is at ``w = 1 / sqrt(tau' eps)``).
     """

@@ -4,7 +4,7 @@ A :class:`Result` holds the traces at the control rate as columns (``t_s`` and, 
 node n = 1..3, ``r{n}_mm``, ``y{n}_mm``, ``u{n}_v``, ``eps{n}_s`` and the node's
 condition data), the coordinator's time-stamped events and the bus statistics.
 
-:meth:`Result.write` writes a results folder (DESIGN.md §5)::
+:meth:`Result.write` writes a results folder (docs/design.md §12)::
 
     traces.parquet   the traces (pyarrow)
     events.jsonl     one JSON object per event
@@ -279,7 +279,7 @@ class Result:
 
         This is deliberately plain matplotlib: the annotated figures of the paper (fault
         onsets, detections, reconfigurations, Table 2 windows) are
-        :func:`ftcnet.analysis.figures.response_figure`, one layer up (DESIGN.md §2: the
+        :func:`ftcnet.analysis.figures.response_figure`, one layer up (docs/design.md §2: the
         engine's layer does not import the analysis layer).
         """
         from matplotlib.figure import Figure
