@@ -11,7 +11,7 @@ and computes, per fault kind (its class in brackets) and strategy:
   onset of the faulty ones);
 - the classification confusion matrix (fault kind against the class settled on);
 - the change of J of eq. (29) against the same run without its faults (the fault-free
-  twin: same seed, strategy, threshold and windows; docs/campaigns.md), in % and mm,
+  twin: same seed, strategy, threshold and windows; docs/design.md §14.2), in % and mm,
   per scenario window starting at or after the first onset;
 - the time with the spread above delta after the onset;
 - the threshold study: per delta and strategy, detection rate against false-alarm rate

@@ -1,6 +1,6 @@
 """Campaign specs: a base scenario, cases, axes, random draws; expanded to a plan of runs.
 
-A campaign spec is one TOML file (docs/campaigns.md has the format and its reasons)::
+A campaign spec is one TOML file (docs/design.md §14.2 has the format and its reasons)::
 
     name = "threshold"
     scenario = "paper_normal"          # the base: a shipped scenario or a file

@@ -76,7 +76,7 @@ FAULT_TYPE = pa.struct([
     ("resync_s", pa.float64()),
 ])
 
-#: One row per run (docs/campaigns.md lists what each column means).
+#: One row per run (docs/design.md §14.4 lists what each column means).
 SCHEMA = pa.schema([
     ("key", pa.string()),
     ("baseline_key", pa.string()),
