@@ -66,8 +66,10 @@ __all__ = [
     "Case",
     "PlannedRun",
     "load_campaign",
+    "plan_summary",
     "resolve_campaign_path",
     "run_key",
+    "set_path",
     "shipped_campaigns",
 ]
 
@@ -89,10 +91,11 @@ class CampaignError(InputError):
     """A campaign spec is invalid: an unknown key, a bad axis or draw, a bad run."""
 
 
-Path_ = tuple[str | int, ...]
+#: A scenario key path: names and list indices (``faults.0.onset_s``).
+KeyPath = tuple[str | int, ...]
 
 
-def _parse_path(text: str, where: str) -> Path_:
+def _parse_path(text: str, where: str) -> KeyPath:
     key = _INDEX.sub(r".\1", text.strip())
     parts = [p.strip() for p in key.split(".")]
     if not key or any(p == "" for p in parts):
@@ -100,11 +103,11 @@ def _parse_path(text: str, where: str) -> Path_:
     return tuple(int(p) if p.isdigit() else p for p in parts)
 
 
-def _path_text(path: Path_) -> str:
+def _path_text(path: KeyPath) -> str:
     return ".".join(str(p) for p in path)
 
 
-def set_path(table: dict[str, Any], path: Path_, value: Any, where: str) -> None:
+def set_path(table: dict[str, Any], path: KeyPath, value: Any, where: str) -> None:
     """Set ``value`` at ``path`` in ``table`` (in place), creating tables on the way.
 
     A list index may be one past the end (the item is appended); a missing table key
@@ -144,8 +147,8 @@ def _is_distribution(v: Any) -> bool:
 
 
 def _flatten(
-    table: Any, where: str, leaf: Any, prefix: Path_ = ()
-) -> list[tuple[Path_, Any]]:
+    table: Any, where: str, leaf: Any, prefix: KeyPath = ()
+) -> list[tuple[KeyPath, Any]]:
     """(path, value) pairs of a spec table whose nested tables name paths.
 
     ``leaf(value)`` says whether a table value is a value (a distribution, an axis
@@ -153,7 +156,7 @@ def _flatten(
     """
     if not isinstance(table, dict):
         raise CampaignError(f"{where}: must be a table, got {table!r}")
-    out: list[tuple[Path_, Any]] = []
+    out: list[tuple[KeyPath, Any]] = []
     for k, v in table.items():
         path = (*prefix, *_parse_path(k, where))
         if isinstance(v, dict) and not leaf(v):
@@ -285,7 +288,7 @@ def _is_axis_generator(v: dict[str, Any]) -> bool:
 class Axis:
     """One axis: one or several linked keys and their values (one tuple per point)."""
 
-    paths: tuple[Path_, ...]
+    paths: tuple[KeyPath, ...]
     values: tuple[tuple[Any, ...], ...]
     name: str
 
@@ -311,15 +314,16 @@ class Case:
     require : list of Expression
         Constraints: a replicate is redrawn until all hold.
     count : int
-        Replicates per point of the axes.
+        Replicates per point of the axes (without draws, the replicates are one run,
+        planned once).
     """
 
     name: str
-    sets: list[tuple[Path_, Any]]
+    sets: list[tuple[KeyPath, Any]]
     axes: list[Axis]
     variables: list[tuple[str, Any]]
-    draws: list[tuple[Path_, Any]]
-    derive: list[tuple[Path_, Expression]]
+    draws: list[tuple[KeyPath, Any]]
+    derive: list[tuple[KeyPath, Expression]]
     require: list[Expression]
     count: int
 
