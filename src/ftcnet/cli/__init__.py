@@ -16,7 +16,7 @@ import importlib
 import json
 import sys
 import traceback
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 from ftcnet import __version__
 from ftcnet.cli.common import OneLineArgumentParser, Outcome, UsageError, common_parent
@@ -36,8 +36,20 @@ SUBCOMMANDS: tuple[str, ...] = (
 )
 
 
-def build_parser() -> OneLineArgumentParser:
-    """Build the full argument parser with every registered subcommand."""
+def build_parser(commands: Collection[str] | None = None) -> OneLineArgumentParser:
+    """Build the argument parser.
+
+    Parameters
+    ----------
+    commands : collection of str or None
+        The subcommands whose full parser is built (their ``register``); the others get
+        a parser with their one-line help only (their module's ``HELP``), so that a
+        command imports only what it uses. None builds every subcommand in full.
+
+    Returns
+    -------
+    OneLineArgumentParser
+    """
     parent = common_parent()
     parser = OneLineArgumentParser(
         prog="ftcnet",
@@ -50,7 +62,10 @@ def build_parser() -> OneLineArgumentParser:
     )
     for name in SUBCOMMANDS:
         module = importlib.import_module(f"ftcnet.cli.{name}")
-        module.register(sub, parent)
+        if commands is None or name in commands or not hasattr(module, "HELP"):
+            module.register(sub, parent)
+        else:
+            sub.add_parser(name, help=module.HELP)
     return parser
 
 
@@ -60,7 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = "--debug" in args_list
     prog = "ftcnet"
     try:
-        parser = build_parser()
+        # the full parser of the subcommand named (of every word that names one)
+        parser = build_parser({a for a in args_list if a in SUBCOMMANDS})
         args = parser.parse_args(args_list)
         if args.command is None:
             parser.print_help(sys.stderr)

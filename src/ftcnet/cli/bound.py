@@ -15,6 +15,9 @@ from typing import Any
 from ftcnet.cli.common import Outcome
 from ftcnet.cli.validate import add_set_option
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "the best eps of the healthy loops against each resistance fault"
+
 __all__ = ["register"]
 
 
@@ -22,7 +25,7 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     """Add the ``bound`` subcommand."""
     p = subparsers.add_parser(
         "bound", parents=[parent],
-        help="the best eps of the healthy loops against each resistance fault",
+        help=HELP,
         description=(
             "Retune only the healthy loops' eps (the paper's strategy) against each "
             "resistance fault of a scenario, on the linear IMC-PD loops without the "

@@ -20,13 +20,16 @@ from typing import Any
 
 from ftcnet.cli.common import OneLineArgumentParser, Outcome, UsageError
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "fieldbus tools (analyze)"
+
 __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     """Add the ``bus`` command with its ``analyze`` subcommand."""
     p = subparsers.add_parser(
-        "bus", parents=[parent], help="fieldbus tools (analyze)",
+        "bus", parents=[parent], help=HELP,
         description="Fieldbus tools.",
     )
     p.set_defaults(func=_no_action)

@@ -14,12 +14,15 @@ from typing import Any
 
 from ftcnet.cli.common import OneLineArgumentParser, Outcome, UsageError
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "CAN log tools (decode)"
+
 __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     """Add the ``log`` command with its ``decode`` subcommand."""
-    p = subparsers.add_parser("log", parents=[parent], help="CAN log tools (decode)",
+    p = subparsers.add_parser("log", parents=[parent], help=HELP,
                               description="CAN log tools.")
     p.set_defaults(func=_no_action)
     sub = p.add_subparsers(dest="log_command", metavar="ACTION",

@@ -12,13 +12,16 @@ from typing import Any
 
 from ftcnet.cli.common import Outcome
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "reproduce the paper's Table 2 and Figs. 9-11"
+
 __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     """Add the ``reproduce`` subcommand."""
     p = subparsers.add_parser(
-        "reproduce", parents=[parent], help="reproduce the paper's Table 2 and Figs. 9-11",
+        "reproduce", parents=[parent], help=HELP,
         description="Run the paper's experiment and write Table 2 and Figs. 9-11.",
     )
     p.add_argument(

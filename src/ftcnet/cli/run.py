@@ -18,13 +18,16 @@ from ftcnet.cli.common import Outcome
 from ftcnet.cli.validate import add_set_option
 from ftcnet.errors import InputError
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "run one scenario in simulated time"
+
 __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     """Add the ``run`` subcommand."""
     p = subparsers.add_parser(
-        "run", parents=[parent], help="run one scenario in simulated time",
+        "run", parents=[parent], help=HELP,
         description="Run a scenario in the lockstep engine and report metrics and events.",
     )
     p.add_argument("scenario", help="scenario file, or the name of a shipped scenario")

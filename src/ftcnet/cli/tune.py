@@ -20,6 +20,9 @@ from typing import Any
 from ftcnet.cli.common import Outcome
 from ftcnet.errors import ConfigurationError, InputError, ParameterError, TuningError
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "IMC-PID gains for a process model"
+
 __all__ = ["parse_intervals", "register"]
 
 #: Largest magnitude of a model parameter or eps on the command line.
@@ -39,7 +42,7 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     from ftcnet.imc import FORMS, MODEL_TYPES, RULES
 
     p = subparsers.add_parser(
-        "tune", parents=[parent], help="IMC-PID gains for a process model",
+        "tune", parents=[parent], help=HELP,
         description=(
             "Compute IMC-PID (or SIMC) gains for a process model and filter constant eps; "
             "with --uncertainty, --noise-ratio or --eps-max also the admissible eps "

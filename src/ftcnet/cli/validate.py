@@ -11,6 +11,9 @@ from typing import Any
 
 from ftcnet.cli.common import Outcome
 
+#: The one-line help of the subcommand (``ftcnet --help``).
+HELP = "check a scenario file"
+
 __all__ = ["add_set_option", "register"]
 
 
@@ -25,7 +28,7 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     """Add the ``validate`` subcommand."""
     p = subparsers.add_parser(
-        "validate", parents=[parent], help="check a scenario file",
+        "validate", parents=[parent], help=HELP,
         description="Validate a scenario TOML file (unknown keys are errors).",
     )
     p.add_argument("scenario", help="scenario file, or the name of a shipped scenario")

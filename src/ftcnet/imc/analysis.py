@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 import numpy.typing as npt
 
@@ -20,6 +20,9 @@ from ftcnet.checks import require_in_range, require_positive
 from ftcnet.errors import ParameterError, TuningError
 from ftcnet.imc.gains import PIDGains
 from ftcnet.imc.models import ProcessModel
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["StepMetrics", "closed_loop", "step_metrics"]
 
@@ -88,6 +91,7 @@ def closed_loop(
     control.TransferFunction
         Reduced by ``control.minreal``.
     """
+    import control
     if isinstance(plant, ProcessModel):
         g = plant.to_tf(pade_order=pade_order)
     elif isinstance(plant, control.TransferFunction):
@@ -149,6 +153,7 @@ def step_metrics(
     TuningError
         If the closed loop is not stable.
     """
+    import control
     if not isinstance(system, control.TransferFunction):
         raise ParameterError(f"system must be a control.TransferFunction, got {system!r}")
     if isinstance(points, bool) or not isinstance(points, int) or points < 101:

@@ -34,16 +34,17 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
-import control
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize_scalar
 
 from ftcnet.checks import require_finite, require_in_range, require_positive
 from ftcnet.errors import ParameterError, TuningError
 from ftcnet.imc.models import ProcessModel, pade_tf
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "BoundFunction",
@@ -174,7 +175,9 @@ class ParameterIntervals:
 
 
 #: What :func:`admissible_eps` accepts as the uncertainty.
-Uncertainty = BoundFunction | ParameterIntervals | Sequence[ProcessModel | control.TransferFunction]
+Uncertainty: TypeAlias = (
+    "BoundFunction | ParameterIntervals | Sequence[ProcessModel | control.TransferFunction]"
+)
 
 
 @dataclass(frozen=True)
@@ -273,6 +276,7 @@ def complementary_sensitivity(
     ``f = 1 / (eps s + 1)^r``.  Its magnitude equals that of ``f``: the dead time adds
     phase only.
     """
+    import control
     e = require_positive("eps", eps, "s")
     r = _filter_order(filter_order)
     f = control.tf([1.0], np.polynomial.polynomial.polypow([1.0, e], r)[::-1].tolist())
@@ -289,6 +293,7 @@ def _filter_order(filter_order: object) -> int:
 
 def _evaluate(plant: ProcessModel | control.TransferFunction, w: npt.NDArray[np.float64]
               ) -> npt.NDArray[np.complex128]:
+    import control
     if isinstance(plant, ProcessModel):
         return plant.frequency_response(w)
     if isinstance(plant, control.TransferFunction):
@@ -317,6 +322,7 @@ def relative_error_bound(model: ProcessModel, uncertainty: Uncertainty) -> Bound
     callable
         ``l_m(omega) -> numpy.ndarray``, omega in rad/s.
     """
+    import control
     if isinstance(uncertainty, ParameterIntervals):
         plants: Sequence[ProcessModel | control.TransferFunction] = uncertainty.plants(model)
     elif callable(uncertainty) and not isinstance(uncertainty, control.TransferFunction):
@@ -439,6 +445,8 @@ def _peak(eps: float, lm: BoundFunction, w: npt.NDArray[np.float64], lmw: npt.ND
         def neg(logw: float) -> float:
             wi = np.array([math.exp(logw)])
             return -float(np.asarray(lm(wi), dtype=float)[0] * _h_magnitude(eps, r, wi)[0])
+
+        from scipy.optimize import minimize_scalar
 
         res = minimize_scalar(neg, bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-10})

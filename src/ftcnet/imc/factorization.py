@@ -23,9 +23,8 @@ controller, which is how the closed-form rules of :mod:`ftcnet.imc.rules` are ch
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 import numpy.typing as npt
 
@@ -33,6 +32,9 @@ from ftcnet.checks import require_nonnegative, require_positive
 from ftcnet.errors import ParameterError, TuningError
 from ftcnet.imc.gains import PIDGains
 from ftcnet.imc.models import ProcessModel
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "Factorization",
@@ -105,6 +107,7 @@ def _coeffs(p: npt.ArrayLike) -> Poly:
 
 
 def _num_den(g: control.TransferFunction) -> tuple[Poly, Poly]:
+    import control
     if not isinstance(g, control.TransferFunction):
         raise ParameterError(f"plant must be a control.TransferFunction, got {type(g).__name__}")
     if g.ninputs != 1 or g.noutputs != 1 or not g.isctime():
@@ -127,6 +130,7 @@ def model_tf(
     pade_order:
         Order of the Padé approximation, 1 to 10.
     """
+    import control
     if isinstance(model, control.TransferFunction):
         _num_den(model)
         return model
@@ -170,6 +174,7 @@ def factorize(
         accepted) or a zero on the imaginary axis (it cannot be inverted nor put in an
         all-pass factor).
     """
+    import control
     g = model_tf(plant, delay=delay, pade_order=pade_order)
     num, den = _num_den(g)
     if not np.any(num):
@@ -252,6 +257,7 @@ def imc_design(
     -------
     IMCDesign
     """
+    import control
     e = require_positive("eps", eps, "s")
     if filter_type not in (1, 2):
         raise ParameterError(f"filter_type must be 1 or 2, got {filter_type!r}")
@@ -322,6 +328,7 @@ def pid_from_tf(gc: control.TransferFunction, *, rule: str = "", rtol: float = 1
     TuningError
         When the controller does not have a PID structure.
     """
+    import control
     num, den = _num_den(control.minreal(gc, verbose=False))
     integ = _trailing_zero_count(den, rtol)
     if integ > 1:

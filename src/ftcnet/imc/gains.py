@@ -20,12 +20,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
-
-import control
+from typing import TYPE_CHECKING, Literal
 
 from ftcnet.checks import require_finite, require_nonnegative
 from ftcnet.errors import ConfigurationError, ParameterError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["FORMS", "Form", "PIDGains"]
 
@@ -185,6 +186,7 @@ class PIDGains:
         A PD without filter is improper (``kd s + kp``); python-control keeps it as a
         transfer function, usable in ``control.feedback`` with a strictly proper plant.
         """
+        import control
         if self.ki == 0.0:
             num = [self.kd, self.kp] if self.kd != 0.0 else [self.kp]
             den = [self.tau_f, 1.0] if self.tau_f > 0.0 else [1.0]

@@ -24,14 +24,16 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
-import control
 import numpy as np
 import numpy.typing as npt
 
 from ftcnet.checks import require_finite, require_nonnegative, require_positive
 from ftcnet.errors import ParameterError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "FOPDT",
@@ -85,6 +87,7 @@ def pade_tf(theta: float, pade_order: int) -> control.TransferFunction:
     control.TransferFunction
         ``exp(-theta s)`` approximated, unit gain at s = 0.
     """
+    import control
     order = _check_pade_order(pade_order)
     theta = require_nonnegative("theta", theta, "s")
     if theta == 0.0:
@@ -160,6 +163,7 @@ class ProcessModel:
 
     def rational_tf(self) -> control.TransferFunction:
         """The model without its dead time as a python-control transfer function."""
+        import control
         num, den = self.coefficients()
         return control.tf(num, den)
 
