@@ -35,7 +35,7 @@ from setuptools.build_meta import (  # noqa: F401 - the hooks this backend passe
 #: time is python-can's, and compiled its ``super().__init__(**bus_options)`` fails.
 HOT_PATH = [
     "fieldbus/bus.py", "fieldbus/lockstep.py", "fieldbus/codec.py",
-    "fieldbus/e2e.py", "fieldbus/timing.py", "fieldbus/frame.py",
+    "fieldbus/e2e.py", "fieldbus/crc.py", "fieldbus/timing.py", "fieldbus/frame.py",
     "fieldbus/_generated_codec.py", "fieldbus/_generated_stuffing.py",
     "fieldbus/bitstuffing.py",
     "actuator/node.py", "actuator/driver.py", "actuator/controller.py",

@@ -59,6 +59,34 @@ def test_package_dbc_uses_the_generated_functions_another_dbc_compiles_its_own(e
     assert _generated_stuffing.BY_DLC[8].__name__ == "bits8"
 
 
+def test_one_codec_per_layout(exec_codec):
+    # the messages of one base name differ only in id: one encoder, decoder and CRC for
+    # all of them, generated and exec-compiled alike (the CRC starts from each id)
+    for codec in (CODEC, exec_codec):
+        for base in ("EMCY", "CMD", "STATUS", "COND", "HEARTBEAT"):
+            compiled = [codec._by_key[(base, n)] for n in codec.nodes]
+            assert len({id(c.encode) for c in compiled}) == 1
+            assert len({id(c.decode) for c in compiled}) == 1
+            assert len({c.crc0 for c in compiled}) == len(compiled)
+    source = generate.codec_module_source()
+    assert source.count("def STATUS_encode(") == 1 and "def STATUS_1_encode(" not in source
+
+
+def test_generated_crc_equals_the_loop():
+    # e2e_crc is the reference loop: the unrolled CRC of each layout from crc_data_id
+    from ftcnet.fieldbus.crc import crc_data_id, e2e_crc
+
+    payload = bytes(range(7, 15))
+    for spec in CODEC.specs:
+        if spec.e2e:
+            crc = _generated_codec.CODECS[spec.name][2]
+            assert crc is not None
+            data = payload[: spec.dlc]
+            assert crc(data, crc_data_id(spec.arbitration_id)) == e2e_crc(
+                spec.arbitration_id, data
+            )
+
+
 @pytest.mark.parametrize("spec", CODEC.specs, ids=lambda s: s.name)
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())

@@ -20,13 +20,15 @@ For E2E messages ``alive`` and ``crc`` may be omitted: ``alive`` comes from the
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from numbers import Integral, Real
 from pathlib import Path
 from typing import Any, Final, NamedTuple
 
 from ftcnet.errors import CodecError, E2EError
-from ftcnet.fieldbus.database import MessageSpec, SignalSpec, message_specs
-from ftcnet.fieldbus.e2e import CRC8_J1850_TABLE, E2ESender, e2e_crc
+from ftcnet.fieldbus import _generated_codec
+from ftcnet.fieldbus.codegen import layout_source, layouts
+from ftcnet.fieldbus.crc import CRC8_J1850_TABLE, E2ESender, crc_data_id, e2e_crc
+from ftcnet.fieldbus.database import MessageSpec, dbc_sha256, message_specs
+from ftcnet.fieldbus.encoding import check_keys, number, out_of_range
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.frame import new_tuple as _new
 from ftcnet.rounding import round_half_even as _round
@@ -38,8 +40,9 @@ __all__ = ["Codec", "Decoded", "DecodedPayload"]
 _FRAME: Final = Frame
 
 SignalValue = int | float
-Encoder = Callable[[Mapping[str, Any], int], int]
-Decoder = Callable[[bytes], dict[str, Any]]
+Encoder = Callable[[Mapping[str, Any], int, str], int]
+Decoder = Callable[[bytes, str], dict[str, Any]]
+Crc = Callable[[bytes, int], int]
 
 
 class Decoded(NamedTuple):
@@ -101,46 +104,19 @@ class DecodedPayload:
         return _new(Decoded, (self.name, self.node, self.signals.copy(), timestamp))
 
 
-def _number(value: object, signal: str, message: str) -> int | float:
-    """Slow path of the encoder for values that are not exactly int or float."""
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise CodecError(
-            f"{message}.{signal} must be a real number, got {value!r}"
-        )
-    return int(value) if isinstance(value, Integral) else float(value)
-
-
-def _out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:
-    unit = f" {sig.unit}" if sig.unit else ""
-    if sig.enum is not None:
-        allowed = ", ".join(f"{m.name}={m.value}" for m in sig.enum)
-        return CodecError(
-            f"{message}.{sig.name} must be a {sig.enum.__name__} ({allowed}), got {value!r}"
-        )
-    lo, hi = _limit(sig, "minimum"), _limit(sig, "maximum")
-    return CodecError(f"{message}.{sig.name} must be in [{lo}, {hi}]{unit}, got {value!r}")
-
-
-def _limit(sig: SignalSpec, name: str) -> object:
-    """A signal's limit as the DBC gives it (an int prints as an int).
-
-    Read as an object: compiled (mypyc), reading the float-typed attribute itself would
-    make a C double of it, and ``0`` would print as ``0.0``.
-    """
-    return getattr(sig, name)
-
-
 class _Compiled:
-    """One message's spec, encoder, decoder and CRC, and what the hot paths read of it
-    (arbitration id, DLC, base name, node)."""
+    """One message's spec, its layout's encoder, decoder and CRC, and what the hot paths
+    read of it (arbitration id, DLC, base name, node, DBC name, the CRC's start)."""
 
     # a class with slots, not a NamedTuple: compiled (mypyc), the hot paths read a few
     # native attributes instead of unpacking the whole tuple
-    __slots__ = ("arbitration_id", "base", "crc", "decode", "dlc", "encode", "node", "spec")
+    __slots__ = (
+        "arbitration_id", "base", "crc", "crc0", "decode", "dlc", "encode", "name", "node",
+        "spec",
+    )
 
     def __init__(
-        self, spec: MessageSpec, encode: Encoder, decode: Decoder,
-        crc: Callable[[bytes], int] | None,
+        self, spec: MessageSpec, encode: Encoder, decode: Decoder, crc: Crc | None
     ) -> None:
         self.spec = spec
         self.encode = encode
@@ -150,86 +126,56 @@ class _Compiled:
         self.dlc = spec.dlc
         self.base = spec.base
         self.node = spec.node
+        self.name = spec.name
+        self.crc0 = crc_data_id(spec.arbitration_id)
 
 
-def _compile(spec: MessageSpec, generated: Mapping[str, Any] | None) -> _Compiled:
-    """The encoder, decoder and CRC of one message: generated, or compiled from source.
+def _compile(specs: tuple[MessageSpec, ...]) -> dict[str, tuple[Encoder, Decoder, Crc | None]]:
+    """The encoder, decoder and CRC of each message of a DBC other than the package's.
 
-    ``generated`` is :data:`ftcnet.fieldbus._generated_codec.CODECS` when the DBC is the
-    one that module was generated from; else the same source
-    (:func:`ftcnet.fieldbus.generate.message_source`) is compiled here with ``exec``.
+    The source of each layout (:func:`ftcnet.fieldbus.codegen.layout_source`, the one
+    generated into :mod:`ftcnet.fieldbus._generated_codec` for the package's DBC) is
+    compiled here with ``exec``, once per layout.
     """
-    if generated is not None:
-        enc, dec, crc = generated[spec.name]
-    else:
-        from ftcnet.fieldbus.generate import message_source  # python -m runs it: not at the top
+    by_name = {spec.name: spec for spec in specs}
 
-        source, enums = message_source(spec)
+    def bad(m: str, i: int, value: object) -> CodecError:
+        return out_of_range(m, by_name[m].signals[i], value)
+
+    def keys(m: str, signals: Mapping[str, Any]) -> None:
+        check_keys(by_name[m], signals)
+
+    out: dict[str, tuple[Encoder, Decoder, Crc | None]] = {}
+    for layout, members in layouts(specs).items():
+        source, enums = layout_source(layout, members[0])
         ns: dict[str, Any] = {
-            "Any": Any,
-            "Mapping": Mapping,
-            "T": CRC8_J1850_TABLE,
-            "_number": _number,
-            "_round": _round,
-            "_bad": lambda _m, i, value: _out_of_range(spec.name, spec.signals[i], value),
-            "_keys": lambda _m, signals: _check_keys(spec, signals),
+            "Any": Any, "Mapping": Mapping, "T": CRC8_J1850_TABLE, "_number": number,
+            "_round": _round, "_bad": bad, "_keys": keys,
         }
         for stem, enum in enums.items():
             m, _, i = stem.rpartition("_")
             ns[f"{m}_E{i}"] = frozenset(int(member) for member in enum)
             ns[f"{m}_M{i}"] = {int(member): member for member in enum}
             ns[enum.__name__] = enum
-        exec(compile(source, f"<ftcnet codec {spec.name}>", "exec"), ns)
-        p = spec.name
-        enc, dec, crc = ns[f"{p}_encode"], ns[f"{p}_decode"], ns.get(f"{p}_crc")
-    return _Compiled(spec, enc, dec, crc)
+        exec(compile(source, f"<ftcnet codec {layout}>", "exec"), ns)
+        fns = (ns[f"{layout}_encode"], ns[f"{layout}_decode"], ns.get(f"{layout}_crc"))
+        for spec in members:
+            out[spec.name] = fns
+    return out
 
 
-def _spec_named(message: str) -> MessageSpec:
-    """The package DBC's message ``message`` (the generated codec's slow paths)."""
-    for spec in message_specs():
-        if spec.name == message:
-            return spec
-    raise KeyError(message)  # pragma: no cover - the generated code names real messages
-
-
-def _bad_named(message: str, index: int, value: object) -> CodecError:
-    """:func:`_out_of_range` for signal ``index`` of the package DBC's ``message``."""
-    spec = _spec_named(message)
-    return _out_of_range(message, spec.signals[index], value)
-
-
-def _keys_named(message: str, signals: Mapping[str, Any]) -> None:
-    """:func:`_check_keys` for the package DBC's ``message``."""
-    _check_keys(_spec_named(message), signals)
-
-
-def _generated_codecs(dbc_path: str | Path | None) -> Mapping[str, Any] | None:
-    """The generated codec's functions when ``dbc_path`` is the DBC they came from."""
-    from ftcnet.fieldbus import _generated_codec  # imports this module: not at the top
-    from ftcnet.fieldbus.generate import dbc_sha256
-
+def _codecs(
+    dbc_path: str | Path | None, specs: tuple[MessageSpec, ...]
+) -> Mapping[str, tuple[Encoder, Decoder, Crc | None]]:
+    """The generated codec's functions when ``dbc_path`` is the DBC they came from, else
+    the same source compiled for this DBC."""
     try:
-        sha = dbc_sha256(dbc_path)
+        sha: str | None = dbc_sha256(dbc_path)
     except OSError:  # message_specs reports an unreadable file
-        return None
-    return _generated_codec.CODECS if sha == _generated_codec.DBC_SHA256 else None
-
-
-def _check_keys(spec: MessageSpec, signals: Mapping[str, Any]) -> None:
-    """Raise for missing or unknown signals (the encoder's slow path)."""
-    if not isinstance(signals, Mapping):
-        raise CodecError(f"signals for {spec.name} must be a mapping, got {signals!r}")
-    names = {s.name for s in spec.signals}
-    unknown = sorted(set(signals) - names)
-    if unknown:
-        raise CodecError(
-            f"signals {unknown} are not in {spec.name}; it has {sorted(names)}"
-        )
-    optional = {"alive", "crc"} if spec.e2e else set()
-    missing = sorted(names - optional - set(signals))
-    if missing:
-        raise CodecError(f"signals {missing} are missing for {spec.name}")
+        sha = None
+    if sha == _generated_codec.DBC_SHA256:
+        return _generated_codec.CODECS
+    return _compile(specs)
 
 
 class Codec:
@@ -252,7 +198,7 @@ class Codec:
 
     def __init__(self, dbc_path: str | Path | None = None) -> None:
         specs = message_specs(dbc_path)
-        generated = _generated_codecs(dbc_path)
+        codecs = _codecs(dbc_path, specs)
         self._by_key: dict[tuple[str, int | None], _Compiled] = {}
         self._by_id: dict[int, _Compiled] = {}
         for spec in specs:
@@ -264,7 +210,7 @@ class Codec:
                             f"{spec.name}.{name} must be at bit {start} with {length} bits "
                             f"for E2E, got bit {s.start} with {s.length}"
                         )
-            c = _compile(spec, generated)
+            c = _Compiled(spec, *codecs[spec.name])
             self._by_key[(spec.base, spec.node)] = c
             self._by_id[spec.arbitration_id] = c
         self.specs: tuple[MessageSpec, ...] = specs
@@ -344,11 +290,11 @@ class Codec:
             signals = {}
         if crc is not None:  # an E2E message
             alive = e2e.next_counter(aid) if e2e is not None else 0
-            acc = enc(signals, alive)
+            acc = enc(signals, alive, c.name)
             if "crc" not in signals:  # byte 0 is 0 in acc: compute the CRC, OR it in
-                acc |= crc(acc.to_bytes(dlc, "little"))
+                acc |= crc(acc.to_bytes(dlc, "little"), c.crc0)
             return _new(_FRAME, (aid, acc.to_bytes(dlc, "little"), timestamp))
-        return _new(_FRAME, (aid, enc(signals, 0).to_bytes(dlc, "little"), timestamp))
+        return _new(_FRAME, (aid, enc(signals, 0, c.name).to_bytes(dlc, "little"), timestamp))
 
     def decode(self, frame: Frame, *, check_crc: bool = True) -> Decoded:
         """Decode one frame.
@@ -415,9 +361,9 @@ class Codec:
             )
         if type(data) is not bytes:
             data = bytes(data)
-        signals = c.decode(data)
+        signals = c.decode(data, c.name)
         crc = c.crc
-        crc_ok = (crc(data) == data[0]) if crc is not None else None
+        crc_ok = (crc(data, c.crc0) == data[0]) if crc is not None else None
         hit = DecodedPayload(data, c.base, c.node, signals, crc_ok)
         self._cache[aid] = hit
         return hit

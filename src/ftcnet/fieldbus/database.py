@@ -10,6 +10,7 @@ Message names in the DBC are ``BASE`` for the coordinator's broadcast (``SYNC``)
 
 from __future__ import annotations
 
+import hashlib
 import re
 from dataclasses import dataclass
 from enum import IntEnum
@@ -27,6 +28,7 @@ __all__ = [
     "E2E_MESSAGES",
     "MessageSpec",
     "SignalSpec",
+    "dbc_sha256",
     "load_cantools_database",
     "message_specs",
 ]
@@ -213,3 +215,14 @@ def _specs_cached(path: str) -> tuple[MessageSpec, ...]:
 def message_specs(path: str | Path | None = None) -> tuple[MessageSpec, ...]:
     """All messages of the DBC, in arbitration-id order (loaded once per path)."""
     return _specs_cached(str(Path(path) if path is not None else DBC_PATH))
+
+
+def dbc_sha256(path: str | Path | None = None) -> str:
+    """SHA-256 of a DBC file's bytes (the package's ``ftcnet.dbc`` when None).
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+    """
+    return hashlib.sha256(Path(path if path is not None else DBC_PATH).read_bytes()).hexdigest()
