@@ -160,11 +160,11 @@ class _CraneState:
 
     ``Crane.length_mm``, ``current_a`` and ``motor_angle_rad`` build an array of every
     winch per call (about 1 us each); a node reads three scalars of its own winch every
-    period. The crane keeps its state as ``_x = [i_1, omega_1, theta_1, i_2, ...]``
-    (as Python floats: :meth:`Crane.state_floats`, one tuple per step) and
-    ``length_mm = theta * _rope_mm``; :meth:`of` checks that layout against the public
-    properties and returns None (the driver then uses the properties) where it does
-    not hold, or for a crane that is not an :class:`ftcnet.plant.Crane`.
+    period, from :meth:`Crane.state_floats` (``(i_1, omega_1, theta_1, i_2, ...)``, one
+    tuple per step) and ``length_mm = theta * Crane.rope_mm_per_rad[i]``. :meth:`of`
+    checks that contract against the crane's arrays and returns None (the driver then
+    uses the arrays) where it does not hold, or for a crane that is not an
+    :class:`ftcnet.plant.Crane`.
     """
 
     __slots__ = ("_crane", "_k", "_rope_mm")
@@ -177,16 +177,15 @@ class _CraneState:
 
     @classmethod
     def of(cls, crane: Any, index: int) -> _CraneState | None:
-        """The reader of winch ``index``, or None where the layout does not match."""
+        """The reader of winch ``index``, or None where the contract does not hold."""
         from ftcnet.plant.crane import Crane
 
         if not isinstance(crane, Crane):
             return None
         try:
-            x = crane._x
-            st = cls(crane, index, float(crane._rope_mm[index]))
+            st = cls(crane, index, crane.rope_mm_per_rad[index])
             ok = (
-                x.shape == (3 * crane.n,)
+                len(crane.state_floats()) == 3 * crane.n
                 and st.length_mm() == float(crane.length_mm[index])
                 and st.current_a() == float(crane.current_a[index])
                 and st.angle_rad() == float(crane.motor_angle_rad[index])

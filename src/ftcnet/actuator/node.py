@@ -253,6 +253,17 @@ class SmartActuator:
         self._n_nodes = c.n_nodes
         self._eps_nominal = c.eps_s
         self._status_signals: dict[str, float] = {}
+        # the ranges of the STATUS and COND signals (ftcnet.dbc): the values sent are
+        # clipped to them
+        ranges = {
+            sig.name: (float(sig.minimum), float(sig.maximum))
+            for base in ("STATUS", "COND") for sig in codec.spec(base, node_id).signals
+        }
+        self._length_lo, self._length_hi = ranges["length_mm"]
+        self._speed_lo, self._speed_hi = ranges["velocity_mm_s"]
+        self._voltage_lo, self._voltage_hi = ranges["voltage_v"]
+        self._perf_lo, self._perf_hi = ranges["perf_index_mm_s"]
+        self._cond_ranges = ranges
 
     @property
     def ident(self) -> VelocityIdentifier:
@@ -564,17 +575,21 @@ class SmartActuator:
         self.cycle = cyc + 1
         # the STATUS signals' ranges; out of range (rare) or non-finite through _clip
         y = self.y_mm
-        if not 0.0 <= y <= 2000.0:
-            y = _clip(y, 0.0, 2000.0) if y - y == 0.0 else 0.0
+        lo, hi = self._length_lo, self._length_hi
+        if not lo <= y <= hi:
+            y = _clip(y, lo, hi) if y - y == 0.0 else lo
         v = self.v_mm_s
-        if not -300.0 <= v <= 300.0:
-            v = _clip(v, -300.0, 300.0)
+        lo, hi = self._speed_lo, self._speed_hi
+        if not lo <= v <= hi:
+            v = _clip(v, lo, hi)
         u = self.u_v
-        if not -12.8 <= u <= 12.75:
-            u = _clip(u, -12.8, 12.75)
+        lo, hi = self._voltage_lo, self._voltage_hi
+        if not lo <= u <= hi:
+            u = _clip(u, lo, hi)
         e = self.perf.value
-        if not 0.0 <= e <= 4095.0:
-            e = _clip(e, 0.0, 4095.0)
+        lo, hi = self._perf_lo, self._perf_hi
+        if not lo <= e <= hi:
+            e = _clip(e, lo, hi)
         # one dict of the STATUS signals, its values replaced every cycle (the codec
         # keeps nothing of it): no dict made and freed per cycle
         sig = self._status_signals
@@ -584,16 +599,19 @@ class SmartActuator:
         sig["perf_index_mm_s"] = e
         frames.append(codec.encode("STATUS", n, sig, e2e=self._e2e_tx, timestamp=t_s))
         if cyc % self._cond_every == 0:
+            r = self._cond_ranges
             frames.append(codec.encode("COND", n, {
-                "k_mm_s_v": _clip(self.ident.k, 0.0, 50.0),
-                "tau_s": _clip(self.ident.tau_s, 0.0, 30.0),
+                "k_mm_s_v": _clip(self.ident.k, *r["k_mm_s_v"]),
+                "tau_s": _clip(self.ident.tau_s, *r["tau_s"]),
                 "resistance_ohm": (
-                    _clip(self.resistance.r_ohm, 0.0, 100.0) if self.current_a is not None
+                    _clip(self.resistance.r_ohm, *r["resistance_ohm"])
+                    if self.current_a is not None
                     else 0.0  # no current measurement: no estimate
                 ),
-                "confidence_pct": round(_clip(self.ident.confidence_pct(), 0.0, 100.0)),
+                "confidence_pct": round(_clip(self.ident.confidence_pct(),
+                                              *r["confidence_pct"])),
                 "health": self.health,
-                "eps_s": _clip(self.eps_s, 0.0, 15.0),
+                "eps_s": _clip(self.eps_s, *r["eps_s"]),
             }, timestamp=t_s))
         if cyc % self._heartbeat_every == 0:
             frames.append(codec.encode("HEARTBEAT", n, {"node_state": self.state},

@@ -43,8 +43,6 @@ def _state_name(state: int) -> str:
         return str(state)
 
 
-#: Largest reference the CMD signal carries, mm (ftcnet.dbc: reference_mm in [0, 2000]).
-_REF_MAX_MM: Final = 2000.0
 
 
 class Command:
@@ -183,13 +181,29 @@ class Coordinator:
         self._next_cmd: list[dict[bytes, Frame]] = [{} for _ in range(self.n_nodes)]
         self._cmd_ids: list[int] = []
         self._cmd_shared = False
-        self._sync_id = 0x080
+        self._sync_id = -1
+        self._sent_ids: frozenset[int] = frozenset()
         if codec is None:
             return
         self._e2e_receiver = E2EReceiver(codec)
         self._sync_id = codec.arbitration_id("SYNC")
         specs = [codec.spec("CMD", i + 1) for i in range(self.n_nodes)]
         self._cmd_ids = [s.arbitration_id for s in specs]
+        # the frames the coordinator sends, not consumed when they come back
+        self._sent_ids = frozenset({self._sync_id, *self._cmd_ids})
+        # the CMD reference's range (ftcnet.dbc): references are clipped to it
+        ref = specs[0].signal("reference_mm")
+        self._ref_lo, self._ref_hi = float(ref.minimum), float(ref.maximum)
+        # SYNC as one unsigned counter at bit 0 (ftcnet.dbc) is packed directly: the
+        # codec's bytes (tested) at a fraction of the cost; another layout is encoded
+        sync = codec.spec("SYNC")
+        (cyc,) = sync.signals if len(sync.signals) == 1 else (None,)
+        self._sync_packed = cyc is not None and (
+            cyc.name == "cycle" and cyc.start == 0 and not cyc.signed and cyc.scale == 1
+            and cyc.offset == 0 and cyc.minimum == 0 and cyc.maximum == (1 << cyc.length) - 1
+        )
+        self._sync_dlc = sync.dlc
+        self._sync_mask = (1 << cyc.length) - 1 if cyc is not None else 0
         # CMD_1..n with one layout (ftcnet.dbc): the same signals give the same bytes
         # but for the E2E ones (CRC in byte 0, alive counter in the low nibble of byte
         # 1, checked by the codec), so one encoding, re-protected, serves every node
@@ -210,10 +224,12 @@ class Coordinator:
         self.step(t_s)
         rx.new_cycle()
         sender = self._e2e_sender
-        # SYNC is one unsigned 32-bit little-endian counter at bit 0 (ftcnet.dbc);
-        # packing it directly gives the codec's bytes (tested) at a fraction of the cost.
         # (new_tuple: Frame(...) without the NamedTuple's Python-level __new__)
-        out = [_new(Frame, (self._sync_id, (self.cycle & 0xFFFFFFFF).to_bytes(4, "little"), 0.0))]
+        if self._sync_packed:
+            payload = (self.cycle & self._sync_mask).to_bytes(self._sync_dlc, "little")
+            out = [_new(Frame, (self._sync_id, payload, 0.0))]
+        else:
+            out = [codec.encode("SYNC", None, {"cycle": self.cycle & self._sync_mask})]
         sig = self._cmd_signals
         last = self._last_cmd
         ids = self._cmd_ids
@@ -236,7 +252,7 @@ class Coordinator:
             else:
                 self._next_cmd[i].clear()
                 r = c.reference_mm
-                r = 0.0 if r < 0.0 else (_REF_MAX_MM if r > _REF_MAX_MM else r)
+                r = self._ref_lo if r < self._ref_lo else (self._ref_hi if r > self._ref_hi else r)
                 key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration)
                 if key == shared_key:
                     # the previous node's encoding with this node's id, counter and CRC
@@ -264,7 +280,7 @@ class Coordinator:
         ``frames_rejected`` and dropped.
         """
         aid = frame.arbitration_id
-        if aid < 0x081 or (0x100 <= aid < 0x180):
+        if aid in self._sent_ids:
             return
         rx = self._e2e_receiver
         if rx is None:

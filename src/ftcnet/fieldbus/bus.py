@@ -128,9 +128,7 @@ class Endpoint:
                 f"frame must have an 11-bit id and at most 8 data bytes, got {frame!r} "
                 f"(endpoint {self.name})"
             )
-        bus = self._bus
-        bus._seq += 1
-        bus._pending.append((aid, bus._seq, self.index, frame, False))
+        self._bus.enqueue(aid, self.index, frame)
 
     def send_all(self, frames: Iterable[Frame]) -> None:
         """Queue several frames, in order."""
@@ -228,6 +226,15 @@ class FieldBus(ABC):
         self._babbled = 0
         self._overruns = 0
         self._windows = 0
+
+    def enqueue(self, arbitration_id: int, source: int, frame: Frame) -> None:
+        """Queue a checked ``frame`` of endpoint ``source`` for the next transmit window.
+
+        :meth:`Endpoint.send` calls it after its checks; frames of one window are
+        transmitted in arbitration order, in the order queued among equal ids.
+        """
+        self._seq += 1
+        self._pending.append((arbitration_id, self._seq, source, frame, False))
 
     # --- endpoints ------------------------------------------------------------------
     def endpoint(self, name: str, *, accept: Iterable[int] | None = None) -> Endpoint:

@@ -344,6 +344,12 @@ class Crane:
         """True rope lengths, mm, ``(n,)``."""
         return self._theta * self._rope_mm
 
+    @property
+    def rope_mm_per_rad(self) -> tuple[float, ...]:
+        """Rope length per motor angle of each winch, mm/rad: ``length_mm[i] ==
+        state_floats()[3 i + 2] * rope_mm_per_rad[i]``, the same products."""
+        return tuple(self._rope_mm_list)
+
     def state_floats(self) -> tuple[float, ...]:
         """The state ``(i_1, omega_1, theta_1, i_2, ...)`` (A, rad/s, rad) as Python floats.
 
