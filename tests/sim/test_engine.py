@@ -99,25 +99,26 @@ def test_trace_layout_and_initial_state() -> None:
         assert np.all(np.abs(res.traces[f"u{k}_v"]) <= 12.0)  # the driver saturates
 
 
-def test_trace_columns_are_the_nodes_trace_rows() -> None:
-    # Each node column is its trace_row() value of every cycle, None (and a missing
-    # field) as NaN; a node whose rows lack a field gets NaN there and nothing else
-    # changes.
-    sc = load_scenario("paper_normal", ("duration_s=0.5", "windows=[]"))
+def test_trace_columns_are_what_the_nodes_record(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Each node column is the value its trace_into appended every cycle (trace_row's,
+    # by name); a field of TRACE_NODE_FIELDS that no node records is NaN.
+    from ftcnet.actuator.node import TRACE_FIELDS
+
+    sc = load_scenario("paper_fault_none", (
+        "duration_s=2.0", "windows=[]", "faults[0].onset_s=0.5", "faults[0].end_s=1.0",
+        "faults[1].onset_s=1.0"))
+    monkeypatch.setitem(TRACE_NODE_FIELDS, "not_recorded", "extra{n}")
     eng = Engine(sc)
     seen: list[list[dict[str, float]]] = [[] for _ in eng.nodes]
     for node, rows in zip(eng.nodes, seen, strict=True):
-        def spy(_f=node.trace_row, _rows=rows):  # type: ignore[no-untyped-def]
-            row = dict(_f())
-            if _rows is seen[1]:
-                del row["tau_hat"]  # node 2 reports no tau estimate
-            if _rows is seen[2]:
-                row["E"] = None
-            _rows.append(row)
-            return row
+        def spy(out, _f=node.trace_into, _rows=rows):  # type: ignore[no-untyped-def]
+            before = len(out)
+            _f(out)
+            _rows.append(dict(zip(TRACE_FIELDS, out[before:], strict=True)))
 
-        node.trace_row = spy
+        node.trace_into = spy  # type: ignore[method-assign]
     res = eng.run()
+    assert tuple(seen[0][0]) == TRACE_FIELDS  # trace_row's names, in trace_into's order
     for k, rows in enumerate(seen, start=1):
         assert len(rows) == sc.n_cycles
         for field, tmpl in TRACE_NODE_FIELDS.items():
@@ -125,35 +126,8 @@ def test_trace_columns_are_the_nodes_trace_rows() -> None:
             expected = np.array([r.get(field, math.nan) for r in rows], dtype=float)
             assert col.dtype == np.float64 and col.flags.c_contiguous
             assert col.tobytes() == expected.tobytes(), (k, field)
-    assert np.isnan(res.traces["tau_hat2_s"]).all() and np.isnan(res.traces["perf3_mm_s"]).all()
-    assert not np.isnan(res.traces["ym2_mm"]).any()
-
-
-def test_flat_trace_path_equals_the_rows_and_a_new_field_is_nan(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    # The engine records a plain SmartActuator with trace_into (flat floats) and any
-    # other with trace_row: the same run through both gives the same bytes in every
-    # column; a field added to TRACE_NODE_FIELDS that no node records is NaN on both.
-    from ftcnet.actuator.node import TRACE_FIELDS, SmartActuator
-
-    sc = load_scenario("paper_fault_none", (
-        "duration_s=2.0", "windows=[]", "faults[0].onset_s=0.5", "faults[0].end_s=1.0",
-        "faults[1].onset_s=1.0"))
-    node = Engine(sc).nodes[0]
-    assert tuple(node.trace_row()) == TRACE_FIELDS  # one list of names for both paths
-    monkeypatch.setitem(TRACE_NODE_FIELDS, "not_recorded", "extra{n}")
-    flat = Engine(sc).run()
-    eng = Engine(sc)
-    for nd in eng.nodes:  # on the instance: the engine takes the row path
-        nd.trace_row = SmartActuator.trace_row.__get__(nd)  # type: ignore[method-assign]
-    rows = eng.run()
-    assert set(flat.traces) == set(rows.traces)
-    for name, col in flat.traces.items():
-        assert col.tobytes() == rows.traces[name].tobytes(), name
-    for k in (1, 2, 3):
-        assert np.isnan(flat.traces[f"extra{k}"]).all()
-        assert not np.isnan(flat.traces[f"u{k}_v"]).any()
+        assert np.isnan(res.traces[f"extra{k}"]).all()
+        assert not np.isnan(res.traces[f"u{k}_v"]).any()
 
 
 def test_bus_frames_and_load_match_the_schedule() -> None:

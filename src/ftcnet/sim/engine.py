@@ -20,7 +20,6 @@ same scenario and seed give bit-identical traces.
 
 from __future__ import annotations
 
-import operator
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -37,8 +36,8 @@ if TYPE_CHECKING:
 
 __all__ = ["TRACE_NODE_FIELDS", "Engine", "run"]
 
-#: Per-node trace columns taken from ``SmartActuator.trace_row()`` (name -> column;
-#: the engine records them with ``SmartActuator.trace_into``).
+#: Per-node trace columns (``SmartActuator.trace_row`` name -> column), recorded with
+#: ``SmartActuator.trace_into``; a name the node does not record is NaN.
 TRACE_NODE_FIELDS: dict[str, str] = {
     "r": "r{n}_mm",
     "y": "ym{n}_mm",
@@ -59,16 +58,6 @@ _FAULT_CLASS_OF_KIND = {
     "float": "FLOAT",
     "hard_over": "HARD_OVER",
 }
-
-
-def _row_table(rows: list[dict[str, Any]], fields: list[str]) -> np.ndarray:
-    """``(len(rows), len(fields))`` floats of trace rows; a missing field or None: NaN."""
-    get = operator.itemgetter(*fields)
-    try:  # every field in every row: one conversion
-        return np.array(list(map(get, rows)), dtype=float)
-    except KeyError:  # a missing field has no value: None, NaN below
-        # None (no value) converts to NaN with dtype=float
-        return np.array([[r.get(f) for f in fields] for r in rows], dtype=float)
 
 
 class Engine:
@@ -211,27 +200,17 @@ class Engine:
 
         The summary metrics are computed from it by :func:`ftcnet.analysis.score`.
         """
-        from ftcnet.actuator.node import TRACE_FIELDS, SmartActuator
+        from ftcnet.actuator.node import TRACE_FIELDS
 
         sc = self.scenario
         n_cycles = sc.n_cycles
         t_arr = np.arange(n_cycles, dtype=float) * self.period_s
         # every cycle's values appended to flat lists of floats (no dict or array per
-        # cycle), converted once at the end: a node whose trace_row is SmartActuator's
-        # own records with trace_into, the same values; one with another trace_row
-        # (a subclass's, or one set on the instance) with its rows
+        # cycle), converted once at the end: the true lengths, and each node's
+        # TRACE_FIELDS by its trace_into
         lengths: list[float] = []
         flat: list[list[float]] = [[] for _ in self.nodes]
-        rows: list[list[dict[str, Any]]] = [[] for _ in self.nodes]
-        flat_pairs: list[tuple[SmartActuator, list[float]]] = []
-        row_pairs: list[tuple[SmartActuator, list[dict[str, Any]]]] = []
-        for node, f, r in zip(self.nodes, flat, rows, strict=True):
-            if type(node).trace_row is SmartActuator.trace_row and (
-                "trace_row" not in getattr(node, "__dict__", ())
-            ):
-                flat_pairs.append((node, f))
-            else:
-                row_pairs.append((node, r))
+        node_rows = list(zip(self.nodes, flat, strict=True))
         crane = self.crane
         for t in t_arr.tolist():
             try:
@@ -245,32 +224,23 @@ class Engine:
                 raise SimulationError(
                     f"{type(exc).__name__}: {exc}", t_s=t, scenario=sc.name
                 ) from exc
-            for node, f in flat_pairs:
+            for node, f in node_rows:
                 node.trace_into(f)
-            for node, r in row_pairs:
-                r.append(node.trace_row())
         cols: dict[str, np.ndarray] = {"t_s": t_arr}
         # np.fromiter: the same float64 values as np.array of the list, without its
         # search for nested sequences
         y = np.fromiter(lengths, dtype=float, count=len(lengths)).reshape(n_cycles, self.n)
-        fields = list(TRACE_NODE_FIELDS)
         position = {name: j for j, name in enumerate(TRACE_FIELDS)}
         for k in range(self.n):
             cols[f"y{k + 1}_mm"] = np.ascontiguousarray(y[:, k])
-            if rows[k]:
-                table = _row_table(rows[k], fields)
-            else:  # columns in TRACE_FIELDS order: TRACE_NODE_FIELDS' by name
-                values = flat[k]
-                full = np.fromiter(values, dtype=float, count=len(values))
-                full = full.reshape(n_cycles, len(TRACE_FIELDS))
-                # a field trace_into does not record has no value: NaN, as in _row_table
-                table = np.full((n_cycles, len(fields)), np.nan)
-                for j, name in enumerate(fields):
-                    if name in position:
-                        table[:, j] = full[:, position[name]]
-            table = table.reshape(n_cycles, len(fields))
-            for j, tmpl in enumerate(TRACE_NODE_FIELDS.values()):
-                cols[tmpl.format(n=k + 1)] = np.ascontiguousarray(table[:, j])
+            values = flat[k]
+            full = np.fromiter(values, dtype=float, count=len(values))
+            full = full.reshape(n_cycles, len(TRACE_FIELDS))
+            for name, tmpl in TRACE_NODE_FIELDS.items():
+                j = position.get(name)
+                # a field trace_into does not record has no value: NaN
+                col = np.full(n_cycles, np.nan) if j is None else full[:, j]
+                cols[tmpl.format(n=k + 1)] = np.ascontiguousarray(col)
         return self._result(cols)
 
     # -- result --------------------------------------------------------------------------
