@@ -104,9 +104,9 @@ def atomic_folder(
 
     Parameters
     ----------
-    path:
+    path : str | os.PathLike[str]
         The final folder. Its parent must exist.
-    replace:
+    replace : Callable[[Path], bool] | None
         Called with ``path`` when it already exists as a non-empty folder; return True
         to let the new folder replace it (the old one is deleted after the swap),
         False to refuse (:class:`FileExistsError`). Default: refuse. An existing empty

@@ -99,11 +99,11 @@ class SimulationError(FtcError, RuntimeError):
 
     Parameters
     ----------
-    message:
+    message : str
         What went wrong.
-    t_s:
+    t_s : float | None
         Simulated time of the failure, in seconds, if known.
-    node:
+    node : int | None
         The node (1-based) involved, if any.
     context:
         Further inputs worth reporting (they are appended to the message).

@@ -1,11 +1,9 @@
-"""Configuration of one smart actuator node (:class:`NodeConfig`).
+"""Configuration of one smart actuator node (:class:`NodeConfig`): its values, their
+rules and defaults, and the admissible interval of eps they give.
 
-Lengths in this package are in millimetres and speeds in mm/s, as the design model of
-a winch (:class:`ftcnet.imc.IntegratingLag`, k in mm/s per V) and the bus signals are;
-every other quantity is SI (s, V, A, ohm, rad).  Field names carry the unit.
-
-The field names follow the scenario's ``[[actuators]]`` and ``[coordinator]`` tables
-(``ftcnet.sim.scenario``) so the engine can pass them through one to one.
+Lengths are in mm and speeds in mm/s (the winch's design model and the bus signals);
+everything else is SI. Field names carry the unit and follow the scenario's keys
+(``ftcnet.sim.wiring`` builds a NodeConfig from a scenario).
 """
 
 from __future__ import annotations
@@ -43,111 +41,97 @@ class NodeConfig:
 
     Attributes
     ----------
-    model_k_mm_s_v, model_tau_s:
+    model_k_mm_s_v, model_tau_s : float
         The node's nominal design model k / (s (tau s + 1)) (eq. 8), k in mm/s per V.
-    model_resistance_ohm:
+    model_resistance_ohm : float
         Nominal armature circuit resistance, ohm (prior of the resistance estimate).
-    eps_s:
+    eps_s : float
         IMC filter constant in use at start, s.
-    noise_ratio:
+    noise_ratio : float
         N of eqs. (14)-(15), in [10, 20], bounds eps from below: eps >= tau / N.
-    eps_max_s:
+    eps_max_s : float
         Upper end of the retuning search interval (the slowest closed loop accepted), s.
-    tau_range_s:
+    tau_range_s : tuple[float, float] | None
         Interval of true time constants the design must stay robustly stable for
         (eqs. 11-13), or None for the interval spanned by the nominal and the
         identified time constant at reconfiguration.
-    period_s:
+    period_s : float
         Control period, s.
-    u_max_v:
+    u_max_v : float
         Output saturation of the controller, V (the supply).
-    derivative:
-        ``"prefiltered"``: derivative of the error between a first-order prefiltered
-        reference (time constant ``ref_filter_s``) and the measurement, so a reference
-        step gives a bounded voltage and the loop on a perfect model is exactly
-        1/(eps s + 1) from the prefiltered reference; ``"measurement"``: derivative on
-        the measurement only (no reference feed-through in the D part).
-    ref_filter_s:
+    derivative : Literal["prefiltered", "measurement"]
+        Where the D term acts: on the error to a first-order prefiltered reference
+        (time constant ``ref_filter_s``), or on the measurement only
+        (docs/design.md §7.3).
+    ref_filter_s : float
         Time constant of the reference prefilter, s (> 0 for ``"prefiltered"``).
-    bumpless_s:
+    bumpless_s : float
         Time constant with which the bumpless-transfer offset of a gain change decays, s.
-    load_feedforward:
-        Add the load feedforward ``-c/k`` of the identified speed offset ``c`` and gain
-        ``k`` (:class:`~ftcnet.actuator.diagnosis.VelocityIdentifier`) to the law once
-        the identification is confident (held through a re-identification): the node
-        compensates its own payload, so the PD law has no steady offset and a
-        resistance fault (which changes the load voltage ``T_load R / Kt``) does not
-        leave one either. Needs the encoder (no identification without it).
-    resistance_model:
-        Local strategy: while the identifier re-identifies after a plant change (its
-        covariance reset, until it is confident again), retune from the resistance
-        estimate, ``tau = model_tau_s R_hat / model_resistance_ohm`` and
-        ``k = model_k_mm_s_v`` (a DC motor without friction: the mechanical time
-        constant is proportional to R, the velocity gain 1/Ke does not depend on it,
-        docs/design.md §7.1). Needs the current measurement.
+    load_feedforward : bool
+        Add ``-c/k`` of the identified speed offset ``c`` and gain ``k``
+        (:class:`~ftcnet.actuator.diagnosis.VelocityIdentifier`) to the law once the
+        identification is confident (docs/design.md §8). Needs the encoder.
+    resistance_model : bool
+        Local strategy: while the identifier re-identifies after a plant change, retune
+        from the resistance estimate, ``tau = model_tau_s R_hat / model_resistance_ohm``,
+        ``k = model_k_mm_s_v`` (docs/design.md §7.1). Needs the current measurement.
     sync_law, kf, delta_mm:
         Synchronisation term of eq. (28) (``"paper28"``, ``"cross"``, ``"none"``), its
         gain in V/mm and the synchronisation bound delta of eq. (25), mm.
-    strategy:
+    strategy : Literal["none", "paper", "local", "combined"]
         ``"none"``, ``"paper"`` (retune for the faulty peer on RECONFIGURE commands),
         ``"local"`` (retune itself from its own identified model when degraded) or
         ``"combined"`` (both).
-    w1, w2, rho_s:
+    w1, w2, rho_s : float
         Weights of eq. (27) and the window of the performance index (26), also the
         prediction horizon of the retuning, s.
-    max_iterations:
+    max_iterations : int
         Iteration bound of Fig. 7 step 7: RECONFIGURE commands with a higher iteration
         number are ignored.
-    probe_step_mm:
+    probe_step_mm : float
         Reference step used by the predictions (retuning, local authority check) when
         the loops are at rest at the reference, mm.
-    prediction_step_s:
+    prediction_step_s : float
         Integration step of the predictions (exact ZOH discretisation), s; rounded to a
         whole number of control periods.
-    replay_s:
+    replay_s : float
         The retuning of (27) predicts both loops over the reference of the last
         ``replay_s`` seconds (or a probe step when the reference did not move), s.
-    retune_from:
-        ``"rest"``: both loops of (27) are predicted from rest over that replayed
-        reference (the paper's one-off retuning). ``"state"``: from where they are now
-        (this node's length, speed and prefiltered reference; the faulty node's length
-        and speed from its STATUS) over the next ``rho_s``, the reference extrapolated
-        at its current speed (the receding-horizon repetition,
-        ``CoordinatorConfig.repeat="receding"``).
-    cond_every, heartbeat_every:
+    retune_from : Literal["rest", "state"]
+        The predictions of (27) start from rest over the replayed reference, or from
+        the loops' current state over the next ``rho_s`` (docs/design.md §7.4).
+    cond_every, heartbeat_every : int
         A COND (HEARTBEAT) frame is sent every this many cycles.
-    stale_cycles:
+    stale_cycles : int
         A peer whose STATUS has not arrived for this many cycles is stale and ignored.
-    n_nodes:
+    n_nodes : int
         Number of nodes on the bus (1..n_nodes are valid node numbers).
-    rls_window_s, rls_forgetting, rls_min_dv_mm_s:
+    rls_window_s, rls_forgetting, rls_min_dv_mm_s : float
         Identification: length of the decimation window, forgetting factor per window
         update, and the excitation threshold (the change of speed over a window below
         which the window is not used).
-    ke_v_s_rad, rope_mm_per_rad:
+    ke_v_s_rad, rope_mm_per_rad : float
         Back-EMF constant of the motor (V s/rad, Table 1) for the resistance estimate,
         and rope length per motor revolution angle (drum radius / gear ratio, mm/rad)
         to turn the encoder angle into rope motion.
-    res_forgetting, res_min_current_a:
+    res_forgetting, res_min_current_a : float
         Resistance estimate: forgetting factor per cycle, and the current below which a
         sample is not used.
-    loe_enter, loe_exit:
+    loe_enter, loe_exit : float
         Supervisor: relative deviation of the identified tau (or k) from the nominal at
         which loss of effectiveness is declared, and below which it is cleared.
-    min_confidence_pct:
+    min_confidence_pct : float
         Identification confidence needed before the supervisor uses the estimates.
-    persistence_s, recovery_s:
+    persistence_s, recovery_s : float
         How long a fault indication must persist before the class changes, and how long
         the healthy indication must persist before it changes back.
-    stall_voltage_v, stall_speed_mm_s:
+    stall_voltage_v, stall_speed_mm_s : float
         Total-failure tests: a command above ``stall_voltage_v`` is "driving"; a rope
         speed below ``stall_speed_mm_s`` is "still".
-    float_current_a:
+    float_current_a : float
         A mean current magnitude below this over a window is "no current" (an open
-        driver). A healthy winch always carries at least about the payload's torque
-        current (16-23 mA at steady speed, 20 mA holding; the current sensor's noise
-        averages to 0.4 mA over a window), so 5 mA separates them.
-    sensor_noise_mm:
+        driver), A (docs/design.md §7.7).
+    sensor_noise_mm : float
         Rms noise of the rope-length sensor, mm, for the speed observer used where
         there is no encoder (the IR sensor: 1-6 mm over its range).
     """

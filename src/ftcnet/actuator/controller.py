@@ -160,19 +160,19 @@ class LocalController:
 
     Parameters
     ----------
-    kp, kd:
+    kp, kd : float
         Initial gains, V/mm and V s/mm.
-    period_s:
+    period_s : float
         Control period T, s.
-    u_max_v:
+    u_max_v : float
         Saturation bound, V.
-    derivative:
+    derivative : str
         ``"prefiltered"`` or ``"measurement"`` (module docstring).
-    ref_filter_s:
+    ref_filter_s : float
         Prefilter time constant T_r, s (used with ``"prefiltered"``).
-    bumpless_s:
+    bumpless_s : float
         Decay time constant of the bumpless offset, s.
-    sync:
+    sync : SyncLaw | None
         The synchronisation law.
     """
 
@@ -245,11 +245,11 @@ class LocalController:
 
         Parameters
         ----------
-        r_mm, y_mm:
+        r_mm, y_mm : float
             Reference and measured rope length, mm (finite; the node checks them).
-        v_mm_s:
+        v_mm_s : float
             Measured rope speed, mm/s.
-        peers:
+        peers : Sequence[float]
             Outputs of the fresh peers, mm.
         """
         if not self._started:

@@ -64,15 +64,15 @@ class VelocityIdentifier:
 
     Parameters
     ----------
-    period_s:
+    period_s : float
         Control period T, s.
-    window_cycles:
+    window_cycles : int
         Window length in cycles (W = window_cycles * T).
-    forgetting:
+    forgetting : float
         Forgetting factor per window update, in [0.5, 1].
-    min_dv_mm_s:
+    min_dv_mm_s : float
         Excitation threshold: a window whose speed changed by less than this is skipped.
-    tau0_s, k0:
+    tau0_s, k0 : float
         Prior estimates (the nominal model), s and mm/s per V.
     """
 
@@ -152,12 +152,12 @@ class VelocityIdentifier:
 
         Parameters
         ----------
-        x_mm:
+        x_mm : float | None
             The position now, mm. ``None`` (no reading) is a gap: the partial window is
             forgotten.
-        u_prev_v:
+        u_prev_v : float
             The voltage applied (held) since the last sample, V.
-        dt_s:
+        dt_s : float | None
             The time since the last sample, s; None is one period. A sample after a
             lost SYNC spans 2T or 3T: it is used with its length (class docstring).
 
@@ -300,13 +300,13 @@ class ResistanceEstimator:
 
     Parameters
     ----------
-    ke_v_s_rad:
+    ke_v_s_rad : float
         Prior back-EMF constant, V s/rad.
-    forgetting:
+    forgetting : float
         Forgetting factor per sample.
-    min_current_a:
+    min_current_a : float
         Samples with ``|i|`` below this are skipped (no excitation).
-    r0_ohm:
+    r0_ohm : float
         Prior resistance, ohm.
     """
 
@@ -454,13 +454,13 @@ class SpeedObserver:
 
     Parameters
     ----------
-    period_s:
+    period_s : float
         Control period T, s.
-    k, tau_s:
+    k, tau_s : float
         The nominal model (mm/s per V, s).
-    noise_mm:
+    noise_mm : float
         Rms noise of the length readings, mm.
-    accel_noise_mm_s2:
+    accel_noise_mm_s2 : float
         Rms of the unmodelled acceleration (model mismatch), mm/s^2.
     """
 

@@ -29,29 +29,29 @@ class SimulatedDriver:
 
     Parameters
     ----------
-    crane:
+    crane : Any
         The plant (:class:`ftcnet.plant.Crane`).
-    index:
+    index : int
         0-based winch index.
-    sensor:
+    sensor : Any
         The rope sensor (``read_counts(length_mm) -> int``), e.g.
         :class:`ftcnet.plant.sensor.IRSensor`.
-    compensation:
+    compensation : Any | None
         Turns counts into mm (``length_mm(counts) -> float``), e.g.
         :class:`ftcnet.plant.sensor.Compensation`; None reads the sensor's own
         uncompensated conversion (``sensor.length_mm(counts)``) where it has one.
-    measure_current:
+    measure_current : bool
         Whether the board measures the armature current.
-    encoder:
+    encoder : bool
         Whether the motor has an encoder.
-    encoder_counts_per_rev:
+    encoder_counts_per_rev : int
         Encoder resolution (quadrature counts per motor revolution), for the default
         :class:`ftcnet.plant.sensor.Encoder`; 0 for an ideal (unquantised) one.
-    current_sensor:
+    current_sensor : Any | None
         The current measurement (``read_a(current_a) -> float``); by default a
         :class:`ftcnet.plant.sensor.CurrentSensor` (2 mA rms noise, 0.73 mA steps)
         seeded with ``seed``.
-    seed:
+    seed : int
         Seed of the default current sensor's noise.
     """
 

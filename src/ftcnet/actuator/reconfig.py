@@ -73,13 +73,13 @@ def golden_section(
 
     Parameters
     ----------
-    f:
+    f : Callable[[float], float]
         The cost; must return a finite float.
-    lower, upper:
+    lower, upper : float
         The interval, ``lower < upper`` (finite).
-    xtol:
+    xtol : float
         Absolute tolerance on the minimiser (> 0).
-    maxiter:
+    maxiter : int
         Iteration bound.
 
     Raises

@@ -54,13 +54,13 @@ def response_figure(
 
     Parameters
     ----------
-    result:
+    result : Result
         The run (:class:`ftcnet.sim.result.Result`).
-    title:
+    title : str | None
         Figure title (default: the scenario name).
-    delta_mm:
+    delta_mm : float | None
         The threshold drawn on (b) (default: the scenario's, else 25 mm).
-    windows:
+    windows : Sequence[tuple[str, float, float]]
         Scoring windows (name, start_s, end_s) shaded on (b).
 
     Returns

@@ -77,13 +77,13 @@ def pd_closed_loop(
 
     Parameters
     ----------
-    plant:
+    plant : IntegratingLag
         The actuation subsystem the controller acts on, ``k' / (s (tau' s + 1))``.
-    design:
+    design : IntegratingLag
         The model the gains are computed from, ``k / (s (tau s + 1))``.
-    eps_s:
+    eps_s : float
         The IMC filter constant, s, > 0.
-    derivative:
+    derivative : str
         ``"error"`` or ``"measurement"``.
     """
     if derivative not in ("error", "measurement"):
@@ -106,15 +106,15 @@ class EpsMatch:
 
     Attributes
     ----------
-    eps_s:
+    eps_s : float
         The faulty loop's eps (and the healthy loops' before the retuning), s.
-    best_eps_s:
+    best_eps_s : float
         The healthy loops' eps that minimises the two-loop J, s.
-    J_same_mm:
+    J_same_mm : float
         Two-loop J of (29) with the healthy eps unchanged (no reconfiguration), mm.
-    J_best_mm:
+    J_best_mm : float
         Two-loop J with ``best_eps_s`` (never above ``J_same_mm``), mm.
-    label:
+    label : str
         What was matched (a fault's label).
     """
 
@@ -184,21 +184,21 @@ def eps_match(
 
     Parameters
     ----------
-    faulty, healthy:
+    faulty, healthy : IntegratingLag
         The faulty subsystem as it is now, and a healthy one.
-    eps_s:
+    eps_s : float
         The eps of the faulty loop (unchanged by the paper's strategy), s.
-    t_s, r_mm:
+    t_s, r_mm : ArrayLike
         An evenly spaced time grid, s, and the reference on it, mm.
-    window_s:
+    window_s : tuple[float, float] | None
         ``(start, end)`` of the evaluation, s; ``None`` for the whole grid.
-    bounds_s:
+    bounds_s : tuple[float, float]
         The search interval of ``eps_h``, s (both > 0).
-    design:
+    design : IntegratingLag | None
         The model the nodes' gains come from; ``None`` for ``healthy``.
-    derivative:
+    derivative : str
         The law's derivative, as :func:`pd_closed_loop`.
-    label:
+    label : str
         Carried into the result.
 
     Raises
@@ -364,20 +364,20 @@ class RecedingMatch:
 
     Attributes
     ----------
-    eps_s:
+    eps_s : float
         The faulty loop's eps (and the healthy loops' with no reconfiguration), s.
-    period_s, horizon_s:
+    period_s, horizon_s : float
         How often eps is chosen again, and the prediction horizon of each choice, s.
-    J_same_mm:
+    J_same_mm : float
         Two-loop J of (29) with the healthy eps unchanged, mm.
-    J_receding_mm:
+    J_receding_mm : float
         Two-loop J with the eps chosen every period, mm.
-    eps_range_s:
+    eps_range_s : tuple[float, float]
         The smallest and largest eps chosen in the window, s.
-    preview:
+    preview : bool
         Whether each choice saw the reference ahead (else: extrapolated at its current
         speed, as a node does).
-    label:
+    label : str
         What was matched (a fault's label).
     """
 

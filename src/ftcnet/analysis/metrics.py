@@ -76,9 +76,9 @@ def window_mask(
 
     Parameters
     ----------
-    t_s:
+    t_s : ArrayLike
         Sample times, s (1-D, strictly increasing).
-    start_s, end_s:
+    start_s, end_s : float | None
         Window bounds, s; ``None`` leaves that side open. ``end_s`` must exceed
         ``start_s``.
     """
@@ -120,7 +120,7 @@ def deviation_mm(y_mm: ArrayLike) -> NDArray[np.float64]:
 
     Parameters
     ----------
-    y_mm:
+    y_mm : ArrayLike
         Outputs, shape (samples, outputs), mm.
 
     Returns
@@ -142,11 +142,11 @@ def sync_index_mm(
 
     Parameters
     ----------
-    y_mm:
+    y_mm : ArrayLike
         Outputs (rope lengths), shape (samples, outputs), mm.
-    t_s:
+    t_s : ArrayLike | None
         Sample times, s; needed only with a window.
-    start_s, end_s:
+    start_s, end_s : float | None
         The window, ``start_s <= t < end_s``.
 
     Returns
@@ -180,13 +180,13 @@ def tracking_iae(
 
     Parameters
     ----------
-    t_s:
+    t_s : ArrayLike
         Sample times, s.
-    r_mm:
+    r_mm : ArrayLike
         References, shape (samples,) (one for all) or (samples, outputs), mm.
-    y_mm:
+    y_mm : ArrayLike
         Outputs, shape (samples, outputs), mm.
-    start_s, end_s:
+    start_s, end_s : float | None
         The window, ``start_s <= t < end_s``; at least two samples must fall in it.
 
     Returns
@@ -234,15 +234,15 @@ def time_to_resync_s(
 
     Parameters
     ----------
-    t_s:
+    t_s : ArrayLike
         Sample times, s.
-    y_mm:
+    y_mm : ArrayLike
         Outputs, shape (samples, outputs), mm.
-    fault_s:
+    fault_s : float
         Fault onset, s.
-    delta_mm:
+    delta_mm : float
         The synchronisation bound of (25), mm (> 0).
-    end_s:
+    end_s : float | None
         End of the window (exclusive), for instance the next fault's onset; ``None``
         for the end of the record.
     """
@@ -282,40 +282,40 @@ class DetectionScore:
 
     Attributes
     ----------
-    onset_s:
+    onset_s : float
         The fault's onset, s.
-    node:
+    node : int
         The faulty node of the scenario (1-based).
-    fault_class:
+    fault_class : int | None
         The scenario's fault class, if the onset event carries one.
-    detected_s:
+    detected_s : float | None
         The earlier of the coordinator's first detection and a node's first diagnosis
         of a fault (a class other than HEALTHY) after the onset (and before the next
         onset), or ``None`` if neither came.
-    delay_s:
+    delay_s : float | None
         ``detected_s - onset_s``, or ``None``.
-    isolated_node:
+    isolated_node : int | None
         The node named by the coordinator's first isolation after the onset; without
         one, the node of that first diagnosis (it isolated itself); or ``None``.
-    isolation_correct:
+    isolation_correct : bool | None
         Whether ``isolated_node == node``; ``None`` when nothing was isolated (a fault
         that never desynchronised the crane nor was diagnosed, or a missed one).
-    classified_as:
+    classified_as : int | None
         The class the coordinator settled on for this fault: that of the last
         classification before the next onset (the coordinator revises a verdict when
         stronger evidence arrives); without coordinator classifications, the class the
         nodes' diagnoses settled on in the same way; ``None`` without either.
-    classified_s:
+    classified_s : float | None
         When that settled class was first logged (the start of the final run of
         verdicts of that class), or ``None``.
-    classification_correct:
+    classification_correct : bool | None
         Whether ``classified_as`` equals ``fault_class``; ``None`` when the onset
         carries no class.
-    detected_by, isolated_by, classified_by:
+    detected_by, isolated_by, classified_by : str | None
         Who gave ``detected_s``, ``isolated_node`` and ``classified_as``:
         ``"coordinator"`` or ``"node"`` (the coordinator wins a tie), ``None`` when
         the value is ``None``.
-    diagnosed_s:
+    diagnosed_s : float | None
         Time of the first node diagnosis of a fault in the interval, or ``None``.
     """
 
@@ -396,10 +396,10 @@ def detection_scores(
 
     Parameters
     ----------
-    events:
+    events : Iterable[Any]
         Objects with ``t_s``, ``kind``, ``node`` and ``fault_class`` attributes
         (:class:`ftcnet.coordinator.Event`).
-    onset_kind:
+    onset_kind : str
         The kind of the scenario's onset events.
 
     Returns

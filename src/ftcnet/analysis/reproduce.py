@@ -220,17 +220,17 @@ def reproduce(
 
     Parameters
     ----------
-    out_dir:
+    out_dir : str | os.PathLike[str] | None
         Folder for the files (created); None writes nothing.
-    figures:
+    figures : bool
         Write the PNG figures.
-    workers:
+    workers : int | None
         Processes to run the scenarios in (default: up to 2, the runs are
         independent and deterministic, so the result does not depend on it).
-    scenarios:
+    scenarios : Sequence[str] | None
         Restrict to these scenario names (the rows whose scenario is missing are
         left out); default all.
-    overrides:
+    overrides : Sequence[str]
         ``key.path=value`` overrides applied to every scenario (``--set``).
     """
     start = time.perf_counter()

@@ -15,11 +15,11 @@ class Outcome:
 
     Attributes
     ----------
-    text:
+    text : str
         The human summary printed without ``--json``.
-    data:
+    data : dict[str, Any]
         The JSON object printed with ``--json``.
-    exit_code:
+    exit_code : int
         0 unless the command found a failed check it must report (e.g. a deadline miss).
     """
 

@@ -27,68 +27,58 @@ class CoordinatorConfig:
 
     Attributes
     ----------
-    delta_mm:
+    delta_mm : float
         Bound of (25) and detection threshold of Fig. 7 step 2, mm.
-    strategy:
-        ``"none"``: detect, isolate, classify and log only. ``"paper"``: Fig. 7 —
-        lock-in-place holds every node at the stuck position, loss of effectiveness
-        runs the RECONFIGURE iteration of steps 5-7, float and hard-over stop the
-        healthy nodes and raise an alarm. ``"local"``: the nodes retune themselves;
-        the coordinator only monitors and logs. ``"combined"``: local retuning first;
-        the paper's iteration if the deviation persists for ``local_grace_s``, and the
-        paper's total-failure responses.
-    period_s:
+    strategy : str
+        ``"none"``, ``"paper"``, ``"local"`` or ``"combined"`` (docs/design.md §8).
+    period_s : float
         Control period, s (one :meth:`Coordinator.start_cycle` per period).
-    confirm_cycles:
+    confirm_cycles : int
         Cycles the spread must exceed delta before a detection.
-    resync_s:
+    resync_s : float
         How long the spread must stay within delta to count as re-synchronised, s
         (ends an episode with a ``recovery`` event and re-arms the detection).
-    isolation_wait_s:
+    isolation_wait_s : float
         After a detection, how long to wait for conclusive condition data (a
         supervisor's report, a stuck or runaway rope, an identified model off the
         nominal, an outlying E_i) before isolating the position outlier, s.
-    unknown_wait_s:
+    unknown_wait_s : float
         After an isolation on the position alone (class UNKNOWN), how long to wait for
         conclusive evidence before responding as to a loss of effectiveness, s.
-    evaluation_period_s:
+    evaluation_period_s : float
         Fig. 7 step 7: time each RECONFIGURE iteration is given before the deviation
         is checked again, s.
-    max_iterations:
+    max_iterations : int
         Iteration bound of step 7 (1..15: the CMD ``iteration`` signal is 4 bits).
-    repeat:
-        ``"resync"`` (the paper's step 7 read literally): an episode of iterations ends
-        when the spread is back within delta, or at the bound. ``"receding"`` (Fig. 7
-        repeated with fresh condition data, as the shipped ``paper_fault_paper``;
-        strategy ``"paper"``, ``max_iterations >= 2``): a node's own loss-of-effectiveness
-        report starts the procedure, and an episode on that report goes on every
-        ``evaluation_period_s`` until the node reports health again (the nodes then
-        solve (27) from the loops' current state: ``NodeConfig.retune_from="state"``).
-    local_grace_s:
+    repeat : Literal["resync", "receding"]
+        How often Fig. 7 runs: one episode per excursion above delta, or every
+        ``evaluation_period_s`` while the diagnosis stands (strategy ``"paper"``,
+        ``max_iterations >= 2``; docs/design.md §7.5).
+    local_grace_s : float
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.
-    nominal_k_mm_s_v, nominal_tau_s:
+    nominal_k_mm_s_v, nominal_tau_s : float
         The nominal actuation model k / (s (tau s + 1)) the condition data are
         compared with.
-    node_models:
+    node_models : tuple[tuple[float, float], ...] | None
         The nominal (k, tau) of each node 1..n in that order (each node's design
         model), or None for ``(nominal_k_mm_s_v, nominal_tau_s)`` for every node.
-    model_tolerance:
+    model_tolerance : float
         Relative deviation of an identified k or tau from the nominal that counts as
         evidence of loss of effectiveness.
-    perf_tolerance:
+    perf_tolerance : float
         Relative deviation of a node's E_i from the median of the others' that counts
         as evidence.
-    min_confidence_pct:
+    min_confidence_pct : float
         Identification confidence below which condition data are not used.
-    stuck_speed_mm_s, drive_v, stuck_s:
+    stuck_speed_mm_s, drive_v, stuck_s : float
         Lock-in-place evidence from STATUS: |velocity| below ``stuck_speed_mm_s``
         while |voltage| is above ``drive_v`` for ``stuck_s``.
-    runaway_speed_mm_s, hardover_speed_mm_s, runaway_s:
+    runaway_speed_mm_s, hardover_speed_mm_s, runaway_s : float
         Float / hard-over evidence from STATUS: moving faster than
         ``runaway_speed_mm_s`` against a drive above ``drive_v`` for ``runaway_s``;
         hard-over at or above ``hardover_speed_mm_s``, float below.
-    status_timeout_s:
+    status_timeout_s : float
         A node whose STATUS has not arrived for this long raises an alarm, s.
     """
 

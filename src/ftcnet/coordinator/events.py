@@ -51,16 +51,16 @@ class Event:
 
     Attributes
     ----------
-    t_s:
+    t_s : float
         Simulated time of the event, in seconds.
-    kind:
+    kind : str
         What happened (an :class:`EventKind` value; plain strings are accepted too).
-    node:
+    node : int
         The node concerned, 1-based; 0 when the event concerns the whole system.
-    fault_class:
+    fault_class : int | None
         The fault class (``ftcnet.fieldbus.enums.FaultClass`` value) concerned, or
         ``None``.
-    data:
+    data : Mapping[str, Any]
         Further facts: deviation in mm, filter constants, iteration, evidence, reason.
     """
 

@@ -42,14 +42,14 @@ class Isolation:
 
     Attributes
     ----------
-    node:
+    node : int
         The faulty node, 1-based.
-    fault_class:
+    fault_class : FaultClass
         Its class.
-    evidence:
+    evidence : str
         Which rule decided: ``"supervisor"``, ``"status"``, ``"model"``,
         ``"performance"`` or ``"position"``.
-    score:
+    score : float
         The rule's measure for the chosen node (confidence in %, cycles, relative
         deviation, or mm).
     """
@@ -90,11 +90,11 @@ def isolate(
 
     Parameters
     ----------
-    views:
+    views : Sequence[NodeView]
         One :class:`NodeView` per node, in node order.
-    config:
+    config : CoordinatorConfig
         Tolerances and thresholds (:class:`CoordinatorConfig`).
-    allow_fallback:
+    allow_fallback : bool
         Whether rule 5 (position outlier, class UNKNOWN) may decide when no stronger
         evidence exists.
 

@@ -36,11 +36,11 @@ class SyncMonitor:
 
     Parameters
     ----------
-    delta_mm:
+    delta_mm : float
         The bound of (25), mm (> 0). The paper's delta is 25 mm.
-    confirm_cycles:
+    confirm_cycles : int
         Consecutive cycles above delta before a detection (>= 1).
-    resync_cycles:
+    resync_cycles : int
         Consecutive cycles within delta before re-synchronisation (>= 1).
 
     Attributes

@@ -29,12 +29,12 @@ class ReferenceProfile:
 
     Parameters
     ----------
-    times_s:
+    times_s : Sequence[float]
         Knot times, s, non-decreasing; a time may appear twice (a step), not three
         times.
-    values_mm:
+    values_mm : Sequence[float]
         Knot values, mm, one per time.
-    name:
+    name : str
         A label for reports (``"steps"``, ``"square"``, ...).
 
     Examples
@@ -93,11 +93,11 @@ class ReferenceProfile:
 
         Parameters
         ----------
-        initial_mm:
+        initial_mm : float
             The level before the first step, mm.
-        steps:
+        steps : Sequence[tuple[float, float]]
             ``(t_s, level_mm)`` pairs with strictly increasing times.
-        max_rate_mm_s:
+        max_rate_mm_s : float | None
             If given, each step becomes a ramp at this rate (mm/s) starting at the step
             time; a step that comes before the previous ramp is done starts from where
             that ramp got to.

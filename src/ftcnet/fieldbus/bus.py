@@ -60,21 +60,21 @@ class BusStats:
 
     Attributes
     ----------
-    frames:
+    frames : int
         Frames that occupied the bus (babble included, silenced and delayed not).
-    dropped:
+    dropped : int
         Frames sent but delivered to no receiver (fault injection).
-    crc_errors:
+    crc_errors : int
         Frames delivered with a corrupted bit (fault injection); each must be
         rejected by the receivers' E2E CRC or range checks.
-    load_pct_per_cycle:
+    load_pct_per_cycle : tuple[float, ...]
         Busy time over cycle time, in percent, per control cycle (index = cycle).
-    overruns:
+    overruns : int
         Windows that had not finished when the next cycle began.
-    delayed, silenced, babbled:
+    delayed, silenced, babbled : int
         Frames held to the next window, suppressed at a silenced sender, and
         injected by a babbler.
-    windows:
+    windows : int
         Calls of ``transmit_window``.
     """
 
@@ -163,18 +163,18 @@ class FieldBus(ABC):
 
     Parameters
     ----------
-    bitrate:
+    bitrate : float
         Bits per second (500 kbit/s in the paper).
-    period_s:
+    period_s : float
         Control cycle, for the per-cycle load and the overrun check.
-    seed:
+    seed : int
         Seed of the fault-injection random stream.
-    faults:
+    faults : Sequence[BusFault]
         Fault-injection rules (:class:`~ftcnet.fieldbus.faults.BusFault`).
-    drop_prob, corrupt_prob, delay_prob:
+    drop_prob, corrupt_prob, delay_prob : float
         Shorthand for rules that drop, corrupt or delay any frame with that
         probability.
-    stuffing:
+    stuffing : Literal["exact", "worst"]
         ``"exact"`` counts the stuff bits of each frame; ``"worst"`` uses the
         worst case of its length (Davis et al. 2007, eq. 3).
     """
@@ -242,9 +242,9 @@ class FieldBus(ABC):
 
         Parameters
         ----------
-        name:
+        name : str
             The participant's name (fault rules and listeners refer to it).
-        accept:
+        accept : Iterable[int] | None
             Acceptance filter: the identifiers it receives (as a CAN controller's
             filters); None receives every frame. Filtering saves the delivery and
             the decoding of frames the participant ignores.
@@ -298,7 +298,7 @@ class FieldBus(ABC):
 
         Parameters
         ----------
-        t_start_s:
+        t_start_s : float
             Simulated start of the window, s; not earlier than the previous one.
 
         Returns

@@ -66,9 +66,9 @@ class CanLogWriter:
 
     Parameters
     ----------
-    path:
+    path : str | os.PathLike[str]
         Target file, ``.blf`` or ``.asc``.
-    channel:
+    channel : int
         CAN channel number written in the log (1-based as in CANalyzer).
     """
 

@@ -50,13 +50,13 @@ class Decoded(NamedTuple):
 
     Attributes
     ----------
-    name:
+    name : str
         Base message name (``"STATUS"``).
-    node:
+    node : int | None
         Node 1.. for per-node messages, None for ``SYNC``.
-    signals:
+    signals : dict[str, Any]
         Physical values by signal name; enumerated signals as their IntEnum.
-    timestamp:
+    timestamp : float
         The frame's timestamp, in seconds.
     """
 
@@ -76,13 +76,13 @@ class DecodedPayload:
 
     Attributes
     ----------
-    data:
+    data : bytes
         The payload.
     name, node:
         Base message name and node, as in :class:`Decoded`.
-    signals:
+    signals : dict[str, Any]
         Physical values by signal name (the codec's dict: not to be changed).
-    crc_ok:
+    crc_ok : bool | None
         For E2E messages whether the CRC is right, else None.
     """
 
@@ -183,7 +183,7 @@ class Codec:
 
     Parameters
     ----------
-    dbc_path:
+    dbc_path : str | Path | None
         A DBC file; the package's ``ftcnet.dbc`` when None.
 
     Examples
@@ -262,16 +262,16 @@ class Codec:
 
         Parameters
         ----------
-        message:
+        message : str
             Base name: ``SYNC``, ``EMCY``, ``CMD``, ``STATUS``, ``COND``, ``HEARTBEAT``.
-        node:
+        node : int | None
             1.. for per-node messages, None for ``SYNC``.
-        signals:
+        signals : Mapping[str, Any] | None
             Physical values by signal name (docs/interfaces.md lists them).
-        e2e:
+        e2e : E2ESender | None
             For CMD and STATUS: the sender's alive counters; the next counter is used
             and the CRC filled in. Without it ``alive`` defaults to 0.
-        timestamp:
+        timestamp : float
             Stored in the frame (the buses stamp frames they deliver).
 
         Raises
@@ -301,9 +301,9 @@ class Codec:
 
         Parameters
         ----------
-        frame:
+        frame : Frame
             The frame; its id must be in the database and its length the message's.
-        check_crc:
+        check_crc : bool
             Verify the E2E CRC of CMD and STATUS frames (stateless; counters and
             staleness are the :class:`~ftcnet.fieldbus.e2e.E2EReceiver`'s job).
 

@@ -54,9 +54,9 @@ def crc8_sae_j1850(data: bytes | bytearray, init: int = 0xFF, xor_out: int = 0xF
 
     Parameters
     ----------
-    data:
+    data : bytes | bytearray
         Bytes to protect.
-    init, xor_out:
+    init, xor_out : int
         Start value and final XOR (both 0xFF for SAE J1850 and AUTOSAR
         ``Crc_CalculateCRC8``).
 

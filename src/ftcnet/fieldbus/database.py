@@ -56,19 +56,19 @@ class SignalSpec:
 
     Attributes
     ----------
-    name, unit:
+    name, unit : str
         Signal name and unit ("" when dimensionless).
-    start, length:
+    start, length : int
         Start bit (LSB, Intel numbering) and length in bits.
-    signed:
+    signed : bool
         Two's complement raw value.
-    scale, offset:
+    scale, offset : float
         Physical value = raw * scale + offset.
-    minimum, maximum:
+    minimum, maximum : float
         Physical range; encoding outside it is an error.
-    integer:
+    integer : bool
         True when scale and offset are integers: the physical value is the raw int.
-    enum:
+    enum : type[IntEnum] | None
         The IntEnum type for enumerated signals, else None.
     """
 
@@ -91,21 +91,21 @@ class MessageSpec:
 
     Attributes
     ----------
-    name:
+    name : str
         DBC name (``STATUS_1``).
-    base:
+    base : str
         Name without the node suffix (``STATUS``).
-    node:
+    node : int | None
         Node number 1.. for per-node messages, None for ``SYNC``.
-    arbitration_id, dlc:
+    arbitration_id, dlc : int
         CAN identifier and payload length in bytes.
-    sender:
+    sender : str
         DBC node that transmits it (``COORD``, ``ACT_1``, ...).
-    cycle_time_s:
+    cycle_time_s : float | None
         Period from the DBC attribute GenMsgCycleTime, None for event messages.
-    e2e:
+    e2e : bool
         True for messages carrying ``alive`` and ``crc`` (CMD, STATUS).
-    signals:
+    signals : tuple[SignalSpec, ...]
         The signals in start-bit order.
     """
 
@@ -135,7 +135,7 @@ def load_cantools_database(path: str | Path | None = None) -> cantools.database.
 
     Parameters
     ----------
-    path:
+    path : str | Path | None
         A DBC file; the package's ``ftcnet.dbc`` when None.
     """
     p = Path(path) if path is not None else DBC_PATH

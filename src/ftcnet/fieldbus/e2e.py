@@ -67,15 +67,15 @@ class E2ECounters:
 
     Attributes
     ----------
-    accepted:
+    accepted : int
         Frames passed on as data.
-    crc_errors:
+    crc_errors : int
         Frames rejected for a bad CRC.
-    repeated:
+    repeated : int
         Frames rejected because their counter repeated the previous one.
-    lost:
+    lost : int
         Counter values skipped between accepted frames (frames lost on the way).
-    malformed:
+    malformed : int
         Frames rejected by the codec: unknown id, wrong length, value out of range,
         invalid counter.
     """
@@ -110,12 +110,12 @@ class E2EReceiver:
 
     Parameters
     ----------
-    codec:
+    codec : Codec | None
         Used by :meth:`receive` to decode; not needed for :meth:`check`.
-    stale_after_cycles:
+    stale_after_cycles : int
         A sender's data is stale once this many cycles (calls of :meth:`new_cycle`)
         passed without an accepted frame from it, and before its first one.
-    protected_ids:
+    protected_ids : frozenset[int] | None
         Arbitration ids to check with CRC and counter; by default those of the
         codec's E2E messages (CMD, STATUS), or every id passed to :meth:`check`
         when there is no codec.

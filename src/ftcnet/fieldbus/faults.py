@@ -43,18 +43,18 @@ class BusFault:
 
     Parameters
     ----------
-    kind:
+    kind : FaultKind
         ``drop``, ``corrupt``, ``delay``, ``silence`` or ``babble``.
-    probability:
+    probability : float
         Chance per matching frame (per window for babble), in [0, 1].
-    sender:
+    sender : str | None
         Endpoint name whose frames are affected (the babbler for babble); None for
         every sender (not allowed for babble).
-    arbitration_ids:
+    arbitration_ids : frozenset[int] | None
         Only frames with these ids; None for all.
-    start_s, end_s:
+    start_s, end_s : float
         Active for windows starting in [start_s, end_s).
-    babble_id, count:
+    babble_id, count : int
         The babbler's identifier and frames per window.
     """
 

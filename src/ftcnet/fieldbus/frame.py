@@ -18,11 +18,11 @@ class Frame(NamedTuple):
 
     Attributes
     ----------
-    arbitration_id:
+    arbitration_id : int
         11-bit identifier (0..0x7FF); a lower value wins arbitration.
-    data:
+    data : bytes
         Payload, 0 to 8 bytes. The DLC is ``len(data)``.
-    timestamp:
+    timestamp : float
         Time in seconds: for a received frame the end of its transmission (simulated
         time on the lockstep bus); for a frame to send, ignored by the buses.
     """

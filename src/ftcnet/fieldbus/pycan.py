@@ -116,20 +116,20 @@ class PythonCanBus(FieldBus):
 
     Parameters
     ----------
-    interface:
+    interface : str
         python-can interface name: ``virtual``, ``remote``, ``socketcan``, ``pcan``,
         ``kvaser``, ... (``can.VALID_INTERFACES``).
-    channel:
+    channel : str
         Channel of that interface: a name for ``virtual``, ``ws://host:port/`` for
         ``remote``, ``vcan0`` for ``socketcan``.
-    can_options:
+    can_options : Mapping[str, Any] | None
         Further keyword arguments for ``can.Bus`` (``bitrate`` for hardware, ...).
         For ``virtual`` and ``remote`` ``preserve_timestamps=True`` is the default.
-    synchronous:
+    synchronous : bool
         Wait, after each frame, until the other local endpoints received it.
-    receive_timeout_s:
+    receive_timeout_s : float
         How long (wall time) to wait for that before raising BusTimeoutError.
-    clock:
+    clock : Callable[[], float]
         The time source of those timeouts, a callable returning seconds
         (default :func:`time.monotonic`); a HIL pacer passes its own.
     **bus_options:

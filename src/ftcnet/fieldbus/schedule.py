@@ -45,17 +45,17 @@ class ScheduledMessage:
 
     Attributes
     ----------
-    name:
+    name : str
         DBC-style name (``STATUS_2``).
     base, node:
         Base name and node (None for SYNC).
-    arbitration_id, dlc:
+    arbitration_id, dlc : int
         Identifier and payload bytes.
-    sender:
+    sender : str
         ``"coordinator"`` or ``"node n"``.
-    every:
+    every : int
         Cycles between frames; 0 for the event-triggered EMCY.
-    offset:
+    offset : int
         Cycle offset: sent in cycle c when ``c % every == offset``.
     """
 
@@ -93,11 +93,11 @@ class Schedule:
 
     Parameters
     ----------
-    messages:
+    messages : tuple[ScheduledMessage, ...]
         The scheduled messages.
-    period_s:
+    period_s : float
         Control period (cycle length).
-    n_nodes:
+    n_nodes : int
         Number of smart actuators.
     """
 
@@ -129,16 +129,16 @@ class Schedule:
 
         Parameters
         ----------
-        n_nodes:
+        n_nodes : int
             Number of smart actuators, 1..127 (the DBC defines nodes 1..3; larger
             schedules can be analysed but not encoded).
-        period_s:
+        period_s : float
             Control period; SYNC, CMD and STATUS go every cycle.
-        cond_every, heartbeat_every:
+        cond_every, heartbeat_every : int
             Cycles between COND frames and between HEARTBEAT frames (10 = 100 ms).
         cond_offset, heartbeat_offset:
             Cycle offsets; heartbeats default to ``heartbeat_every // 2``.
-        dbc_path:
+        dbc_path : str | Path | None
             DBC for the payload lengths; the package's by default.
         """
         n = require_int_in_range("n_nodes", n_nodes, 1, 127)

@@ -158,11 +158,11 @@ def response_time_analysis(
 
     Parameters
     ----------
-    messages:
+    messages : Sequence[RtaMessage]
         The message set; ids must be distinct (the id is the priority).
-    bitrate_bps:
+    bitrate_bps : float
         Bus bitrate.
-    max_iterations:
+    max_iterations : int
         Bound on fixed-point iterations; a busy period that does not close (total
         utilisation >= 1) gives an infinite response time.
 

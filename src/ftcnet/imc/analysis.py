@@ -33,19 +33,19 @@ class StepMetrics:
 
     Attributes
     ----------
-    iae:
+    iae : float
         Integral of the absolute error ``|1 - y(t)|`` in s (over the simulated horizon).
-    overshoot_pct:
+    overshoot_pct : float
         ``100 (max y - y_final) / y_final``, 0 when ``y`` never exceeds ``y_final``.
-    settling_time_s:
+    settling_time_s : float
         The last time ``|y - y_final|`` exceeds ``band * |y_final|``.
-    rise_time_s:
+    rise_time_s : float
         Time from 10 % to 90 % of ``y_final``.
-    final_value:
+    final_value : float
         ``y_final``, the static gain of the closed loop.
-    peak:
+    peak : float
         ``max y``.
-    t_final_s:
+    t_final_s : float
         The simulated horizon.
     """
 
@@ -77,13 +77,13 @@ def closed_loop(
 
     Parameters
     ----------
-    plant:
+    plant : ProcessModel | control.TransferFunction
         A process model (dead time by a Padé approximation of ``pade_order``) or a
         transfer function.
-    controller:
+    controller : PIDGains | control.TransferFunction
         PID gains (``to_tf``) or a transfer function (an improper PD is accepted when
         the loop is proper).
-    pade_order:
+    pade_order : int
         Order of the Padé approximation of the dead time.
 
     Returns
@@ -132,16 +132,16 @@ def step_metrics(
 
     Parameters
     ----------
-    system:
+    system : control.TransferFunction
         The closed loop (reference to output), stable and proper.
-    t_final_s:
+    t_final_s : float | None
         Horizon in s; by default ``15 / min |Re p|`` over its poles (the slowest mode
         decays by ``e^-15``).
-    points:
+    points : int
         Points of the time grid (>= 101), raised (up to 200 001) so that the fastest
         pole has 20 samples per time constant; the IAE is integrated by the
         trapezoidal rule.
-    band:
+    band : float
         Settling band as a fraction of the final value, in (0, 0.5).
 
     Returns

@@ -73,7 +73,7 @@ class ParameterIntervals:
 
     Parameters
     ----------
-    samples:
+    samples : int
         Points per interval on the grid of perturbed plants (>= 2; the endpoints are
         always included).  Where the relative error is largest at an endpoint (the gain
         ``k`` and the lag time constants) the bound is exact; for a dead-time interval
@@ -186,11 +186,11 @@ class EpsInterval:
 
     Attributes
     ----------
-    lower, upper:
+    lower, upper : float
         Bounds in s; ``upper`` may be ``inf``.
-    lower_reason, upper_reason:
+    lower_reason, upper_reason : str
         Which criterion sets each end, with its numbers.
-    lower_inclusive:
+    lower_inclusive : bool
         False when ``lower`` is the robust-stability bound, which is strict
         (``||H l_m||_inf`` equals 1 there).
     """
@@ -312,9 +312,9 @@ def relative_error_bound(model: ProcessModel, uncertainty: Uncertainty) -> Bound
 
     Parameters
     ----------
-    model:
+    model : ProcessModel
         The nominal model ``G_m``.
-    uncertainty:
+    uncertainty : Uncertainty
         A bound function, a set of perturbed plants or :class:`ParameterIntervals`.
 
     Returns
@@ -516,21 +516,21 @@ def admissible_eps(
 
     Parameters
     ----------
-    model:
+    model : ProcessModel
         The nominal process model.
-    noise_ratio:
+    noise_ratio : float | None
         ``N`` of the noise criterion (15), in [10, 20]; ``None`` leaves it out.
-    uncertainty:
+    uncertainty : Uncertainty | None
         Multiplicative model uncertainty for the robust-stability bound (13): a bound
         function ``l_m(omega)``, a set of perturbed plants, or
         :class:`ParameterIntervals`; ``None`` leaves it out.
-    eps_max:
+    eps_max : float | None
         The largest acceptable ``eps`` in s (the slowest closed loop the application
         takes); ``None`` for no upper bound.
-    filter_order:
+    filter_order : int
         Order ``r`` of the IMC filter ``1/(eps s + 1)^r`` in ``H``; 1 for the paper's PD
         and the PID rules of :mod:`ftcnet.imc.rules`.
-    omega:
+    omega : npt.ArrayLike | None
         Frequency grid in rad/s for (13); by default four decades beyond the time
         scales of the model and the uncertainty, 200 points per decade.
 

@@ -55,11 +55,11 @@ class Factorization:
 
     Attributes
     ----------
-    plant:
+    plant : control.TransferFunction
         The rational plant that was factorised.
-    g_plus:
+    g_plus : control.TransferFunction
         The non-invertible factor (unit static gain).
-    g_minus:
+    g_minus : control.TransferFunction
         The invertible factor (stable zeros only, may keep common factors).
     """
 
@@ -74,20 +74,20 @@ class IMCDesign:
 
     Attributes
     ----------
-    factorization:
+    factorization : Factorization
         ``G = G+ G-``.
-    eps:
+    eps : float
         Filter constant in s.
-    filter_order:
+    filter_order : int
         ``r`` in ``f = (beta s + 1) / (eps s + 1)^r``.
-    beta:
+    beta : float
         Lead of a type-2 filter in s (0 for the type-1 filter (4)).
-    filter:
+    filter : control.TransferFunction
         ``f``.
-    q:
+    q : control.TransferFunction
         The IMC controller ``G-^-1 f`` (3); improper when ``filter_order`` is below the
         relative degree of ``G-``.
-    gc:
+    gc : control.TransferFunction
         The equivalent classical controller ``q / (1 - G q)`` (5b), reduced.
     """
 
@@ -122,12 +122,12 @@ def model_tf(
 
     Parameters
     ----------
-    model:
+    model : ProcessModel | control.TransferFunction
         A process model, or a transfer function (returned unchanged).
-    delay:
+    delay : str
         How the dead time is approximated: ``"pade"`` (of ``pade_order``) or
         ``"taylor"`` (``exp(-theta s) ~ 1 - theta s``, as in [SEB] Table 12.1).
-    pade_order:
+    pade_order : int
         Order of the Padé approximation, 1 to 10.
     """
     import control
@@ -159,10 +159,10 @@ def factorize(
 
     Parameters
     ----------
-    plant:
+    plant : ProcessModel | control.TransferFunction
         A process model (its dead time approximated as ``delay`` says) or a rational
         transfer function.
-    allpass:
+    allpass : bool
         ``True``: ``G+`` all-pass; ``False``: ``G+ = prod (1 - s/z)``.
     delay, pade_order:
         See :func:`model_tf`.
@@ -239,15 +239,15 @@ def imc_design(
 
     Parameters
     ----------
-    plant:
+    plant : ProcessModel | control.TransferFunction
         Process model or rational transfer function.
-    eps:
+    eps : float
         Filter constant in s, > 0.
-    filter_order:
+    filter_order : int | None
         ``r``; by default the smallest that makes ``q`` proper (the relative degree of
         ``G-``, plus one for ``filter_type=2``).  ``1`` with an integrating lag gives
         the paper's PD (10).
-    filter_type:
+    filter_type : int
         1: ``f = 1/(eps s + 1)^r`` (4); 2: ``f = (beta s + 1)/(eps s + 1)^r`` for
         integrating plants (needs ``r >= 2``).
     allpass, delay, pade_order:

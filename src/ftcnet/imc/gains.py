@@ -56,18 +56,18 @@ class PIDGains:
 
     Parameters
     ----------
-    kp:
+    kp : float
         Proportional gain (parallel form).
-    ki:
+    ki : float
         Integral gain in 1/s (parallel form); 0 for P and PD.
-    kd:
+    kd : float
         Derivative gain in s (parallel form); 0 for P and PI.
-    form:
+    form : Form
         ``"parallel"``, ``"ideal"`` or ``"series"``: the form of :attr:`kc`,
         :attr:`tau_i`, :attr:`tau_d`.
-    rule:
+    rule : str
         The tuning rule that produced the gains, with its source.
-    tau_f:
+    tau_f : float
         Time constant in s of a first-order filter ``1 / (tau_f s + 1)`` in series with
         the whole controller; 0 for none.
     """

@@ -77,9 +77,9 @@ def pade_tf(theta: float, pade_order: int) -> control.TransferFunction:
 
     Parameters
     ----------
-    theta:
+    theta : float
         Dead time in s (>= 0); 0 gives the unit transfer function.
-    pade_order:
+    pade_order : int
         Order of numerator and denominator, 1 to 10.
 
     Returns
@@ -172,7 +172,7 @@ class ProcessModel:
 
         Parameters
         ----------
-        pade_order:
+        pade_order : int
             Order (1 to 10) of the Padé approximation replacing the dead time.
             Ignored, but still validated, for models without dead time.
 
@@ -192,7 +192,7 @@ class ProcessModel:
 
         Parameters
         ----------
-        omega:
+        omega : npt.ArrayLike
             Angular frequencies in rad/s (> 0 for the integrating models).
 
         Returns
@@ -216,9 +216,9 @@ class FirstOrder(ProcessModel):
 
     Parameters
     ----------
-    k:
+    k : float
         Static gain (output units per input unit), nonzero.
-    tau:
+    tau : float
         Time constant in s, > 0.
     """
 
@@ -245,10 +245,10 @@ class IntegratingLag(ProcessModel):
 
     Parameters
     ----------
-    k:
+    k : float
         Velocity gain (output units per second per input unit), nonzero; for the
         winch, mm/s per V.
-    tau:
+    tau : float
         Lag time constant in s, > 0.
     """
 
@@ -276,11 +276,11 @@ class FOPDT(ProcessModel):
 
     Parameters
     ----------
-    k:
+    k : float
         Static gain, nonzero.
-    tau:
+    tau : float
         Time constant in s, > 0.
-    theta:
+    theta : float
         Dead time in s, >= 0.
     """
 
@@ -310,11 +310,11 @@ class SOPDT(ProcessModel):
 
     Parameters
     ----------
-    k:
+    k : float
         Static gain, nonzero.
-    tau1, tau2:
+    tau1, tau2 : float
         Time constants in s, > 0 (either order; :attr:`lags` sorts them).
-    theta:
+    theta : float
         Dead time in s, >= 0.
     """
 
@@ -347,9 +347,9 @@ class IntegratorDelay(ProcessModel):
 
     Parameters
     ----------
-    k:
+    k : float
         Velocity gain (output units per second per input unit), nonzero.
-    theta:
+    theta : float
         Dead time in s, >= 0.
     """
 
@@ -378,7 +378,7 @@ def make_model(name: str, **params: Any) -> ProcessModel:
 
     Parameters
     ----------
-    name:
+    name : str
         One of :data:`MODEL_TYPES` (``"first-order"``, ``"integrating-lag"``,
         ``"fopdt"``, ``"sopdt"``, ``"integrator-delay"``).
     **params:

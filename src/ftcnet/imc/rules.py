@@ -69,9 +69,9 @@ def paper_pd(model: IntegratingLag, eps: float) -> PIDGains:
 
     Parameters
     ----------
-    model:
+    model : IntegratingLag
         The integrating-lag model (8).
-    eps:
+    eps : float
         IMC filter constant in s, > 0: the closed-loop time constant.
 
     Returns
@@ -129,12 +129,12 @@ def imc_fopdt(model: FOPDT, eps: float, *, variant: str = "pid") -> PIDGains:
 
     Parameters
     ----------
-    model:
+    model : FOPDT
         The FOPDT model.
-    eps:
+    eps : float
         IMC filter constant in s, > 0.  [RMS86] recommend ``eps > 0.8 theta`` (``pid``)
         and ``eps > 0.25 theta`` (``pid-filter``) for robustness.
-    variant:
+    variant : str
         ``"pid"`` or ``"pid-filter"``.
 
     Returns
@@ -254,11 +254,11 @@ def tune(model: ProcessModel, eps: float, rule: str = "imc") -> PIDGains:
 
     Parameters
     ----------
-    model:
+    model : ProcessModel
         Any of the process models of :mod:`ftcnet.imc.models`.
-    eps:
+    eps : float
         IMC filter constant (``lambda``, ``tau_c``) in s, > 0.
-    rule:
+    rule : str
         ``"imc"``: the paper's PD (10) for the integrating lag and the [RMS86] rows
         otherwise (FOPDT: the ``pid`` variant); ``"simc"``: Skogestad's SIMC rules.
 

@@ -70,14 +70,14 @@ class CraneParams:
 
     Parameters
     ----------
-    winch:
+    winch : WinchParams
         The design of every winch (before the spread).
-    n:
+    n : int
         Number of winches (3).
-    spread:
+    spread : float
         Half-width of the relative manufacturing spread on R, Kt (= Ke) and J, in
         ``[0, 0.2]`` (0.03: up to 3 %).
-    coulomb_substep_s:
+    coulomb_substep_s : float
         Longest substep while Coulomb friction is on, s (1 ms).
     """
 
@@ -106,9 +106,9 @@ class CraneTrajectory:
 
     Attributes
     ----------
-    t_s:
+    t_s : np.ndarray
         ``(steps,)`` end time of each step, s.
-    length_mm, speed_mm_s, current_a, motor_angle_rad, applied_v:
+    length_mm, speed_mm_s, current_a, motor_angle_rad, applied_v : np.ndarray
         As the crane's properties of the same names, after each step.
     """
 
@@ -188,7 +188,7 @@ class Winch:
 
         Parameters
         ----------
-        t_s:
+        t_s : float | None
             Time, s; ``None``: without faults.
         """
         if t_s is None:
@@ -211,7 +211,7 @@ class Winch:
 
         Parameters
         ----------
-        t_s:
+        t_s : float
             Time, s.
         """
         cfg = self._crane._config_at(_time("t_s", t_s))
@@ -239,9 +239,9 @@ class Crane:
 
     Parameters
     ----------
-    params:
+    params : CraneParams | None
         Crane parameters (default :class:`CraneParams()`).
-    seed:
+    seed : int
         Seed of the manufacturing spread (an integer >= 0).
 
     Examples
@@ -296,9 +296,9 @@ class Crane:
 
         Parameters
         ----------
-        length_mm:
+        length_mm : np.ndarray | Sequence[float]
             ``(n,)`` rope lengths, mm, within the end stops.
-        t_s:
+        t_s : float
             The crane's clock after the reset, s.
         """
         lengths = np.asarray(length_mm, dtype=float)
@@ -592,11 +592,11 @@ class Crane:
 
         Parameters
         ----------
-        t_s:
+        t_s : float
             Start of the step, s: the crane's clock (within 1 us).
-        dt_s:
+        dt_s : float
             Step, s (> 0).
-        voltages_v:
+        voltages_v : np.ndarray | Sequence[float]
             ``(n,)`` commanded voltages, V (finite).
         """
         self._xl = None  # the state changes from here on (state_floats)
@@ -773,11 +773,11 @@ class Crane:
 
         Parameters
         ----------
-        t_s:
+        t_s : float
             Start time, s (the crane's clock).
-        dt_s:
+        dt_s : float
             Step, s (> 0).
-        voltages_v:
+        voltages_v : np.ndarray
             ``(steps, n)`` commands, V: row ``k`` is held over step ``k``.
         """
         self._xl = None  # the state changes from here on (state_floats)

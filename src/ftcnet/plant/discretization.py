@@ -43,11 +43,11 @@ def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarr
 
     Parameters
     ----------
-    a:
+    a : np.ndarray
         ``(n, n)`` state matrix.
-    b:
+    b : np.ndarray
         ``(n, m)`` input matrix.
-    dt_s:
+    dt_s : float
         Step, s.
 
     Returns
@@ -90,7 +90,7 @@ def expm_small(m: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    m:
+    m : np.ndarray
         ``(k, k)`` matrix.
     """
     norm = float(np.max(np.sum(np.abs(m), axis=0))) if m.size else 0.0
@@ -117,12 +117,12 @@ class BlockPropagator:
 
     Attributes
     ----------
-    powers:
+    powers : np.ndarray
         ``(m, n, n)``: ``ad^(k+1)`` for ``k = 0..m-1``.
-    toeplitz:
+    toeplitz : np.ndarray
         ``(m, m * n)``: row ``j``, column block ``k``: ``ad^(k-j) bv`` if ``j <= k``
         (the state after step ``k`` from the input of step ``j``), else 0.
-    constant:
+    constant : np.ndarray
         ``(m, n)``: the state after step ``k`` from the constant term alone.
     """
 
@@ -136,13 +136,13 @@ class BlockPropagator:
 
         Parameters
         ----------
-        ad:
+        ad : np.ndarray
             ``(n, n)``.
-        bv:
+        bv : np.ndarray
             ``(n,)`` input column.
-        c:
+        c : np.ndarray
             ``(n,)`` constant term.
-        m:
+        m : int
             Block length, steps.
         """
         n = ad.shape[0]
@@ -170,13 +170,13 @@ class ModalPropagator:
 
     Attributes
     ----------
-    lam:
+    lam : np.ndarray
         ``(n,)`` eigenvalues (complex in general).
-    vecs:
+    vecs : np.ndarray
         ``(n, n)`` eigenvectors ``V``.
-    inv:
+    inv : np.ndarray
         ``V^-1``.
-    beta, gamma:
+    beta, gamma : np.ndarray
         ``V^-1 bv`` and ``V^-1 c``.
     """
 
@@ -216,7 +216,7 @@ def make_propagator(ad: np.ndarray, bv: np.ndarray, c: np.ndarray) -> Propagator
 
     Parameters
     ----------
-    ad, bv, c:
+    ad, bv, c : np.ndarray
         ``x+ = ad x + bv u + c`` with ``(n, n)``, ``(n,)``, ``(n,)``.
     """
     modal = ModalPropagator.build(ad, bv, c)
@@ -230,11 +230,11 @@ def propagate(prop: Propagator, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    prop:
+    prop : Propagator
         The block matrices (from :meth:`BlockPropagator.build`).
-    x0:
+    x0 : np.ndarray
         ``(n,)`` initial state.
-    u:
+    u : np.ndarray
         ``(steps,)`` input of each step.
 
     Returns

@@ -61,19 +61,19 @@ class MotorParams:
 
     Parameters
     ----------
-    resistance_ohm:
+    resistance_ohm : float
         Terminal (armature) resistance, ohm. Table 1: 8.0.
-    inductance_h:
+    inductance_h : float
         Armature inductance, H. Table 1: 2.2e-3.
-    ke_v_s_rad:
+    ke_v_s_rad : float
         Back-EMF constant, V s/rad. Table 1: 1.85 mV/rpm = 0.017666.
-    kt_nm_a:
+    kt_nm_a : float
         Torque constant, N m/A. Table 1: 0.17 kg cm/A = 0.016671.
-    rotor_inertia_kgm2:
+    rotor_inertia_kgm2 : float
         Rotor inertia, kg m^2. Table 1: 0.022 kg cm^2 = 2.2e-6.
-    viscous_nms_rad:
+    viscous_nms_rad : float
         Viscous friction of the rotor, N m s/rad (Table 1 gives none: 0).
-    coulomb_nm:
+    coulomb_nm : float
         Coulomb (dry) friction torque of the rotor, N m (0: off). See
         :func:`no_load_friction_nm` for the value Table 1's no-load point implies.
     """
@@ -117,17 +117,17 @@ class MotorParams:
 
         Parameters
         ----------
-        resistance_ohm:
+        resistance_ohm : float
             Terminal resistance, ohm.
-        inductance_mh:
+        inductance_mh : float
             Inductance, mH.
-        ke_mv_rpm:
+        ke_mv_rpm : float
             Back-EMF constant, mV/rpm.
-        kt_kgf_cm_a:
+        kt_kgf_cm_a : float
             Torque constant, kgf cm/A.
-        rotor_inertia_kg_cm2:
+        rotor_inertia_kg_cm2 : float
             Rotor inertia, kg cm^2.
-        viscous_nms_rad, coulomb_nm:
+        viscous_nms_rad, coulomb_nm : float
             Friction, SI.
         """
         w = "MotorParams.from_datasheet"
@@ -161,11 +161,11 @@ class MotorParams:
 
         Parameters
         ----------
-        resistance_ohm:
+        resistance_ohm : float | None
             Circuit resistance, ohm (default: the terminal resistance alone).
-        inertia_kgm2:
+        inertia_kgm2 : float | None
             Inertia on the shaft, kg m^2 (default: the rotor's).
-        viscous_nms_rad:
+        viscous_nms_rad : float | None
             Viscous friction on the shaft, N m s/rad (default: the rotor's).
         """
         r = self.resistance_ohm if resistance_ohm is None else resistance_ohm
@@ -241,11 +241,11 @@ def no_load_friction_nm(
 
     Parameters
     ----------
-    motor:
+    motor : MotorParams
         The motor (its terminal resistance is used).
-    voltage_v:
+    voltage_v : float
         No-load supply voltage, V.
-    speed_rpm:
+    speed_rpm : float
         No-load speed, rpm.
     """
     v = require_positive("voltage_v", voltage_v, "V", "no_load_friction_nm")

@@ -111,15 +111,15 @@ class IRSensor:
 
     Parameters
     ----------
-    noise_v:
+    noise_v : float
         Rms noise of one reading's voltage, V (>= 0; default 0.003).
-    seed:
+    seed : int
         Seed of the noise (an integer >= 0).
-    adc_bits:
+    adc_bits : int
         ADC resolution, bits (12).
-    adc_ref_v:
+    adc_ref_v : float
         ADC full scale, V (3.0, the TMS320F2812's input range).
-    offset_mm:
+    offset_mm : float
         Distance from the sensor to the payload minus the rope length, mm.
     """
 
@@ -185,7 +185,7 @@ class IRSensor:
 
         Parameters
         ----------
-        length_mm:
+        length_mm : float
             True rope length, mm (finite).
         """
         # scalar arithmetic: a node reads its sensor every control period
@@ -226,13 +226,13 @@ class Compensation:
 
     Attributes
     ----------
-    coefficients:
+    coefficients : tuple[float, float, float]
         ``(p0, p1, p2)`` in mm.
-    basis:
+    basis : Basis
         ``"inverse"`` or ``"counts"``.
-    full_scale:
+    full_scale : int
         The ADC's full-scale count.
-    fit_rms_mm, fit_max_mm:
+    fit_rms_mm, fit_max_mm : float
         Residuals of the least-squares fit on the calibration sweep, mm.
     """
 
@@ -256,17 +256,17 @@ class Compensation:
 
         Parameters
         ----------
-        sensor:
+        sensor : IRSensor
             The sensor (its curve, ADC and noise level; the sweep uses
             :meth:`IRSensor.replica` with ``seed``, so the sensor's own stream is not
             consumed).
-        lengths_mm:
+        lengths_mm : np.ndarray | None
             Reference lengths, mm (default: 27 points, 200 to 1500 mm every 50 mm).
-        samples:
+        samples : int
             Readings per reference length (>= 1).
-        basis:
+        basis : Basis
             ``"inverse"`` (default) or ``"counts"``.
-        seed:
+        seed : int
             Seed of the sweep's noise.
         """
         if basis not in ("inverse", "counts"):
@@ -313,9 +313,9 @@ class Compensation:
 
         Parameters
         ----------
-        sensor:
+        sensor : IRSensor
             The sensor (its noise-free curve and ADC are used).
-        lengths_mm:
+        lengths_mm : np.ndarray | None
             Where to evaluate (default: 200-1500 mm every 1 mm).
         """
         x = (
@@ -336,7 +336,7 @@ class Encoder:
 
     Parameters
     ----------
-    counts_per_rev:
+    counts_per_rev : int
         Counts per motor revolution after quadrature (default 2048: 512 lines x 4).
     """
 
@@ -364,11 +364,11 @@ class CurrentSensor:
 
     Parameters
     ----------
-    noise_a:
+    noise_a : float
         Rms noise, A (default 0.002).
-    resolution_a:
+    resolution_a : float
         Quantisation step, A (default 3 A / 4095 = 0.73 mA for +-1.5 A over a 12-bit ADC).
-    seed:
+    seed : int
         Seed of the noise (an integer >= 0).
     """
 

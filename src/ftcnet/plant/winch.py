@@ -74,23 +74,23 @@ class WinchPhysics:
 
     Parameters
     ----------
-    resistance_ohm:
+    resistance_ohm : float
         Circuit resistance (motor terminals plus series resistor), ohm.
-    inductance_h:
+    inductance_h : float
         Armature inductance, H.
-    ke_v_s_rad, kt_nm_a:
+    ke_v_s_rad, kt_nm_a : float
         Back-EMF and torque constants.
-    inertia_kgm2:
+    inertia_kgm2 : float
         Total inertia at the motor shaft, kg m^2.
-    viscous_nms_rad:
+    viscous_nms_rad : float
         Total viscous friction at the motor shaft, N m s/rad.
-    coulomb_nm:
+    coulomb_nm : float
         Coulomb friction at the motor shaft, N m.
-    load_torque_nm:
+    load_torque_nm : float
         The payload's torque at the motor shaft, N m (positive pays rope out).
-    rope_m_per_rad:
+    rope_m_per_rad : float
         Rope travel per motor radian, m (``r / N``).
-    supply_v:
+    supply_v : float
         Supply voltage, V (the driver saturates at +-supply).
     """
 
@@ -133,7 +133,7 @@ class WinchPhysics:
 
         Parameters
         ----------
-        direction:
+        direction : int
             +1 pays rope out, -1 hauls it in.
         """
         if direction not in (1, -1):
@@ -148,7 +148,7 @@ class WinchPhysics:
 
         Parameters
         ----------
-        mechanism:
+        mechanism : Mechanism
             Which mechanism holds or drives the drum (see :class:`Mechanism`).
         """
         lh, j = self.inductance_h, self.inertia_kgm2
@@ -177,7 +177,7 @@ class WinchPhysics:
 
         Parameters
         ----------
-        mechanism:
+        mechanism : Mechanism
             Which mechanism holds or drives the drum.
         """
         a, b = self.matrices(mechanism)
@@ -205,7 +205,7 @@ class WinchPhysics:
 
         Parameters
         ----------
-        gain_factor:
+        gain_factor : float
             Multiplies ``k`` (a loss of effectiveness scales the voltage).
         """
         from ftcnet.imc import IntegratingLag
@@ -219,29 +219,29 @@ class WinchParams:
 
     Parameters
     ----------
-    motor:
+    motor : MotorParams
         The DC motor (default: Table 1).
-    external_resistance_ohm:
+    external_resistance_ohm : float
         Series resistor in normal operation, ohm (7.5: 15.5 ohm in the circuit).
-    gear_ratio:
+    gear_ratio : float
         Motor revolutions per drum revolution (60).
-    drum_radius_m:
+    drum_radius_m : float
         Drum radius, m (0.010).
-    payload_kg:
+    payload_kg : float
         The payload's mass carried by this rope, kg (0.2: a third of 0.6 kg).
-    drum_viscous_nms_rad:
+    drum_viscous_nms_rad : float
         Viscous friction of gearbox and drum bearings at the drum shaft, N m s/rad
         (3.6e-4, i.e. 1e-7 at the motor shaft).
-    tau_design_s:
+    tau_design_s : float
         The time constant the reflected load inertia is chosen for, s (4.0).
-    load_inertia_kgm2:
+    load_inertia_kgm2 : float | None
         Reflected load inertia at the motor shaft, kg m^2; ``None`` (default) chooses it
         from ``tau_design_s``.
-    supply_v:
+    supply_v : float
         Driver supply, V (12): commands saturate at +-supply.
-    gravity_m_s2:
+    gravity_m_s2 : float
         Gravitational acceleration, m/s^2.
-    min_length_mm, max_length_mm:
+    min_length_mm, max_length_mm : float
         End stops of the rope (payload against the winch; payload on the floor), mm.
         The sensor's working range 200-1500 mm lies inside.
     """

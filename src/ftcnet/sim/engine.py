@@ -65,17 +65,17 @@ class Engine:
 
     Parameters
     ----------
-    scenario:
+    scenario : Scenario
         The validated scenario.
-    keep_can_log:
+    keep_can_log : bool | None
         Keep every frame for a CAN log (default: when the scenario's
         ``outputs.can_log`` asks for one).
-    acceptance_filters:
+    acceptance_filters : bool
         Give each node's endpoint the acceptance filter of what the node consumes
         (SYNC, its CMD, the peers' STATUS and COND), as a CAN controller's filters
         would; the frames it would ignore are then never delivered. False delivers
         every frame to every node (same traces, slower).
-    bus_factory:
+    bus_factory : Callable[..., FieldBus] | None
         Builds the bus from the scenario's bus keywords (``bitrate``, ``seed``,
         ``drop_prob``, ``corrupt_prob``, ``delay_prob``, ``period_s``); default
         :class:`ftcnet.fieldbus.LockstepBus`. Pass e.g.

@@ -58,18 +58,18 @@ class EventRecord:
 
     Attributes
     ----------
-    t_s:
+    t_s : float
         Simulated time, seconds.
-    kind:
+    kind : str
         ``fault_onset`` (from the scenario, for scoring), ``detection``, ``isolation``,
         ``classification``, ``reconfiguration``, ``recovery``, ``safe_stop``, ``alarm``
         and whatever else the coordinator logs.
-    node:
+    node : int | None
         The node concerned (1-based), or None.
-    fault_class:
+    fault_class : int | None
         The :class:`ftcnet.fieldbus.enums.FaultClass` value, or None (written as its
         name).
-    data:
+    data : Mapping[str, Any]
         Further JSON-serialisable details (eps values of an iteration, ...).
     """
 
@@ -183,24 +183,24 @@ class Result:
 
     Attributes
     ----------
-    scenario_name:
+    scenario_name : str
         The scenario's ``name``.
-    traces:
+    traces : dict[str, np.ndarray]
         Columns at the control rate, each a 1-D array of the same length
         (``t_s``, ``r1_mm``, ``y1_mm``, ``u1_v``, ``eps1_s``, ...).
-    events:
+    events : list[EventRecord]
         The coordinator's events plus the scenario's fault onsets, in time order.
-    bus:
+    bus : BusSummary
         Bus statistics.
-    simulated_s:
+    simulated_s : float
         Simulated time covered, seconds.
-    wall_s:
+    wall_s : float
         Wall-clock time of the run, seconds (measured by the caller; 0 if unknown).
-    metrics:
+    metrics : dict[str, Any]
         The summary metrics (``J_mm``, ``max_deviation_mm``, ``windows``, ...).
-    scenario:
+    scenario : dict[str, Any]
         The validated scenario as a JSON-ready dict (for the summary).
-    can_log:
+    can_log : list[tuple[float, int, bytes]] | None
         The frames seen on the bus, as (timestamp_s, arbitration_id, data), if kept.
     """
 
@@ -330,14 +330,14 @@ class Result:
 
         Parameters
         ----------
-        folder:
+        folder : str | os.PathLike[str]
             The results folder; its parent is created if missing. An existing results
             folder (one with a ``summary.json``) or an empty folder is replaced whole;
             anything else there (a file, a folder of other files) is refused.
-        traces, events:
+        traces, events : bool
             Write ``traces.parquet`` / ``events.jsonl`` (a scenario's
             ``outputs.traces`` / ``outputs.events``).
-        extra_files:
+        extra_files : Mapping[str, Callable[[Path], object]] | None
             Further files, by name: ``writer(path)`` writes the file at ``path``
             (e.g. ``{"response.png": lambda p: fig.savefig(p, format="png")}``).
 

@@ -86,14 +86,14 @@ class PlantSpec(_Strict):
 
     Attributes
     ----------
-    spread_pct:
+    spread_pct : Annotated[float, Field(ge=0.0, le=20.0)]
         Half-width (percent) of the seeded, uniform manufacturing spread of R, Kt = Ke
         and J of each winch (``ftcnet.plant.CraneParams.spread`` times 100).
-    initial_length_mm:
+    initial_length_mm : list[Annotated[float, Field(ge=200.0, le=1500.0)]]
         Initial rope lengths, one per actuator (at rest).
-    external_resistor_ohm:
+    external_resistor_ohm : Annotated[float, Field(ge=0.0)]
         Series resistor of every motor in normal operation (the paper's 7.5 ohm).
-    supply_v:
+    supply_v : Annotated[float, Field(gt=0.0)]
         Supply voltage: the drivers saturate at +- this.
     """
 
@@ -128,24 +128,24 @@ class ActuatorSpec(_Strict):
 
     Attributes
     ----------
-    node:
+    node : Annotated[int, Field(ge=1, le=N_ACTUATORS)]
         Node number, 1..3.
-    eps_s:
+    eps_s : float
         IMC filter constant in use at the start, seconds. Must lie in the admissible
         interval of :func:`ftcnet.imc.admissible_eps` for the nominal model.
-    noise_ratio:
+    noise_ratio : float
         N of eq. (14)-(15), in [10, 20]: the high-to-low frequency gain bound of the
         controller; it gives the lower bound eps >= tau / N.
-    eps_max_s:
+    eps_max_s : float
         The slowest closed loop accepted (upper bound of the interval), s.
-    model_k_mm_s_v, model_tau_s:
+    model_k_mm_s_v, model_tau_s : float
         The node's design model k / (s (tau s + 1)) (eq. 8): k in mm/s per V, tau in s.
-    tau_range_s:
+    tau_range_s : tuple[float, float] | None
         The interval of true time constants the design must stay robustly stable for
         (eq. 11-13), or None for a perfect model.
-    kf:
+    kf : float
         Gain of the synchronisation term ``kf (y_f - y_i)`` of eq. (28), V/mm.
-    sync_law:
+    sync_law : Literal["paper28", "cross", "none"]
         ``"paper28"`` (the reconstruction of eq. 28), ``"cross"`` (cross-coupled term
         only) or ``"none"``.
     derivative, ref_filter_s:
@@ -277,16 +277,13 @@ class ReferenceSpec(_Strict):
 class CoordinatorSpec(_Strict):
     """The control coordinator: threshold, strategy and the retuning of eq. (27).
 
-    ``delta_mm``, ``strategy``, ``max_iterations`` and the optional timings
+    ``delta_mm``, ``strategy``, ``max_iterations``, ``repeat`` and the optional timings
     (``confirm_cycles``, ``resync_s``, ``isolation_wait_s``, ``evaluation_period_s``,
     ``local_grace_s``, ``model_tolerance``; omitted: the defaults of
-    ``ftcnet.coordinator.CoordinatorConfig``) configure the coordinator; ``w1``, ``w2``,
-    ``rho_s`` (eq. 26-27) and ``cond_every`` are passed to every node. ``repeat``:
-    ``"resync"`` (the paper's step 7 read literally: iterations until the spread is back
-    within delta; ``paper_fault_oneoff``) or ``"receding"`` (``paper_fault_paper``:
-    iterations every ``evaluation_period_s`` while the
-    diagnosis stands, each solved from the loops' current state over the next
-    ``rho_s``, started by a node's own report; sets the nodes' ``retune_from="state"``).
+    ``ftcnet.coordinator.CoordinatorConfig``) configure the coordinator; ``delta_mm``,
+    ``strategy``, ``w1``, ``w2``, ``rho_s`` (eq. 26-27), ``max_iterations``,
+    ``cond_every`` and ``repeat`` (``"receding"``: ``retune_from = "state"``) the nodes
+    (``ftcnet.sim.wiring``; the readings of ``repeat``: docs/design.md §7.5).
     """
 
     delta_mm: float = _coordinator_default("delta_mm")
@@ -627,11 +624,11 @@ def load_scenario(
 
     Parameters
     ----------
-    name_or_path:
+    name_or_path : str | Path
         A TOML file, or the name of a shipped scenario (``paper_normal``).
-    overrides:
+    overrides : Sequence[str]
         ``key.path=value`` strings applied before validation.
-    source:
+    source : str | None
         The name used in error messages (default: the path as given).
 
     Returns
