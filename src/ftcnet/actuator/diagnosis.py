@@ -1,51 +1,15 @@
 """Local diagnosis of a smart actuator: the condition data of the paper (section 3.2.2).
 
-- :class:`VelocityIdentifier` identifies the velocity gain ``k`` (mm/s per V), the time
-  constant ``tau`` (s) and a constant speed offset ``c`` (the payload's pull, mm/s) of
-  the subsystem ``k/(s(tau s + 1))`` from the node's own voltage and rope motion, by
-  recursive least squares with exponential forgetting on the integral form of the
-  velocity model ``tau dv/dt + v = k u + c`` over decimation windows of length W::
-
-      x(t1) - x(t0) = tau * (-(v(t1) - v(t0))) + k * integral(u) + c * W
-
-  This is linear in ``tau`` and ``k`` themselves (so ``tau`` is as well conditioned as
-  ``k``, unlike ``a = exp(-T/tau)`` of a 10 ms difference equation, which sits at 0.9975
-  and would need a to 1e-4 for tau to 5 %). ``x`` is the encoder's rope position where
-  there is one (clean), else the sensor's length. Speeds are encoder differences over
-  one period, which are the speeds half a period earlier; the window edges, positions
-  (period midpoints) and the voltage integral are shifted by half a period to match, so
-  the regression is consistent to second order in the period.
-  A sample may span more than one period (after a SYNC lost on the bus the cycle
-  covers 2T or 3T, the voltage held all through it), and the regression stays exact
-  for it. Read exactly, it is the integral form averaged over the window's first and
-  last sample intervals A and B (lengths hA, hB): averaging ``x(s') - x(s) = -tau (v(s')
-  - v(s)) + k int_s^s' u + c (s' - s)`` over s uniform in A and s' uniform in B gives,
-  with no approximation, the difference of the intervals' mean positions; in tau's
-  regressor their mean speeds ``(x_end - x_start) / h``, which is what the samples give;
-  as the voltage integral ``uA hA / 2 + sum(u h) + uB hB / 2`` (u is constant over an
-  interval, the sum over the samples in between); and as W the time between the
-  intervals' midpoints. The one approximation is a mean position by the midpoint
-  ``(x_start + x_end) / 2``, off by ``h^2 a / 12`` (a the acceleration, at most ~30
-  mm/s^2: 1e-3 mm for h = 2T, a hundredth of the windows' residual of ~0.1 mm). With
-  h = T throughout this is the regression above. A window therefore takes samples of
-  any length and closes once it spans ``window_cycles`` periods, whatever the number
-  of samples.
-  Windows whose change of speed is below a threshold carry no information about
-  ``tau`` and are skipped (the excitation check): a still input does not drift the
-  estimate, and the covariance does not wind up under forgetting.
-  The confidence comes from the parameter covariance scaled by the residual variance.
-  Two windows in a row with an a-priori error above five standard deviations reset the
-  covariance to the prior (the plant changed: a fault), so old and new data are not
-  blended into a compromise no plant has.
-- :class:`ResistanceEstimator` estimates the armature circuit resistance from the
-  electrical equation ``u = R i + L di/dt + Ke w`` with the measured current (the
-  electrical time constant L/R ~ 0.1 ms is far below the period, so ``L di/dt`` is
-  negligible at the sample instants): RLS of ``u = R i + Ke w`` for ``R`` and ``Ke``.
-- :class:`PerformanceIndex` is ``E_i`` of eq. (26): the integral of ``|r - y|`` over the
+- :class:`VelocityIdentifier`: the velocity gain ``k`` (mm/s per V), the time constant
+  ``tau`` (s) and a speed offset ``c`` (the payload's pull, mm/s) of ``k/(s(tau s + 1))``
+  from the node's own voltage and rope motion, by recursive least squares with
+  forgetting on the integral form of ``tau dv/dt + v = k u + c`` over decimation
+  windows, with an excitation check, a confidence and a reset on a plant change
+  (docs/design.md §7.8).
+- :class:`ResistanceEstimator`: the armature circuit resistance, by RLS of
+  ``u = R i + Ke w`` with the measured current.
+- :class:`PerformanceIndex`: ``E_i`` of eq. (26), the integral of ``|r - y|`` over the
   last ``rho`` seconds (mm s), as a sliding window.
-
-Plain Python floats: the identifier updates once per window (a few microseconds), the
-other two once per cycle.
 """
 
 from __future__ import annotations
