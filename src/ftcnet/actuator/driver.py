@@ -29,29 +29,29 @@ class SimulatedDriver:
 
     Parameters
     ----------
-    crane:
+    crane : Any
         The plant (:class:`ftcnet.plant.Crane`).
-    index:
+    index : int
         0-based winch index.
-    sensor:
+    sensor : Any
         The rope sensor (``read_counts(length_mm) -> int``), e.g.
         :class:`ftcnet.plant.sensor.IRSensor`.
-    compensation:
+    compensation : Any | None
         Turns counts into mm (``length_mm(counts) -> float``), e.g.
         :class:`ftcnet.plant.sensor.Compensation`; None reads the sensor's own
         uncompensated conversion (``sensor.length_mm(counts)``) where it has one.
-    measure_current:
+    measure_current : bool
         Whether the board measures the armature current.
-    encoder:
+    encoder : bool
         Whether the motor has an encoder.
-    encoder_counts_per_rev:
+    encoder_counts_per_rev : int
         Encoder resolution (quadrature counts per motor revolution), for the default
         :class:`ftcnet.plant.sensor.Encoder`; 0 for an ideal (unquantised) one.
-    current_sensor:
+    current_sensor : Any | None
         The current measurement (``read_a(current_a) -> float``); by default a
         :class:`ftcnet.plant.sensor.CurrentSensor` (2 mA rms noise, 0.73 mA steps)
         seeded with ``seed``.
-    seed:
+    seed : int
         Seed of the default current sensor's noise.
     """
 
@@ -160,11 +160,11 @@ class _CraneState:
 
     ``Crane.length_mm``, ``current_a`` and ``motor_angle_rad`` build an array of every
     winch per call (about 1 us each); a node reads three scalars of its own winch every
-    period. The crane keeps its state as ``_x = [i_1, omega_1, theta_1, i_2, ...]``
-    (as Python floats: :meth:`Crane.state_floats`, one tuple per step) and
-    ``length_mm = theta * _rope_mm``; :meth:`of` checks that layout against the public
-    properties and returns None (the driver then uses the properties) where it does
-    not hold, or for a crane that is not an :class:`ftcnet.plant.Crane`.
+    period, from :meth:`Crane.state_floats` (``(i_1, omega_1, theta_1, i_2, ...)``, one
+    tuple per step) and ``length_mm = theta * Crane.rope_mm_per_rad[i]``. :meth:`of`
+    checks that contract against the crane's arrays and returns None (the driver then
+    uses the arrays) where it does not hold, or for a crane that is not an
+    :class:`ftcnet.plant.Crane`.
     """
 
     __slots__ = ("_crane", "_k", "_rope_mm")
@@ -177,16 +177,15 @@ class _CraneState:
 
     @classmethod
     def of(cls, crane: Any, index: int) -> _CraneState | None:
-        """The reader of winch ``index``, or None where the layout does not match."""
+        """The reader of winch ``index``, or None where the contract does not hold."""
         from ftcnet.plant.crane import Crane
 
         if not isinstance(crane, Crane):
             return None
         try:
-            x = crane._x
-            st = cls(crane, index, float(crane._rope_mm[index]))
+            st = cls(crane, index, crane.rope_mm_per_rad[index])
             ok = (
-                x.shape == (3 * crane.n,)
+                len(crane.state_floats()) == 3 * crane.n
                 and st.length_mm() == float(crane.length_mm[index])
                 and st.current_a() == float(crane.current_a[index])
                 and st.angle_rad() == float(crane.motor_angle_rad[index])
