@@ -318,6 +318,19 @@ class SmartActuator:
             self.counters["malformed"] += 1
         return []  # a known frame not meant for this node
 
+    def hold_cycle(self, t_s: float) -> list[Frame]:
+        """One control cycle on the node's own clock, its time trigger (SYNC) lost.
+
+        The node holds its length (its safe state): it enters ``SAFE_STOP`` at the
+        length measured last, as a SAFE_STOP command would, and runs the cycle of a
+        SYNC at ``t_s``. A HIL node process calls it when SYNC has stopped (its
+        watchdog), until it exits.
+        """
+        if self.mode != _SAFE_STOP:
+            self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
+            self.mode = _SAFE_STOP
+        return self._cycle(t_s)
+
     def _on_cmd(self, frame: Frame) -> None:
         d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
         if d is None:

@@ -33,6 +33,9 @@ SUBCOMMANDS: tuple[str, ...] = (
     "bound",
     "bus",
     "log",
+    "hil",
+    "node",
+    "coordinator",
 )
 
 
@@ -67,6 +70,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         prog = f"ftcnet {args.command}"
         outcome: Outcome = args.func(args)
+        if outcome.error:
+            sys.stderr.write(f"{prog}: error: {_one_line(outcome.error)}\n")
         if getattr(args, "json", False):
             sys.stdout.write(json.dumps(outcome.data, indent=None, allow_nan=False) + "\n")
         else:

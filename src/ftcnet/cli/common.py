@@ -21,11 +21,15 @@ class Outcome:
         The JSON object printed with ``--json``.
     exit_code:
         0 unless the command found a failed check it must report (e.g. a deadline miss).
+    error:
+        One line for stderr (``ftcnet CMD: error: ...``) with a non-zero ``exit_code``:
+        a run that failed at run time, not on its input (a bus that went away).
     """
 
     text: str
     data: dict[str, Any] = field(default_factory=dict)
     exit_code: int = 0
+    error: str | None = None
 
 
 class UsageError(Exception):

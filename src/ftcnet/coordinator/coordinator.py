@@ -816,6 +816,34 @@ class Coordinator:
             c.set(r, mode, faulty, fclass, it)
 
     # ------------------------------------------------------------------ queries
+    def node_lost(self, node: int, t_s: float, cycles: int) -> None:
+        """Node ``node`` is gone (no STATUS for ``cycles`` cycles: its process, board
+        or cable): a failed actuator whose rope position is unknown.
+
+        Logs an ``alarm`` and a ``safe_stop`` of the others at their last lengths
+        (diagnosis: the node, class UNKNOWN, status evidence) and ends in ``STOPPED``.
+        A HIL coordinator process calls it; the lockstep engine never loses a node.
+        """
+        require_int_in_range("node", node, 1, self.n_nodes)
+        v = self.views[node - 1]
+        self.events.record(
+            t_s, EventKind.ALARM, node, FaultClass.UNKNOWN,
+            reason=f"node lost: no STATUS for {cycles} cycles, rope position unknown",
+            last_status_s=v.t_status_s if v.t_status_s > -math.inf else None,
+        )
+        if self.phase is Phase.STOPPED:
+            return
+        self.diagnosis = Isolation(node, FaultClass.UNKNOWN, "status", float(cycles))
+        self._pending = False
+        self._hold_mm = [w.length_mm for w in self.views]
+        self.events.record(
+            t_s, EventKind.SAFE_STOP, node, FaultClass.UNKNOWN,
+            stopped=[w.node for w in self.views if w.node != node],
+            length_mm=list(self._hold_mm), reason="node lost",
+        )
+        self._set_phase(Phase.STOPPED, t_s)
+        self._fill_commands(t_s)
+
     def command(self, node: int) -> tuple[float, int, int, int, int]:
         """The last command of node ``node`` (1-based), see :meth:`Command.as_tuple`."""
         return self.commands[node - 1].as_tuple()

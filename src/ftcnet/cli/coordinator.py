@@ -1,0 +1,65 @@
+"""``ftcnet coordinator SCENARIO --bus SPEC [--speed X] [--work DIR]``.
+
+Runs the control coordinator with its reference generator on a python-can bus
+(:func:`ftcnet.hil.coordinator_runner.run_coordinator`): the rig's time trigger, SYNC
+on absolute deadlines of the monotonic clock. It prints ``coordinator ready`` once it
+is on the bus, then runs the scenario's cycles and prints its events and the timing
+record. A failing bus exits 1 with one line naming the bus.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ftcnet.cli.common import Outcome
+from ftcnet.cli.node import add_rig_options
+
+__all__ = ["register"]
+
+
+def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
+    """Add the ``coordinator`` subcommand."""
+    p = subparsers.add_parser(
+        "coordinator", parents=[parent], help="run the control coordinator on a CAN bus",
+        description="Run the coordinator of a scenario on a python-can bus (SYNC master).",
+    )
+    add_rig_options(p, bus_required=True)
+    p.add_argument("--status-wait", type=float, default=1.0, metavar="S",
+                   help="at --speed 0: the longest wait for the nodes' STATUS, wall s")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> Outcome:
+    from ftcnet.errors import BusError, InputError
+    from ftcnet.hil.busspec import parse_bus
+    from ftcnet.hil.coordinator_runner import run_coordinator
+    from ftcnet.hil.process import check_speed, part_signals, say
+    from ftcnet.hil.timing import TimingRecord
+    from ftcnet.sim.scenario import load_scenario
+
+    spec = parse_bus(args.bus)
+    if spec.channel is None:
+        raise InputError("--bus remote needs the server's URL here: remote:ws://HOST:PORT/")
+    speed = check_speed(args.speed)
+    scenario = load_scenario(args.scenario, args.overrides)
+    stop = part_signals()
+    quiet = getattr(args, "json", False)
+    try:
+        res = run_coordinator(
+            scenario, spec, speed=speed, work=args.work, status_wait_s=args.status_wait,
+            stop=stop, ready=lambda: say(f"coordinator ready on {spec.describe()}", quiet),
+        )
+    except BusError as exc:
+        return Outcome(text="", data={"error": str(exc)}, exit_code=1, error=str(exc))
+    lines = [f"coordinator: {res['cycles']} cycles, ended {res['ended']}"]
+    for e in res["events"]:
+        who = f" node {e['node']}" if e.get("node") else ""
+        lines.append(f"  {e['t_s']:8.2f} s  {e['kind']}{who}")
+    data = {k: v for k, v in res.items()}
+    if args.work is not None:
+        from pathlib import Path
+
+        rec = TimingRecord.load(Path(args.work) / "timing.npz")
+        data["timing"] = rec.summary(period_s=scenario.period_s, bitrate=scenario.bus.bitrate)
+    return Outcome(text="\n".join(lines), data=data)

@@ -1,0 +1,147 @@
+"""The rig's ``--bus`` argument: which python-can transport carries the frames.
+
+Spellings (:func:`parse_bus`):
+
+``remote``
+    ``ftcnet hil`` starts a python-can-remote server (:mod:`ftcnet.hil.server`) on a
+    free 127.0.0.1 port; every part connects to it as a websocket client.
+``remote:ws://HOST:PORT/``
+    An existing python-can-remote server (how ``ftcnet node`` and ``ftcnet
+    coordinator`` join a rig started elsewhere).
+``virtual`` / ``virtual:CHANNEL``
+    python-can's in-process virtual bus: it does not leave the process, so ``ftcnet
+    hil`` runs the parts as threads of one process (same runners, same frames).
+``socketcan:CHANNEL``
+    A Linux SocketCAN interface (``vcan0``, ``can0``).
+``INTERFACE:CHANNEL``
+    Any other python-can interface by name (``pcan:PCAN_USBBUS1``, ``kvaser:0``).
+
+Anything else is an :class:`~ftcnet.errors.InputError` naming the spec.
+"""
+
+from __future__ import annotations
+
+import socket
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from ftcnet.errors import BusError, InputError
+
+__all__ = ["BusSpec", "open_can_bus", "parse_bus", "port_free", "recv", "send"]
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    """A parsed ``--bus`` argument.
+
+    Attributes
+    ----------
+    interface : str
+        python-can interface name (``remote``, ``virtual``, ``socketcan``, ...).
+    channel : str or None
+        Its channel; None for ``remote`` before ``ftcnet hil`` started the server.
+    text : str
+        The spec as given (for messages).
+    options : dict
+        Further keyword arguments of ``can.Bus``.
+    """
+
+    interface: str
+    channel: str | None
+    text: str
+    options: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def preserves_timestamps(self) -> bool:
+        """Whether the receiver sees the sender's timestamp (``virtual``, ``remote``)."""
+        return self.interface in ("virtual", "remote")
+
+    @property
+    def in_process(self) -> bool:
+        """Whether the transport stays inside one process (``virtual``)."""
+        return self.interface == "virtual"
+
+    def with_channel(self, channel: str) -> BusSpec:
+        """The same spec on ``channel`` (the started server's URL, say)."""
+        return BusSpec(self.interface, channel, f"{self.interface}:{channel}", self.options)
+
+    def cli_arg(self) -> str:
+        """The ``--bus`` argument that names this bus for a child process."""
+        if self.channel is None:
+            raise BusError(f"bus {self.text!r} has no channel yet")
+        return f"{self.interface}:{self.channel}"
+
+    def describe(self) -> str:
+        """``interface channel`` for messages."""
+        return f"{self.interface} {self.channel}" if self.channel else self.interface
+
+
+def parse_bus(text: str) -> BusSpec:
+    """Parse a ``--bus`` argument (module docstring); raise InputError if unknown."""
+    if not isinstance(text, str) or not text.strip():
+        raise InputError(f"--bus must be remote, virtual, socketcan:CHANNEL or "
+                         f"INTERFACE:CHANNEL, got {text!r}")
+    text = text.strip()
+    iface, sep, channel = text.partition(":")
+    iface = iface.lower()
+    if iface == "remote":
+        if not sep:
+            return BusSpec("remote", None, text)
+        if not channel.startswith(("ws://", "wss://")):
+            raise InputError(f"--bus remote:URL needs a ws:// URL, got {text!r}")
+        return BusSpec("remote", channel, text)
+    if iface == "virtual":
+        return BusSpec("virtual", channel or "ftcnet-hil", text)
+    if iface not in can.VALID_INTERFACES:
+        raise InputError(
+            f"--bus {text!r}: unknown interface {iface!r} (remote, virtual, "
+            f"socketcan:CHANNEL or one of python-can's {sorted(can.VALID_INTERFACES)})"
+        )
+    if not sep or not channel:
+        raise InputError(f"--bus {text!r}: interface {iface!r} needs a channel "
+                         f"({iface}:CHANNEL)")
+    return BusSpec(iface, channel, text)
+
+
+def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False) -> can.BusABC:
+    """Open one python-can bus object on ``spec``; raise BusError naming the bus."""
+    if spec.channel is None:
+        raise BusError(f"bus {spec.text!r} has no channel (start its server first)")
+    opts = dict(spec.options)
+    if spec.preserves_timestamps:
+        opts.setdefault("preserve_timestamps", True)
+    opts.setdefault("receive_own_messages", receive_own_messages)
+    try:
+        return can.Bus(interface=spec.interface, channel=spec.channel, **opts)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        raise BusError(f"cannot open bus {spec.describe()}: {exc}") from exc
+
+
+def port_free(port: int, host: str = "127.0.0.1") -> bool:
+    """Whether a TCP ``port`` on ``host`` can be bound now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def recv(bus: can.BusABC, timeout_s: float, spec: BusSpec) -> can.Message | None:
+    """``bus.recv``; a failing transport (a closed websocket, an OSError) as BusError."""
+    try:
+        return bus.recv(timeout=max(0.0, timeout_s))
+    except Exception as exc:  # the transport's own errors: websocket closed, OSError
+        raise BusError(f"bus {spec.describe()} failed: {type(exc).__name__}: {exc}") from exc
+
+
+def send(bus: can.BusABC, frame: Any, spec: BusSpec) -> None:
+    """Send a :class:`~ftcnet.fieldbus.Frame`; a failing transport as BusError."""
+    from ftcnet.fieldbus.pycan import message_from_frame
+
+    try:
+        bus.send(message_from_frame(frame), timeout=1.0)
+    except Exception as exc:  # as recv
+        raise BusError(f"bus {spec.describe()} failed: {type(exc).__name__}: {exc}") from exc

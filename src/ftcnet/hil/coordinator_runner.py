@@ -1,0 +1,212 @@
+"""The control coordinator on a python-can bus: the rig's time trigger.
+
+:func:`run_coordinator` is the body of ``ftcnet coordinator`` (and of the coordinator
+process of ``ftcnet hil``). Cycle ``k`` is released at the absolute deadline
+``t0 + k T / speed`` of the monotonic clock (a sleep to each deadline, never a chain of
+relative sleeps, so lateness does not accumulate into drift); at ``--speed 0`` it is
+released as soon as every live node's STATUS of cycle ``k - 1`` arrived (or after
+``status_wait_s``). A release sends SYNC (counter ``k``) and CMD_1..n from
+:meth:`~ftcnet.coordinator.Coordinator.start_cycle` at ``t = k T``; between releases
+every frame received goes to :meth:`~ftcnet.coordinator.Coordinator.handle` and the
+STATUS arrivals to the :class:`~ftcnet.hil.timing.TimingRecord`.
+
+A node without any STATUS for ``lost_after`` (3) consecutive releases is lost:
+:meth:`~ftcnet.coordinator.Coordinator.node_lost` treats it as failed with its rope
+position unknown and stops the others. A bus that fails ends the run at once with a
+:class:`~ftcnet.errors.BusError` naming the bus; what was gathered is still written.
+
+At its end (or a failure) it writes ``coordinator.json`` (events, how it ended, lost
+nodes) and ``timing.npz`` (the timing record) to the work folder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ftcnet.errors import BusError
+from ftcnet.fieldbus.pycan import frame_from_message
+from ftcnet.fieldbus.timing import stuffed_frame_bits
+from ftcnet.hil.busspec import BusSpec, open_can_bus
+from ftcnet.hil.busspec import recv as _recv
+from ftcnet.hil.busspec import send as _send
+from ftcnet.hil.timing import TimingRecord
+
+__all__ = ["run_coordinator"]
+
+
+def run_coordinator(
+    scenario: Any,
+    spec: BusSpec,
+    *,
+    speed: float = 1.0,
+    work: str | Path | None = None,
+    status_wait_s: float = 1.0,
+    lost_after: int = 3,
+    lead_s: float = 0.05,
+    stop: threading.Event | None = None,
+    ready: Callable[[], None] | None = None,
+) -> dict[str, Any]:
+    """Run the coordinator of ``scenario`` on ``spec`` for the scenario's cycles.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The validated scenario.
+    spec : BusSpec
+        The bus.
+    speed : float
+        1 real time, 4 four times faster, 0 as fast as the slowest node allows.
+    work : path, optional
+        Where ``coordinator.json`` and ``timing.npz`` go.
+    status_wait_s : float
+        At speed 0, the longest wait for the nodes' STATUS before the next cycle, wall s.
+    lost_after : int
+        Releases without a STATUS after which a node is lost.
+    lead_s : float
+        Wall time from the start to the first SYNC, s.
+    stop : threading.Event, optional
+        Set to end the run early (SIGTERM).
+    ready : callable, optional
+        Called once the coordinator is on the bus, before the first SYNC.
+
+    Returns
+    -------
+    dict
+        ``ended`` (``done``, ``stopped``, ``bus_error``), ``complete``, ``cycles``,
+        ``lost_nodes`` ({node: t_s}), ``error``, ``events``, ``frames_rejected``.
+    """
+    from ftcnet.hil.parts import build_coordinator, node_ids
+
+    parts = build_coordinator(scenario)
+    coord, codec = parts.coordinator, parts.codec
+    T = float(scenario.period_s)
+    n_cycles = int(scenario.n_cycles)
+    nodes = node_ids(scenario)
+    timing = TimingRecord(n_cycles, nodes)
+    stop = stop or threading.Event()
+    status_node = {codec.arbitration_id("STATUS", n): n for n in nodes}
+    live = set(nodes)
+    silent = dict.fromkeys(nodes, 0)  # releases since the node's last STATUS
+    lost: dict[int, float] = {}
+    out: dict[str, Any] = {"ended": "stopped", "complete": False, "cycles": 0,
+                           "error": None, "speed": speed}
+    keep_ts = spec.preserves_timestamps
+    state = {"k": -1}
+
+    def take(msg: Any) -> None:
+        t_mono = time.monotonic()
+        fr = frame_from_message(msg)
+        if fr is None:
+            return
+        k = state["k"]
+        if k >= 0:
+            timing.bus_bits[k] += stuffed_frame_bits(fr.arbitration_id, fr.data)
+        n = status_node.get(fr.arbitration_id)
+        if n is not None:
+            c = round(fr.timestamp / T) if keep_ts else k
+            if not 0 <= c <= k:
+                c = k
+            timing.status(c, n, t_mono)
+            silent[n] = 0
+        coord.handle(fr, max(k, 0) * T)
+
+    def pump_until(deadline: float) -> None:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0.0 or stop.is_set():
+                return
+            msg = _recv(bus, left, spec)
+            if msg is not None:
+                take(msg)
+
+    def pump_all(k: int, wait_s: float) -> None:
+        """Receive until every live node's STATUS of cycle k arrived, or wait_s."""
+        deadline = time.monotonic() + wait_s
+        while not stop.is_set():
+            if all(timing.has_status(k, n) for n in live):
+                return
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                return
+            msg = _recv(bus, left, spec)
+            if msg is not None:
+                take(msg)
+
+    bus = open_can_bus(spec)
+    try:
+        if ready is not None:
+            ready()
+        t0 = time.monotonic() + lead_s
+        if speed == 0:
+            pump_until(t0)
+        for k in range(n_cycles):
+            if stop.is_set():
+                break
+            deadline: float | None = None
+            if speed > 0:
+                deadline = t0 + k * T / speed
+                pump_until(deadline)
+            elif k > 0:
+                pump_all(k - 1, status_wait_s)
+            if stop.is_set():
+                break
+            t = k * T
+            for n in sorted(live):
+                if k > 0:
+                    silent[n] += 1 if not timing.has_status(k - 1, n) else 0
+                if silent[n] >= lost_after:
+                    live.discard(n)
+                    lost[n] = t
+                    coord.node_lost(n, t, silent[n])
+            frames = coord.start_cycle(t)
+            state["k"] = k
+            timing.released(k, time.monotonic(), deadline)
+            for n in live:
+                timing.expect(k, n)
+            for f in frames:
+                _send(bus, f._replace(timestamp=t), spec)
+                timing.bus_bits[k] += stuffed_frame_bits(f.arbitration_id, f.data)
+            out["cycles"] = k + 1
+        else:
+            # the last cycle's answers
+            if speed > 0:
+                pump_until(t0 + n_cycles * T / speed)
+            else:
+                pump_all(n_cycles - 1, status_wait_s)
+            out["ended"] = "done"
+            out["complete"] = True
+    except BusError as exc:
+        out["ended"] = "bus_error"
+        out["error"] = str(exc)
+        raise
+    finally:
+        out["lost_nodes"] = {str(n): t for n, t in lost.items()}
+        out["events"] = [e.to_dict() for e in coord.events]
+        out["frames_rejected"] = int(coord.frames_rejected)
+        out["summary"] = coord.summary()
+        if work is not None:
+            w = Path(work)
+            timing.save(w / "timing.npz")
+            with (w / "coordinator.json").open("w") as fh:
+                json.dump(out, fh, allow_nan=True, default=_json_default)
+        try:
+            bus.shutdown()
+        except Exception:  # a dead transport may fail to close: nothing left to release
+            pass
+    return out
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, float) and math.isnan(o):
+        return None
+    return str(o)

@@ -1,0 +1,111 @@
+"""The rig's parts, built from the scenario exactly as the lockstep engine builds them.
+
+One place builds what a rig process runs: a node (its configuration, its driver) or the
+coordinator (its configuration, its reference). The parts come from the lockstep
+engine's own wiring (:class:`ftcnet.sim.engine.Engine` builds plant, drivers, nodes and
+coordinator with the scenario's seeds), so a node in its own process has the same
+configuration, the same sensor noise stream and the same manufacturing spread as the
+node of the same number in lockstep: the rig differs from lockstep only in timing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ftcnet.errors import InputError
+from ftcnet.hil.drivers import DriverContext, SimulatedWinch, make_driver
+
+if TYPE_CHECKING:
+    from ftcnet.actuator import SmartActuator
+    from ftcnet.coordinator import Coordinator
+    from ftcnet.fieldbus import Codec
+    from ftcnet.sim.scenario import Scenario
+
+__all__ = ["CoordinatorParts", "NodeParts", "build_coordinator", "build_node", "node_ids"]
+
+
+def node_ids(scenario: Scenario) -> list[int]:
+    """The scenario's node numbers, in order."""
+    return sorted(a.node for a in scenario.actuators)
+
+
+def check_node_id(scenario: Scenario, node_id: int) -> int:
+    """``node_id`` if the scenario has that node; InputError naming it otherwise."""
+    ids = node_ids(scenario)
+    if node_id not in ids:
+        raise InputError(
+            f"--id {node_id}: scenario {scenario.name!r} has no node {node_id} "
+            f"(its nodes: {', '.join(map(str, ids))})"
+        )
+    return node_id
+
+
+@dataclass
+class NodeParts:
+    """What a node process runs.
+
+    Attributes
+    ----------
+    node : SmartActuator
+        The smart actuator, driving ``driver``.
+    driver : Any
+        Its :class:`~ftcnet.actuator.ActuatorDriver` (with the rig's optional hooks).
+    codec : Codec
+        The message codec.
+    """
+
+    node: SmartActuator
+    driver: Any
+    codec: Codec
+
+
+@dataclass
+class CoordinatorParts:
+    """What the coordinator process runs.
+
+    Attributes
+    ----------
+    coordinator : Coordinator
+        The control coordinator with its reference generator.
+    codec : Codec
+        The message codec.
+    """
+
+    coordinator: Coordinator
+    codec: Codec
+
+
+def _engine(scenario: Scenario) -> Any:
+    from ftcnet.sim.engine import Engine
+
+    return Engine(scenario, keep_can_log=False)
+
+
+def build_node(
+    scenario: Scenario, node_id: int, driver: str = "simulated",
+    options: Mapping[str, str] | None = None,
+) -> NodeParts:
+    """The node ``node_id`` of ``scenario`` on driver ``driver`` (a plugin name)."""
+    from ftcnet.actuator import SmartActuator
+
+    check_node_id(scenario, node_id)
+    eng = _engine(scenario)
+    idx = node_ids(scenario).index(node_id)
+    proto = eng.nodes[idx]
+
+    def simulated() -> SimulatedWinch:
+        return SimulatedWinch(eng.drivers[idx], eng.crane, scenario.period_s)
+
+    ctx = DriverContext(scenario=scenario, node_id=node_id, period_s=scenario.period_s,
+                        simulated=simulated, options=dict(options or {}))
+    drv = make_driver(driver, ctx)
+    node = SmartActuator(node_id=node_id, driver=drv, config=proto.config, codec=eng.codec)
+    return NodeParts(node=node, driver=drv, codec=eng.codec)
+
+
+def build_coordinator(scenario: Scenario) -> CoordinatorParts:
+    """The coordinator of ``scenario`` with its reference."""
+    eng = _engine(scenario)
+    return CoordinatorParts(coordinator=eng.coordinator, codec=eng.codec)
