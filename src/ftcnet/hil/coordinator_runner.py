@@ -109,6 +109,7 @@ def run_coordinator(
         k = state["k"]
         if k >= 0:
             timing.bus_bits[k] += stuffed_frame_bits(fr.arbitration_id, fr.data)
+            timing.frames[k] += 1
         n = status_node.get(fr.arbitration_id)
         if n is not None:
             c = round(fr.timestamp / T) if keep_ts else k
@@ -174,6 +175,7 @@ def run_coordinator(
             for f in frames:
                 _send(bus, f._replace(timestamp=t), spec)
                 timing.bus_bits[k] += stuffed_frame_bits(f.arbitration_id, f.data)
+                timing.frames[k] += 1
             out["cycles"] = k + 1
         else:
             # the last cycle's answers

@@ -62,6 +62,7 @@ class TimingRecord:
         self.lateness_s = np.full(n, np.nan)
         self.arrival_s = np.full((n, m), np.nan)  # STATUS arrival, monotonic
         self.bus_bits = np.zeros(n)  # bits on the wire per cycle (coordinator's view)
+        self.frames = np.zeros(n, dtype=np.int64)  # frames on the wire per cycle
         self.expected = np.zeros((n, m), dtype=bool)  # a STATUS was due (node live)
         self.cycles_run = 0
         self._col = {node: j for j, node in enumerate(self.nodes)}
@@ -97,6 +98,7 @@ class TimingRecord:
             rec.lateness_s = z["lateness_s"].copy()
             rec.arrival_s = z["arrival_s"].copy()
             rec.bus_bits = z["bus_bits"].copy()
+            rec.frames = z["frames"].copy()
             rec.expected = z["expected"].copy()
             rec.cycles_run = int(z["cycles_run"])
         return rec
@@ -105,6 +107,7 @@ class TimingRecord:
         """Save the record for :meth:`load` (``.npz``)."""
         np.savez(path, release_s=self.release_s, lateness_s=self.lateness_s,
                  arrival_s=self.arrival_s, bus_bits=self.bus_bits, expected=self.expected,
+                 frames=self.frames,
                  cycles_run=np.int64(self.cycles_run), nodes=np.asarray(self.nodes))
 
     # -- derived -------------------------------------------------------------------------
@@ -155,6 +158,7 @@ class TimingRecord:
             "frames_lost": int(self.lost()[:k].sum()) + int(sync_lost),
             "status_lost": int(self.lost()[:k].sum()),
             "sync_lost": int(sync_lost),
+            "frames": int(self.frames[:k].sum()),
             "bus_load_pct_mean": float(load.mean()) if k else 0.0,
             "bus_load_pct_max": float(load.max()) if k else 0.0,
         }
@@ -169,6 +173,7 @@ class TimingRecord:
             "release_s": self.release_s[:k] - t0,
             "sync_lateness_s": self.lateness_s[:k],
             "bus_bits": self.bus_bits[:k],
+            "frames": self.frames[:k],
         }
         lat, miss, lost = self.latency_s(), self.misses(), self.lost()
         for j, node in enumerate(self.nodes):

@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from ftcnet.actuator import SimulatedDriver, SmartActuator
     from ftcnet.fieldbus import Endpoint, FieldBus
 
-__all__ = ["TRACE_NODE_FIELDS", "Engine", "run"]
+__all__ = ["TRACE_NODE_FIELDS", "Engine", "fault_onset_events", "run"]
 
 #: Per-node trace columns taken from ``SmartActuator.trace_row()`` (name -> column;
 #: the engine records them with ``SmartActuator.trace_into``).
@@ -361,15 +361,7 @@ class Engine:
     def _events(self) -> list[EventRecord]:
         from ftcnet.fieldbus.enums import FaultClass
 
-        events: list[EventRecord] = []
-        for f in self.scenario.faults:
-            events.append(
-                EventRecord(
-                    f.onset_s, "fault_onset", f.actuator,
-                    FaultClass[_FAULT_CLASS_OF_KIND[f.kind]],
-                    {"kind": f.kind, "label": f.label},
-                )
-            )
+        events = fault_onset_events(self.scenario)
         for e in self.coordinator.events:
             fc = None if e.fault_class is None else FaultClass(int(e.fault_class))
             events.append(EventRecord(float(e.t_s), str(e.kind), int(e.node), fc, dict(e.data)))
@@ -401,6 +393,20 @@ class Engine:
             can_log_format="blf" if sc.outputs.can_log == "blf" else "asc",
         )
         return res  # the metrics are layer 5's: ftcnet.analysis.score(res, sc)
+
+
+def fault_onset_events(scenario: Scenario) -> list[EventRecord]:
+    """The ``fault_onset`` event of each of the scenario's faults (for scoring)."""
+    from ftcnet.fieldbus.enums import FaultClass
+
+    return [
+        EventRecord(
+            f.onset_s, "fault_onset", f.actuator,
+            FaultClass[_FAULT_CLASS_OF_KIND[f.kind]],
+            {"kind": f.kind, "label": f.label},
+        )
+        for f in scenario.faults
+    ]
 
 
 def run(scenario: Scenario, *, keep_can_log: bool | None = None) -> Result:
