@@ -27,6 +27,9 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     add_rig_options(p, bus_required=True)
     p.add_argument("--status-wait", type=float, default=1.0, metavar="S",
                    help="at --speed 0: the longest wait for the nodes' STATUS, wall s")
+    p.add_argument("--go-on-stdin", action="store_true",
+                   help="after the ready line, wait for a line on stdin before the first "
+                   "SYNC (how ftcnet hil starts the cycles once every part is up)")
     p.set_defaults(func=_run)
 
 
@@ -49,6 +52,7 @@ def _run(args: argparse.Namespace) -> Outcome:
         res = run_coordinator(
             scenario, spec, speed=speed, work=args.work, status_wait_s=args.status_wait,
             stop=stop, ready=lambda: say(f"coordinator ready on {spec.describe()}", quiet),
+            go=_stdin_go if args.go_on_stdin else None,
         )
     except BusError as exc:
         return Outcome(text="", data={"error": str(exc)}, exit_code=1, error=str(exc))
@@ -63,3 +67,10 @@ def _run(args: argparse.Namespace) -> Outcome:
         rec = TimingRecord.load(Path(args.work) / "timing.npz")
         data["timing"] = rec.summary(period_s=scenario.period_s, bitrate=scenario.bus.bitrate)
     return Outcome(text="\n".join(lines), data=data)
+
+
+def _stdin_go() -> bool:
+    """Wait for the start line on stdin; False at its end (the rig gone)."""
+    import sys
+
+    return bool(sys.stdin.readline())

@@ -53,6 +53,7 @@ def run_coordinator(
     lead_s: float = 0.05,
     stop: threading.Event | None = None,
     ready: Callable[[], None] | None = None,
+    go: Callable[[], bool] | None = None,
 ) -> dict[str, Any]:
     """Run the coordinator of ``scenario`` on ``spec`` for the scenario's cycles.
 
@@ -76,6 +77,9 @@ def run_coordinator(
         Set to end the run early (SIGTERM).
     ready : callable, optional
         Called once the coordinator is on the bus, before the first SYNC.
+    go : callable, optional
+        Called after ``ready``; blocks until the rig is up, returns False to end the
+        run without a cycle (the rig's start signal, ``--go-on-stdin``).
 
     Returns
     -------
@@ -145,6 +149,8 @@ def run_coordinator(
     try:
         if ready is not None:
             ready()
+        if go is not None and not go():
+            stop.set()
         t0 = time.monotonic() + lead_s
         if speed == 0:
             pump_until(t0)

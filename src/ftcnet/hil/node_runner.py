@@ -110,8 +110,9 @@ def run_node(
     stop = stop or threading.Event()
     sync_id = codec.arbitration_id("SYNC")
     status_id = codec.arbitration_id("STATUS", node_id)
+    cmd_id = codec.arbitration_id("CMD", node_id)
     peers = [m for m in codec.nodes if m != node_id]
-    accept = [sync_id, codec.arbitration_id("CMD", node_id),
+    accept = [sync_id, cmd_id,
               *(codec.arbitration_id("STATUS", m) for m in peers),
               *(codec.arbitration_id("COND", m) for m in peers)]
     watchdog_s = 3.0 * T / speed if speed > 0 else float(sync_timeout_s)
@@ -123,6 +124,9 @@ def run_node(
     res = NodeRunResult(node=node_id, ended="stopped", cycles=0, sync_lost=0, error=None)
     row: list[float] = []
     rows_pending = 0
+    # the row of the last cycle, written once the cycle's CMD is in (lockstep records
+    # after the whole cycle: the node's reference is then the cycle's CMD's)
+    pending: list[tuple[int, float]] = []
 
     def record(cycle: int, compute_s: float) -> None:
         nonlocal rows_pending
@@ -137,6 +141,10 @@ def run_node(
             trace_fh.flush()
             rows_pending = 0
 
+    def flush_pending() -> None:
+        if pending:
+            record(*pending.pop())
+
     bus = open_can_bus(spec)
     try:
         bus.set_filters([{"can_id": a, "can_mask": 0x7FF, "extended": False} for a in accept])
@@ -146,13 +154,21 @@ def run_node(
         t_last = 0.0
         t_sync = time.monotonic()
         waited_from = t_sync
+        final_until: float | None = None  # after the last SYNC: wait for its CMD
         while not stop.is_set():
             now = time.monotonic()
-            limit = (waited_from + start_timeout_s) if last_cycle < 0 else (t_sync + watchdog_s)
+            if final_until is not None:
+                if not pending or now >= final_until:
+                    break
+                limit = final_until
+            else:
+                limit = ((waited_from + start_timeout_s) if last_cycle < 0
+                         else (t_sync + watchdog_s))
             if now >= limit:
                 if last_cycle < 0:
                     raise BusError(f"node {node_id}: no SYNC on bus {spec.describe()} "
                                    f"within {start_timeout_s:g} s")
+                flush_pending()
                 res["ended"] = "sync_lost"
                 _hold(node, drv, dog_sync, last_cycle, T, speed, hold_s, stop, bus, spec,
                       record)
@@ -165,11 +181,14 @@ def run_node(
                 continue
             if fr.arbitration_id != sync_id:
                 node.handle(fr, t_last)
+                if fr.arbitration_id == cmd_id:
+                    flush_pending()
                 continue
             t_rx = time.monotonic()
             cycle = int.from_bytes(fr.data[:4], "little")
             if cycle <= last_cycle:
                 continue  # a repeated or older SYNC
+            flush_pending()  # its CMD was lost
             if last_cycle >= 0 and cycle > last_cycle + 1:
                 res["sync_lost"] += cycle - last_cycle - 1
             last_cycle = cycle
@@ -182,12 +201,13 @@ def run_node(
             outs.sort(key=lambda f: (f.arbitration_id == status_id, f.arbitration_id))
             for o in outs:
                 _send(bus, o._replace(timestamp=t_last), spec)
-            # (the true length is the one sampled: the crane moves on the next SYNC)
-            record(cycle, time.monotonic() - t_rx)
+            # (the true length stays the one sampled: the crane moves on the next SYNC)
+            pending.append((cycle, time.monotonic() - t_rx))
             res["cycles"] += 1
             if cycle >= n_cycles - 1:
                 res["ended"] = "done"
-                break
+                final_until = time.monotonic() + min(watchdog_s, 1.0)
+        flush_pending()
     except BusError as exc:
         res["ended"] = "bus_error"
         res["error"] = str(exc)

@@ -125,11 +125,12 @@ class RigOptions:
 class _Child:
     """One process of the rig, its stdout lines read by a thread."""
 
-    def __init__(self, name: str, argv: list[str], env: Mapping[str, str]) -> None:
+    def __init__(self, name: str, argv: list[str], env: Mapping[str, str],
+                 stdin: bool = False) -> None:
         self.name = name
         self.proc = subprocess.Popen(
-            argv, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
-            start_new_session=True, env=dict(env),
+            argv, stdout=subprocess.PIPE, text=True, start_new_session=True, env=dict(env),
+            stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
         )
         self.lines: list[str] = []
         self.cpu_s: float | None = None
@@ -148,6 +149,12 @@ class _Child:
                 self._got.notify_all()
         with self._got:
             self._got.notify_all()
+
+    def go(self) -> None:
+        """Write the start line to the process's stdin."""
+        if self.proc.stdin is not None:
+            self.proc.stdin.write("go\n")
+            self.proc.stdin.flush()
 
     @property
     def pid(self) -> int:
@@ -331,21 +338,27 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                         "--hold", repr(opts.hold_s)]
                 nodes[n] = _Child(f"node{n}", argv, env)
                 children.append(nodes[n])
+            # the coordinator comes up with the others and releases its first SYNC on
+            # the go line, once every part listens
+            coord = _Child("coordinator", [*_py(), "-m", "ftcnet", "coordinator",
+                                           *_part_args(opts.scenario, opts.overrides,
+                                                       bus_arg, opts.speed, work),
+                                           "--status-wait", repr(opts.status_wait_s),
+                                           "--go-on-stdin"], env, stdin=True)
+            children.append(coord)
             waits: list[tuple[_Child, str]] = [(c, f"node {n} ready") for n, c in
                                                nodes.items()]
             if listener is not None:
                 waits.append((listener, "ready"))
+            waits.append((coord, "coordinator ready"))
             _await_ready(waits, server)
-            coord = _Child("coordinator", [*_py(), "-m", "ftcnet", "coordinator",
-                                           *_part_args(opts.scenario, opts.overrides,
-                                                       bus_arg, opts.speed, work),
-                                           "--status-wait", repr(opts.status_wait_s)], env)
-            children.append(coord)
-            _await_ready([(coord, "coordinator ready")], server)
+            pids = {c.name: c.pid for c in children}
+            if server is not None:
+                pids["server"] = server.pid
+            with (work / "rig.json").open("w") as fh:
+                json.dump({"pids": pids, "bus": spec.describe()}, fh)
+            coord.go()
             if started is not None:
-                pids = {c.name: c.pid for c in children}
-                if server is not None:
-                    pids["server"] = server.pid
                 started(pids)
             state["error"] = _watch(coord, list(nodes.values()), server, spec, opts)
             # the nodes end on the last SYNC, or on their watchdog when it stopped
@@ -510,7 +523,7 @@ def _assemble(scenario: Any, opts: RigOptions, work: Path, state: dict[str, Any]
     bus = BusSummary(
         frames=int(tsum["frames"]), dropped=int(tsum["frames_lost"]),
         crc_errors=int(coord.get("frames_rejected") or 0),
-        overruns=int(tsum["deadline_misses"]),
+        overruns=0,  # (the rig's deadline misses are in the hil block, not bus overruns)
         load_pct_mean=float(tsum["bus_load_pct_mean"]),
         load_pct_max=float(tsum["bus_load_pct_max"]),
     )
