@@ -124,10 +124,12 @@ def test_plugin_found_by_name_through_entry_points(plugin_path):
     parts = build_node(sc, 1, "benchboard")
     board = parts.driver
     assert type(board).__name__ == "BenchBoard"
-    # the DAC: 16-bit codes over the supply (12 V): 3.0 V is code round(3/12 * 32767)
+    # the H-bridge: 3 V of the 12 V supply is a duty cycle of 0.25, which the bridge
+    # applies as 0.25 * 12 V; the encoder comes through the board's counter register
     board.apply_voltage(3.0)
-    assert board.dac_code == round(3.0 / 12.0 * 32767)
-    assert board.winch.driver.voltage_v == pytest.approx(board.dac_code * 12.0 / 32767)
+    assert board.duty == 0.25
+    assert board.winch.driver.voltage_v == 3.0
+    assert board.read_encoder_rad() == board.counter * board.rad_per_count
 
 
 def test_unknown_driver_names_the_group():
@@ -146,14 +148,14 @@ def test_simulated_winch_steps_like_the_engine_crane():
     winches): same voltages, same lengths, bit for bit."""
     from ftcnet.sim.engine import Engine
 
-    sc = load_scenario("paper_fault_paper", ["duration_s=1", "windows=[]", "faults.0.onset_s=0.2",
-                                             "faults.0.end_s=0.6", "faults.1.onset_s=0.6"])
+    sc = load_scenario("paper_fault_paper", ["duration_s=6", "windows=[]", "faults.0.onset_s=4",
+                                             "faults.0.end_s=4.3", "faults.1.onset_s=4.3"])
     parts = build_node(sc, 1)
     winch = parts.driver
     eng = Engine(sc)
     T = sc.period_s
-    volts = [5.0, -3.0, 2.0]
-    for k in range(50):
+    volts = [1.0, -3.0, 2.0]
+    for k in range(450):  # across both faults' onsets (4.0 s: 400 sums of 0.01 s is not 4.0)
         winch.apply_voltage(volts[0])
         winch.sync((k + 1) * T)
         eng.crane.step(k * T, T, volts)

@@ -73,7 +73,10 @@ class SimulatedWinch:
         self.index = driver.index
         self.period_s = float(period_s)
         self._volts = [0.0] * crane.n
-        self._t = float(crane.t_s)
+        # the crane's steps start at k T exactly, as the engine's (np.arange(n) * T):
+        # a clock summed step by step drifts by ulps, and a fault at 4.0 s would then
+        # start a step late (the crane compares its onset exactly)
+        self._k = round(float(crane.t_s) / self.period_s)
 
     # the ActuatorDriver protocol
     def apply_voltage(self, volts: float) -> None:
@@ -101,10 +104,10 @@ class SimulatedWinch:
         """
         T = self.period_s
         v = self._volts
-        while self._t < t_s - 0.5 * T:
+        while (self._k + 1) * T < t_s + 0.5 * T:
             v[self.index] = self.driver.voltage_v
-            self.crane.step(self._t, T, v)
-            self._t = float(self.crane.t_s)
+            self.crane.step(self._k * T, T, v)
+            self._k += 1
 
     def true_length_mm(self) -> float:
         """The true rope length now, mm (what the lockstep engine's traces record)."""

@@ -121,7 +121,8 @@ def run_node(
     trace_fh = None
     if work is not None:
         trace_fh = (Path(work) / f"node{node_id}.trace").open("wb")
-    res = NodeRunResult(node=node_id, ended="stopped", cycles=0, sync_lost=0, error=None)
+    res = NodeRunResult(node=node_id, ended="stopped", cycles=0, sync_lost=0, error=None,
+                        watchdog_s=watchdog_s, last_cycle=-1)
     row: list[float] = []
     rows_pending = 0
     # the row of the last cycle, written once the cycle's CMD is in (lockstep records
@@ -191,7 +192,7 @@ def run_node(
             flush_pending()  # its CMD was lost
             if last_cycle >= 0 and cycle > last_cycle + 1:
                 res["sync_lost"] += cycle - last_cycle - 1
-            last_cycle = cycle
+            last_cycle = res["last_cycle"] = cycle
             t_sync = t_rx
             t_last = cycle * T
             if dog_sync is not None:

@@ -396,9 +396,9 @@ def _watch(coord: _Child, nodes: list[_Child], server: _Child | None, spec: BusS
         if server is not None and server.poll() is not None:
             # every part notices on its own (a bus error naming the bus): give them the
             # 2 s, then the coordinator's partial record is what there is
-            coord.wait(2.0)
-            for c in nodes:
-                c.wait(max(0.0, 2.0))
+            end = time.monotonic() + 2.0
+            for c in [coord, *nodes]:
+                c.wait(max(0.0, end - time.monotonic()))
             return f"bus {spec.describe()}: the python-can-remote server exited " \
                    f"(exit code {server.returncode})"
         rc = coord.poll()

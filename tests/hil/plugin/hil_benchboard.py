@@ -1,35 +1,48 @@
 """A test driver plugin: a bench motor board behind a register interface.
 
-The board of a real rig takes the motor voltage as a signed 16-bit DAC code (full
-scale the supply) and reports the rope sensor and the encoder through its own
-registers; on this bench the motor and rope behind the board are the scenario's winch
-model (``DriverContext.simulated()``). ftcnet finds it by name, ``benchboard``,
-through the entry-point group ``ftcnet.drivers`` (the test writes the distribution's
-``entry_points.txt``); nothing in ftcnet imports this module.
+The board of a real rig drives the motor through a PWM H-bridge (the command is a
+duty cycle in [-1, 1] of the supply) and counts the encoder in a quadrature counter
+register; the rope sensor comes through the board too. On this bench the motor and
+rope behind the board are the scenario's winch model (``DriverContext.simulated()``).
+ftcnet finds it by name, ``benchboard``, through the entry-point group
+``ftcnet.drivers`` (the test writes the distribution's ``entry_points.txt``); nothing
+in ftcnet imports this module.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-#: DAC codes of the full scale, one sign (signed 16 bit).
-DAC_FULL_SCALE = 32767
-
 
 class BenchBoard:
-    """The board: DAC-quantised voltage, register reads of the winch behind it."""
+    """The board: PWM duty cycle out, encoder counter and rope sensor in."""
 
-    def __init__(self, winch: Any, supply_v: float) -> None:
+    def __init__(self, winch: Any, supply_v: float, counts_per_rev: int = 2048) -> None:
+        import math
+
         self.winch = winch
         self.supply_v = float(supply_v)
-        self.dac_code = 0
+        self.rad_per_count = 2.0 * math.pi / (4 * counts_per_rev)  # quadrature
+        self.duty = 0.0
+        self.counter = 0
         self.writes = 0
 
-    def apply_voltage(self, volts: float) -> None:
-        code = round(volts / self.supply_v * DAC_FULL_SCALE)
-        self.dac_code = max(-DAC_FULL_SCALE, min(DAC_FULL_SCALE, code))
+    # the board's registers
+    def write_duty(self, duty: float) -> None:
+        self.duty = max(-1.0, min(1.0, duty))
         self.writes += 1
-        self.winch.apply_voltage(self.dac_code * self.supply_v / DAC_FULL_SCALE)
+        self.winch.apply_voltage(self.duty * self.supply_v)  # the H-bridge
+
+    def read_counter(self) -> int | None:
+        rad = self.winch.read_encoder_rad()
+        if rad is None:
+            return None
+        self.counter = round(rad / self.rad_per_count)
+        return self.counter
+
+    # the ActuatorDriver protocol on top of them
+    def apply_voltage(self, volts: float) -> None:
+        self.write_duty(volts / self.supply_v)
 
     def read_length_mm(self) -> float:
         return self.winch.read_length_mm()
@@ -38,9 +51,10 @@ class BenchBoard:
         return self.winch.read_current_a()
 
     def read_encoder_rad(self) -> float | None:
-        return self.winch.read_encoder_rad()
+        n = self.read_counter()
+        return None if n is None else n * self.rad_per_count
 
-    # the rig's hooks: the bench's motor moves per SYNC, the truth for the traces
+    # the rig's hooks: the bench's motor moves per SYNC; the truth for the traces
     def sync(self, t_s: float) -> None:
         self.winch.sync(t_s)
 
@@ -48,7 +62,7 @@ class BenchBoard:
         return self.winch.true_length_mm()
 
     def close(self) -> None:
-        self.apply_voltage(0.0)
+        self.write_duty(0.0)
 
 
 def make_driver(context: Any) -> BenchBoard:

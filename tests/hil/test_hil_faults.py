@@ -1,0 +1,139 @@
+"""Faults of the rig itself, each with real processes and real signals.
+
+Each test starts ``ftcnet hil`` as a process (fixture ``rig_proc``: whatever happens,
+every process the rig recorded is ended by pid afterwards), waits for the run to be
+under way (a node's trace file has 100 cycles: I/O of the other processes, bounded by
+a timeout), then kills one part. What is asserted is structure, never speed: which
+part noticed, at which cycle (the timing record and the traces), how each process
+ended (its exit code: a part the rig had to kill has a signal's), and that nothing is
+left running or bound.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from rigkit import alive, wait_for
+
+from ftcnet.hil.busspec import port_free
+
+pytestmark = pytest.mark.slow
+
+T = 0.01
+RUN = ["paper_normal", "--set", "duration_s=6", "--set", "windows=[]", "--speed", "1"]
+
+
+def started(rig, node=2, cycles=100):
+    pids = rig.pids()
+    wait_for(lambda: rig.rows(node) >= cycles or rig.proc.poll() is not None, 120,
+             f"node {node} to run {cycles} cycles")
+    assert rig.proc.poll() is None
+    return pids
+
+
+def test_node_killed(rig_proc, tmp_path):
+    """SIGKILL a node: the coordinator notices on the 3rd missing STATUS, treats it as
+    failed (position unknown), stops the others, and the run ends with results."""
+    out = tmp_path / "out"
+    rig = rig_proc([*RUN, "--out", str(out), "--json"])
+    pids = started(rig)
+    os.kill(pids["node2"], signal.SIGKILL)
+    code, stdout, stderr = rig.finish(300)
+    assert code == 0, stderr
+    got = json.loads(stdout)
+    h = got["hil"]
+    assert h["complete"] and list(h["nodes_lost"]) == ["2"]
+    assert h["processes"]["node2"]["exit_code"] == -signal.SIGKILL
+    assert h["processes"]["node1"]["exit_code"] == 0
+    assert h["processes"]["node3"]["exit_code"] == 0
+    # the last STATUS of node 2 was that of cycle c: cycles c+1, c+2, c+3 missed, and
+    # the release of c+4 declares it lost
+    timing = pq.read_table(out / "timing.parquet").to_pandas()
+    c = int(np.flatnonzero(np.isfinite(timing["latency2_s"].to_numpy()))[-1])
+    t_lost = h["nodes_lost"]["2"]
+    assert t_lost == pytest.approx((c + 4) * T)
+    kinds = [(e["kind"], e["node"]) for e in got["events"] if e["t_s"] == t_lost]
+    assert ("alarm", 2) in kinds and ("safe_stop", 2) in kinds
+    events = [json.loads(x) for x in (out / "events.jsonl").read_text().splitlines()]
+    stop = next(e for e in events if e["kind"] == "safe_stop")
+    assert stop["data"]["stopped"] == [1, 3] and stop["fault_class"] == "UNKNOWN"
+    # the others hold: over the last second their ropes stay put while the reference
+    # they followed before moved (paper_normal ramps at 60 mm/s)
+    tr = pq.read_table(out / "traces.parquet").to_pandas()
+    last = tr["t_s"] >= 5.0
+    for n in (1, 3):
+        y = tr.loc[last, f"y{n}_mm"].to_numpy()
+        assert np.ptp(y) < 2.0, n
+    # node 2's columns end where its process did
+    assert np.isnan(tr[f"y2_mm"].to_numpy()[-1])
+
+
+def test_coordinator_killed(rig_proc, tmp_path):
+    """SIGKILL the coordinator: every node's watchdog (3 cycles without SYNC) holds its
+    length and exits cleanly; ftcnet hil exits 1 with the results marked incomplete."""
+    out = tmp_path / "out"
+    rig = rig_proc([*RUN, "--out", str(out), "--json"])
+    pids = started(rig)
+    os.kill(pids["coordinator"], signal.SIGKILL)
+    code, stdout, stderr = rig.finish(300)
+    assert code == 1
+    assert "incomplete run" in stderr and "coordinator" in stderr
+    h = json.loads(stdout)["hil"]
+    assert not h["complete"]
+    assert json.loads((out / "summary.json").read_text())["hil"]["complete"] is False
+    for n in (1, 2, 3):
+        assert h["processes"][f"node{n}"]["exit_code"] == 0  # clean, on its own
+        end = json.loads((rig.work / f"node{n}.json").read_text())
+        assert end["ended"] == "sync_lost"
+        assert end["watchdog_s"] == pytest.approx(3 * T)  # 3 cycles at speed 1
+        # the hold: cycles run on the node's own clock after the last SYNC, the rope
+        # held where it was (true length within 2 mm)
+        rows = np.fromfile(rig.work / f"node{n}.trace").reshape(-1, 12)
+        held = rows[rows[:, 0] > end["last_cycle"]]
+        assert len(held) > 10
+        assert np.ptp(held[:, 1]) < 2.0
+    assert not any(alive(p) for p in pids.values())
+
+
+def test_bus_server_killed(rig_proc, tmp_path):
+    """SIGKILL the python-can-remote server: every part ends on its own with an error
+    naming the bus (exit 1, within the 2 s the rig gives them before it stops them);
+    ftcnet hil exits 1 and writes what it gathered, marked incomplete."""
+    out = tmp_path / "out"
+    rig = rig_proc([*RUN, "--out", str(out), "--json"])
+    pids = started(rig)
+    bus = json.loads((rig.work / "rig.json").read_text())["bus"]
+    os.kill(pids["server"], signal.SIGKILL)
+    code, stdout, stderr = rig.finish(300)
+    assert code == 1
+    assert "incomplete run" in stderr and bus.split()[-1] in stderr
+    h = json.loads(stdout)["hil"]
+    assert not h["complete"] and bus.split()[-1] in h["error"]
+    for part in ("node1", "node2", "node3", "coordinator"):
+        assert h["processes"][part]["exit_code"] == 1, part
+    for n in (1, 2, 3):
+        end = json.loads((rig.work / f"node{n}.json").read_text())
+        assert end["ended"] == "bus_error" and bus.split()[-1] in end["error"]
+    assert h["coordinator_ended"] == "bus_error"
+    assert 100 <= h["timing"]["cycles"] < 600  # what was gathered before the bus went
+    assert json.loads((out / "summary.json").read_text())["hil"]["complete"] is False
+    assert not any(alive(p) for p in pids.values())
+
+
+def test_ctrl_c(rig_proc):
+    """SIGINT to ftcnet hil: every child stops, no orphan, no port left bound."""
+    rig = rig_proc(RUN)
+    pids = started(rig)
+    port = int(json.loads((rig.work / "rig.json").read_text())["bus"].rsplit(":", 1)[1]
+               .strip("/"))
+    rig.proc.send_signal(signal.SIGINT)
+    code, _out, stderr = rig.finish(60)
+    assert code == 130, stderr
+    assert "interrupted" in stderr
+    assert not any(alive(p) for p in pids.values())
+    assert port_free(port)
