@@ -33,6 +33,7 @@ LAYERS: dict[str, float] = {
     "coordinator": 3,
     "sim": 4,
     "analysis": 5,
+    "hil": 5,  # the HIL rig: the engine's wiring of the parts, in processes on python-can
     "cli": 6,
     "__main__": 7,
 }
