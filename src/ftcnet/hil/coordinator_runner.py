@@ -6,9 +6,13 @@ process of ``ftcnet hil``). Cycle ``k`` is released at the absolute deadline
 relative sleeps, so lateness does not accumulate into drift); at ``--speed 0`` it is
 released as soon as every live node's STATUS of cycle ``k - 1`` arrived (or after
 ``status_wait_s``). A release sends SYNC (counter ``k``) and CMD_1..n from
-:meth:`~ftcnet.coordinator.Coordinator.start_cycle` at ``t = k T``; between releases
-every frame received goes to :meth:`~ftcnet.coordinator.Coordinator.handle` and the
-STATUS arrivals to the :class:`~ftcnet.hil.timing.TimingRecord`.
+:meth:`~ftcnet.coordinator.Coordinator.start_cycle` at ``t = k T``. The frames received
+between two releases go to :meth:`~ftcnet.coordinator.Coordinator.handle` just before
+the next one, in arbitration order, at the time of the cycle they answered (the order
+of the lockstep engine's second window: the coordinator decides only in
+``start_cycle``, so this loses nothing, and the arrival order of the nodes' processes
+does not change a decision); the STATUS arrivals go to the
+:class:`~ftcnet.hil.timing.TimingRecord` as they come.
 
 A node without any STATUS for ``lost_after`` (3) consecutive releases is lost:
 :meth:`~ftcnet.coordinator.Coordinator.node_lost` treats it as failed with its rope
@@ -21,6 +25,7 @@ nodes) and ``timing.npz`` (the timing record) to the work folder.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import threading
@@ -104,6 +109,7 @@ def run_coordinator(
                            "error": None, "speed": speed}
     keep_ts = spec.preserves_timestamps
     state = {"k": -1}
+    inbox: list[Any] = []
 
     def take(msg: Any) -> None:
         t_mono = time.monotonic()
@@ -121,7 +127,14 @@ def run_coordinator(
                 c = k
             timing.status(c, n, t_mono)
             silent[n] = 0
-        coord.handle(fr, max(k, 0) * T)
+        inbox.append(fr)
+
+    def deliver(t: float) -> None:
+        """The frames received since the last release, in arbitration order."""
+        inbox.sort(key=lambda f: f.arbitration_id)  # stable: a node's frames in order
+        for fr in inbox:
+            coord.handle(fr, t)
+        inbox.clear()
 
     def pump_until(deadline: float) -> None:
         while True:
@@ -166,6 +179,7 @@ def run_coordinator(
             if stop.is_set():
                 break
             t = k * T
+            deliver(max(k - 1, 0) * T)
             for n in sorted(live):
                 if k > 0:
                     silent[n] += 1 if not timing.has_status(k - 1, n) else 0
@@ -189,6 +203,7 @@ def run_coordinator(
                 pump_until(t0 + n_cycles * T / speed)
             else:
                 pump_all(n_cycles - 1, status_wait_s)
+            deliver(max(n_cycles - 1, 0) * T)
             out["ended"] = "done"
             out["complete"] = True
     except BusError as exc:
@@ -196,6 +211,8 @@ def run_coordinator(
         out["error"] = str(exc)
         raise
     finally:
+        with contextlib.suppress(Exception):  # what arrived last still gets logged
+            deliver(max(state["k"], 0) * T)
         out["lost_nodes"] = {str(n): t for n, t in lost.items()}
         out["events"] = [e.to_dict() for e in coord.events]
         out["frames_rejected"] = int(coord.frames_rejected)

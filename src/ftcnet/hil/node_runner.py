@@ -128,6 +128,10 @@ def run_node(
     # the row of the last cycle, written once the cycle's CMD is in (lockstep records
     # after the whole cycle: the node's reference is then the cycle's CMD's)
     pending: list[tuple[int, float]] = []
+    # the peers' frames that arrive between a SYNC and the node's CMD of that cycle:
+    # handled after the CMD (lockstep's order: the command window, then the answers; a
+    # RECONFIGURE CMD retunes from the peers' data of the previous cycle)
+    peers_held: list[Any] = []
 
     def record(cycle: int, compute_s: float) -> None:
         nonlocal rows_pending
@@ -181,15 +185,26 @@ def run_node(
             if fr is None:
                 continue
             if fr.arbitration_id != sync_id:
-                node.handle(fr, t_last)
                 if fr.arbitration_id == cmd_id:
+                    node.handle(fr, t_last)
                     flush_pending()
+                    # the command window is over: the peers' answers to this SYNC
+                    for held in peers_held:
+                        node.handle(held, t_last)
+                    peers_held.clear()
+                elif pending:
+                    peers_held.append(fr)  # before this cycle's CMD: after it, as in lockstep
+                else:
+                    node.handle(fr, t_last)
                 continue
             t_rx = time.monotonic()
             cycle = int.from_bytes(fr.data[:4], "little")
             if cycle <= last_cycle:
                 continue  # a repeated or older SYNC
             flush_pending()  # its CMD was lost
+            for held in peers_held:
+                node.handle(held, t_last)
+            peers_held.clear()
             if last_cycle >= 0 and cycle > last_cycle + 1:
                 res["sync_lost"] += cycle - last_cycle - 1
             last_cycle = res["last_cycle"] = cycle
