@@ -27,6 +27,8 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     add_rig_options(p, bus_required=True)
     p.add_argument("--status-wait", type=float, default=1.0, metavar="S",
                    help="at --speed 0: the longest wait for the nodes' STATUS, wall s")
+    p.add_argument("--lost-after", type=int, default=3, metavar="N",
+                   help="releases without a node's STATUS before it is lost (default 3)")
     p.add_argument("--go-on-stdin", action="store_true",
                    help="after the ready line, wait for a line on stdin before the first "
                    "SYNC (how ftcnet hil starts the cycles once every part is up)")
@@ -51,6 +53,7 @@ def _run(args: argparse.Namespace) -> Outcome:
     try:
         res = run_coordinator(
             scenario, spec, speed=speed, work=args.work, status_wait_s=args.status_wait,
+            lost_after=args.lost_after,
             stop=stop, ready=lambda: say(f"coordinator ready on {spec.describe()}", quiet),
             go=_stdin_go if args.go_on_stdin else None,
         )

@@ -42,6 +42,11 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
                    help="at --speed 0: the longest wait for the nodes' STATUS, wall s")
     p.add_argument("--sync-timeout", type=float, default=2.0, metavar="S",
                    help="at --speed 0: the nodes' wait for SYNC before their safe hold")
+    p.add_argument("--watchdog", type=int, default=3, metavar="N",
+                   help="periods without SYNC before a node holds its length (default 3)")
+    p.add_argument("--lost-after", type=int, default=3, metavar="N",
+                   help="releases without a node's STATUS before the coordinator takes it "
+                   "as lost (default 3)")
     p.add_argument("--hold", type=float, default=1.0, metavar="S",
                    help="wall seconds a node holds its length after SYNC stopped")
     p.set_defaults(func=_run)
@@ -78,6 +83,7 @@ def _run(args: argparse.Namespace) -> Outcome:
         drivers=_drivers(args.drivers), port=args.port, work=args.work,
         can_log=args.can_log, status_wait_s=args.status_wait,
         sync_timeout_s=args.sync_timeout, hold_s=args.hold,
+        watchdog_cycles=args.watchdog, lost_after=args.lost_after,
     )
     raw = run_rig(scenario, opts)
     try:

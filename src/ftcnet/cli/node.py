@@ -49,6 +49,8 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
                    metavar="KEY=VALUE", help="an option for the driver plugin; repeatable")
     p.add_argument("--sync-timeout", type=float, default=2.0, metavar="S",
                    help="at --speed 0: wall seconds without SYNC before the safe hold")
+    p.add_argument("--watchdog", type=int, default=3, metavar="N",
+                   help="periods without SYNC before the node holds its length (default 3)")
     p.add_argument("--hold", type=float, default=1.0, metavar="S",
                    help="wall seconds the node holds its length after SYNC stopped")
     p.set_defaults(func=_run)
@@ -77,6 +79,7 @@ def _run(args: argparse.Namespace) -> Outcome:
         res = run_node(
             scenario, args.node_id, spec, driver=args.driver, driver_options=options,
             speed=speed, work=args.work, sync_timeout_s=args.sync_timeout,
+            watchdog_cycles=args.watchdog,
             hold_s=args.hold, stop=stop, parts=parts,
             ready=lambda: say(f"node {args.node_id} ready on {spec.describe()}", quiet),
         )

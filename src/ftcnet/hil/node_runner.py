@@ -9,7 +9,8 @@ cycle, ``t = cycle T``: the node's clock is the coordinator's. On a SYNC the dri
 held), then the node's cycle; its frames go out at once, STATUS last (the coordinator
 measures the node's latency, and at ``--speed 0`` releases the next cycle, on it).
 
-Watchdog: SYNC missing for 3 cycles (``3 T / speed`` of wall time; at ``--speed 0``,
+Watchdog: SYNC missing for 3 cycles (``watchdog_cycles``: ``3 T / speed`` of wall time; at
+``--speed 0``,
 which has no period, ``sync_timeout_s``) puts the node in its safe state: it holds its
 length (:meth:`~ftcnet.actuator.SmartActuator.hold_cycle`, run on its own clock every
 period) for ``hold_s`` and exits cleanly. A bus that fails (its server gone) ends the
@@ -58,6 +59,7 @@ def run_node(
     speed: float = 1.0,
     work: str | Path | None = None,
     sync_timeout_s: float = 2.0,
+    watchdog_cycles: int = 3,
     start_timeout_s: float = 60.0,
     hold_s: float = 1.0,
     stop: threading.Event | None = None,
@@ -82,6 +84,8 @@ def run_node(
         The rig's speed (1 real time; 0 as fast as the parts allow): sets the watchdog.
     work : path, optional
         Where the trace and the end record go (none written without).
+    watchdog_cycles : int
+        Periods without SYNC (``T / speed`` of wall time each) before the safe hold.
     sync_timeout_s : float
         The watchdog at speed 0, wall s.
     start_timeout_s : float
@@ -115,7 +119,7 @@ def run_node(
     accept = [sync_id, cmd_id,
               *(codec.arbitration_id("STATUS", m) for m in peers),
               *(codec.arbitration_id("COND", m) for m in peers)]
-    watchdog_s = 3.0 * T / speed if speed > 0 else float(sync_timeout_s)
+    watchdog_s = watchdog_cycles * T / speed if speed > 0 else float(sync_timeout_s)
     dog_sync = getattr(drv, "sync", None)
     truth = getattr(drv, "true_length_mm", None)
     trace_fh = None

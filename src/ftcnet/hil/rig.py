@@ -107,6 +107,8 @@ class RigOptions:
         ``asc`` / ``blf`` / None (default: the scenario's ``outputs.can_log``).
     status_wait_s, sync_timeout_s, hold_s : float
         Speed-0 waits and the nodes' safe hold (``ftcnet node`` / ``coordinator``).
+    watchdog_cycles, lost_after : int
+        The nodes' watchdog and the coordinator's lost-node limit, in cycles.
     """
 
     scenario: str
@@ -120,6 +122,8 @@ class RigOptions:
     status_wait_s: float = 1.0
     sync_timeout_s: float = 2.0
     hold_s: float = 1.0
+    watchdog_cycles: int = 3
+    lost_after: int = 3
 
 
 class _Child:
@@ -335,7 +339,8 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                         *_part_args(opts.scenario, opts.overrides, bus_arg, opts.speed, work),
                         "--id", str(n), "--driver", opts.drivers.get(n, BUILTIN_DRIVER),
                         "--sync-timeout", repr(opts.sync_timeout_s),
-                        "--hold", repr(opts.hold_s)]
+                        "--hold", repr(opts.hold_s),
+                        "--watchdog", str(opts.watchdog_cycles)]
                 nodes[n] = _Child(f"node{n}", argv, env)
                 children.append(nodes[n])
             # the coordinator comes up with the others and releases its first SYNC on
@@ -344,6 +349,7 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                                            *_part_args(opts.scenario, opts.overrides,
                                                        bus_arg, opts.speed, work),
                                            "--status-wait", repr(opts.status_wait_s),
+                                           "--lost-after", str(opts.lost_after),
                                            "--go-on-stdin"], env, stdin=True)
             children.append(coord)
             waits: list[tuple[_Child, str]] = [(c, f"node {n} ready") for n, c in
@@ -362,7 +368,8 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                 started(pids)
             state["error"] = _watch(coord, list(nodes.values()), server, spec, opts)
             # the nodes end on the last SYNC, or on their watchdog when it stopped
-            linger = opts.hold_s + max(opts.sync_timeout_s, 3 * scenario.period_s) + 5.0
+            linger = opts.hold_s + max(opts.sync_timeout_s,
+                                       opts.watchdog_cycles * scenario.period_s) + 5.0
             for c in nodes.values():
                 c.wait(linger)
             if listener is not None:
@@ -443,6 +450,7 @@ def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | N
         threads.append(threading.Thread(target=guarded(
             lambda n=n, p=p: run_node(scenario, n, spec, speed=opts.speed, work=work,
                                       sync_timeout_s=opts.sync_timeout_s,
+                                      watchdog_cycles=opts.watchdog_cycles,
                                       hold_s=opts.hold_s, stop=stop, ready=ready.release,
                                       parts=p))))
     for t in threads:
@@ -451,7 +459,8 @@ def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | N
         ready.acquire()
     coord = threading.Thread(target=guarded(
         lambda: run_coordinator(scenario, spec, speed=opts.speed, work=work,
-                                status_wait_s=opts.status_wait_s, stop=stop)))
+                                status_wait_s=opts.status_wait_s,
+                                lost_after=opts.lost_after, stop=stop)))
     coord.start()
     if started is not None:
         started({"rig": os.getpid()})

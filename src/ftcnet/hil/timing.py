@@ -180,6 +180,7 @@ class TimingRecord:
             cols[f"latency{node}_s"] = lat[:k, j]
             cols[f"miss{node}"] = miss[:k, j]
             cols[f"lost{node}"] = lost[:k, j]
+            cols[f"due{node}"] = self.expected[:k, j]
         return cols
 
     def write_parquet(self, path: str | Path) -> None:
