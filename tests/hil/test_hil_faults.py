@@ -21,11 +21,13 @@ import pytest
 from rigkit import alive, wait_for
 
 from ftcnet.hil.busspec import port_free
+from ftcnet.sim.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
 
 T = 0.01
 RUN = ["paper_normal", "--set", "duration_s=6", "--set", "windows=[]", "--speed", "1"]
+SCENARIO = load_scenario("paper_normal", ["duration_s=6", "windows=[]"])
 
 
 def started(rig, node=2, cycles=100):
@@ -91,12 +93,20 @@ def test_coordinator_killed(rig_proc, tmp_path):
         end = json.loads((rig.work / f"node{n}.json").read_text())
         assert end["ended"] == "sync_lost"
         assert end["watchdog_s"] == pytest.approx(3 * T)  # 3 cycles at speed 1
-        # the hold: cycles run on the node's own clock after the last SYNC, the rope
-        # held where it was (true length within 2 mm)
+        # the hold: cycles run on the node's own clock after the last SYNC, in
+        # SAFE_STOP at the length measured then. From the speed v0 it had, a loop of
+        # time constants eps (the IMC design) and tau (the winch) travels less than
+        # v0 (eps + tau) before it rests; 1 mm more for the sensor's noise
+        assert end["mode"] == "SAFE_STOP"
         rows = np.fromfile(rig.work / f"node{n}.trace").reshape(-1, 12)
-        held = rows[rows[:, 0] > end["last_cycle"]]
-        assert len(held) > 10
-        assert np.ptp(held[:, 1]) < 2.0
+        last = end["last_cycle"]
+        before = rows[rows[:, 0] <= last, 1]
+        held = rows[rows[:, 0] > last, 1]
+        assert len(held) > 20
+        v0 = abs(before[-1] - before[-2]) / T
+        a = SCENARIO.actuators[n - 1]
+        bound = v0 * (a.eps_s + a.model_tau_s) + 1.0
+        assert np.max(np.abs(held - before[-1])) < bound
     assert not any(alive(p) for p in pids.values())
 
 

@@ -67,7 +67,6 @@ def _drivers(items: list[str]) -> dict[int, str]:
 
 
 def _run(args: argparse.Namespace) -> Outcome:
-    from ftcnet.analysis.scoring import scored
     from ftcnet.cli.run import _text
     from ftcnet.errors import InputError
     from ftcnet.hil.busspec import parse_bus
@@ -87,7 +86,7 @@ def _run(args: argparse.Namespace) -> Outcome:
     )
     raw = run_rig(scenario, opts)
     try:
-        result = scored(raw, scenario)
+        result = _scored(raw, scenario)
     except InputError as exc:
         raise RuntimeError(f"{args.scenario}: scoring the rig run failed: {exc}") from exc
     if args.out is not None:
@@ -103,6 +102,41 @@ def _run(args: argparse.Namespace) -> Outcome:
         return Outcome(text=text, data=data, exit_code=1,
                        error=f"incomplete run: {h['error']}")
     return Outcome(text=text, data=data)
+
+
+def _scored(raw: Any, scenario: Any) -> Any:
+    """Attach the metrics, over the cycles in which every rope's length is known.
+
+    A node lost (killed) or a run cut short (its coordinator or bus gone) leaves ropes
+    whose length nobody recorded; the metrics then cover the run up to the first such
+    cycle (``metrics.scored_until_s``), with the windows and faults inside it.
+    """
+    import numpy as np
+
+    from ftcnet.analysis.scoring import score
+    from ftcnet.sim.result import Result
+
+    y = raw.lengths_mm()
+    known = np.all(np.isfinite(y), axis=1)
+    if known.all():
+        raw.metrics = score(raw, scenario)
+        return raw
+    n_ok = int(np.argmin(known))
+    t_end = n_ok * scenario.period_s
+    if n_ok < 2:
+        raw.metrics = {"scored_until_s": t_end, "windows": []}
+        return raw
+    cut = Result(
+        scenario_name=raw.scenario_name, traces={k: v[:n_ok] for k, v in raw.traces.items()},
+        events=[e for e in raw.events if e.t_s < t_end], bus=raw.bus, simulated_s=t_end,
+    )
+    part = scenario.model_copy(update={
+        "duration_s": t_end,
+        "windows": [w for w in scenario.windows if w.end_s <= t_end],
+        "faults": [f for f in scenario.faults if f.onset_s < t_end],
+    })
+    raw.metrics = {**score(cut, part), "scored_until_s": t_end}
+    return raw
 
 
 def _ms(d: dict[str, Any]) -> str:

@@ -237,6 +237,7 @@ def run_node(
         if close is not None:
             close()
         res["counters"] = dict(node.counters)
+        res["mode"] = node.mode.name
         res["trace_fields"] = list(TRACE_FIELDS)
         if trace_fh is not None:
             trace_fh.close()

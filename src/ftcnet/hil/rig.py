@@ -130,12 +130,18 @@ class _Child:
     """One process of the rig, its stdout lines read by a thread."""
 
     def __init__(self, name: str, argv: list[str], env: Mapping[str, str],
-                 stdin: bool = False) -> None:
+                 stdin: bool = False, stderr: Path | None = None) -> None:
         self.name = name
-        self.proc = subprocess.Popen(
-            argv, stdout=subprocess.PIPE, text=True, start_new_session=True, env=dict(env),
-            stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
-        )
+        err = None if stderr is None else stderr.open("w")
+        try:
+            self.proc = subprocess.Popen(
+                argv, stdout=subprocess.PIPE, text=True, start_new_session=True,
+                env=dict(env), stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
+                stderr=err,
+            )
+        finally:
+            if err is not None:
+                err.close()
         self.lines: list[str] = []
         self.cpu_s: float | None = None
         self.returncode: int | None = None
@@ -319,8 +325,9 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
     with _terminate_as_interrupt():
         try:
             if spec.interface == "remote" and spec.channel is None:
+                # (its own log: python-can-remote reports every client that goes away)
                 server = _Child("server", [*_py(), "-m", "ftcnet.hil.server", "--port",
-                                           str(opts.port)], env)
+                                           str(opts.port)], env, stderr=work / "server.log")
                 line = server.wait_line(lambda s: s.strip().isdigit(), READY_TIMEOUT_S)
                 if line is None:
                     raise InputError(f"the python-can-remote server did not start on "
