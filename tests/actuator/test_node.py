@@ -303,7 +303,7 @@ def test_local_retuning_from_the_resistance_estimate_before_the_identifier() -> 
     # changes, so u = R i + Ke w separates R from Ke; at constant speed they are
     # confounded). The identifier resets and needs five windows for confidence; the
     # resistance estimate settles in a few tenths of a second, and for this motor tau
-    # is proportional to R (DESIGN.md §3: tau = 4 s * 8 / 15.5 = 2.06 s, k does not
+    # is proportional to R (docs/design.md §7.1: tau = 4 s * 8 / 15.5 = 2.06 s, k does not
     # depend on R). With resistance_model the first local retuning comes earlier (here
     # 0.6 s against 1.7 s after the fault) and uses that tau, to 15 % (it takes the
     # estimate once it moves less than 2 % in 0.1 s, before it has fully converged).
@@ -318,8 +318,8 @@ def test_local_retuning_from_the_resistance_estimate_before_the_identifier() -> 
         def watch(r: Rig, seen: list[tuple[float, float]] = seen) -> None:
             n = r.nodes[0]
             if not seen and r.t > 25.0 and n.counters["local_retunes"] > 0:
-                assert n._local_for is not None
-                seen.append((r.t, n._local_for[1]))
+                assert n.accommodation.model is not None
+                seen.append((r.t, n.accommodation.model[1]))
 
         rig.run(35.0, ramped_square(300.0, 900.0, 40.0, 60.0, 5.0), watch)
         assert seen, "no local retuning after the fault"
