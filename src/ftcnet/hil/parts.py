@@ -1,11 +1,12 @@
 """The rig's parts, built from the scenario exactly as the lockstep engine builds them.
 
 One place builds what a rig process runs: a node (its configuration, its driver) or the
-coordinator (its configuration, its reference). The parts come from the lockstep
-engine's own wiring (:class:`ftcnet.sim.engine.Engine` builds plant, drivers, nodes and
-coordinator with the scenario's seeds), so a node in its own process has the same
-configuration, the same sensor noise stream and the same manufacturing spread as the
-node of the same number in lockstep: the rig differs from lockstep only in timing.
+coordinator (its configuration, its reference), through the functions of
+:mod:`ftcnet.sim.wiring` the lockstep engine builds a run with (the run's seeds, the
+crane, the node's simulated driver, each part's configuration). A node in its own
+process then has the same configuration, the same sensor noise stream and the same
+manufacturing spread as the node of the same number in lockstep: the rig differs from
+lockstep only in timing.
 """
 
 from __future__ import annotations
@@ -77,35 +78,42 @@ class CoordinatorParts:
     codec: Codec
 
 
-def _engine(scenario: Scenario) -> Any:
-    from ftcnet.sim.engine import Engine
-
-    return Engine(scenario, keep_can_log=False)
-
-
 def build_node(
     scenario: Scenario, node_id: int, driver: str = "simulated",
     options: Mapping[str, str] | None = None,
 ) -> NodeParts:
     """The node ``node_id`` of ``scenario`` on driver ``driver`` (a plugin name)."""
     from ftcnet.actuator import SmartActuator
+    from ftcnet.fieldbus import Codec
+    from ftcnet.sim import wiring
 
     check_node_id(scenario, node_id)
-    eng = _engine(scenario)
-    idx = node_ids(scenario).index(node_id)
-    proto = eng.nodes[idx]
+    codec = Codec()
 
     def simulated() -> SimulatedWinch:
-        return SimulatedWinch(eng.drivers[idx], eng.crane, scenario.period_s)
+        # the node's own copy of the crane (its rope is independent of the others)
+        seeds = wiring.run_seeds(scenario)
+        crane = wiring.build_crane(scenario, seeds)
+        return SimulatedWinch(wiring.driver_for(scenario, node_id, crane, seeds), crane,
+                              scenario.period_s)
 
     ctx = DriverContext(scenario=scenario, node_id=node_id, period_s=scenario.period_s,
                         simulated=simulated, options=dict(options or {}))
     drv = make_driver(driver, ctx)
-    node = SmartActuator(node_id=node_id, driver=drv, config=proto.config, codec=eng.codec)
-    return NodeParts(node=node, driver=drv, codec=eng.codec)
+    node = SmartActuator(node_id=node_id, driver=drv,
+                         config=wiring.node_config(scenario, node_id), codec=codec)
+    return NodeParts(node=node, driver=drv, codec=codec)
 
 
 def build_coordinator(scenario: Scenario) -> CoordinatorParts:
     """The coordinator of ``scenario`` with its reference."""
-    eng = _engine(scenario)
-    return CoordinatorParts(coordinator=eng.coordinator, codec=eng.codec)
+    from ftcnet.coordinator import Coordinator
+    from ftcnet.fieldbus import Codec
+    from ftcnet.sim import wiring
+
+    codec = Codec()
+    coordinator = Coordinator(
+        wiring.coordinator_config(scenario), scenario.reference.to_profile(scenario.duration_s),
+        codec=codec, n_nodes=len(scenario.actuators),
+    )
+    return CoordinatorParts(coordinator=coordinator, codec=codec)
