@@ -35,6 +35,10 @@ FAULT20 = [
 DECISIONS = ("detection", "isolation", "classification", "safe_stop", "alarm")
 
 
+def sets(overrides):
+    return [a for o in overrides for a in ("--set", o)]
+
+
 def decisions(events):
     return [(e["kind"], e["node"], e["fault_class"]) for e in events
             if e["kind"] in DECISIONS]
@@ -69,7 +73,7 @@ def test_paper_configuration_agrees_with_lockstep_at_speed_0(bus, plugin_path, r
                                                              tmp_path):
     """Two nodes through the benchboard plugin, one simulated, each in its process."""
     out = tmp_path / "out"
-    rig = rig_proc(["paper_fault_paper", *sum((["--set", o] for o in FAULT20), []),
+    rig = rig_proc(["paper_fault_paper", *sets(FAULT20),
                     "--bus", bus, "--speed", "0", "--status-wait", "30",
                     "--driver", "1=benchboard", "--driver", "2=benchboard",
                     "--out", str(out), "--can-log", "asc", "--json"],
@@ -109,7 +113,7 @@ def test_real_time_rig(bus, speed, rig_proc, tmp_path):
     """5 s of paper_normal paced by SYNC: the record's structure; J at speed 1."""
     over = ["duration_s=5", 'windows=[{name="all", start_s=0.0, end_s=5.0}]']
     out = tmp_path / "out"
-    rig = rig_proc(["paper_normal", *sum((["--set", o] for o in over), []), "--bus", bus,
+    rig = rig_proc(["paper_normal", *sets(over), "--bus", bus,
                     "--speed", repr(speed), "--out", str(out), "--json",
                     # a stall of a loaded test machine is not what this test is about:
                     # 20 cycles before a node holds or is taken as lost

@@ -72,7 +72,7 @@ def test_node_killed(rig_proc, tmp_path):
         y = tr.loc[last, f"y{n}_mm"].to_numpy()
         assert np.ptp(y) < 2.0, n
     # node 2's columns end where its process did
-    assert np.isnan(tr[f"y2_mm"].to_numpy()[-1])
+    assert np.isnan(tr["y2_mm"].to_numpy()[-1])
 
 
 def test_coordinator_killed(rig_proc, tmp_path):

@@ -133,7 +133,7 @@ def test_plugin_found_by_name_through_entry_points(plugin_path):
 
 
 def test_unknown_driver_names_the_group():
-    with pytest.raises(InputError, match="ftcnet.drivers.*nosuch|nosuch.*ftcnet.drivers"):
+    with pytest.raises(InputError, match=r"'nosuch'.*'ftcnet\.drivers'"):
         load_driver_factory("nosuch")
 
 

@@ -180,7 +180,7 @@ def load_driver_factory(name: str) -> Callable[[DriverContext], Any]:
         ) from None
     if not callable(factory):
         raise InputError(f"--driver {name!r}: plugin {ep.value!r} is not callable")
-    return factory  # type: ignore[no-any-return]
+    return factory
 
 
 def make_driver(name: str, context: DriverContext) -> ActuatorDriver:

@@ -25,6 +25,7 @@ run as threads of this process.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import shutil
@@ -391,9 +392,13 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
     return state
 
 
+def _starts(prefix: str) -> Callable[[str], bool]:
+    return lambda s: s.startswith(prefix)
+
+
 def _await_ready(waits: list[tuple[_Child, str]], server: _Child | None) -> None:
     for c, prefix in waits:
-        line = c.wait_line(lambda s, p=prefix: s.startswith(p), READY_TIMEOUT_S)
+        line = c.wait_line(_starts(prefix), READY_TIMEOUT_S)
         if line is None:
             if server is not None and server.poll() is not None:
                 raise BusError("the python-can-remote server exited during start-up")
@@ -454,12 +459,10 @@ def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | N
     parts = {n: build_node(scenario, n, opts.drivers.get(n, BUILTIN_DRIVER))
              for n in node_ids(scenario)}
     for n, p in parts.items():
-        threads.append(threading.Thread(target=guarded(
-            lambda n=n, p=p: run_node(scenario, n, spec, speed=opts.speed, work=work,
-                                      sync_timeout_s=opts.sync_timeout_s,
-                                      watchdog_cycles=opts.watchdog_cycles,
-                                      hold_s=opts.hold_s, stop=stop, ready=ready.release,
-                                      parts=p))))
+        threads.append(threading.Thread(target=guarded(functools.partial(
+            run_node, scenario, n, spec, speed=opts.speed, work=work,
+            sync_timeout_s=opts.sync_timeout_s, watchdog_cycles=opts.watchdog_cycles,
+            hold_s=opts.hold_s, stop=stop, ready=ready.release, parts=p))))
     for t in threads:
         t.start()
     for _ in threads:
