@@ -41,6 +41,8 @@ __all__ = [
     "SimulatedWinch",
     "available_drivers",
     "load_driver_factory",
+    "make_driver",
+    "simulated_driver",
 ]
 
 #: The entry-point group drivers are registered in.
@@ -144,7 +146,8 @@ class DriverContext:
     options: Mapping[str, str] = field(default_factory=dict)
 
 
-def _simulated(context: DriverContext) -> SimulatedWinch:
+def simulated_driver(context: DriverContext) -> SimulatedWinch:
+    """The built-in driver's factory (entry point ``simulated``): the node's winch."""
     return context.simulated()
 
 
@@ -167,7 +170,7 @@ def load_driver_factory(name: str) -> Callable[[DriverContext], Any]:
     ep = eps.get(name)
     if ep is None:
         if name == BUILTIN_DRIVER:
-            return _simulated
+            return simulated_driver
         raise InputError(
             f"--driver {name!r}: no plugin of the entry-point group {ENTRY_POINT_GROUP!r} "
             f"provides it (available: {', '.join(available_drivers())})"
