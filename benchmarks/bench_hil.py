@@ -34,15 +34,16 @@ import time
 from typing import Any
 
 
-def _rig(name: str, overrides: list[str], bus: str, speed: float) -> Any:
-    from ftcnet.analysis.scoring import scored
+def _rig(name: str, overrides: list[str], bus: str, speed: float, cycles: int) -> Any:
+    from ftcnet.cli.hil import score_rig
     from ftcnet.hil.busspec import parse_bus
     from ftcnet.hil.rig import RigOptions, run_rig
     from ftcnet.sim.scenario import load_scenario
 
     sc = load_scenario(name, overrides)
-    res = run_rig(sc, RigOptions(name, overrides, parse_bus(bus), speed=speed))
-    return sc, scored(res, sc)
+    res = run_rig(sc, RigOptions(name, overrides, parse_bus(bus), speed=speed,
+                                 watchdog_cycles=cycles, lost_after=cycles))
+    return sc, score_rig(res, sc)
 
 
 def _ms(d: dict[str, Any]) -> str:
@@ -67,6 +68,9 @@ def main() -> None:
     p.add_argument("--bus", default="remote")
     p.add_argument("--max-speed-search", default="", metavar="S1,S2,...")
     p.add_argument("--search-duration", type=float, default=10.0)
+    p.add_argument("--watchdog", type=int, default=3, metavar="N",
+                   help="the nodes' watchdog and the coordinator's lost-node limit, in "
+                   "cycles (3, the rig's; more keeps a stalled machine's run going)")
     args = p.parse_args()
 
     from ftcnet.analysis.scoring import scored
@@ -78,7 +82,7 @@ def main() -> None:
     over = _overrides(duration, full)
     load0 = os.getloadavg()
     t0 = time.perf_counter()
-    sc, res = _rig(args.scenario, over, args.bus, args.speed)
+    sc, res = _rig(args.scenario, over, args.bus, args.speed, args.watchdog)
     wall = time.perf_counter() - t0
     load1 = os.getloadavg()
     h = res.hil
@@ -86,7 +90,16 @@ def main() -> None:
     print(f"{args.scenario}: {sc.duration_s:g} s at --speed {args.speed:g} over "
           f"{h['bus']} ({os.cpu_count()} cores; load average {load0[0]:.1f} before, "
           f"{load1[0]:.1f} after; {wall:.1f} s wall including start-up)")
-    print(f"  complete: {h['complete']}  cycles: {t['cycles']}")
+    print(f"  complete: {h['complete']}  cycles: {t['cycles']}  watchdog / lost-node limit "
+          f"{args.watchdog} cycles")
+    for n, ts in h["nodes_lost"].items():
+        print(f"  node {n} taken as lost at {ts:.2f} s")
+    for n, e in h["node_ends"].items():
+        if e is not None and e.get("ended") != "done":
+            print(f"  node {n} ended {e.get('ended')} after SYNC {e.get('cycles')}")
+    if "scored_until_s" in res.metrics:
+        print(f"  metrics over the first {res.metrics['scored_until_s']:.2f} s (every rope "
+              "known)")
     print(f"  deadline misses   {t['deadline_misses']:6d}          (target 0)")
     print(f"  SYNC lateness     {_ms(t['sync_lateness'])}  (targets p99 <= 1, max <= 5)")
     print(f"  node latency      {_ms(t['node_latency'])}  (target p99 <= 2)")
@@ -101,8 +114,9 @@ def main() -> None:
         share = f"{100.0 * cpu / run_s:5.1f} % of the run" if cpu is not None else ""
         print(f"  CPU {name:12s} {cpu if cpu is not None else float('nan'):7.2f} s  {share}")
     ref = scored(run(sc), sc)
-    for w_rig, w_ref in zip(res.metrics.get("windows", []), ref.metrics.get("windows", []),
-                            strict=True):
+    ref_w = {w["name"]: w for w in ref.metrics.get("windows", [])}
+    for w_rig in res.metrics.get("windows", []):
+        w_ref = ref_w[w_rig["name"]]
         ch = (w_rig["J_mm"] / w_ref["J_mm"] - 1.0) * 100.0 if w_ref["J_mm"] else float("nan")
         print(f"  J {w_rig['name']:14s} rig {w_rig['J_mm']:7.3f} mm, lockstep "
               f"{w_ref['J_mm']:7.3f} mm ({ch:+.1f} %)")
@@ -111,7 +125,8 @@ def main() -> None:
     if args.max_speed_search:
         best = None
         for s in [float(x) for x in args.max_speed_search.split(",") if x]:
-            _sc, r = _rig(args.scenario, _overrides(args.search_duration, full), args.bus, s)
+            _sc, r = _rig(args.scenario, _overrides(args.search_duration, full), args.bus, s,
+                          args.watchdog)
             m = r.hil["timing"]["deadline_misses"]
             print(f"  speed {s:g}: {m} deadline misses in {args.search_duration:g} s "
                   f"(load average {os.getloadavg()[0]:.1f})")

@@ -19,7 +19,7 @@ from typing import Any
 from ftcnet.cli.common import Outcome
 from ftcnet.cli.node import add_rig_options
 
-__all__ = ["register"]
+__all__ = ["register", "score_rig"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
@@ -86,7 +86,7 @@ def _run(args: argparse.Namespace) -> Outcome:
     )
     raw = run_rig(scenario, opts)
     try:
-        result = _scored(raw, scenario)
+        result = score_rig(raw, scenario)
     except InputError as exc:
         raise RuntimeError(f"{args.scenario}: scoring the rig run failed: {exc}") from exc
     if args.out is not None:
@@ -104,7 +104,7 @@ def _run(args: argparse.Namespace) -> Outcome:
     return Outcome(text=text, data=data)
 
 
-def _scored(raw: Any, scenario: Any) -> Any:
+def score_rig(raw: Any, scenario: Any) -> Any:
     """Attach the metrics, over the cycles in which every rope's length is known.
 
     A node lost (killed) or a run cut short (its coordinator or bus gone) leaves ropes

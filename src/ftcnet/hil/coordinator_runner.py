@@ -117,14 +117,15 @@ def run_coordinator(
         if fr is None:
             return
         k = state["k"]
-        if k >= 0:
-            timing.bus_bits[k] += stuffed_frame_bits(fr.arbitration_id, fr.data)
-            timing.frames[k] += 1
+        # the cycle the frame answers (its timestamp, where the transport keeps it)
+        c = round(fr.timestamp / T) if keep_ts else k
+        if not 0 <= c <= k:
+            c = k
+        if c >= 0:
+            timing.bus_bits[c] += stuffed_frame_bits(fr.arbitration_id, fr.data)
+            timing.frames[c] += 1
         n = status_node.get(fr.arbitration_id)
         if n is not None:
-            c = round(fr.timestamp / T) if keep_ts else k
-            if not 0 <= c <= k:
-                c = k
             timing.status(c, n, t_mono)
             silent[n] = 0
         inbox.append(fr)
