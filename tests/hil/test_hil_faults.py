@@ -28,6 +28,11 @@ pytestmark = pytest.mark.slow
 T = 0.01
 RUN = ["paper_normal", "--set", "duration_s=6", "--set", "windows=[]", "--speed", "1"]
 SCENARIO = load_scenario("paper_normal", ["duration_s=6", "windows=[]"])
+#: At speed 0 no wall-clock watchdog can trip on a stall of a loaded test machine (the
+#: cycle waits for the nodes): the kill of one part is then the only fault of the run.
+#: The loss of a node is counted in releases, so its 3 cycles are the same as at speed 1.
+RUN0 = ["paper_normal", "--set", "duration_s=15", "--set", "windows=[]", "--speed", "0",
+        "--status-wait", "1"]
 
 
 def started(rig, node=2, cycles=100):
@@ -40,9 +45,10 @@ def started(rig, node=2, cycles=100):
 
 def test_node_killed(rig_proc, tmp_path):
     """SIGKILL a node: the coordinator notices on the 3rd missing STATUS, treats it as
-    failed (position unknown), stops the others, and the run ends with results."""
+    failed (position unknown), stops the others, and the run ends with results (at
+    speed 0: the wait for the dead node's STATUS ends each of those cycles)."""
     out = tmp_path / "out"
-    rig = rig_proc([*RUN, "--out", str(out), "--json"])
+    rig = rig_proc([*RUN0, "--out", str(out), "--json"])
     pids = started(rig)
     os.kill(pids["node2"], signal.SIGKILL)
     code, stdout, stderr = rig.finish(300)
@@ -67,7 +73,7 @@ def test_node_killed(rig_proc, tmp_path):
     # the others hold: over the last second their ropes stay put while the reference
     # they followed before moved (paper_normal ramps at 60 mm/s)
     tr = pq.read_table(out / "traces.parquet").to_pandas()
-    last = tr["t_s"] >= 5.0
+    last = tr["t_s"] >= 14.0
     for n in (1, 3):
         y = tr.loc[last, f"y{n}_mm"].to_numpy()
         assert np.ptp(y) < 2.0, n
@@ -115,7 +121,7 @@ def test_bus_server_killed(rig_proc, tmp_path):
     naming the bus (exit 1, within the 2 s the rig gives them before it stops them);
     ftcnet hil exits 1 and writes what it gathered, marked incomplete."""
     out = tmp_path / "out"
-    rig = rig_proc([*RUN, "--out", str(out), "--json"])
+    rig = rig_proc([*RUN0, "--out", str(out), "--json"])
     pids = started(rig)
     bus = json.loads((rig.work / "rig.json").read_text())["bus"]
     os.kill(pids["server"], signal.SIGKILL)
@@ -130,14 +136,14 @@ def test_bus_server_killed(rig_proc, tmp_path):
         end = json.loads((rig.work / f"node{n}.json").read_text())
         assert end["ended"] == "bus_error" and bus.split()[-1] in end["error"]
     assert h["coordinator_ended"] == "bus_error"
-    assert 100 <= h["timing"]["cycles"] < 600  # what was gathered before the bus went
+    assert 100 <= h["timing"]["cycles"] < 1500  # what was gathered before the bus went
     assert json.loads((out / "summary.json").read_text())["hil"]["complete"] is False
     assert not any(alive(p) for p in pids.values())
 
 
 def test_ctrl_c(rig_proc):
     """SIGINT to ftcnet hil: every child stops, no orphan, no port left bound."""
-    rig = rig_proc(RUN)
+    rig = rig_proc(RUN0)
     pids = started(rig)
     port = int(json.loads((rig.work / "rig.json").read_text())["bus"].rsplit(":", 1)[1]
                .strip("/"))
