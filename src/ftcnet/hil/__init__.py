@@ -9,7 +9,7 @@ frame; the rig's own control channel (start, ready, stop, the results files of e
 part) is the process, its standard output and a work folder. Time is the coordinator's
 SYNC, released on absolute deadlines of the monotonic clock (:mod:`ftcnet.hil.timing`
 records how well). Drivers are plugins of the entry-point group ``ftcnet.drivers``
-(:mod:`ftcnet.hil.drivers`). Design: docs/hil.md.
+(:mod:`ftcnet.hil.drivers`). Design: docs/design.md §14.
 """
 
 from ftcnet.hil.busspec import BusSpec, parse_bus
