@@ -69,6 +69,21 @@ def test_virtual_rig_matches_lockstep_bit_for_bit(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("bus", TRANSPORTS)
+def test_processes_match_lockstep_bit_for_bit_at_speed_0(bus, rig_proc, tmp_path):
+    """Every part in its own process, faults and retuning included: lockstep's traces."""
+    out = tmp_path / "out"
+    rig = rig_proc(["paper_fault_paper", *sets(FAULT20), "--bus", bus, "--speed", "0",
+                    "--status-wait", "30", "--out", str(out)])
+    code, _stdout, stderr = rig.finish(600)
+    assert code == 0, stderr
+    tr = pq.read_table(out / "traces.parquet").to_pandas()
+    ref = run(load_scenario("paper_fault_paper", FAULT20))
+    for col, values in ref.traces.items():
+        np.testing.assert_array_equal(tr[col].to_numpy(), values, err_msg=col)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bus", TRANSPORTS)
 def test_paper_configuration_agrees_with_lockstep_at_speed_0(bus, plugin_path, rig_proc,
                                                              tmp_path):
     """Two nodes through the benchboard plugin, one simulated, each in its process."""
