@@ -40,8 +40,9 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
                    help="write the listener's CAN log (default: the scenario's outputs)")
     p.add_argument("--status-wait", type=float, default=1.0, metavar="S",
                    help="at --speed 0: the longest wait for the nodes' STATUS, wall s")
-    p.add_argument("--sync-timeout", type=float, default=2.0, metavar="S",
-                   help="at --speed 0: the nodes' wait for SYNC before their safe hold")
+    p.add_argument("--sync-timeout", type=float, default=None, metavar="S",
+                   help="at --speed 0: the nodes' wait for SYNC before their safe hold "
+                   "(default 2 x --status-wait + 1)")
     p.add_argument("--watchdog", type=int, default=3, metavar="N",
                    help="periods without SYNC before a node holds its length (default 3)")
     p.add_argument("--lost-after", type=int, default=3, metavar="N",

@@ -108,6 +108,8 @@ class RigOptions:
         ``asc`` / ``blf`` / None (default: the scenario's ``outputs.can_log``).
     status_wait_s, sync_timeout_s, hold_s : float
         Speed-0 waits and the nodes' safe hold (``ftcnet node`` / ``coordinator``).
+        ``sync_timeout_s`` None: ``2 status_wait_s + 1`` (a node must not give up on
+        a SYNC the coordinator holds back while it waits for a slow node).
     watchdog_cycles, lost_after : int
         The nodes' watchdog and the coordinator's lost-node limit, in cycles.
     """
@@ -121,7 +123,7 @@ class RigOptions:
     work: str | None = None
     can_log: str | None = None
     status_wait_s: float = 1.0
-    sync_timeout_s: float = 2.0
+    sync_timeout_s: float | None = None
     hold_s: float = 1.0
     watchdog_cycles: int = 3
     lost_after: int = 3
@@ -250,11 +252,23 @@ def _terminate_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, old)
 
 
+def _sync_timeout(opts: RigOptions) -> float:
+    """The nodes' speed-0 watchdog: longer than any wait of the coordinator's."""
+    if opts.sync_timeout_s is not None:
+        return float(opts.sync_timeout_s)
+    return 2.0 * opts.status_wait_s + 1.0
+
+
 def check_options(scenario: Any, opts: RigOptions) -> None:
     """The rig's bad input, before anything starts (InputError, exit 2)."""
     for n, name in opts.drivers.items():
         check_node_id(scenario, n)
         load_driver_factory(name)
+    if _sync_timeout(opts) <= opts.status_wait_s:
+        raise InputError(
+            f"--sync-timeout must exceed --status-wait ({opts.status_wait_s:g} s): a node "
+            f"would take the coordinator's wait for a slow node as a lost SYNC, got "
+            f"{_sync_timeout(opts):g} s")
     if opts.bus.interface == "remote" and opts.bus.channel is None and opts.port:
         if not 0 < opts.port < 65536:
             raise InputError(f"--port must be in 1..65535, got {opts.port}")
@@ -346,7 +360,7 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                 argv = [*_py(), "-m", "ftcnet", "node",
                         *_part_args(opts.scenario, opts.overrides, bus_arg, opts.speed, work),
                         "--id", str(n), "--driver", opts.drivers.get(n, BUILTIN_DRIVER),
-                        "--sync-timeout", repr(opts.sync_timeout_s),
+                        "--sync-timeout", repr(_sync_timeout(opts)),
                         "--hold", repr(opts.hold_s),
                         "--watchdog", str(opts.watchdog_cycles)]
                 nodes[n] = _Child(f"node{n}", argv, env)
@@ -376,7 +390,7 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                 started(pids)
             state["error"] = _watch(coord, list(nodes.values()), server, spec, opts)
             # the nodes end on the last SYNC, or on their watchdog when it stopped
-            linger = opts.hold_s + max(opts.sync_timeout_s,
+            linger = opts.hold_s + max(_sync_timeout(opts),
                                        opts.watchdog_cycles * scenario.period_s) + 5.0
             for c in nodes.values():
                 c.wait(linger)
@@ -461,7 +475,7 @@ def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | N
     for n, p in parts.items():
         threads.append(threading.Thread(target=guarded(functools.partial(
             run_node, scenario, n, spec, speed=opts.speed, work=work,
-            sync_timeout_s=opts.sync_timeout_s, watchdog_cycles=opts.watchdog_cycles,
+            sync_timeout_s=_sync_timeout(opts), watchdog_cycles=opts.watchdog_cycles,
             hold_s=opts.hold_s, stop=stop, ready=ready.release, parts=p))))
     for t in threads:
         t.start()
@@ -478,7 +492,7 @@ def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | N
         while coord.is_alive():
             coord.join(0.1)
         for t in threads[1 if log_path is not None else 0:]:
-            t.join(opts.hold_s + opts.sync_timeout_s + 5.0)
+            t.join(opts.hold_s + _sync_timeout(opts) + 5.0)
     finally:
         stop.set()
         for t in threads:
