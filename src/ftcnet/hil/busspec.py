@@ -120,8 +120,14 @@ def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False) -> can.Bu
 
 
 def port_free(port: int, host: str = "127.0.0.1") -> bool:
-    """Whether a TCP ``port`` on ``host`` can be bound now."""
+    """Whether a TCP server could listen on ``port`` of ``host`` now.
+
+    With ``SO_REUSEADDR``, as the python-can-remote server binds (an HTTP server): the
+    closed connections of a server that has exited (TIME_WAIT) do not hold the port;
+    another process bound to it does.
+    """
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind((host, port))
         except OSError:
