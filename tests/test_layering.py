@@ -35,6 +35,7 @@ LAYERS: dict[str, float] = {
     "sim": 4,
     "analysis": 5,
     "hil": 5,  # the HIL rig: the engine's wiring of the parts, in processes on python-can
+    "campaign": 5.5,  # campaigns: runs the engine and scores with ftcnet.analysis
     "cli": 6,
     "__main__": 7,
 }
