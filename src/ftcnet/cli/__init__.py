@@ -34,6 +34,9 @@ SUBCOMMANDS: tuple[str, ...] = (
     "bus",
     "log",
     "campaign",
+    "hil",
+    "node",
+    "coordinator",
 )
 
 
@@ -84,6 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         prog = f"ftcnet {args.command}"
         outcome: Outcome = args.func(args)
+        if outcome.error:
+            sys.stderr.write(f"{prog}: error: {_one_line(outcome.error)}\n")
         if getattr(args, "json", False):
             sys.stdout.write(json.dumps(outcome.data, indent=None, allow_nan=False) + "\n")
         else:
@@ -114,5 +119,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
-def _one_line(exc: BaseException) -> str:
+def _one_line(exc: BaseException | str) -> str:
     return " ".join(str(exc).split())

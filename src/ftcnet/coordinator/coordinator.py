@@ -476,3 +476,34 @@ class Coordinator:
             "iteration": self.iteration,
             "frames_rejected": self.frames_rejected,
         }
+
+    def node_lost(self, node: int, t_s: float, cycles: int) -> None:
+        """Node ``node`` is gone (no STATUS for ``cycles`` cycles: its process, board
+        or cable): a failed actuator whose rope position is unknown.
+
+        Logs an ``alarm`` and a ``safe_stop`` of the others at their last lengths
+        (diagnosis: the node, class UNKNOWN, status evidence); the procedure ends in
+        ``STOPPED`` and the commands become SAFE_STOP. A HIL coordinator process calls
+        it; the lockstep engine never loses a node.
+        """
+        require_int_in_range("node", node, 1, self.n_nodes)
+        v = self.views[node - 1]
+        self.events.record(
+            t_s, EventKind.ALARM, node, FaultClass.UNKNOWN,
+            reason=f"node lost: no STATUS for {cycles} cycles, rope position unknown",
+            last_status_s=v.t_status_s if v.t_status_s > -math.inf else None,
+        )
+        proc = self.procedure
+        if proc.phase is Phase.STOPPED:
+            return
+        proc.episode.diagnose(Isolation(node, FaultClass.UNKNOWN, "status", float(cycles)))
+        hold = [w.length_mm for w in self.views]
+        proc.hold_mm = hold
+        proc.phase = Phase.STOPPED
+        self.events.record(
+            t_s, EventKind.SAFE_STOP, node, FaultClass.UNKNOWN,
+            stopped=[w.node for w in self.views if w.node != node],
+            length_mm=list(hold), reason="node lost",
+        )
+        for c, r in zip(self.commands, hold, strict=True):
+            c.set(r, int(Mode.SAFE_STOP), node, int(FaultClass.UNKNOWN), 0)
