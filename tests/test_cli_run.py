@@ -237,7 +237,7 @@ def test_run_out_that_cannot_be_written_is_exit_2(
     else:
         (tmp_path / "ro").write_text("")
         out = tmp_path / "ro" / "sub"  # the parent is a file
-        reason = "cannot write the results folder"
+        reason = f"{tmp_path / 'ro'} is not a folder"
     line = _one_line_error(capsys, _short_run(out))
     assert line.startswith("ftcnet run: error: --out ") and str(out) in line
     assert reason in line

@@ -229,17 +229,25 @@ def test_extra_files_may_not_shadow_the_run_files(tmp_path: Path) -> None:
 
 
 def test_plot_draws_the_traces_and_their_deviation() -> None:
-    """Result.plot(): the lines carry exactly the traces, and the deviation is max - min
-    of the rope lengths (the summand of eq. 29), with delta as a horizontal line."""
+    """Result.plot(): the lines carry exactly the traces, the deviation is max - min of
+    the rope lengths (the summand of eq. 29) with delta as a horizontal line, the
+    coordinator's detection is marked at the deviation it saw (its event's
+    deviation_mm), and the eps panel draws every node's eps trace."""
     res = _result(200)
-    fig = res.plot(delta_mm=25.0)
-    ax_y, ax_d = fig.axes
-    lines = ax_y.get_lines()
-    assert len(lines) == 6  # a length and a dashed reference per node
     for k in (1, 2, 3):
-        np.testing.assert_array_equal(lines[2 * (k - 1)].get_ydata(), res.traces[f"y{k}_mm"])
-        np.testing.assert_array_equal(lines[2 * k - 1].get_ydata(), res.traces[f"r{k}_mm"])
+        res.traces[f"eps{k}_s"] = np.where(res.t_s >= 1.0, 1.0 + k, 3.0)
+    fig = res.plot(delta_mm=25.0)
+    ax_y, ax_d, ax_eps = fig.axes[:3]
+    lines = ax_y.get_lines()
+    np.testing.assert_array_equal(lines[0].get_ydata(), res.traces["r1_mm"])
+    for k in (1, 2, 3):
+        np.testing.assert_array_equal(lines[k].get_ydata(), res.traces[f"y{k}_mm"])
     y = np.column_stack([res.traces[f"y{k}_mm"] for k in (1, 2, 3)])
-    dev, delta = ax_d.get_lines()
+    dev, delta = ax_d.get_lines()[:2]
     np.testing.assert_array_equal(dev.get_ydata(), y.max(axis=1) - y.min(axis=1))
     assert list(delta.get_ydata()) == [25.0, 25.0]
+    detection = [ln for ln in ax_d.get_lines() if ln.get_marker() == "v"]
+    assert [list(ln.get_xydata()[0]) for ln in detection] == [[1.83, 26.25]]
+    eps_lines = {ln.get_label(): ln for ln in ax_eps.get_lines()}
+    for k in (1, 2, 3):
+        np.testing.assert_array_equal(eps_lines[f"eps{k}"].get_ydata(), res.traces[f"eps{k}_s"])

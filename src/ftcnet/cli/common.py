@@ -49,7 +49,7 @@ class OneLineArgumentParser(argparse.ArgumentParser):
 
 
 def common_parent() -> argparse.ArgumentParser:
-    """The options every subcommand accepts: ``--json`` and ``--debug``."""
+    """The options every subcommand accepts: ``--json``, ``--debug`` and ``--quiet``."""
     parent = argparse.ArgumentParser(add_help=False)
     parent.add_argument(
         "--json", action="store_true", default=argparse.SUPPRESS,
@@ -58,5 +58,9 @@ def common_parent() -> argparse.ArgumentParser:
     parent.add_argument(
         "--debug", action="store_true", default=argparse.SUPPRESS,
         help="print the traceback of an internal error",
+    )
+    parent.add_argument(
+        "-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+        help="print the summary alone: no progress on stderr, no event list",
     )
     return parent

@@ -4,7 +4,7 @@ Runs one scenario in the lockstep engine (simulated time) and prints its summary
 J of eq. (29) and the maximum deviation over the whole run and over each of the
 scenario's windows, the coordinator's events and the bus statistics. With ``--out`` the
 results folder is written (traces Parquet, events JSON lines, summary JSON, optional CAN
-log and figure) as one unit: into a temporary sibling folder, renamed into place; an
+log and the figure as PNG, PDF and SVG) as one unit: into a temporary sibling folder, renamed into place; an
 earlier results folder there is replaced whole, any other existing path is refused.
 The metrics are computed here from the engine's result (:func:`ftcnet.analysis.score`).
 """
@@ -12,6 +12,7 @@ The metrics are computed here from the engine's result (:func:`ftcnet.analysis.s
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 from typing import Any
 
 from ftcnet.cli.common import Outcome
@@ -30,7 +31,11 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
     p.add_argument("--out", metavar="DIR", default=None, help="write the results folder here")
     p.add_argument(
-        "--figures", action="store_true", help="with --out, also write response.png"
+        "--figures", action="store_true",
+        help="with --out, also write response.png, .pdf and .svg (the method's figure)",
+    )
+    p.add_argument(
+        "--voltages", action="store_true", help="with --figures, add the control voltages"
     )
     add_set_option(p)
     p.set_defaults(func=_run)
@@ -38,13 +43,22 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.analysis.scoring import scored
+    from ftcnet.cli.progress import ProgressDisplay, progress_enabled
     from ftcnet.sim.engine import run
+    from ftcnet.sim.result import is_results_folder
     from ftcnet.sim.scenario import load_scenario
 
+    if args.out is not None:  # before any work: a bad --out is exit 2 at once
+        from ftcnet.cli.outdir import check_out_folder
+
+        check_out_folder(args.out, is_results_folder, "results folder")
     scenario = load_scenario(args.scenario, args.overrides)
     # the engine (layer 4) returns traces and events; the metrics are computed here
     try:
-        raw = run(scenario)
+        with ProgressDisplay(f"run {scenario.name}",
+                             enabled=progress_enabled(args)) as progress:
+            update = progress.task(scenario.name, scenario.duration_s)
+            raw = run(scenario, progress=lambda done, _total: update(done))
     except InputError as exc:  # a limit of the engine's parts the schema does not check
         raise InputError(f"{args.scenario}: the engine refused the scenario: {exc}") from None
     try:
@@ -54,11 +68,11 @@ def _run(args: argparse.Namespace) -> Outcome:
     if args.out is not None:
         extra = {}
         if args.figures or scenario.outputs.figures:
-            from ftcnet.analysis.figures import png_writer, response_figure
+            from ftcnet.analysis.figures import figure_writers, method_figure
 
-            extra["response.png"] = png_writer(
-                response_figure(result, delta_mm=scenario.coordinator.delta_mm)
-            )
+            fig = method_figure(result, delta_mm=scenario.coordinator.delta_mm,
+                                voltages=args.voltages)
+            extra.update(figure_writers(fig, "response"))
         try:
             result.write(
                 args.out,
@@ -69,10 +83,23 @@ def _run(args: argparse.Namespace) -> Outcome:
         except InputError as exc:
             raise InputError(f"--out {exc}") from None
     data = result.summary()
-    return Outcome(text=_text(data, args.out), data=data)
+    notes = scenario_notes(scenario)
+    if notes:
+        data["notes"] = notes
+    text = _text(data, args.out, result.events, quiet=getattr(args, "quiet", False))
+    return Outcome(text=text, data=data)
 
 
-def _text(d: dict[str, Any], out: str | None) -> str:
+def scenario_notes(scenario: Any) -> list[str]:
+    """Notes on how the scenario was adjusted (windows clipped to a shortened run)."""
+    return list(getattr(scenario, "notes", ()) or ())
+
+
+def _text(
+    d: dict[str, Any], out: str | None, events: Sequence[Any], *, quiet: bool = False
+) -> str:
+    from ftcnet.cli.eventtext import event_lines
+
     m = d["metrics"]
     lines = [
         f"{d['scenario']}: {d['simulated_s']:g} s simulated in {d['wall_s']:.2f} s "
@@ -84,10 +111,10 @@ def _text(d: dict[str, Any], out: str | None) -> str:
             f"  window {w['name']} [{w['start_s']:g}, {w['end_s']:g}) s: "
             f"J = {w['J_mm']:.3f} mm, max deviation {w['max_deviation_mm']:.2f} mm"
         )
-    for e in d["events"]:
-        who = f" node {e['node']}" if e.get("node") else ""
-        fc = f" {e['fault_class']}" if e.get("fault_class") else ""
-        lines.append(f"  {e['t_s']:8.2f} s  {e['kind']}{who}{fc}")
+    for note in d.get("notes", []):
+        lines.append(f"  note: {note}")
+    if not quiet:
+        lines += event_lines(events)
     b = d["bus"]
     lines.append(
         f"  bus: {b['frames']} frames, load {b['load_pct_mean']:.1f} % mean / "

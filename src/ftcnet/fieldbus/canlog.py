@@ -1,16 +1,19 @@
-"""CAN logs (BLF, ASC) through python-can's writers, and decoded traces.
+"""CAN logs (BLF, ASC, MF4) through python-can's writers, and decoded traces.
 
 :class:`CanLogWriter` is a bus listener (``bus.add_listener(writer)``) that writes every
-frame on the wire to a Vector BLF or ASC file with its simulation timestamp. Both
-python-can writers make timestamps relative to the first object they log; the writer
-logs a marker at t = 0 first, so the file's times are the simulated times. The file
-is written under a temporary name and renamed on :meth:`CanLogWriter.close`, so an
-interrupted run never leaves a half-written log (DESIGN.md §5).
+frame on the wire to a Vector BLF or ASC file, or an ASAM MDF 4 file (MF4, through
+python-can's writer and asammdf: the ``mf4`` extra), with its simulation timestamp. The
+BLF and ASC writers make timestamps relative to the first object they log; the writer
+logs a marker at t = 0 first, so the file's times are the simulated times. The
+absolute start (the ASC header and trigger block, the MF4 header) is the run's
+wall-clock start. The file is written under a temporary name and renamed on
+:meth:`CanLogWriter.close`, so an interrupted run never leaves a half-written log
+(DESIGN.md §5).
 
 Resolution: BLF stores integer nanoseconds (the writer rounds to the nearest), ASC
-six decimals (microseconds).
+six decimals (microseconds), MF4 float64 seconds from the start.
 
-:func:`read_log` reads either back as :class:`~ftcnet.fieldbus.frame.Frame` objects;
+:func:`read_log` reads any of them back as :class:`~ftcnet.fieldbus.frame.Frame` objects;
 :func:`decode_frames` turns frames into rows of decoded signals and
 :func:`write_decoded_trace` writes them as Parquet or CSV (one row per signal: time,
 id, message, node, signal, value, and the enum name for enumerated signals).
@@ -23,9 +26,11 @@ import csv
 import os
 import struct
 import sys
+import time
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from enum import IntEnum
 from pathlib import Path
 from types import TracebackType
@@ -37,6 +42,7 @@ from can.io.blf import BLFParseError
 from ftcnet.atomic import atomic_path, atomic_write
 from ftcnet.errors import CodecError, ConfigurationError
 from ftcnet.fieldbus.codec import Codec
+from ftcnet.fieldbus.database import DBC_PATH
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.pycan import frame_from_message, message_from_frame
 
@@ -50,7 +56,7 @@ __all__ = [
 ]
 
 #: Log formats by file suffix.
-LOG_SUFFIXES: tuple[str, ...] = (".blf", ".asc")
+LOG_SUFFIXES: tuple[str, ...] = (".blf", ".asc", ".mf4")
 TRACE_SUFFIXES: tuple[str, ...] = (".parquet", ".csv")
 
 
@@ -61,22 +67,82 @@ def _suffix(path: Path, allowed: tuple[str, ...], what: str) -> str:
     return s
 
 
+class _ASCWriter(can.ASCWriter):
+    """python-can's ASC writer with the header date and the trigger block's date both
+    the log's absolute start (python-can writes the wall-clock time of opening the file
+    in the first and the first frame's timestamp, here 0 s of simulated time, in the
+    second: 1970)."""
+
+    def __init__(self, file: Path, channel: int, start: datetime) -> None:
+        self._start = start
+        super().__init__(file, channel=channel)
+
+    def _format_header_datetime(self, dt: datetime) -> str:
+        return super()._format_header_datetime(self._start)
+
+
+def _mf4_writer(file: Path, start: datetime, database: Path | None) -> Any:
+    """python-can's MF4 writer (asammdf) with the measurement's start at ``start`` and
+    the frames' times as given (simulated seconds from it).
+
+    python-can's writer takes the wall-clock time of opening the file as the start and
+    subtracts it from every timestamp: simulated times would come out near -1.8e9 s.
+    Here the header's start is the run's start and nothing is subtracted.
+    """
+    try:
+        from can.io.mf4 import MF4Writer
+    except ImportError as exc:  # pragma: no cover - python-can always ships the module
+        raise ConfigurationError(f"MF4 logs need python-can's MF4 writer: {exc}") from None
+    try:
+        writer = MF4Writer(file, database=database)
+    except NotImplementedError:
+        raise ConfigurationError(
+            "an MF4 CAN log needs asammdf: pip install 'ftcnet[mf4]'"
+        ) from None
+    # the writer's own start (private attributes of python-can 4.x: the header is
+    # asammdf's public MDF4.header)
+    writer._mdf.header.start_time = start
+    writer._start_time = 0.0
+    writer.last_timestamp = 0.0
+    return writer
+
+
 class CanLogWriter:
-    """Write frames to a BLF or ASC file (by the file's suffix) with their timestamps.
+    """Write frames to a BLF, ASC or MF4 file (by the file's suffix) with their timestamps.
 
     Parameters
     ----------
     path:
-        Target file, ``.blf`` or ``.asc``.
+        Target file, ``.blf``, ``.asc`` or ``.mf4``.
     channel:
         CAN channel number written in the log (1-based as in CANalyzer).
+    start_unix_s:
+        The absolute time of simulated time 0 (UNIX seconds, default now): the date in
+        the ASC header and its trigger block, the MF4 measurement's start. The frames'
+        times in the file stay the simulated seconds. BLF keeps the UNIX epoch as its
+        start: python-can's BLF reader adds the header's start to every object's time
+        in float64, which at today's epoch would cost the file's nanosecond resolution.
+    database:
+        A DBC to attach to an MF4 log (default the shipped ``ftcnet.dbc``), so that
+        asammdf decodes it with no other file.
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, channel: int = 1) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        channel: int = 1,
+        start_unix_s: float | None = None,
+        database: str | os.PathLike[str] | None = None,
+    ) -> None:
         self.path = Path(path)
         self._fmt = _suffix(self.path, LOG_SUFFIXES, "CAN log")
         self._channel = channel - 1
         self._blf = self._fmt == ".blf"
+        start = datetime.fromtimestamp(
+            time.time() if start_unix_s is None else float(start_unix_s), tz=timezone.utc
+        )
+        self.start = start
         # the temporary file of ftcnet.atomic: renamed over path on close(), removed
         # if the writer is abandoned with an exception
         self._stack = contextlib.ExitStack()
@@ -85,12 +151,16 @@ class CanLogWriter:
         try:
             if self._blf:
                 writer = can.BLFWriter(self._tmp, channel=channel)
+            elif self._fmt == ".mf4":
+                writer = _mf4_writer(self._tmp, start, Path(database) if database else DBC_PATH)
             else:
-                writer = can.ASCWriter(self._tmp, channel=channel)
+                # python-can writes the header's date in local time: so do we
+                writer = _ASCWriter(self._tmp, channel, start.astimezone())
         except BaseException:
             self._stack.__exit__(*sys.exc_info())  # removes the temporary file
             raise
-        writer.log_event("ftcnet simulation log: times are simulated seconds", 0.0)
+        if self._fmt != ".mf4":  # MF4 has no event records in python-can's writer
+            writer.log_event("ftcnet simulation log: times are simulated seconds", 0.0)
         self._writer = writer
         self.frames = 0
         self._closed = False
@@ -140,7 +210,10 @@ def read_log(path: str | os.PathLike[str]) -> list[Frame]:
     if not p.is_file():
         raise ConfigurationError(f"CAN log {str(p)!r} must be an existing file")
     try:
-        reader = can.LogReader(p)
+        if p.suffix.lower() == ".mf4":
+            reader = _mf4_reader(p)
+        else:
+            reader = can.LogReader(p)
         frames = [f for f in map(frame_from_message, reader) if f is not None]
     except (
         ValueError, OSError, KeyError, IndexError, zlib.error, struct.error, BLFParseError
@@ -161,6 +234,26 @@ def read_log(path: str | os.PathLike[str]) -> list[Frame]:
             f"the file has {actual}"
         )
     return frames
+
+
+def _mf4_reader(p: Path) -> Any:
+    """python-can's MF4 reader giving the times from the measurement's start.
+
+    python-can adds the header's absolute start to every frame's time (in float64: at
+    today's epoch, a resolution of 0.24 us); the times ftcnet writes are the simulated
+    seconds from that start, read back exactly by not adding it (python-can 4.x keeps
+    it in ``_start_timestamp`` and reads it when iterating).
+    """
+    try:
+        from can.io.mf4 import MF4Reader
+
+        reader = MF4Reader(p)
+    except NotImplementedError:
+        raise ConfigurationError(
+            f"CAN log {str(p)!r}: reading MF4 needs asammdf: pip install 'ftcnet[mf4]'"
+        ) from None
+    reader._start_timestamp = 0.0
+    return reader
 
 
 @dataclass(frozen=True)

@@ -289,10 +289,24 @@ class Engine:
         # the drivers hold floats (SimulatedDriver.apply_voltage); the crane takes a list
         return [d.voltage_v for d in self.drivers]
 
-    def run(self) -> Result:
+    def run(
+        self,
+        progress: Callable[[float, float], object] | None = None,
+        progress_every_s: float = 1.0,
+    ) -> Result:
         """Run the whole scenario and return its :class:`Result` (traces, events, bus).
 
         The summary metrics are computed from it by :func:`ftcnet.analysis.score`.
+
+        Parameters
+        ----------
+        progress : callable or None
+            Called as ``progress(done_s, total_s)`` with the simulated seconds done
+            and the scenario's duration, after every ``progress_every_s`` simulated
+            seconds and at the end (for a progress display). None: not called, and the
+            loop is the same as without the parameter.
+        progress_every_s : float
+            Simulated seconds between two calls of ``progress``.
         """
         from ftcnet.actuator.node import TRACE_FIELDS, SmartActuator
 
@@ -316,22 +330,32 @@ class Engine:
             else:
                 row_pairs.append((node, r))
         crane = self.crane
-        for t in t_arr.tolist():
-            try:
-                # True rope lengths at the sample instant, then the cycle. (Methods
-                # called on their objects, not bound to locals: compiled, native calls.)
-                crane.lengths_mm_into(lengths)
-                self.step(t)
-            except FtcError:
-                raise
-            except Exception as exc:  # carry the simulated time into the report
-                raise SimulationError(
-                    f"{type(exc).__name__}: {exc}", t_s=t, scenario=sc.name
-                ) from exc
-            for node, f in flat_pairs:
-                node.trace_into(f)
-            for node, r in row_pairs:
-                r.append(node.trace_row())
+        times = t_arr.tolist()
+        # without a progress hook the cycles are one chunk (the loop below runs once);
+        # with one, chunks of about progress_every_s simulated seconds, the hook called
+        # after each: its cost is one call per chunk, none per cycle
+        chunk = n_cycles if progress is None else max(
+            1, round(progress_every_s / self.period_s))
+        for lo in range(0, n_cycles, max(chunk, 1)):
+            for t in times[lo:lo + chunk]:
+                try:
+                    # True rope lengths at the sample instant, then the cycle. (Methods
+                    # called on their objects, not bound to locals: compiled, native
+                    # calls.)
+                    crane.lengths_mm_into(lengths)
+                    self.step(t)
+                except FtcError:
+                    raise
+                except Exception as exc:  # carry the simulated time into the report
+                    raise SimulationError(
+                        f"{type(exc).__name__}: {exc}", t_s=t, scenario=sc.name
+                    ) from exc
+                for node, f in flat_pairs:
+                    node.trace_into(f)
+                for node, r in row_pairs:
+                    r.append(node.trace_row())
+            if progress is not None:
+                progress(min(lo + chunk, n_cycles) * self.period_s, sc.duration_s)
         cols: dict[str, np.ndarray] = {"t_s": t_arr}
         # np.fromiter: the same float64 values as np.array of the list, without its
         # search for nested sequences
@@ -398,15 +422,39 @@ class Engine:
             simulated_s=sc.n_cycles * sc.period_s,
             scenario=sc.model_dump(mode="json"),
             can_log=self.can_log,
-            can_log_format="blf" if sc.outputs.can_log == "blf" else "asc",
+            can_log_format="asc" if sc.outputs.can_log == "none" else sc.outputs.can_log,
         )
         return res  # the metrics are layer 5's: ftcnet.analysis.score(res, sc)
 
 
-def run(scenario: Scenario, *, keep_can_log: bool | None = None) -> Result:
-    """Build an :class:`Engine` for ``scenario``, run it, and time it (``wall_s``)."""
+def run(
+    scenario: Scenario,
+    *,
+    keep_can_log: bool | None = None,
+    progress: Callable[[float, float], object] | None = None,
+) -> Result:
+    """Build an :class:`Engine` for ``scenario``, run it, and time it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The validated scenario.
+    keep_can_log : bool or None
+        Keep the frames for a CAN log (default: as the scenario's ``outputs.can_log``).
+    progress : callable or None
+        ``progress(done_s, total_s)`` after every simulated second
+        (:meth:`Engine.run`).
+
+    Returns
+    -------
+    Result
+        With ``wall_s`` (the run's wall-clock duration) and ``started_unix_s`` (the
+        wall-clock time it started, the absolute start of its CAN log) set.
+    """
+    started = time.time()
     start = time.perf_counter()
     engine = Engine(scenario, keep_can_log=keep_can_log)
-    result = engine.run()
+    result = engine.run(progress)
     result.wall_s = time.perf_counter() - start
+    result.started_unix_s = started
     return result

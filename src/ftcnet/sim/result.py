@@ -46,7 +46,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["BusSummary", "EventRecord", "Result"]
 
 TRACES_FILE = "traces.parquet"
-_LOG_FORMATS = frozenset({"asc", "blf"})
+_LOG_FORMATS = frozenset({"asc", "blf", "mf4"})
 _ROPE_COLUMN = re.compile(r"y\d+_mm")
 EVENTS_FILE = "events.jsonl"
 SUMMARY_FILE = "summary.json"
@@ -202,6 +202,11 @@ class Result:
         The validated scenario as a JSON-ready dict (for the summary).
     can_log:
         The frames seen on the bus, as (timestamp_s, arbitration_id, data), if kept.
+    can_log_format:
+        ``"asc"``, ``"blf"`` or ``"mf4"``: the format of the CAN log :meth:`write` writes.
+    started_unix_s:
+        Wall-clock time the run started (UNIX seconds), the absolute start written in
+        the CAN log's header; None if unknown.
     """
 
     scenario_name: str
@@ -214,6 +219,7 @@ class Result:
     scenario: dict[str, Any] = field(default_factory=dict)
     can_log: list[tuple[float, int, bytes]] | None = None
     can_log_format: str = "asc"
+    started_unix_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.can_log_format not in _LOG_FORMATS:
@@ -270,38 +276,108 @@ class Result:
             columns=["t_s", "kind", "node", "fault_class", "data"],
         )
 
-    def plot(self, delta_mm: float | None = None) -> Any:
-        """A quick look at the run: rope lengths and references, and their deviation.
+    def plot(
+        self, delta_mm: float | None = None, *, voltages: bool = False, title: str | None = None
+    ) -> Any:
+        """The run's figure with the method in it (:func:`ftcnet.sim.figures.method_figure`).
 
-        Two stacked axes: (a) every node's reference (dashed) and rope length, (b) the
-        deviation ``max - min`` of the rope lengths with ``delta_mm`` as a dotted line if
-        given. Returns the matplotlib ``Figure`` (not shown, not saved).
-
-        This is deliberately plain matplotlib: the annotated figures of the paper (fault
-        onsets, detections, reconfigurations, Table 2 windows) are
-        :func:`ftcnet.analysis.figures.response_figure`, one layer up (DESIGN.md §2: the
-        engine's layer does not import the analysis layer).
+        (a) references and rope lengths; (b) the deviation with delta, the scoring
+        windows and their J, the node's own diagnosis and the coordinator's detection;
+        (c) every node's eps; (d) the faulty node's k_hat, tau_hat, R_hat and E_i;
+        (e) with ``voltages`` the control voltages. Returns the matplotlib ``Figure``
+        (not shown, not saved: ``fig.savefig(...)``, or
+        :func:`ftcnet.sim.figures.save_figure` for PNG, PDF and SVG).
         """
-        from matplotlib.figure import Figure
+        from ftcnet.sim.figures import method_figure
 
+        return method_figure(self, delta_mm=delta_mm, voltages=voltages, title=title)
+
+    # -- models --------------------------------------------------------------------------
+
+    def _sample(self, column: str, t_s: float) -> float:
+        """The value of a trace column at ``t_s`` (the last sample at or before it)."""
+        if column not in self.traces:
+            raise InputError(f"the traces have no column {column!r}")
         t = self.t_s
-        y = self.lengths_mm()
-        r = self.references_mm()
-        fig = Figure(figsize=(9.0, 6.0), layout="constrained")
-        ax_y, ax_d = fig.subplots(2, 1, sharex=True)
-        for i in range(y.shape[1]):
-            (line,) = ax_y.plot(t, y[:, i], label=f"actuator {i + 1}")
-            ax_y.plot(t, r[:, i], "--", color=line.get_color(), linewidth=0.8)
-        ax_y.set_ylabel("rope length [mm]")
-        ax_y.legend(loc="best", fontsize="small")
-        ax_y.set_title(f"{self.scenario_name}: responses (dashed: references)")
-        ax_d.plot(t, self.deviation_mm(), color="tab:red", label="max - min")
-        if delta_mm is not None:
-            ax_d.axhline(delta_mm, color="k", linestyle=":", label=f"delta = {delta_mm:g} mm")
-        ax_d.set_xlabel("time [s]")
-        ax_d.set_ylabel("deviation [mm]")
-        ax_d.legend(loc="best", fontsize="small")
-        return fig
+        if not len(t) or not (float(t[0]) <= float(t_s) <= float(t[-1]) + 1e-9):
+            raise InputError(
+                f"t_s must lie in the run [{float(t[0]) if len(t) else 0.0:g}, "
+                f"{float(t[-1]) if len(t) else 0.0:g}] s, got {t_s!r}"
+            )
+        i = int(np.searchsorted(t, float(t_s), side="right")) - 1
+        return float(self.traces[column][max(i, 0)])
+
+    def _check_node(self, node: int) -> int:
+        if isinstance(node, bool) or not isinstance(node, int | np.integer) or not (
+            1 <= int(node) <= self.n_nodes
+        ):
+            raise InputError(f"node must be 1..{self.n_nodes}, got {node!r}")
+        return int(node)
+
+    def plant_model(self, node: int, t_s: float) -> Any:
+        """The plant node ``node`` had identified at ``t_s``, as a python-control system.
+
+        ``k_hat / (s (tau_hat s + 1))`` (eq. 8) from the node's recursive least squares
+        (the ``k_hat`` and ``tau_hat`` traces), from the voltage ``u{node}`` [V] to the
+        rope length ``y{node}`` [mm], named ``plant{node}``.
+
+        Raises
+        ------
+        InputError
+            No such node, ``t_s`` outside the run, or no identification in the traces.
+        """
+        import control
+
+        n = self._check_node(node)
+        k = self._sample(f"k_hat{n}_mm_s_v", t_s)
+        tau = self._sample(f"tau_hat{n}_s", t_s)
+        if not (np.isfinite(k) and np.isfinite(tau) and k != 0.0 and tau > 0.0):
+            raise InputError(f"node {n} has no identified model at {t_s!r} s (k {k}, tau {tau})")
+        return control.tf([k], [tau, 1.0, 0.0], inputs=f"u{n}", outputs=f"y{n}",
+                          name=f"plant{n}")
+
+    def controller(self, node: int, t_s: float) -> Any:
+        """The PD controller of node ``node`` in force at ``t_s``, as a python-control system.
+
+        The paper's IMC-PD (10), ``kp + kd s`` with ``kp = 1 / (k eps)`` and
+        ``kd = tau / (k eps)``, for the node's design model (the scenario's
+        ``model_k_mm_s_v``, ``model_tau_s``) and its eps at ``t_s`` (the ``eps`` trace:
+        every retuning of Fig. 7), from the tracking error ``e{node}`` [mm] to the
+        voltage ``u{node}`` [V], named ``controller{node}``. ``control.feedback(
+        result.controller(n, t) * result.plant_model(n, t), 1)`` is then the loop the
+        node runs at ``t`` on the plant it has identified (without the saturation, the
+        synchronisation term (28) and the bumpless offset).
+
+        Raises
+        ------
+        InputError
+            No such node, ``t_s`` outside the run, a scenario without the node's design
+            model, or the local strategy after the node's own diagnosis: its gains are
+            then retuned from the identified model (``local_retune``) and not traced.
+        """
+        from ftcnet.imc import IntegratingLag, paper_pd
+
+        n = self._check_node(node)
+        eps = self._sample(f"eps{n}_s", t_s)
+        spec = next((a for a in self.scenario.get("actuators", []) if a.get("node") == n),
+                    None)
+        if spec is None:
+            raise InputError(f"the result holds no scenario with actuator {n}")
+        strategy = str(self.scenario.get("coordinator", {}).get("strategy", ""))
+        health = f"health{n}"
+        if strategy in ("local", "combined") and health in self.traces:
+            t = self.t_s
+            upto = self.traces[health][t <= float(t_s) + 1e-12]
+            if np.any(upto[np.isfinite(upto)] != 0.0):
+                raise InputError(
+                    f"node {n} runs the {strategy} strategy and diagnosed a fault by "
+                    f"{t_s!r} s: its retuned gains are not in the traces"
+                )
+        g = paper_pd(IntegratingLag(k=float(spec["model_k_mm_s_v"]),
+                                    tau=float(spec["model_tau_s"])), eps)
+        import control
+
+        return control.tf(g.to_tf(), inputs=f"e{n}", outputs=f"u{n}", name=f"controller{n}")
 
     def summary(self) -> dict[str, Any]:
         """The JSON summary of ``ftcnet run --json``."""
@@ -355,11 +431,12 @@ class Result:
         out = Path(folder)
         try:
             out.parent.mkdir(parents=True, exist_ok=True)
-            with atomic_folder(out, replace=_is_results_folder) as tmp:
+            with atomic_folder(out, replace=is_results_folder) as tmp:
                 files = self._write_files(tmp, traces=traces, events=events,
                                           extra_files=extra_files or {})
                 summary = self.summary()
                 summary["files"] = files
+                summary["started_unix_s"] = self.started_unix_s
                 summary["scenario_spec"] = _jsonable(self.scenario)
                 with atomic_write(tmp / SUMMARY_FILE) as fh:
                     fh.write(json.dumps(summary, indent=2, allow_nan=False) + "\n")
@@ -388,7 +465,7 @@ class Result:
             import pyarrow as pa
             import pyarrow.parquet as pq
 
-            table = pa.table({k: pa.array(np.asarray(v)) for k, v in self.traces.items()})
+            table = self._traces_table()
             with atomic_path(out / TRACES_FILE) as p:
                 pq.write_table(table, p)
             files.append(TRACES_FILE)
@@ -402,7 +479,7 @@ class Result:
             from ftcnet.fieldbus.frame import Frame
 
             name = f"can.{self.can_log_format}"
-            with CanLogWriter(out / name) as writer:
+            with CanLogWriter(out / name, start_unix_s=self.started_unix_s) as writer:
                 for ts, arb, data in self.can_log:
                     writer.write(Frame(int(arb), bytes(data), float(ts)))
             files.append(name)
@@ -417,6 +494,30 @@ class Result:
                 writer_fn(p)
             files.append(name)
         return sorted(files)
+
+    def _traces_table(self) -> Any:
+        """The traces as a pyarrow table whose schema says what they are.
+
+        Every column's field metadata has its ``unit`` (from the column name's suffix,
+        :func:`trace_unit`); the schema's metadata the scenario name, its seed and the
+        ftcnet version (keys ``ftcnet.scenario``, ``ftcnet.seed``, ``ftcnet.version``),
+        so that pandas, polars or MATLAB's ``parquetread`` users see both.
+        """
+        import pyarrow as pa
+
+        from ftcnet import __version__
+
+        fields, arrays = [], []
+        for k, v in self.traces.items():
+            arr = pa.array(np.asarray(v))
+            fields.append(pa.field(k, arr.type, metadata={"unit": trace_unit(k)}))
+            arrays.append(arr)
+        meta = {
+            "ftcnet.scenario": self.scenario_name,
+            "ftcnet.seed": str(self.scenario.get("seed", "")),
+            "ftcnet.version": __version__,
+        }
+        return pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
 
     @classmethod
     def read(cls, folder: str | os.PathLike[str]) -> Result:
@@ -470,9 +571,33 @@ class Result:
             scenario=summary.get("scenario_spec", {}),
             can_log=can_log,
             can_log_format=fmt,
+            started_unix_s=summary.get("started_unix_s"),
         )
 
 
-def _is_results_folder(path: Path) -> bool:
+#: Units of the trace columns by the suffix of their names (longest suffix first).
+_UNITS: tuple[tuple[str, str], ...] = (
+    ("_mm_s_v", "mm/(s V)"),
+    ("_mm_s", "mm s"),
+    ("_mm", "mm"),
+    ("_ohm", "ohm"),
+    ("_v", "V"),
+    ("_s", "s"),
+)
+
+
+def trace_unit(column: str) -> str:
+    """The unit of a trace column, from its name (``y1_mm`` -> ``mm``; ``health1`` ->
+    ``FaultClass``: the node's class as its :class:`~ftcnet.fieldbus.enums.FaultClass`
+    value)."""
+    if re.fullmatch(r"health\d+", column):
+        return "FaultClass"
+    for suffix, unit in _UNITS:
+        if column.endswith(suffix):
+            return unit
+    return ""
+
+
+def is_results_folder(path: Path) -> bool:
     """True for a folder :meth:`Result.write` wrote (it may be replaced whole)."""
     return (path / SUMMARY_FILE).is_file()

@@ -28,7 +28,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from ftcnet.errors import ScenarioError
 
@@ -360,7 +360,7 @@ class OutputSpec(_Strict):
 
     traces: bool = True
     events: bool = True
-    can_log: Literal["none", "asc", "blf"] = "none"
+    can_log: Literal["none", "asc", "blf", "mf4"] = "none"
     figures: bool = False
 
 
@@ -401,6 +401,13 @@ class Scenario(_Strict):
     bus: BusSpec = Field(default_factory=BusSpec)
     outputs: OutputSpec = Field(default_factory=OutputSpec)
     windows: list[WindowSpec] = Field(default_factory=list)
+    _notes: list[str] = PrivateAttr(default_factory=list)
+
+    @property
+    def notes(self) -> list[str]:
+        """How :func:`load_scenario` adjusted the scenario to a shortened run (scoring
+        windows clipped or dropped, faults dropped), one sentence each."""
+        return list(self._notes)
 
     @model_validator(mode="after")
     def _check(self) -> Scenario:
@@ -717,4 +724,55 @@ def load_scenario(
     except OSError as exc:
         raise ScenarioError(f"{src}: cannot read: {exc.strerror}") from None
     data = apply_overrides(data, overrides)
-    return Scenario.from_mapping(data, src)
+    notes: list[str] = []
+    if any(parse_override(o)[0] == ["duration_s"] for o in overrides):
+        notes = _fit_to_duration(data)
+    scenario = Scenario.from_mapping(data, src)
+    scenario._notes = notes
+    return scenario
+
+
+def _fit_to_duration(data: dict[str, Any]) -> list[str]:
+    """Clip or drop the scoring windows, and drop the faults, past a shortened run's end.
+
+    Called when ``--set duration_s=...`` shortens a run: a window that starts at or
+    after the end is dropped, one that ends after it is clipped to it; a fault whose
+    onset is at or after the end is dropped (it would never act). Works on the raw
+    table in place (before validation; values of the wrong type are left for the
+    schema to report); returns a note per change.
+    """
+    duration = data.get("duration_s")
+    if isinstance(duration, bool) or not isinstance(duration, int | float):
+        return []
+    d = float(duration)
+    notes: list[str] = []
+    windows = data.get("windows")
+    if isinstance(windows, list):
+        kept = []
+        for w in windows:
+            if not isinstance(w, dict):
+                kept.append(w)
+                continue
+            start, end, name = w.get("start_s"), w.get("end_s"), w.get("name", "?")
+            if isinstance(start, int | float) and not isinstance(start, bool) and start >= d:
+                notes.append(f"scoring window {name} ({start:g}-{end:g} s) dropped: the run "
+                             f"ends at {d:g} s")
+                continue
+            if isinstance(end, int | float) and not isinstance(end, bool) and end > d:
+                notes.append(f"scoring window {name} clipped to {start:g}-{d:g} s (was "
+                             f"{start:g}-{end:g} s): the run ends at {d:g} s")
+                w = {**w, "end_s": d}
+            kept.append(w)
+        data["windows"] = kept
+    faults = data.get("faults")
+    if isinstance(faults, list):
+        kept_f = []
+        for f in faults:
+            onset = f.get("onset_s") if isinstance(f, dict) else None
+            if isinstance(onset, int | float) and not isinstance(onset, bool) and onset >= d:
+                label = f.get("label") or f.get("kind", "fault")
+                notes.append(f"{label} at {onset:g} s dropped: the run ends at {d:g} s")
+                continue
+            kept_f.append(f)
+        data["faults"] = kept_f
+    return notes
