@@ -203,16 +203,84 @@ def test_reproduce_bad_override_exit_2(capsys: pytest.CaptureFixture[str]) -> No
 
 
 def test_reproduce_writes_the_figures(tmp_path: Path) -> None:
+    import json
+
     from ftcnet.analysis.reproduce import FIGURES, reproduce
 
-    report = reproduce(tmp_path, overrides=(*SHORT, FAULTS), workers=1)
-    for name in FIGURES:
-        data = (tmp_path / name).read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n", name  # PNG signature (RFC 2083)
-    assert sorted(Path(f).name for f in report.files) == sorted(
-        ["table2.csv", "table2.md", *FIGURES]
-    )
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporaries
+    out = tmp_path / "rep"
+    report = reproduce(out, overrides=(*SHORT, FAULTS), workers=1)
+    # in 8 s the strategies that do not act yet give the normal run with the faults
+    # bit for bit: each such figure is drawn once (the first), never twice
+    drawn = [stem for stem in FIGURES if stem not in report.same_as]
+    assert "fig11_combined" in report.same_as and "fig11_with_reconfiguration" in drawn
+    assert set(report.same_as.values()) <= set(drawn)
+    for stem in drawn:
+        assert (out / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # RFC 2083
+        assert (out / f"{stem}.pdf").read_bytes()[:5] == b"%PDF-"
+        assert b"<svg" in (out / f"{stem}.svg").read_bytes()[:1000]
+    names = ["table2.csv", "table2.md", "manifest.json",
+             *(f"{s}.{x}" for s in drawn for x in ("png", "pdf", "svg"))]
+    assert sorted(Path(f).name for f in report.files) == sorted(names)
+    assert sorted(p.name for p in out.iterdir()) == sorted(names)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["kind"] == "ftcnet reproduce"
+    assert sorted(manifest["files"]) == sorted(n for n in names if n != "manifest.json")
+    assert "fig11_combined is not drawn" in (out / "table2.md").read_text()
+    assert json.loads((out / "manifest.json").read_text())["figures_same_as"] == report.same_as
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]  # no temporaries
+
+
+def test_reproduce_keep_runs_reads_back(tmp_path: Path) -> None:
+    from ftcnet.analysis.reproduce import reproduce
+    from ftcnet.sim.result import Result
+
+    out = tmp_path / "rep"
+    report = reproduce(out, overrides=SHORT, workers=1, figures=False, keep_runs=True,
+                       scenarios=["paper_normal"])
+    back = Result.read(out / "runs" / "paper_normal")
+    assert back.metrics["J_mm"] == report.runs["paper_normal"]["metrics"]["J_mm"]
+
+
+@pytest.mark.parametrize("kind", ["file", "other files"])
+def test_reproduce_out_refused_before_any_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+    kind: str,
+) -> None:
+    import ftcnet.sim.engine as engine
+
+    def no_run(*_: object, **__: object) -> None:
+        raise AssertionError("--out must be checked before any run")
+
+    monkeypatch.setattr(engine, "run", no_run)
+    if kind == "file":
+        out = tmp_path / "afile"
+        out.write_text("keep")
+        reason = "exists and is not a folder"
+    else:
+        out = tmp_path / "mine"
+        out.mkdir()
+        (out / "thesis.tex").write_text("keep")
+        reason = "is a folder of other files"
+    line = _one_line_error(capsys, ["reproduce", "--out", str(out)])
+    assert line.startswith("ftcnet reproduce: error: --out ") and reason in line
+    if kind == "file":
+        assert out.read_text() == "keep"
+    else:
+        assert (out / "thesis.tex").read_text() == "keep"
+
+
+def test_reproduce_replaces_an_earlier_reproduction_whole(tmp_path: Path) -> None:
+    from ftcnet.analysis.reproduce import reproduce
+
+    out = tmp_path / "rep"
+    reproduce(out, overrides=SHORT, workers=1, figures=False, keep_runs=True,
+              scenarios=["paper_normal"])
+    assert (out / "runs").is_dir()
+    reproduce(out, overrides=SHORT, workers=1, figures=False, scenarios=["paper_normal"])
+    # nothing of the first reproduction is left (its runs/), no temporary folder
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "table2.csv",
+                                                     "table2.md"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
 
 
 # --- review findings 4, 5, 7, 10, 15: bad input is exit 2 with one line --------------

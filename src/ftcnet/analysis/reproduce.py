@@ -14,11 +14,14 @@
 ``paper_fault_combined``     local retuning first, the paper's iteration after it
 ===========================  ==========================================================
 
-and writes, atomically, ``table2.csv`` and ``table2.md`` (our J of eq. 29 beside the
-paper's, and the change against our normal J as Table 2 gives it against the paper's)
-and the figures ``fig9_normal.png``, ``fig10_without_reconfiguration.png``,
-``fig11_with_reconfiguration.png``, ``fig11_oneoff.png``, ``fig11_local.png`` and
-``fig11_combined.png``.
+and writes, as one folder (a temporary sibling renamed into place, with
+``manifest.json`` listing its files), ``table2.csv`` and ``table2.md`` (our J of eq. 29
+beside the paper's, and the change against our normal J as Table 2 gives it against
+the paper's) and the figures ``fig9_normal``, ``fig10_without_reconfiguration``,
+``fig11_with_reconfiguration``, ``fig11_oneoff``, ``fig11_local`` and
+``fig11_combined``, each as PNG, PDF and SVG (a figure whose run equals an earlier
+one's bit for bit is left out, with a note); with ``keep_runs`` also every scenario's
+results folder under ``runs/``.
 """
 
 from __future__ import annotations
@@ -28,13 +31,16 @@ import io
 import math
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from ftcnet.analysis.metrics import change_pct
+from ftcnet.atomic import atomic_folder, atomic_write
 from ftcnet.errors import ScenarioError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -66,24 +72,39 @@ CASES: tuple[tuple[str, str, str], ...] = (
     ("fault2_paper_oneoff", "paper_fault_oneoff", "fault2"),
 )
 
-#: figure file -> (scenario, title)
+#: figure stem -> (scenario, title); each is written as .png, .pdf and .svg
 FIGURES: dict[str, tuple[str, str]] = {
-    "fig9_normal.png": ("paper_normal", "Fig. 9: system responses in normal condition"),
-    "fig10_without_reconfiguration.png": (
+    "fig9_normal": ("paper_normal", "Fig. 9: system responses in normal condition"),
+    "fig10_without_reconfiguration": (
         "paper_fault_none", "Fig. 10: responses without reconfiguration (faults at 30 s, 90 s)",
     ),
-    "fig11_with_reconfiguration.png": (
+    "fig11_with_reconfiguration": (
         "paper_fault_paper",
         "Fig. 11: responses with the paper's reconfiguration (Fig. 7 every 0.25 s)",
     ),
-    "fig11_oneoff.png": (
+    "fig11_oneoff": (
         "paper_fault_oneoff", "Fig. 11, one retuning per excursion above delta",
     ),
-    "fig11_local.png": ("paper_fault_local", "Beyond Fig. 11: local retuning of the faulty node"),
-    "fig11_combined.png": (
+    "fig11_local": ("paper_fault_local", "Beyond Fig. 11: local retuning of the faulty node"),
+    "fig11_combined": (
         "paper_fault_combined", "Beyond Fig. 11: local retuning, then the paper's iteration",
     ),
 }
+
+#: The file that makes a folder a reproduction's (and lists its files).
+MANIFEST = "manifest.json"
+
+
+def is_reproduce_folder(path: Path) -> bool:
+    """True for a folder :func:`reproduce` wrote (its manifest says so): one that a new
+    reproduction may replace whole."""
+    import json
+
+    try:
+        with (path / MANIFEST).open(encoding="utf-8") as fh:
+            return bool(json.load(fh).get("kind") == "ftcnet reproduce")
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 @dataclass(frozen=True)
@@ -125,6 +146,7 @@ class ReproduceReport:
     runs: dict[str, dict[str, Any]] = field(default_factory=dict)
     files: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    same_as: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON of ``ftcnet reproduce --json``."""
@@ -133,7 +155,16 @@ class ReproduceReport:
             "runs": self.runs,
             "files": self.files,
             "wall_s": self.wall_s,
+            "same_figure": dict(self.same_as),
         }
+
+    def notes(self) -> list[str]:
+        """One sentence per figure left out because its run equals an earlier one's."""
+        return [
+            f"{stem} is not drawn: {FIGURES[stem][0]} gave the same traces as "
+            f"{FIGURES[other][0]} (see {other})"
+            for stem, other in self.same_as.items()
+        ]
 
     def markdown(self) -> str:
         """Table 2 as a Markdown table."""
@@ -170,14 +201,43 @@ def _fmt_pct(v: float | None) -> str:
     return "-" if v is None else f"{v:+.1f}"
 
 
-def _run_one(job: tuple[str, tuple[str, ...]]) -> Result:
+#: In a worker process: the queue the runs report their simulated time to (None: no
+#: progress wanted). Set by _init_worker.
+_PROGRESS_QUEUE: Any = None
+
+
+def _init_worker(queue: Any) -> None:
+    global _PROGRESS_QUEUE
+    _PROGRESS_QUEUE = queue
+
+
+def _run_one(
+    job: tuple[str, tuple[str, ...]],
+    progress: Callable[[str, float, float], object] | None = None,
+) -> Result:
     from ftcnet.analysis.scoring import scored
     from ftcnet.sim.engine import run
     from ftcnet.sim.scenario import load_scenario
 
     name, overrides = job
     scenario = load_scenario(name, overrides)
-    return scored(run(scenario), scenario)
+    hook: Callable[[float, float], object] | None = None
+    if progress is not None:
+        def hook(done: float, total: float) -> None:
+            progress(name, done, total)
+    elif _PROGRESS_QUEUE is not None:
+        queue = _PROGRESS_QUEUE
+
+        def hook(done: float, total: float) -> None:
+            queue.put((name, done, total))
+    return scored(run(scenario, progress=hook), scenario)
+
+
+def _same_run(a: Result, b: Result) -> bool:
+    """Two runs with bit-identical traces (their figures would be the same)."""
+    if a.traces.keys() != b.traces.keys():
+        return False
+    return all(np.array_equal(a.traces[k], b.traces[k], equal_nan=True) for k in a.traces)
 
 
 def _check_windows(names: Sequence[str], overrides: Sequence[str]) -> None:
@@ -215,25 +275,50 @@ def reproduce(
     workers: int | None = None,
     scenarios: Sequence[str] | None = None,
     overrides: Sequence[str] = (),
+    keep_runs: bool = False,
+    progress: Callable[[str, float, float], object] | None = None,
 ) -> ReproduceReport:
     """Run the paper's set, write Table 2 and Figs. 9-11, return the report.
 
+    The folder is written as one unit: built in a temporary sibling and renamed into
+    place (:func:`ftcnet.atomic.atomic_folder`), with ``manifest.json`` listing every
+    file, so that it never mixes two reproductions. An existing folder is replaced
+    only if it is empty or an earlier reproduction (:func:`is_reproduce_folder`).
+
     Parameters
     ----------
-    out_dir:
-        Folder for the files (created); None writes nothing.
-    figures:
-        Write the PNG figures.
-    workers:
+    out_dir : path or None
+        Folder for the files; None writes nothing.
+    figures : bool
+        Write the figures (PNG, PDF and SVG each). A figure whose run gave the same
+        traces as an earlier figure's is left out (``ReproduceReport.same_as``).
+    workers : int or None
         Processes to run the scenarios in (default: up to 2, the runs are
         independent and deterministic, so the result does not depend on it).
-    scenarios:
+    scenarios : sequence of str or None
         Restrict to these scenario names (the rows whose scenario is missing are
         left out); default all.
-    overrides:
+    overrides : sequence of str
         ``key.path=value`` overrides applied to every scenario (``--set``).
+    keep_runs : bool
+        Also write each scenario's results folder (traces, events, summary) under
+        ``runs/<scenario>/`` (``Result.read`` reads it back: re-plot without rerunning).
+    progress : callable or None
+        ``progress(scenario, done_s, total_s)``: simulated seconds done of each run
+        (from the worker processes too), for a progress display.
+
+    Raises
+    ------
+    InputError
+        ``out_dir`` cannot take the folder (a file, a folder of other files, ...);
+        checked before any run.
     """
+    from ftcnet.errors import InputError
+
     start = time.perf_counter()
+    out = None if out_dir is None else Path(out_dir)
+    if out is not None:
+        _check_out(out)
     names = sorted({s for _, s, _ in CASES})
     if scenarios is not None:
         names = [n for n in names if n in set(scenarios)]
@@ -243,14 +328,9 @@ def reproduce(
     _check_windows(names, overrides)
     jobs = [(n, tuple(overrides)) for n in names]
     if n_workers > 1 and len(names) > 1:
-        # fault runs (more coordinator and node work) first, the normal run last, so the
-        # two processes finish close together
-        order = sorted(jobs, key=lambda j: (j[0] == "paper_normal", j[0]))
-        with ProcessPoolExecutor(max_workers=n_workers) as pool:
-            futures = {j[0]: pool.submit(_run_one, j) for j in order}
-            results = {n: futures[n].result() for n in names}
+        results = _run_pool(jobs, names, n_workers, progress)
     else:
-        results = {n: _run_one(j) for n, j in zip(names, jobs, strict=True)}
+        results = {n: _run_one(j, progress) for n, j in zip(names, jobs, strict=True)}
 
     normal = results["paper_normal"]
     j_normal = _window(normal, "normal")["J_mm"]
@@ -283,29 +363,127 @@ def reproduce(
             for f in results[n].metrics.get("faults", [])
         ]
     report = ReproduceReport(rows=rows, runs=runs)
+    drawn: dict[str, str] = {}  # scenario -> the figure that shows it
+    if figures:
+        for stem, (scen, _title) in FIGURES.items():
+            if scen not in results:
+                continue
+            twin = next((s for s in drawn if _same_run(results[s], results[scen])), None)
+            if twin is not None:
+                report.same_as[stem] = drawn[twin]
+            else:
+                drawn[scen] = stem
 
-    if out_dir is not None:
-        from ftcnet.analysis.figures import response_figure, save_png
-        from ftcnet.atomic import atomic_write
-
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        with atomic_write(out / "table2.csv") as fh:
-            fh.write(report.csv())
-        with atomic_write(out / "table2.md") as fh:
-            fh.write(report.markdown() + "\n")
-        report.files += [str(out / "table2.csv"), str(out / "table2.md")]
-        if figures:
-            for fname, (scen, title) in FIGURES.items():
-                if scen not in results:
-                    continue
-                res = results[scen]
-                wins = [(w["name"], w["start_s"], w["end_s"]) for w in res.metrics["windows"]]
-                keep = {"normal"} if scen == "paper_normal" else {"fault1", "fault2"}
-                fig = response_figure(
-                    res, title=title, windows=[w for w in wins if w[0] in keep]
-                )
-                save_png(fig, out / fname)
-                report.files.append(str(out / fname))
+    if out is not None:
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_folder(out, replace=is_reproduce_folder) as tmp:
+                names_written = _write_folder(tmp, report, results, drawn if figures else {},
+                                              keep_runs=keep_runs, overrides=overrides)
+        except FileExistsError as exc:
+            raise InputError(
+                f"{out}: cannot write the reproduction: {exc.strerror} (only an empty folder "
+                "or an earlier reproduction is replaced)"
+            ) from None
+        except OSError as exc:
+            raise InputError(f"{out}: cannot write the reproduction: {exc.strerror or exc}") \
+                from None
+        report.files = [str(out / n) for n in names_written]
     report.wall_s = time.perf_counter() - start
     return report
+
+
+def _check_out(out: Path) -> None:
+    """Refuse, before any run, a folder the reproduction may not replace."""
+    from ftcnet.errors import InputError
+
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise InputError(f"{out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not is_reproduce_folder(out):
+        raise InputError(
+            f"{out}: is a folder of other files (only an empty folder or an earlier "
+            "reproduction, one with its manifest.json, is replaced)"
+        )
+
+
+def _run_pool(
+    jobs: list[tuple[str, tuple[str, ...]]],
+    names: list[str],
+    n_workers: int,
+    progress: Callable[[str, float, float], object] | None,
+) -> dict[str, Result]:
+    """The runs in worker processes; their progress through a queue, if wanted."""
+    import multiprocessing as mp
+    import queue as queue_mod
+
+    q = mp.get_context().Queue() if progress is not None else None
+    # fault runs (more coordinator and node work) first, the normal run last, so the
+    # two processes finish close together
+    order = sorted(jobs, key=lambda j: (j[0] == "paper_normal", j[0]))
+    with ProcessPoolExecutor(max_workers=n_workers, initializer=_init_worker,
+                             initargs=(q,)) as pool:
+        futures = {j[0]: pool.submit(_run_one, j) for j in order}
+        if q is not None and progress is not None:
+            pending = set(futures.values())
+            while pending:
+                try:
+                    name, done, total = q.get(timeout=0.1)
+                    progress(name, done, total)
+                except queue_mod.Empty:
+                    pass
+                pending = {f for f in pending if not f.done()}
+            while True:  # what the runs reported before they ended
+                try:
+                    progress(*q.get_nowait())
+                except queue_mod.Empty:
+                    break
+        return {n: futures[n].result() for n in names}
+
+
+def _write_folder(
+    tmp: Path,
+    report: ReproduceReport,
+    results: dict[str, Result],
+    drawn: dict[str, str],
+    *,
+    keep_runs: bool,
+    overrides: Sequence[str],
+) -> list[str]:
+    """Write the reproduction's files into ``tmp``; return their names (the manifest's)."""
+    import json
+
+    from ftcnet import __version__
+    from ftcnet.analysis.figures import method_figure, save_figure
+
+    files: list[str] = []
+    with atomic_write(tmp / "table2.csv") as fh:
+        fh.write(report.csv())
+    with atomic_write(tmp / "table2.md") as fh:
+        fh.write(report.markdown() + "\n")
+        for note in report.notes():
+            fh.write(f"\n{note}.\n")
+    files += ["table2.csv", "table2.md"]
+    for scen, stem in drawn.items():
+        res = results[scen]
+        keep = {"normal"} if scen == "paper_normal" else {"fault1", "fault2"}
+        wins = [w for w in res.metrics["windows"] if w["name"] in keep]
+        fig = method_figure(res, title=FIGURES[stem][1], windows=wins)
+        files += [p.name for p in save_figure(fig, tmp, stem)]
+    if keep_runs:
+        for name, res in results.items():
+            res.write(tmp / "runs" / name)
+            files += sorted(
+                f"runs/{name}/{f}" for f in json.loads(
+                    (tmp / "runs" / name / "summary.json").read_text(encoding="utf-8")
+                )["files"] + ["summary.json"]
+            )
+    manifest = {
+        "kind": "ftcnet reproduce",
+        "ftcnet_version": __version__,
+        "overrides": list(overrides),
+        "figures_same_as": dict(report.same_as),
+        "files": sorted(files),
+    }
+    with atomic_write(tmp / MANIFEST) as fh:
+        fh.write(json.dumps(manifest, indent=2) + "\n")
+    return sorted([*files, MANIFEST])

@@ -186,7 +186,7 @@ def method_figure(
         elif e.kind == "detection":
             yv = e.data.get("deviation_mm")
             yv = _at(t, dev, e.t_s) if yv is None else float(yv)
-            mark("det", e.t_s, yv, _DETECT, "coordinator detection (monitor, Fig. 7)")
+            mark("det", e.t_s, yv, _DETECT, "coordinator detection, at the deviation it measured")
         elif e.kind == "recovery":
             yv = e.data.get("deviation_mm")
             yv = _at(t, dev, e.t_s) if yv is None else float(yv)
