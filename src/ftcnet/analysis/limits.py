@@ -36,7 +36,9 @@ same linear loops (``ftcnet bound --receding``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -273,6 +275,7 @@ def paper_fault_receding(
     period_s: float | None = None,
     horizon_s: float | None = None,
     preview: bool = False,
+    progress: Callable[[str, float, float], object] | None = None,
 ) -> list[RecedingMatch]:
     """:func:`receding_match` for each resistance fault of a scenario, in its window.
 
@@ -280,7 +283,8 @@ def paper_fault_receding(
     (``model_tau_s / noise_ratio`` to ``eps_max_s``, default 8 s), the period and the
     horizon the scenario's ``coordinator.evaluation_period_s`` and ``rho_s`` when it
     repeats as a receding horizon, else 0.25 s and 2.5 s (``paper_fault_paper``'s),
-    unless given.
+    unless given. ``progress(label, done_s, total_s)`` reports each fault's search
+    (:func:`receding_match`).
 
     Raises
     ------
@@ -305,6 +309,7 @@ def paper_fault_receding(
             bounds_s=(spec.model_tau_s / spec.noise_ratio, upper), design=fl.design,
             derivative=fl.derivative, ref_filter_s=spec.ref_filter_s, preview=preview,
             label=fl.label,
+            progress=None if progress is None else functools.partial(progress, fl.label),
         ))
     return out
 
@@ -443,6 +448,7 @@ def receding_match(
     ref_filter_s: float = 1.0,
     preview: bool = False,
     label: str = "",
+    progress: Callable[[float, float], object] | None = None,
 ) -> RecedingMatch:
     """The healthy loop's eps chosen again every ``period_s`` against the faulty loop.
 
@@ -454,6 +460,8 @@ def receding_match(
     ``horizon_s`` (scipy's bounded Brent search on ``bounds_s``), both predictions from
     the loops' current state under the reference extrapolated at its current speed
     (``preview``: the reference itself); J of (29) is then taken over ``window_s``.
+    ``progress(done_s, total_s)``, if given, is called after every period with the
+    simulated seconds searched so far (for a progress display).
 
     Raises
     ------
@@ -522,6 +530,8 @@ def receding_match(
         y_h[i + 1:i + m + 1] = seg
         zf = sim(lf, zf, r[i:i + m])[1]
         i += m
+        if progress is not None:
+            progress((i - start) * h, (last - start) * h)
     same = float(np.mean(np.abs(y_f - y_same)[mask]))
     rec = float(np.mean(np.abs(y_f - y_h)[mask]))
     return RecedingMatch(

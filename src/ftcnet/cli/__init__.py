@@ -12,6 +12,7 @@ taking the parsed arguments and returning a :class:`ftcnet.cli.common.Outcome`.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import json
 import sys
@@ -19,7 +20,13 @@ import traceback
 from collections.abc import Sequence
 
 from ftcnet import __version__
-from ftcnet.cli.common import OneLineArgumentParser, Outcome, UsageError, common_parent
+from ftcnet.cli.common import (
+    OneLineArgumentParser,
+    Outcome,
+    UsageError,
+    common_parent,
+    unknown_options_error,
+)
 from ftcnet.errors import InputError
 
 __all__ = ["main"]
@@ -59,9 +66,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
     prog = "ftcnet"
+    if args_list == ["--version"]:  # without building the parsers (and their imports)
+        sys.stdout.write(f"ftcnet {__version__}\n")
+        return 0
     try:
         parser = build_parser()
-        args = parser.parse_args(args_list)
+        args, extra = parser.parse_known_args(args_list)
+        if extra:  # named by the subcommand that refused them, with the closest options
+            raise unknown_options_error(_subparser(parser, args), extra)
         if args.command is None:
             parser.print_help(sys.stderr)
             return 2
@@ -95,6 +107,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "(rerun with --debug for the traceback)\n"
             )
         return 1
+
+
+def _subparser(parser: OneLineArgumentParser, args: object) -> argparse.ArgumentParser:
+    """The deepest subcommand's parser of the parsed ``args`` (``ftcnet bus analyze``)."""
+    current: argparse.ArgumentParser = parser
+    while True:
+        sub = next((a for a in current._actions  # argparse keeps its actions only here
+                    if isinstance(a, argparse._SubParsersAction)), None)
+        name = None if sub is None else getattr(args, sub.dest or "", None)
+        if sub is None or name is None or name not in sub.choices:
+            return current
+        current = sub.choices[name]
 
 
 def _one_line(exc: BaseException) -> str:

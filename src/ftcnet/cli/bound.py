@@ -58,8 +58,17 @@ def _run(args: argparse.Namespace) -> Outcome:
     data: dict[str, Any] = {"scenario": sc.name, "faults": [m.to_dict() for m in matches]}
     if args.receding:
         from ftcnet.analysis.limits import paper_fault_receding
+        from ftcnet.cli.progress import ProgressDisplay, progress_enabled
 
-        rec = paper_fault_receding(sc)
+        with ProgressDisplay("bound --receding", enabled=progress_enabled(args)) as display:
+            tasks: dict[str, Any] = {}
+
+            def report(label: str, done: float, total: float) -> None:
+                if label not in tasks:
+                    tasks[label] = display.task(f"{label}: receding eps", total)
+                tasks[label](done)
+
+            rec = paper_fault_receding(sc, progress=report if display.enabled else None)
         lines += [
             f"{m.label}: eps chosen every {m.period_s:g} s over the next {m.horizon_s:g} s "
             f"(from {m.eps_range_s[0]:.2f} to {m.eps_range_s[1]:.2f} s) leaves "

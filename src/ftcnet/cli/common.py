@@ -3,10 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import difflib
+import re
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NoReturn
 
-__all__ = ["OneLineArgumentParser", "Outcome", "UsageError", "common_parent"]
+__all__ = [
+    "OneLineArgumentParser",
+    "Outcome",
+    "UsageError",
+    "common_parent",
+    "did_you_mean",
+    "unknown_options_error",
+]
 
 
 @dataclass(frozen=True)
@@ -45,7 +55,42 @@ class OneLineArgumentParser(argparse.ArgumentParser):
     """
 
     def error(self, message: str) -> NoReturn:
-        raise UsageError(message, prog=self.prog)
+        raise UsageError(message + _suggestion(self, message), prog=self.prog)
+
+
+_INVALID_CHOICE = re.compile(r"invalid choice: '([^']*)'")
+
+
+def _suggestion(parser: argparse.ArgumentParser, message: str) -> str:
+    """``" (did you mean 'x'?)"`` for a mistyped subcommand or choice, else ``""``."""
+    m = _INVALID_CHOICE.search(message)
+    if m is None:
+        return ""
+    choices: list[str] = []
+    for action in parser._actions:  # argparse keeps its actions only here
+        if action.choices is not None:
+            choices += [str(c) for c in action.choices]
+    return did_you_mean(m.group(1), choices)
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """``" (did you mean 'x'?)"`` with the closest candidates (difflib), or ``""``."""
+    close = difflib.get_close_matches(word, list(candidates), n=2, cutoff=0.6)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"
+
+
+def unknown_options_error(parser: argparse.ArgumentParser, extra: Sequence[str]) -> UsageError:
+    """The error for arguments ``parser`` (a subcommand's) does not know, with the
+    closest options it does know."""
+    options = [o for a in parser._actions for o in a.option_strings]
+    words = [
+        arg + (did_you_mean(arg.split("=", 1)[0], options) if arg.startswith("-") else "")
+        for arg in extra
+    ]
+    text = "unrecognized arguments: " + " ".join(words)
+    return UsageError(text, prog=parser.prog)
 
 
 def common_parent() -> argparse.ArgumentParser:

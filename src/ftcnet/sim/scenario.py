@@ -563,7 +563,7 @@ def _describe(exc: ValidationError, source: str) -> str:
     kind = err["type"]
     value = err.get("input")
     if kind == "extra_forbidden":
-        rule = "unknown key"
+        rule = "unknown key" + _did_you_mean(loc)
     elif kind == "missing":
         rule = "required key is missing"
     elif kind == "value_error":
@@ -580,6 +580,37 @@ def _describe(exc: ValidationError, source: str) -> str:
         }
         rule = bounds.get(kind, str(err["msg"]).lower())
     return f"{source}: {key}: {rule}, got {value!r}"
+
+
+def _did_you_mean(loc: Sequence[int | str]) -> str:
+    """``" (did you mean 'coordinator.delta_mm'?)"`` for an unknown key at ``loc``."""
+    import difflib
+    import typing
+
+    model: Any = Scenario
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        info = getattr(model, "model_fields", {}).get(part)
+        if info is None:
+            return ""
+        ann = info.annotation
+        for arg in (ann, *typing.get_args(ann)):  # list[ActuatorSpec], Spec | None
+            if isinstance(arg, type) and issubclass(arg, BaseModel):
+                model = arg
+                break
+        else:
+            return ""
+    last = loc[-1] if loc else None
+    if not isinstance(last, str):
+        return ""
+    keys = list(getattr(model, "model_fields", {}))
+    close = difflib.get_close_matches(last, keys, n=1, cutoff=0.5)
+    if not close:
+        return ""
+    prefix = _loc(loc[:-1])
+    names = [f"{prefix}.{c}" if prefix else c for c in close]
+    return " (did you mean " + " or ".join(repr(n) for n in names) + "?)"
 
 
 # ---------------------------------------------------------------------------------------
