@@ -156,5 +156,5 @@ def test_plant_and_controller_close_the_imc_loop(short_run: Result) -> None:
 
     with pytest.raises(InputError, match="t_s must lie in the run"):
         res.plant_model(2, 5.0)
-    with pytest.raises(InputError, match="node must be 1..3"):
+    with pytest.raises(InputError, match=r"node must be 1\.\.3"):
         res.controller(4, 0.5)

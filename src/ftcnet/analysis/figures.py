@@ -14,7 +14,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ftcnet.sim.figures import FIGURE_FORMATS, faulty_node, figure_writers, method_figure, save_figure
+from ftcnet.sim.figures import (
+    FIGURE_FORMATS,
+    faulty_node,
+    figure_writers,
+    method_figure,
+    save_figure,
+)
 
 __all__ = [
     "FIGURE_FORMATS",

@@ -2,11 +2,14 @@
 
 Runs one scenario in the lockstep engine (simulated time) and prints its summary:
 J of eq. (29) and the maximum deviation over the whole run and over each of the
-scenario's windows, the coordinator's events and the bus statistics. With ``--out`` the
-results folder is written (traces Parquet, events JSON lines, summary JSON, optional CAN
-log and the figure as PNG, PDF and SVG) as one unit: into a temporary sibling folder, renamed into place; an
-earlier results folder there is replaced whole, any other existing path is refused.
-The metrics are computed here from the engine's result (:func:`ftcnet.analysis.score`).
+scenario's windows, the coordinator's events (repeated ones grouped: ``--quiet`` leaves
+them out) and the bus statistics; progress on stderr when it is a terminal. With
+``--out`` (checked before the run) the results folder is written (traces Parquet,
+events JSON lines, summary JSON, optional CAN log, and with ``--figures`` the method's
+figure as PNG, PDF and SVG) as one unit: into a temporary sibling folder, renamed into
+place; an earlier results folder there is replaced whole, any other existing path is
+refused. The metrics are computed here from the engine's result
+(:func:`ftcnet.analysis.score`).
 """
 
 from __future__ import annotations

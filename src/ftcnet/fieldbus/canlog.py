@@ -30,7 +30,7 @@ import time
 import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from enum import IntEnum
 from pathlib import Path
 from types import TracebackType
@@ -140,7 +140,7 @@ class CanLogWriter:
         self._channel = channel - 1
         self._blf = self._fmt == ".blf"
         start = datetime.fromtimestamp(
-            time.time() if start_unix_s is None else float(start_unix_s), tz=timezone.utc
+            time.time() if start_unix_s is None else float(start_unix_s), tz=UTC
         )
         self.start = start
         # the temporary file of ftcnet.atomic: renamed over path on close(), removed

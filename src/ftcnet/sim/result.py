@@ -462,7 +462,6 @@ class Result:
         """Write every file but the summary into ``out``; return their names."""
         files: list[str] = []
         if traces:
-            import pyarrow as pa
             import pyarrow.parquet as pq
 
             table = self._traces_table()
