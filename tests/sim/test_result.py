@@ -250,4 +250,7 @@ def test_plot_draws_the_traces_and_their_deviation() -> None:
     assert [list(ln.get_xydata()[0]) for ln in detection] == [[1.83, 26.25]]
     eps_lines = {ln.get_label(): ln for ln in ax_eps.get_lines()}
     for k in (1, 2, 3):
-        np.testing.assert_array_equal(eps_lines[f"eps{k}"].get_ydata(), res.traces[f"eps{k}_s"])
+        # drawn as its change points with steps "post": the same value at every sample
+        x, v = eps_lines[f"eps{k}"].get_xdata(), eps_lines[f"eps{k}"].get_ydata()
+        at = v[np.searchsorted(x, res.t_s, side="right") - 1]
+        np.testing.assert_array_equal(at, res.traces[f"eps{k}_s"])

@@ -379,7 +379,8 @@ def reproduce(
             out.parent.mkdir(parents=True, exist_ok=True)
             with atomic_folder(out, replace=is_reproduce_folder) as tmp:
                 names_written = _write_folder(tmp, report, results, drawn if figures else {},
-                                              keep_runs=keep_runs, overrides=overrides)
+                                              keep_runs=keep_runs, overrides=overrides,
+                                              workers=n_workers)
         except FileExistsError as exc:
             raise InputError(
                 f"{out}: cannot write the reproduction: {exc.strerror} (only an empty folder "
@@ -440,6 +441,15 @@ def _run_pool(
         return {n: futures[n].result() for n in names}
 
 
+def _draw(job: tuple[Result, str, str, list[dict[str, Any]], Path]) -> list[str]:
+    """Draw one figure and save it in every format; the file names."""
+    from ftcnet.analysis.figures import method_figure, save_figure
+
+    res, stem, title, wins, folder = job
+    fig = method_figure(res, title=title, windows=wins)
+    return [p.name for p in save_figure(fig, folder, stem)]
+
+
 def _write_folder(
     tmp: Path,
     report: ReproduceReport,
@@ -448,12 +458,12 @@ def _write_folder(
     *,
     keep_runs: bool,
     overrides: Sequence[str],
+    workers: int = 1,
 ) -> list[str]:
     """Write the reproduction's files into ``tmp``; return their names (the manifest's)."""
     import json
 
     from ftcnet import __version__
-    from ftcnet.analysis.figures import method_figure, save_figure
 
     files: list[str] = []
     with atomic_write(tmp / "table2.csv") as fh:
@@ -463,12 +473,19 @@ def _write_folder(
         for note in report.notes():
             fh.write(f"\n{note}.\n")
     files += ["table2.csv", "table2.md"]
+    jobs = []
     for scen, stem in drawn.items():
         res = results[scen]
         keep = {"normal"} if scen == "paper_normal" else {"fault1", "fault2"}
         wins = [w for w in res.metrics["windows"] if w["name"] in keep]
-        fig = method_figure(res, title=FIGURES[stem][1], windows=wins)
-        files += [p.name for p in save_figure(fig, tmp, stem)]
+        jobs.append((res, stem, FIGURES[stem][1], wins, tmp))
+    if workers > 1 and len(jobs) > 1:  # each figure in three formats: ~2.5 s of CPU
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for names in pool.map(_draw, jobs):
+                files += names
+    else:
+        for job in jobs:
+            files += _draw(job)
     if keep_runs:
         for name, res in results.items():
             res.write(tmp / "runs" / name)

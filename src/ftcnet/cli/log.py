@@ -1,4 +1,4 @@
-"""``ftcnet log decode FILE``: the decoded signals of a BLF or ASC CAN log.
+"""``ftcnet log decode FILE``: the decoded signals of a BLF, ASC or MF4 CAN log.
 
 Prints one line per frame (time, message, signals, enum names for enumerated
 signals) and the frames the codec rejects with the reason; ``--trace OUT.parquet``
@@ -25,8 +25,8 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="log_command", metavar="ACTION",
                            parser_class=OneLineArgumentParser)
     d = sub.add_parser("decode", parents=[parent], help="print the decoded signals of a log",
-                       description="Decode a BLF or ASC CAN log with the ftcnet DBC.")
-    d.add_argument("file", metavar="FILE", help="a .blf or .asc log")
+                       description="Decode a BLF, ASC or MF4 CAN log with the ftcnet DBC.")
+    d.add_argument("file", metavar="FILE", help="a .blf, .asc or .mf4 log")
     d.add_argument("--message", action="append", default=[], metavar="NAME",
                    help="only this message (base name STATUS or DBC name STATUS_1); repeatable")
     d.add_argument("--limit", type=int, default=None, metavar="N",

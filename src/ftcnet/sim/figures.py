@@ -49,6 +49,40 @@ _RECOVER = {"marker": "^", "color": "C2", "ms": 7, "ls": "none", "mec": "k", "me
 _CLEARED = {"marker": "D", "color": "none", "ms": 6, "ls": "none", "mec": "C4", "mew": 1.2}
 
 
+#: Lines longer than this are drawn from their per-bucket minima and maxima (a 150 s run
+#: has 15,000 samples per trace against some 1,000 pixels of width: every extreme is
+#: kept, the drawing is several times faster).
+MAX_POINTS = 4000
+
+
+def _thin(t: np.ndarray, v: np.ndarray, max_points: int = MAX_POINTS) -> tuple[
+        np.ndarray, np.ndarray]:
+    """``(t, v)`` reduced to the minimum and maximum of each of ``max_points / 2``
+    buckets, in time order (unchanged when short enough)."""
+    n = len(v)
+    if n <= max_points:
+        return t, v
+    size = -(-n // (max_points // 2))  # samples per bucket, rounded up
+    m = n // size * size
+    block = np.asarray(v[:m], dtype=float).reshape(-1, size)
+    filled = np.where(np.isfinite(block), block, np.nan)
+    ok = np.isfinite(filled).any(axis=1)
+    lo = np.where(ok, np.argmin(np.where(np.isnan(filled), np.inf, filled), axis=1), 0)
+    hi = np.where(ok, np.argmax(np.where(np.isnan(filled), -np.inf, filled), axis=1), 0)
+    base = np.arange(block.shape[0]) * size
+    keep = np.unique(np.concatenate((base + lo, base + hi, np.arange(m, n), [n - 1])))
+    return t[keep], v[keep]
+
+
+def _steps(t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A piecewise-constant trace as its change points (exact for ``where="post"``)."""
+    if len(v) < 3:
+        return t, v
+    change = np.flatnonzero(np.diff(v) != 0) + 1
+    keep = np.unique(np.concatenate(([0], change, [len(v) - 1])))
+    return t[keep], v[keep]
+
+
 def faulty_node(result: Result) -> int | None:
     """The node of the run's first fault onset, or None for a fault-free run."""
     for e in result.events:
@@ -138,15 +172,15 @@ def method_figure(
     ax_a, ax_b, ax_c = axes[0], axes[1], axes[2]
 
     # (a) responses
-    ax_a.plot(t, r[:, 0], color="0.3", lw=1.0, ls="--", label="reference")
+    ax_a.plot(*_thin(t, r[:, 0]), color="0.3", lw=1.0, ls="--", label="reference")
     for i in range(n):
-        ax_a.plot(t, y[:, i], lw=1.1, color=f"C{i}", label=f"actuator {i + 1}")
+        ax_a.plot(*_thin(t, y[:, i]), lw=1.1, color=f"C{i}", label=f"actuator {i + 1}")
     ax_a.set_ylabel("rope length [mm]")
     ax_a.set_title("(a) responses", loc="left", fontsize=10)
     ax_a.legend(loc="upper right", fontsize=8, ncol=n + 1)
 
     # (b) deviation, threshold, scoring windows with J, diagnosis and detection
-    ax_b.plot(t, dev, color="C3", lw=1.0, label="deviation max - min")
+    ax_b.plot(*_thin(t, dev), color="C3", lw=1.0, label="deviation max - min")
     ax_b.axhline(delta_mm, color="k", lw=0.8, ls=":", label=f"delta = {delta_mm:g} mm")
     top = max(3.4 * delta_mm, float(np.nanmax(dev)) * 1.15 if len(dev) else 1.0)
     ax_b.set_ylim(0.0, top)
@@ -206,8 +240,8 @@ def method_figure(
     for i in range(n):
         col = f"eps{i + 1}_s"
         if col in result.traces:
-            ax_c.step(t, result.traces[col], where="post", lw=1.1, color=f"C{i}",
-                      label=f"eps{i + 1}")
+            ax_c.step(*_steps(t, result.traces[col]), where="post", lw=1.1,
+                      color=f"C{i}", label=f"eps{i + 1}")
     retunes = [e.t_s for e in result.events
                if e.kind == "reconfiguration" and e.data.get("action") == "retune"]
     if retunes:
@@ -232,7 +266,7 @@ def method_figure(
             ax = axes[3 + k]
             vals = result.traces.get(col)
             if vals is not None and np.isfinite(vals).any():
-                ax.plot(t, vals, color=f"C{focus - 1}", lw=1.0)
+                ax.plot(*_thin(t, vals), color=f"C{focus - 1}", lw=1.0)
                 if nominal is not None:
                     ax.axhline(float(nominal), color="0.4", ls=":", lw=0.8)
             else:
@@ -252,10 +286,15 @@ def method_figure(
         for i in range(n):
             col = f"u{i + 1}_v"
             if col in result.traces:
-                ax_e.plot(t, result.traces[col], lw=0.7, color=f"C{i}", label=f"u{i + 1}")
+                ax_e.plot(*_thin(t, result.traces[col]), lw=0.7, color=f"C{i}",
+                          label=f"u{i + 1}")
         ax_e.set_ylabel("voltage [V]")
         ax_e.set_title("(e) control voltages", loc="left", fontsize=10)
-        ax_e.legend(loc="upper right", fontsize=7.5, ncol=n)
+        if ax_e.get_legend_handles_labels()[0]:
+            ax_e.legend(loc="upper right", fontsize=7.5, ncol=n)
+        else:
+            ax_e.text(0.5, 0.5, "no voltages in the traces", transform=ax_e.transAxes,
+                      ha="center", va="center", fontsize=8, color="0.4")
 
     axes[-1].set_xlabel("time [s]")
     axes[-1].set_xlim(float(t[0]), float(t[-1]) if len(t) > 1 else float(t[0]) + 1.0)
@@ -287,6 +326,8 @@ def figure_writers(
     """Writers ``{name: f(path)}`` of ``fig`` in every format, for a folder written as one
     unit (``Result.write(extra_files=...)``): ``stem.png``, ``stem.pdf``, ``stem.svg``."""
 
+    _freeze_layout(fig)
+
     def writer(fmt: str) -> Callable[[Path], None]:
         def write(path: Path) -> None:
             # SVG and PDF without the date, so the same run gives the same files
@@ -298,6 +339,19 @@ def figure_writers(
         return write
 
     return {f"{stem}.{fmt}": writer(fmt) for fmt in formats}
+
+
+def _freeze_layout(fig: Any) -> None:
+    """Run the constrained layout once and keep it, so that saving in three formats does
+    not lay the figure out three times (most of the cost of saving a 7-panel figure)."""
+    engine = fig.get_layout_engine()
+    if engine is not None and type(engine).__name__ == "ConstrainedLayoutEngine":
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        if not isinstance(fig.canvas, FigureCanvasAgg):
+            FigureCanvasAgg(fig)
+        fig.canvas.draw()  # lays out (and draws once) at the figure's own dpi
+        fig.set_layout_engine("none")
 
 
 def save_figure(
