@@ -60,4 +60,7 @@ def _run(args: argparse.Namespace) -> Outcome:
         f"strategy {s.coordinator.strategy.value}, delta {s.coordinator.delta_mm:g} mm; "
         f"faults: {fault_text or 'none'}"
     )
+    if s.notes:  # a shortened run's clipped or dropped windows and faults
+        data["notes"] = s.notes
+        text += "".join(f"\n  note: {n}" for n in s.notes)
     return Outcome(text=text, data=data)
