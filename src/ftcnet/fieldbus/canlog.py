@@ -8,7 +8,7 @@ logs a marker at t = 0 first, so the file's times are the simulated times. The
 absolute start (the ASC header and trigger block, the MF4 header) is the run's
 wall-clock start. The file is written under a temporary name and renamed on
 :meth:`CanLogWriter.close`, so an interrupted run never leaves a half-written log
-(DESIGN.md §5).
+(docs/design.md §12).
 
 Resolution: BLF stores integer nanoseconds (the writer rounds to the nearest), ASC
 six decimals (microseconds), MF4 float64 seconds from the start.
