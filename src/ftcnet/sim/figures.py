@@ -31,6 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ftcnet.strategy import DELTA_MM
+
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
@@ -152,7 +154,7 @@ def method_figure(
     from matplotlib.figure import Figure
 
     if delta_mm is None:
-        delta_mm = float(result.scenario.get("coordinator", {}).get("delta_mm", 25.0))
+        delta_mm = float(result.scenario.get("coordinator", {}).get("delta_mm", DELTA_MM))
     t = result.t_s
     y = result.lengths_mm()
     r = result.references_mm()
