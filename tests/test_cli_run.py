@@ -442,3 +442,15 @@ def test_run_whose_first_sync_is_lost_scores_tracking_from_the_first_reference(
         e = np.abs(r[i0:, i] - y[i0:, i])
         expected = 0.5 * float(((e[1:] + e[:-1]) * np.diff(t[i0:])).sum())  # trapezoid
         assert iae[i] == pytest.approx(expected, rel=1e-12)
+
+
+def test_reproduce_replaces_a_reproduction_from_before_the_manifest(tmp_path: Path) -> None:
+    from ftcnet.analysis.reproduce import is_reproduce_folder
+
+    old = tmp_path / "rep"
+    old.mkdir()
+    for name in ("table2.csv", "table2.md", "fig9_normal.png"):
+        (old / name).write_text("old")
+    assert is_reproduce_folder(old)
+    (old / "notes.txt").write_text("mine")
+    assert not is_reproduce_folder(old)  # anything else there: a folder of other files

@@ -103,8 +103,19 @@ def is_reproduce_folder(path: Path) -> bool:
     try:
         with (path / MANIFEST).open(encoding="utf-8") as fh:
             return bool(json.load(fh).get("kind") == "ftcnet reproduce")
+    except FileNotFoundError:
+        pass
     except (OSError, ValueError, AttributeError):
         return False
+    # a reproduction of the releases before the manifest: its tables and PNG figures only
+    try:
+        names = {p.name for p in path.iterdir()}
+    except OSError:
+        return False
+    legacy = {"table2.csv", "table2.md"}
+    return legacy <= names and all(
+        n in legacy or (n.startswith("fig") and n.endswith(".png")) for n in names
+    )
 
 
 @dataclass(frozen=True)
