@@ -184,7 +184,8 @@ def method_figure(
     # (b) deviation, threshold, scoring windows with J, diagnosis and detection
     ax_b.plot(*_thin(t, dev), color="C3", lw=1.0, label="deviation max - min")
     ax_b.axhline(delta_mm, color="k", lw=0.8, ls=":", label=f"delta = {delta_mm:g} mm")
-    top = max(3.4 * delta_mm, float(np.nanmax(dev)) * 1.15 if len(dev) else 1.0)
+    # room above the curve for the windows' labels and the legend (top 45 % of the panel)
+    top = max(3.4 * delta_mm, float(np.nanmax(dev)) * 1.9 if len(dev) else 1.0)
     ax_b.set_ylim(0.0, top)
     for k, w in enumerate(_window_list(result, windows)):
         ax_b.axvspan(w["start_s"], w["end_s"], color="0.88", lw=0, zorder=0,
