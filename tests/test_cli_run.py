@@ -454,3 +454,18 @@ def test_reproduce_replaces_a_reproduction_from_before_the_manifest(tmp_path: Pa
     assert is_reproduce_folder(old)
     (old / "notes.txt").write_text("mine")
     assert not is_reproduce_folder(old)  # anything else there: a folder of other files
+
+
+def test_reproduce_reports_progress_from_its_worker_processes(tmp_path: Path) -> None:
+    from ftcnet.analysis.reproduce import reproduce
+
+    seen: dict[str, list[float]] = {}
+    report = reproduce(
+        None, overrides=SHORT, workers=2, figures=False,
+        scenarios=["paper_normal", "paper_fault_none"],
+        progress=lambda name, done, total: seen.setdefault(name, []).append(done),
+    )
+    assert set(seen) == {"paper_normal", "paper_fault_none"}
+    for done in seen.values():  # every simulated second, in order, to the run's 8 s
+        assert done == sorted(done) and done[-1] == pytest.approx(8.0) and len(done) == 8
+    assert {r.scenario for r in report.rows} == {"paper_normal", "paper_fault_none"}
