@@ -17,7 +17,7 @@ import importlib
 import json
 import sys
 import traceback
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 from ftcnet import __version__
 from ftcnet.cli.common import (
@@ -43,8 +43,20 @@ SUBCOMMANDS: tuple[str, ...] = (
 )
 
 
-def build_parser() -> OneLineArgumentParser:
-    """Build the full argument parser with every registered subcommand."""
+def build_parser(commands: Collection[str] | None = None) -> OneLineArgumentParser:
+    """Build the argument parser.
+
+    Parameters
+    ----------
+    commands : collection of str or None
+        The subcommands whose full parser is built (their ``register``); the others get
+        a parser with their one-line help only (their module's ``HELP``), so that a
+        command imports only what it uses. None builds every subcommand in full.
+
+    Returns
+    -------
+    OneLineArgumentParser
+    """
     parent = common_parent()
     parser = OneLineArgumentParser(
         prog="ftcnet",
@@ -57,7 +69,10 @@ def build_parser() -> OneLineArgumentParser:
     )
     for name in SUBCOMMANDS:
         module = importlib.import_module(f"ftcnet.cli.{name}")
-        module.register(sub, parent)
+        if commands is None or name in commands or not hasattr(module, "HELP"):
+            module.register(sub, parent)
+        else:
+            sub.add_parser(name, help=module.HELP)
     return parser
 
 
@@ -66,11 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
     prog = "ftcnet"
-    if args_list == ["--version"]:  # without building the parsers (and their imports)
-        sys.stdout.write(f"ftcnet {__version__}\n")
-        return 0
     try:
-        parser = build_parser()
+        # the full parser of the subcommand named (of every word that names one)
+        parser = build_parser({a for a in args_list if a in SUBCOMMANDS})
         args, extra = parser.parse_known_args(args_list)
         if extra:  # named by the subcommand that refused them, with the closest options
             raise unknown_options_error(_subparser(parser, args), extra)
