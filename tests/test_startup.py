@@ -15,8 +15,13 @@ import pytest
 
 HEAVY = ("control", "matplotlib", "pandas")
 
+# python-can imports asammdf (which imports pandas) as soon as it is imported, when the
+# optional asammdf is installed (the mf4 extra, and the test extra for the MF4 round
+# trip); ftcnet's own start-up is what is checked here, so the probe runs as an install
+# without the mf4 extra would (asammdf hidden: python-can then skips its MF4 support)
 _PROBE = """
 import json, sys
+sys.modules["asammdf"] = None
 from ftcnet.cli import main
 try:
     code = main(sys.argv[1:])
