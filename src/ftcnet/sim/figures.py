@@ -34,7 +34,6 @@ import numpy as np
 from ftcnet.strategy import DELTA_MM
 
 if TYPE_CHECKING:  # pragma: no cover
-    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from ftcnet.sim.result import Result
@@ -371,7 +370,3 @@ def save_figure(
         out.append(path)
     return out
 
-
-def axes_of(fig: Figure) -> list[Axes]:
-    """The figure's axes, top to bottom (for tests and further annotation)."""
-    return list(fig.axes)
