@@ -167,7 +167,7 @@ def test_version_and_import_load_nothing_heavy() -> None:
     code = (
         "import sys, ftcnet\n"
         "from ftcnet.cli import main\n"
-        "main(['--version'])\n"
+        "try:\n    main(['--version'])\nexcept SystemExit:\n    pass\n"
         "heavy = [m for m in ('control', 'matplotlib', 'pandas', 'ftcnet.sim') "
         "if m in sys.modules]\n"
         "print(heavy)\n"
