@@ -40,6 +40,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "bound",
     "bus",
     "log",
+    "campaign",
 )
 
 
