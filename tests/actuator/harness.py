@@ -141,6 +141,7 @@ class Rig:
         return self.codec.encode("CMD", node, {
             "reference_mm": ref, "mode": self.mode, "faulty_node": self.faulty_node,
             "fault_class": self.fault_class, "iteration": self.iteration,
+            "faulty_mask": 0, "sto": 0, "brake": 0,
         }, e2e=self.e2e)
 
     def step(self, ref: float) -> None:

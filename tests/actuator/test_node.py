@@ -58,7 +58,8 @@ class Script:
             iteration: int = 0) -> Frame:
         return self.codec.encode("CMD", 1, {
             "reference_mm": ref, "mode": mode, "faulty_node": faulty,
-            "fault_class": FaultClass.HEALTHY, "iteration": iteration}, e2e=self.e2e)
+            "fault_class": FaultClass.HEALTHY, "iteration": iteration,
+            "faulty_mask": 0, "sto": 0, "brake": 0}, e2e=self.e2e)
 
     def status(self, m: int, length: float) -> Frame:
         return self.codec.encode("STATUS", m, {

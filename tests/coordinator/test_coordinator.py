@@ -85,7 +85,9 @@ def halfway_retune(p: LagPlant, faulty: int, iteration: int) -> None:
 
 def _coordinator(strategy: str = "paper", **kw: float | str) -> Coordinator:
     # A ramp of 10 mm/s from 400 mm from t = 1 s (to 1400 mm at 101 s).
+    # (the closed forms below are of the measured lengths: no length filter)
     ref = ReferenceProfile.ramp(400.0, 1400.0, start_s=1.0, duration_s=100.0)
+    kw.setdefault("length_filter_s", 0.0)
     return Coordinator(CoordinatorConfig(strategy=strategy, **kw), ref)
 
 
@@ -287,7 +289,7 @@ def test_unknown_diagnosis_waits_for_condition_data() -> None:
     # its position after isolation_wait_s (class UNKNOWN) and waits; at 20 s the
     # identification shows tau = 8 s: the class is revised to LoE and the retuning
     # starts.
-    c = _coordinator(isolation_wait_s=0.5, unknown_wait_s=10.0)
+    c = _coordinator(isolation_wait_s=0.5, unknown_wait_s=10.0, weak_evidence_factor=1.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
     plant.run(10.0)
     plant.T[0] = 5.0
@@ -310,7 +312,7 @@ def test_unknown_diagnosis_waits_for_condition_data() -> None:
 
 
 def test_unknown_diagnosis_is_answered_as_loe_at_the_deadline() -> None:
-    c = _coordinator(isolation_wait_s=0.5, unknown_wait_s=2.0)
+    c = _coordinator(isolation_wait_s=0.5, unknown_wait_s=2.0, weak_evidence_factor=1.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
     plant.run(10.0)
     plant.T[0] = 5.0
@@ -323,7 +325,8 @@ def test_unknown_diagnosis_is_answered_as_loe_at_the_deadline() -> None:
 
 
 def test_unknown_revised_to_lock_in_place_switches_to_hold() -> None:
-    c = _coordinator(evaluation_period_s=20.0, isolation_wait_s=0.5, stuck_s=5.0)
+    c = _coordinator(evaluation_period_s=20.0, isolation_wait_s=0.5, stuck_s=5.0,
+                     weak_evidence_factor=1.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
     plant.run(10.0)
     plant.stuck[2] = True  # stuck_s = 5 s: the position outlier decides first
@@ -514,20 +517,30 @@ def test_combined_local_retuning_that_works_needs_no_iteration() -> None:
     assert c.events.first("recovery") is not None
 
 
-def test_silent_node_raises_one_alarm_and_clears() -> None:
+def test_silent_node_is_failed_by_the_watchdog_and_the_others_hold_at_its_length() -> None:
+    # Node 3 (at 430 mm, the others at 400 mm) goes silent after k = 29. The watchdog
+    # (watchdog_cycles = 3, a CiA 301 heartbeat consumer) fails it at the 3rd cycle
+    # without a STATUS, k = 32: never a loss of effectiveness judged on its frozen last
+    # STATUS; every node is held at its last length, 430 mm. The status-timeout alarm
+    # still fires at the 10th cycle (0.39 s) and clears with the status at k = 60; the
+    # hold is a safe state and stays.
     c = _coordinator(status_timeout_s=0.1)
     for k in range(100):
         t = k * DT
         for i in (1, 2) if 30 <= k < 60 else (1, 2, 3):
-            c.observe_status(i, t, 400.0, 0.0, 0.0, 0.0)
+            c.observe_status(i, t, 430.0 if i == 3 else 400.0, 0.0, 0.0, 0.0)
         c.step(t)
     alarms = c.events.of_kind("alarm")
-    assert [(a.node, a.data["reason"]) for a in alarms] == [
-        (3, "status timeout"), (3, "status resumed")]
-    # last status at k = 29; the alarm fires at the 10th cycle without one (0.1 s),
-    # k = 39, and clears with the status at k = 60
-    assert alarms[0].t_s == pytest.approx(0.39, abs=1e-9)
-    assert alarms[1].t_s == pytest.approx(0.60, abs=1e-9)
+    assert [(a.node, a.data["reason"][:15]) for a in alarms] == [
+        (3, "node silent for"), (3, "status timeout"), (3, "status resumed")]
+    assert [a.t_s for a in alarms] == pytest.approx([0.32, 0.39, 0.60], abs=1e-9)
+    iso = c.events.first("isolation")
+    assert iso is not None and iso.node == 3 and iso.data["evidence"] == "watchdog"
+    assert iso.fault_class == FaultClass.UNKNOWN
+    assert c.phase is Phase.HOLDING
+    assert [cmd.mode for cmd in c.commands] == [Mode.HOLD] * 3
+    assert [cmd.reference_mm for cmd in c.commands] == [430.0] * 3
+    assert c.commands[0].faulty_mask == 0b100
 
 
 def test_config_validation_names_parameter() -> None:

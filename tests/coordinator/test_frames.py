@@ -66,7 +66,7 @@ def test_unchanged_commands_are_reprotected_not_reencoded(codec: Codec) -> None:
             expected = codec.encode(
                 "CMD", node,
                 {"reference_mm": level, "mode": 0, "faulty_node": 0, "fault_class": 0,
-                 "iteration": 0},
+                 "iteration": 0, "faulty_mask": 0, "sto": 0, "brake": 0},
                 e2e=ref_sender,
             )
             assert f == expected
@@ -93,7 +93,8 @@ def test_cmd_frames_equal_a_fresh_encoding_per_node(codec: Codec) -> None:
                 "CMD", node,
                 {"reference_mm": min(max(cmd.reference_mm, 0.0), 2000.0), "mode": cmd.mode,
                  "faulty_node": cmd.faulty_node, "fault_class": cmd.fault_class,
-                 "iteration": cmd.iteration},
+                 "iteration": cmd.iteration, "faulty_mask": cmd.faulty_mask,
+                 "sto": cmd.sto, "brake": cmd.brake},
                 e2e=ref_sender,
             )
             assert f == expected, (k, node)

@@ -14,7 +14,7 @@ def _views(lengths: tuple[float, float, float] = (500.0, 500.0, 500.0)) -> list[
     views = []
     for i, y in enumerate(lengths):
         v = NodeView(i + 1)
-        v.length_mm = y
+        v.length_mm = v.length_f_mm = y
         v.perf_index_mm_s = 100.0
         v.update_condition(0.0, 9.43, 4.0, 15.5, 90.0, FaultClass.HEALTHY, 1.0)
         views.append(v)

@@ -28,31 +28,46 @@ def _lengths(views: list[NodeView]) -> list[float]:
     return [v.length_mm for v in views]
 
 
-def test_detection_after_confirm_cycles_then_hold_at_the_stuck_length() -> None:
-    cfg = CoordinatorConfig(delta_mm=25.0, confirm_cycles=3, stuck_s=0.3)
+def test_an_excursion_is_a_fault_only_with_condition_data_then_hold_at_the_stuck_length(
+) -> None:
+    # Node 2 stuck at 430 mm while driven at 6 V: the spread, 30 mm, exceeds delta
+    # (25 mm) from cycle 5 but stays below weak_evidence_factor * delta = 50 mm, so the
+    # excursion is the objective missed, not a fault, until the condition data explain
+    # it: the lock-in-place test needs stuck_s = 0.3 s = 30 STATUS frames (k = 34).
+    cfg = CoordinatorConfig(delta_mm=25.0, confirm_cycles=3, stuck_s=0.3,
+                            length_filter_s=0.0)
     p = Procedure(cfg, EventLog(), 3)
     views = _views([400.0, 400.0, 400.0])
     for k in range(5):
         d = p.decide(k * DT, views, _lengths(views))
         assert d.mode == Mode.RUN and d.hold_mm is None and d.faulty_node == 0
-    # node 2 stuck at 430 mm while driven at 6 V: spread 30 mm > delta
-    for k in range(5, 5 + 3):
-        views[1].update_status(k * DT, 430.0, 0.0, 6.0, 100.0, 1.0, 20.0, 3.0)
-        p.decide(k * DT, views, _lengths(views))
-    assert p.events.first("detection") is not None
-    assert p.events.first("detection").t_s == 7 * DT  # the 3rd cycle above delta
-    assert p.phase is Phase.ISOLATING
-    # lock-in-place evidence needs stuck_s = 0.3 s = 30 STATUS frames
-    k = 8
-    while p.phase is Phase.ISOLATING and k < 100:
+    k = 5
+    while p.phase is not Phase.HOLDING and k < 100:
         views[1].update_status(k * DT, 430.0, 0.0, 6.0, 100.0, 1.0, 20.0, 3.0)
         d = p.decide(k * DT, views, _lengths(views))
+        if k == 7:  # the 3rd cycle above delta: desynchronised, nothing logged
+            assert p.phase is Phase.ISOLATING and list(p.events) == []
         k += 1
-    assert views[1].stuck_cycles == 30
+    assert views[1].stuck_cycles == 30 and k - 1 == 34
+    det = p.events.first("detection")
+    assert det is not None and det.t_s == 34 * DT
     assert p.phase is Phase.HOLDING
     assert d.mode == Mode.HOLD and d.hold_mm == [430.0, 430.0, 430.0]
     assert d.faulty_node == 2 and d.fault_class == FaultClass.LOCK_IN_PLACE
+    assert d.faulty_mask == 0b010
     assert p.episode.faults[2].evidence == "status"
+
+
+def test_an_excursion_without_condition_data_that_resynchronises_logs_nothing() -> None:
+    # 30 mm for 0.5 s, then back: below 2 delta and no condition data: no detection
+    cfg = CoordinatorConfig(delta_mm=25.0, resync_s=0.1, length_filter_s=0.0)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    for k in range(100):
+        y = 430.0 if 10 <= k < 60 else 400.0
+        views[1].update_status(k * DT, y, 0.0, 0.0, 100.0, 1.0, 20.0, 3.0)
+        p.decide(k * DT, views, _lengths(views))
+    assert list(p.events) == [] and p.phase is Phase.MONITORING
 
 
 def test_node_report_starts_a_receding_episode_announced_by_iteration_0() -> None:

@@ -31,7 +31,8 @@ def traffic(listener=None, cycles=30):
         coord.send(CODEC.encode("SYNC", None, {"cycle": c}))
         coord.send(CODEC.encode("CMD", 1, {"reference_mm": 400.0 + c, "mode": 0,
                                            "faulty_node": 0, "fault_class": 0,
-                                           "iteration": 0}, e2e=tx))
+                                           "iteration": 0, "faulty_mask": 0,
+                                           "sto": 0, "brake": 0}, e2e=tx))
         bus.transmit_window(c * 0.01)
         node.send(CODEC.encode("STATUS", 1, {"length_mm": 399.5 + c, "velocity_mm_s": 1.0,
                                              "voltage_v": 0.5, "perf_index_mm_s": c},
@@ -68,8 +69,8 @@ def test_decoded_trace(tmp_path, suffix):
     frames = sorted(traffic(cycles=3), key=lambda f: f.timestamp)
     out = tmp_path / f"trace{suffix}"
     n = write_decoded_trace(frames, out, CODEC)
-    # SYNC 1 signal, CMD_1 7, STATUS_1 6 per cycle
-    assert n == 3 * (1 + 7 + 6)
+    # SYNC 1 signal, CMD_1 10, STATUS_1 6 per cycle
+    assert n == 3 * (1 + 10 + 6)
     if suffix == ".csv":
         with open(out, newline="") as fh:
             rows = list(csv.DictReader(fh))
@@ -96,7 +97,7 @@ def test_cli_log_decode(tmp_path, capsys):
     trace = tmp_path / "t.csv"
     assert main(["log", "decode", str(path), "--json", "--trace", str(trace)]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["frames"] == 6 and data["rejected"] == [] and data["trace_rows"] == 28
+    assert data["frames"] == 6 and data["rejected"] == [] and data["trace_rows"] == 34
     assert data["shown"][1]["signals"]["mode"] == "RUN"
 
 
@@ -113,8 +114,8 @@ def test_cli_bus_analyze(capsys):
     assert main(["bus", "analyze", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["schedulable"] is True
-    assert data["load_pct_mean"] == pytest.approx(18.1)
-    assert data["load_pct_peak"] == pytest.approx(25.0)
+    assert data["load_pct_mean"] == pytest.approx(19.3)
+    assert data["load_pct_peak"] == pytest.approx(26.2)
     sync = data["messages"][0]
     assert sync["name"] == "SYNC" and sync["response_us"] == pytest.approx(460.0)
     # at 125 kbit/s and a 2 ms cycle the schedule is overloaded: a result, reported with

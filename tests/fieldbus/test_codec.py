@@ -27,7 +27,7 @@ TABLE = {
     "SYNC": (0x080, {"cycle"}),
     "EMCY": (0x080, {"fault_code", "fault_class", "node_state"}),
     "CMD": (0x100, {"reference_mm", "mode", "faulty_node", "fault_class", "iteration",
-                    "alive", "crc"}),
+                    "faulty_mask", "sto", "brake", "alive", "crc"}),
     "STATUS": (0x180, {"length_mm", "velocity_mm_s", "voltage_v", "perf_index_mm_s",
                        "alive", "crc"}),
     "COND": (0x200, {"k_mm_s_v", "tau_s", "resistance_ohm", "confidence_pct", "health",
@@ -184,7 +184,8 @@ def test_e2e_fields_are_filled_and_checked():
         ("SYNC", 1, {"cycle": 1}, "node must be None for SYNC"),
         ("STATE", 1, {}, "message must be one of"),
         ("CMD", 1, {"reference_mm": 1.0, "mode": 5, "faulty_node": 0, "fault_class": 0,
-                    "iteration": 0}, r"mode must be a Mode \(RUN=0"),
+                    "iteration": 0, "faulty_mask": 0, "sto": 0,
+                    "brake": 0}, r"mode must be a Mode \(RUN=0"),
         ("COND", 1, {"k_mm_s_v": 9.43, "tau_s": 4.0, "resistance_ohm": 15.5,
                      "confidence_pct": 90, "health": 5, "eps_s": 1.0},
          "health must be a FaultClass"),
@@ -212,7 +213,7 @@ def test_malformed_frames_raise_codec_errors(frame, match):
 def test_enum_signals_decode_as_their_enums():
     f = CODEC.encode("CMD", 3, {"reference_mm": 500.0, "mode": Mode.SAFE_STOP,
                                 "faulty_node": 1, "fault_class": FaultClass.LOCK_IN_PLACE,
-                                "iteration": 2})
+                                "iteration": 2, "faulty_mask": 1, "sto": 0, "brake": 1})
     name, node, sig, _ = CODEC.decode(f)
     assert (name, node) == ("CMD", 3)
     assert sig["mode"] is Mode.SAFE_STOP and sig["fault_class"] is FaultClass.LOCK_IN_PLACE

@@ -59,7 +59,8 @@ def run_traffic(bus: FieldBus, cycles: int = 12, rx_out: dict | None = None):
         for n in (1, 2, 3):
             coord.send(CODEC.encode("CMD", n, {
                 "reference_mm": 500.0 + 10.0 * c + n, "mode": Mode.RUN if c < 8 else Mode.HOLD,
-                "faulty_node": 0, "fault_class": 0, "iteration": c % 16}, e2e=tx_c))
+                "faulty_node": 0, "fault_class": 0, "iteration": c % 16,
+                "faulty_mask": 0, "sto": 0, "brake": 0}, e2e=tx_c))
         bus.transmit_window(t)
         for i, ep in enumerate(nodes):
             n = i + 1

@@ -100,20 +100,20 @@ def test_all_zero_frame_stuffing_by_hand():
 
 
 def test_default_schedule_load_closed_form():
-    # per cycle: SYNC (4 B) 95 + 3 CMD (6 B) 3*115 + 3 STATUS (8 B) 3*135 = 845 bits
+    # per cycle: SYNC (4 B) 95 + 3 CMD (8 B) 3*135 + 3 STATUS (8 B) 3*135 = 905 bits
     # COND cycle adds 3*135 = 405, HEARTBEAT cycle (offset 5) 3*65 = 195.
     sched = Schedule.default(n_nodes=3, period_s=0.01, cond_every=10, heartbeat_every=10)
     load = sched.load(500_000)
     bit = 2e-6
-    assert load.per_cycle_pct[1] == pytest.approx(100 * 845 * bit / 0.01)  # 16.9 %
-    assert load.per_cycle_pct[0] == pytest.approx(100 * 1250 * bit / 0.01)  # 25.0 %
-    assert load.per_cycle_pct[5] == pytest.approx(100 * 1040 * bit / 0.01)  # 20.8 %
-    assert load.mean_pct == pytest.approx(100 * 905 * bit / 0.01)  # 18.1 %
-    assert load.peak_pct == pytest.approx(25.0)
+    assert load.per_cycle_pct[1] == pytest.approx(100 * 905 * bit / 0.01)  # 18.1 %
+    assert load.per_cycle_pct[0] == pytest.approx(100 * 1310 * bit / 0.01)  # 26.2 %
+    assert load.per_cycle_pct[5] == pytest.approx(100 * 1100 * bit / 0.01)  # 22.0 %
+    assert load.mean_pct == pytest.approx(100 * 965 * bit / 0.01)  # 19.3 %
+    assert load.peak_pct == pytest.approx(26.2)
     assert sched.hyperperiod_cycles == 10
     unstuffed = sched.load(500_000, worst_case=False)
-    # unstuffed: SYNC 79 + 3 CMD 3*95 + 3 STATUS 3*111 = 697 bits per cycle
-    assert unstuffed.mean_pct == pytest.approx(100 * (10 * 697 + 3 * 111 + 3 * 55)
+    # unstuffed: SYNC 79 + 3 CMD 3*111 + 3 STATUS 3*111 = 745 bits per cycle
+    assert unstuffed.mean_pct == pytest.approx(100 * (10 * 745 + 3 * 111 + 3 * 55)
                                                / 10 * bit / 0.01)
 
 

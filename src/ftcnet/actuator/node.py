@@ -216,6 +216,7 @@ class SmartActuator:
         self.mode = Mode.RUN
         self.faulty_node = 0
         self.fault_class = FaultClass.HEALTHY
+        self.own_fault = 0  # this node is in the CMD's faulty_mask
         self._iteration_done = 0
         self._stop_ref: float | None = None
         # measurement state
@@ -334,6 +335,11 @@ class SmartActuator:
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
+        # every node the coordinator diagnosed faulty (CMD faulty_mask): a faulty node
+        # is never retuned as if it were healthy (with the nominal model), only on its
+        # own confident identification
+        own_fault = (s["faulty_mask"] >> (self.node_id - 1)) & 1
+        self.own_fault = own_fault
         if self.eps_s != self._eps_nominal and fn != self.faulty_node and (
                 fn == 0 or fn == self.node_id):
             # the episode is over, or this node is now the faulty one (its eps retuned
@@ -349,6 +355,8 @@ class SmartActuator:
             if (
                 self.config.strategy in ("paper", "combined")
                 and fn not in (0, self.node_id)
+                and (not own_fault
+                     or self.ident.confidence_pct() >= self.config.min_confidence_pct)
                 and 1 <= it <= self.config.max_iterations
             ):
                 self._reconfigure(fn, it)

@@ -88,6 +88,18 @@ class CoordinatorConfig:
         hard-over at or above ``hardover_speed_mm_s``, float below.
     status_timeout_s:
         A node whose STATUS has not arrived for this long raises an alarm, s.
+    weak_evidence_factor:
+        An excursion of the spread that no condition data explain (no supervisor
+        report, no total failure in STATUS, no identified model off the nominal) counts
+        as a fault, isolated on the performance index or the position, only beyond this
+        many times ``delta_mm``.
+    watchdog_cycles:
+        A node whose STATUS has not arrived for this many cycles (after its first) is
+        failed: the others are held at its last length (CiA 301 heartbeat consumer).
+    length_filter_s:
+        Time constant of the coordinator's filter of each rope length (STATUS length
+        corrected by its velocity), s; the synchronisation check (25) and every
+        decision use the filtered lengths (0: the measured ones).
     """
 
     delta_mm: float = 25.0
@@ -113,6 +125,9 @@ class CoordinatorConfig:
     hardover_speed_mm_s: float = 80.0
     runaway_s: float = 0.3
     status_timeout_s: float = 0.1
+    length_filter_s: float = 0.2
+    weak_evidence_factor: float = 2.0
+    watchdog_cycles: int = 3
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"
@@ -140,7 +155,8 @@ class CoordinatorConfig:
             ("status_timeout_s", "s"),
         ):
             object.__setattr__(self, name, require_positive(name, getattr(self, name), unit, w))
-        for name in ("isolation_wait_s", "unknown_wait_s", "local_grace_s"):
+        for name in ("isolation_wait_s", "unknown_wait_s", "local_grace_s",
+                     "length_filter_s"):
             object.__setattr__(self, name, require_nonnegative(name, getattr(self, name), "s", w))
         object.__setattr__(
             self,
@@ -149,6 +165,9 @@ class CoordinatorConfig:
         )
         require_int_in_range("confirm_cycles", self.confirm_cycles, 1, 10_000, w)
         require_int_in_range("max_iterations", self.max_iterations, 1, 15, w)
+        require_int_in_range("watchdog_cycles", self.watchdog_cycles, 1, 10_000, w)
+        object.__setattr__(self, "weak_evidence_factor", require_in_range(
+            "weak_evidence_factor", self.weak_evidence_factor, 1.0, 100.0, "", w))
         if self.repeat not in REPEATS:
             raise ParameterError(
                 f"repeat must be one of {list(REPEATS)}, got {self.repeat!r} ({w})"

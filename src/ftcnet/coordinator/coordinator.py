@@ -52,7 +52,7 @@ class Command:
 
     Attributes
     ----------
-    reference_mm, mode, faulty_node, fault_class, iteration:
+    reference_mm, mode, faulty_node, fault_class, iteration, faulty_mask, sto, brake:
         The CMD signals (docs/interfaces.md); ``mode`` and ``fault_class`` are the
         plain int values of :class:`~ftcnet.fieldbus.enums.Mode` and
         :class:`~ftcnet.fieldbus.enums.FaultClass` (equal to the members; plain ints
@@ -62,7 +62,8 @@ class Command:
         frame is only re-protected: new alive counter and CRC).
     """
 
-    __slots__ = ("changed", "fault_class", "faulty_node", "iteration", "mode", "reference_mm")
+    __slots__ = ("brake", "changed", "fault_class", "faulty_mask", "faulty_node",
+                 "iteration", "mode", "reference_mm", "sto")
 
     def __init__(self) -> None:
         self.reference_mm = 0.0
@@ -70,19 +71,26 @@ class Command:
         self.faulty_node = 0
         self.fault_class: int = _HEALTHY
         self.iteration = 0
+        self.faulty_mask = 0
+        self.sto = 0
+        self.brake = 0
         self.changed = True
 
     def set(self, reference_mm: float, mode: int, faulty_node: int, fault_class: int,
-            iteration: int) -> None:
+            iteration: int, faulty_mask: int = 0, sto: int = 0, brake: int = 0) -> None:
         """Set the signals; ``changed`` records whether any differs from before."""
         if (reference_mm != self.reference_mm or mode != self.mode
                 or faulty_node != self.faulty_node or fault_class != self.fault_class
-                or iteration != self.iteration):
+                or iteration != self.iteration or faulty_mask != self.faulty_mask
+                or sto != self.sto or brake != self.brake):
             self.reference_mm = reference_mm
             self.mode = mode
             self.faulty_node = faulty_node
             self.fault_class = fault_class
             self.iteration = iteration
+            self.faulty_mask = faulty_mask
+            self.sto = sto
+            self.brake = brake
             self.changed = True
 
     def as_tuple(self) -> tuple[float, int, int, int, int]:
@@ -155,6 +163,7 @@ class Coordinator:
         self._stuck_speed_mm_s: float = config.stuck_speed_mm_s
         self._runaway_speed_mm_s: float = config.runaway_speed_mm_s
         self._drive_v: float = config.drive_v
+        self._filter_s: float = config.length_filter_s
         self.reference = reference
         self.codec = codec
         self.events = EventLog()
@@ -165,6 +174,7 @@ class Coordinator:
         self.frames_rejected = 0
         self._y = [math.nan] * self.n_nodes
         self._timeout_cycles = config.cycles(config.status_timeout_s)
+        self._watchdog_cycles = config.watchdog_cycles
         self._reported = False
         self._init_frames()
 
@@ -217,7 +227,7 @@ class Coordinator:
         sig = self._cmd_signals
         last = self._last_cmd
         ids = self._cmd_ids
-        shared_key: tuple[float, int, int, int, int] | None = None
+        shared_key: tuple[float, int, int, int, int, int, int, int] | None = None
         shared_data = b""
         for i, c in enumerate(self.commands):
             prev = last[i]
@@ -237,7 +247,8 @@ class Coordinator:
                 self._next_cmd[i].clear()
                 r = c.reference_mm
                 r = 0.0 if r < 0.0 else (_REF_MAX_MM if r > _REF_MAX_MM else r)
-                key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration)
+                key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration,
+                       c.faulty_mask, c.sto, c.brake)
                 if key == shared_key:
                     # the previous node's encoding with this node's id, counter and CRC
                     fr = sender.protect(_new(Frame, (ids[i], shared_data, 0.0)))
@@ -247,6 +258,9 @@ class Coordinator:
                     sig["faulty_node"] = c.faulty_node
                     sig["fault_class"] = c.fault_class
                     sig["iteration"] = c.iteration
+                    sig["faulty_mask"] = c.faulty_mask
+                    sig["sto"] = c.sto
+                    sig["brake"] = c.brake
                     fr = codec.encode("CMD", i + 1, sig, e2e=sender)
                     if self._cmd_shared:
                         shared_key, shared_data = key, fr.data
@@ -318,8 +332,8 @@ class Coordinator:
         v = self.views[node - 1]
         v.update_status(t_s, float(length_mm), float(velocity_mm_s), float(voltage_v),
                         float(perf_index_mm_s), self._stuck_speed_mm_s,
-                        self._runaway_speed_mm_s, self._drive_v)
-        self._y[node - 1] = v.length_mm
+                        self._runaway_speed_mm_s, self._drive_v, self._filter_s)
+        self._y[node - 1] = v.length_f_mm
         if v.silent:
             v.silent = False
             self.events.record(t_s, EventKind.ALARM, node, None, reason="status resumed")
@@ -389,14 +403,17 @@ class Coordinator:
         fclass = d.fault_class
         mode = d.mode
         hold = d.hold_mm
+        mask = d.faulty_mask
+        sto = d.sto_mask
+        brake = d.brake_mask
         if hold is not None:
-            for c, r in zip(self.commands, hold, strict=True):
-                c.set(r, mode, faulty, fclass, 0)
+            for i, (c, r) in enumerate(zip(self.commands, hold, strict=True)):
+                c.set(r, mode, faulty, fclass, 0, mask, (sto >> i) & 1, (brake >> i) & 1)
             return
         r = self.reference.value_mm(t_s)
         it = d.iteration
-        for c in self.commands:
-            c.set(r, mode, faulty, fclass, it)
+        for i, c in enumerate(self.commands):
+            c.set(r, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)
 
     def _check_silence(self, t_s: float) -> None:
         limit = self._timeout_cycles
@@ -406,6 +423,8 @@ class Coordinator:
                 v.missed_cycles = 0
                 continue
             v.missed_cycles += 1
+            if v.missed_cycles == self._watchdog_cycles and v.t_status_s > -math.inf:
+                self.procedure.lost(v.node)
             if not v.silent and v.missed_cycles >= limit:
                 v.silent = True
                 self.events.record(

@@ -24,7 +24,7 @@ evidence available, in this order:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 from ftcnet.coordinator.config import CoordinatorConfig
@@ -84,7 +84,12 @@ def _fault_class(value: int | None) -> FaultClass | None:
 
 
 def isolate(
-    views: Sequence[NodeView], config: CoordinatorConfig, *, allow_fallback: bool = False
+    views: Sequence[NodeView],
+    config: CoordinatorConfig,
+    *,
+    allow_fallback: bool = False,
+    allow_weak: bool = True,
+    exclude: Collection[int] = (),
 ) -> Isolation | None:
     """Name the faulty node and its class from the nodes' views, or return ``None``.
 
@@ -97,6 +102,10 @@ def isolate(
     allow_fallback:
         Whether rule 5 (position outlier, class UNKNOWN) may decide when no stronger
         evidence exists.
+    allow_weak:
+        Whether rule 4 (performance index) may decide.
+    exclude:
+        Nodes not to consider (already diagnosed with another fault, or lost).
 
     Returns
     -------
@@ -104,6 +113,8 @@ def isolate(
         ``None`` when the evidence is not conclusive (yet).
     """
     # 1. supervisor reports
+    if exclude:
+        views = [v for v in views if v.node not in exclude]
     best: Isolation | None = None
     for v in views:
         fc = _fault_class(v.emcy_class)
@@ -159,7 +170,7 @@ def isolate(
 
     # 4. performance index off the others'
     n = len(views)
-    if n >= 3:
+    if n >= 3 and allow_weak:
         for i, v in enumerate(views):
             others = [views[j].perf_index_mm_s for j in range(n) if j != i]
             ref = _median(others)
@@ -173,8 +184,8 @@ def isolate(
     # 5. position outlier
     if allow_fallback and n >= 2:
         for i, v in enumerate(views):
-            others = [views[j].length_mm for j in range(n) if j != i]
-            dist = abs(v.length_mm - _median(others))
+            others = [views[j].length_f_mm for j in range(n) if j != i]
+            dist = abs(v.length_f_mm - _median(others))
             if math.isfinite(dist) and (best is None or dist > best.score):
                 best = Isolation(v.node, FaultClass.UNKNOWN, "position", dist)
     return best

@@ -100,7 +100,8 @@ _TOTAL_FAILURE_VALUES: Final = frozenset(
 _RECHECK_CYCLES: Final = 10
 
 #: Strength of the isolation rules (ftcnet.coordinator.isolation, strongest last).
-_RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4}
+_RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4,
+         "watchdog": 5}
 
 
 class Phase(StrEnum):
@@ -156,17 +157,33 @@ class Episode:
     escalation:
         The node under accommodation reported a total failure (consumed by the next
         cycle).
+    new_reports:
+        Nodes outside :attr:`faults` that reported a fault of their own while another
+        is diagnosed (a second fault; consumed by the next cycle).
+    lost:
+        Nodes the watchdog found silent (consumed by the next cycle; a lost node stays
+        in :attr:`faults` with evidence ``"watchdog"``).
+    detected:
+        Whether the current excursion above delta has been confirmed as a fault (a
+        ``detection`` logged): an excursion that no condition data explain is the
+        control objective missed, not a fault.
+    t_desync_s:
+        Start of the current excursion of the spread above delta.
     """
 
     __slots__ = (
         "announce",
         "awaiting_class",
+        "detected",
         "escalation",
         "faults",
         "iteration",
+        "lost",
+        "new_reports",
         "node_report",
         "primary",
         "receding",
+        "t_desync_s",
         "t_detect_s",
         "t_start_s",
     )
@@ -182,27 +199,50 @@ class Episode:
         self.awaiting_class = False
         self.node_report = False
         self.escalation = False
+        self.new_reports: set[int] = set()
+        self.lost: set[int] = set()
+        self.detected = False
+        self.t_desync_s = -math.inf
 
     @property
     def diagnosis(self) -> Isolation | None:
         """The diagnosis of the node under accommodation, ``None`` before the first."""
         return self.faults.get(self.primary) if self.primary else None
 
-    def diagnose(self, iso: Isolation) -> None:
-        """Make ``iso`` the diagnosis of the node under accommodation."""
-        self.faults.clear()
+    def diagnose(self, iso: Isolation, replaces: int = 0) -> None:
+        """Make ``iso`` the diagnosis of the node under accommodation; ``replaces``: the
+        node of a wrong earlier isolation, dropped."""
+        if replaces and replaces != iso.node:
+            self.faults.pop(replaces, None)
         self.faults[iso.node] = iso
         self.primary = iso.node
 
-    def clear_diagnosis(self) -> None:
-        """The fault cleared: no faulty node any more."""
-        self.faults.clear()
-        self.primary = 0
+    def add(self, iso: Isolation) -> None:
+        """Record another faulty actuator beside the one under accommodation."""
+        self.faults[iso.node] = iso
+        if not self.primary:
+            self.primary = iso.node
+
+    def clear(self, node: int) -> None:
+        """Node ``node``'s fault cleared; the next diagnosed node (if any) becomes the
+        one under accommodation."""
+        self.faults.pop(node, None)
+        if self.primary == node or not self.faults:
+            self.primary = next(iter(self.faults), 0)
+
+    @property
+    def mask(self) -> int:
+        """The diagnosed faulty nodes as a bit mask (bit n-1 for node n)."""
+        m = 0
+        for n in self.faults:
+            m |= 1 << (n - 1)
+        return m
 
     def end(self) -> None:
         """The episode ends (the diagnoses stay latched)."""
         self.receding = False
         self.awaiting_class = False
+        self.detected = False
         self.iteration = 0
 
     def __repr__(self) -> str:
@@ -221,10 +261,17 @@ class Directive:
         Per-node references of a hold or safe stop, mm; ``None`` while the nodes follow
         the reference profile.
     faulty_node, fault_class, iteration:
-        The CMD signals of the same names (plain ints).
+        The CMD signals of the same names (plain ints): the node under accommodation.
+    faulty_mask:
+        Every diagnosed faulty node, bit n-1 for node n (CMD ``faulty_mask``): a node
+        in it is never retuned as a healthy one.
+    sto_mask, brake_mask:
+        The nodes whose drive is cut (CMD ``sto``) and whose winch brake is engaged
+        (CMD ``brake``), bit n-1 for node n.
     """
 
-    __slots__ = ("fault_class", "faulty_node", "hold_mm", "iteration", "mode")
+    __slots__ = ("brake_mask", "fault_class", "faulty_mask", "faulty_node", "hold_mm",
+                 "iteration", "mode", "sto_mask")
 
     def __init__(self) -> None:
         self.mode: int = _RUN
@@ -232,6 +279,9 @@ class Directive:
         self.faulty_node = 0
         self.fault_class: int = _HEALTHY
         self.iteration = 0
+        self.faulty_mask = 0
+        self.sto_mask = 0
+        self.brake_mask = 0
 
 
 class Procedure:
@@ -280,6 +330,9 @@ class Procedure:
         self._eval_cycles = config.cycles(config.evaluation_period_s)
         self._receding = config.repeat == "receding"  # (strategy "paper" only: config)
         self._unknown_deadline_s = config.isolation_wait_s + config.unknown_wait_s
+        # an excursion without condition data (no supervisor report, no total failure
+        # in STATUS, no identified model off the nominal) is a fault only beyond this
+        self._weak_mm = config.weak_evidence_factor * config.delta_mm
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -305,6 +358,15 @@ class Procedure:
         if (fault_class in _TOTAL_FAILURE_VALUES and node == ep.primary
                 and (self.phase is _RECONFIGURING or self.phase is _LOCAL_WAIT)):
             ep.escalation = True
+        if (fault_class != _HEALTHY and ep.primary and node != ep.primary
+                and node not in ep.faults):
+            ep.new_reports.add(node)  # a second fault, on another node
+
+    def lost(self, node: int) -> None:
+        """The watchdog found node ``node`` silent: it is failed (next :meth:`decide`)."""
+        if node not in self.episode.faults or (
+                self.episode.faults[node].evidence != "watchdog"):
+            self.episode.lost.add(node)
 
     # ------------------------------------------------------------------ decision
     def decide(self, t_s: float, views: Sequence[NodeView],
@@ -325,18 +387,28 @@ class Procedure:
         edge = 0
         if y_mm is not None:
             edge = self.monitor.update(y_mm)
+        if ep.lost:
+            self._lost(t_s)
+        if ep.new_reports:
+            self._second_faults(t_s)
         phase = self.phase
         self._phase_cycles += 1
         if phase is _MONITORING:
-            if edge == DETECTED or ep.node_report:
+            if ep.node_report or (self._receding and self._loe_reported()):
                 ep.node_report = False
                 self._detect(t_s)
+            elif edge == DETECTED:
+                self._desync(t_s)
+                self._look_for_evidence(t_s)
             elif (not self.monitor.synchronised and self._revisable
                   and self._phase_cycles % _RECHECK_CYCLES == 0):
                 self._revise(t_s)
         elif phase is _ISOLATING:
             if edge == RESYNCED:
-                self._recover(t_s, transient=True)
+                if ep.detected:
+                    self._recover(t_s, transient=True)
+                else:
+                    self._end_episode()  # the objective missed for a while: no fault
             elif ep.awaiting_class:
                 # isolated on the position only: wait for conclusive evidence
                 if self._phase_cycles % _RECHECK_CYCLES == 0:
@@ -345,19 +417,20 @@ class Procedure:
                     ep.awaiting_class = False
                     self._respond(t_s, self.diagnosis)  # type: ignore[arg-type]
             else:
-                iso = isolate(
-                    views,
-                    self.config,
-                    allow_fallback=t_s - ep.t_detect_s >= self.config.isolation_wait_s,
-                )
-                if iso is not None:
-                    self._isolated(t_s, iso)
+                self._look_for_evidence(t_s)
         elif phase is _LOCAL_WAIT or phase is _RECONFIGURING:
             if ep.escalation:
                 ep.escalation = False
                 self._revise(t_s, escalate=True)  # to HOLDING / STOPPED
             elif self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)  # may switch to HOLDING / STOPPED
+            d = self.diagnosis
+            if (self.phase is _RECONFIGURING and not ep.receding and self._receding
+                    and d is not None and d.evidence == "supervisor"):
+                # the node's own report arrived after a detection on weaker evidence:
+                # the episode now lasts as long as that report
+                ep.receding = True
+                ep.t_start_s = t_s
             if self.phase is _LOCAL_WAIT:
                 if edge == RESYNCED:
                     self._recover(t_s)
@@ -389,7 +462,9 @@ class Procedure:
             d.mode = _HOLD if phase is _HOLDING else _SAFE_STOP
             d.hold_mm = self.hold_mm
             d.iteration = 0
+            d.faulty_mask = self.episode.mask
             return d
+        d.faulty_mask = self.episode.mask
         d.hold_mm = None
         if phase is _RECONFIGURING:
             d.mode = _RECONFIGURE
@@ -423,9 +498,107 @@ class Procedure:
     def _eps(self) -> list[float]:
         return [v.eps_s for v in self._views]
 
+    def _second_faults(self, t_s: float) -> None:
+        """Nodes that reported a fault of their own while another is diagnosed: each is
+        isolated on its report and tracked beside it (a total failure gets its
+        response)."""
+        ep = self.episode
+        nodes = sorted(ep.new_reports)
+        ep.new_reports.clear()
+        for node in nodes:
+            if node in ep.faults:
+                continue
+            iso = isolate([self._views[node - 1]], self.config, allow_weak=False)
+            if iso is None or iso.evidence != "supervisor":
+                continue
+            ep.add(iso)
+            self.events.record(
+                t_s, EventKind.ISOLATION, iso.node, iso.fault_class,
+                evidence=iso.evidence, score=iso.score,
+                after_detection_s=t_s - ep.t_detect_s, faulty_nodes=sorted(ep.faults),
+            )
+            self._log_class(t_s, iso)
+            if iso.total_failure and self.phase is not _STOPPED and (
+                    self._strategy in ("paper", "combined")):
+                ep.diagnose(iso)
+                self._respond_total(t_s, iso)
+
+    def _lost(self, t_s: float) -> None:
+        """Nodes the watchdog found silent: failed (never judged on their last, stale
+        STATUS); every other rope is held at the failed rope's last length."""
+        ep = self.episode
+        nodes = sorted(ep.lost)
+        ep.lost.clear()
+        for node in nodes:
+            v = self._views[node - 1]
+            iso = Isolation(node, FaultClass.UNKNOWN, "watchdog", float(v.missed_cycles))
+            if not ep.detected:
+                self._detect(t_s)
+            ep.diagnose(iso)
+            ep.awaiting_class = False
+            self.events.record(
+                t_s, EventKind.ISOLATION, node, iso.fault_class, evidence="watchdog",
+                score=iso.score, after_detection_s=t_s - ep.t_detect_s,
+                faulty_nodes=sorted(ep.faults),
+            )
+            self._log_class(t_s, iso, reason="node silent")
+            safe = v.length_f_mm
+            self.hold_mm = [safe] * self.n_nodes
+            self.events.record(
+                t_s, EventKind.RECONFIGURATION, node, iso.fault_class,
+                action="hold", safe_reference_mm=safe, eps_s=self._eps(),
+                deviation_mm=self.monitor.deviation_mm, reason="watchdog",
+            )
+            self.events.record(
+                t_s, EventKind.ALARM, node, iso.fault_class,
+                reason=f"node silent for {v.missed_cycles} cycles: failed; the others "
+                "held at its last length",
+            )
+            self._set_phase(Phase.HOLDING, t_s)
+
+    def _look_for_evidence(self, t_s: float) -> None:
+        """Fig. 7 step 3 during an excursion: isolate on the condition data; the
+        performance index and the position count only beyond ``weak_evidence_factor``
+        delta (or once a node's report has confirmed a fault)."""
+        ep = self.episode
+        weak = ep.detected or self.monitor.peak_mm > self._weak_mm
+        start = ep.t_detect_s if ep.detected else ep.t_desync_s
+        iso = isolate(
+            self._views,
+            self.config,
+            allow_fallback=weak and t_s - start >= self.config.isolation_wait_s,
+            allow_weak=weak,
+            exclude=self._other_faults(),
+        )
+        if iso is not None:
+            if not ep.detected:
+                self._detect(t_s)
+            self._isolated(t_s, iso)
+
+    def _desync(self, t_s: float) -> None:
+        """The spread left delta: look for the condition data that explain it."""
+        ep = self.episode
+        ep.t_desync_s = t_s
+        ep.detected = False
+        self._set_phase(Phase.ISOLATING, t_s)
+
+    def _other_faults(self) -> set[int]:
+        """Diagnosed nodes other than the one under accommodation (not isolated again)."""
+        ep = self.episode
+        return {n for n in ep.faults if n != ep.primary}
+
+    def _loe_reported(self) -> bool:
+        """Whether a node reports a loss of effectiveness (its standing EMCY, not
+        contradicted by its COND)."""
+        for v in self._views:
+            if v.emcy_class == _LOE_VALUE and v.health != _HEALTHY:
+                return True  # (a later COND saying HEALTHY outweighs a lost EMCY)
+        return False
+
     def _detect(self, t_s: float) -> None:
         m = self.monitor
         self.episode.t_detect_s = t_s
+        self.episode.detected = True
         self.events.record(
             t_s, EventKind.DETECTION, 0, None,
             deviation_mm=m.deviation_mm, delta_mm=m.delta_mm,
@@ -481,7 +654,7 @@ class Procedure:
         reported a total failure, evidence as strong as the diagnosis's."""
         ep = self.episode
         old = self.diagnosis
-        iso = isolate(self._views, self.config)
+        iso = isolate(self._views, self.config, exclude=self._other_faults())
         if iso is None or old is None:
             return
         worse = escalate and iso.node == old.node and iso.total_failure and (
@@ -491,7 +664,7 @@ class Procedure:
         final = self.phase is Phase.HOLDING or self.phase is Phase.STOPPED
         if final and (iso.node != old.node or not iso.total_failure):
             return  # a hold or stop is only revised for the same node's total failure
-        ep.diagnose(iso)
+        ep.diagnose(iso, replaces=old.node)
         if iso.node == old.node and iso.fault_class == old.fault_class:
             return  # same verdict, stronger evidence
         if iso.node != old.node:
@@ -525,7 +698,7 @@ class Procedure:
             )
             self._set_phase(Phase.MONITORING, t_s)
         elif iso.fault_class == FaultClass.LOCK_IN_PLACE:
-            safe = views[iso.node - 1].length_mm
+            safe = views[iso.node - 1].length_f_mm
             self.hold_mm = [safe] * self.n_nodes
             self.events.record(
                 t_s, EventKind.RECONFIGURATION, iso.node, iso.fault_class,
@@ -534,7 +707,7 @@ class Procedure:
             )
             self._set_phase(Phase.HOLDING, t_s)
         else:
-            self.hold_mm = [w.length_mm for w in views]
+            self.hold_mm = [w.length_f_mm for w in views]
             healthy = [w.node for w in views if w.node != iso.node]
             self.events.record(
                 t_s, EventKind.SAFE_STOP, iso.node, iso.fault_class,
@@ -602,8 +775,9 @@ class Procedure:
         self.events.record(t_s, EventKind.RECOVERY, self._faulty, self._fault_class, **data)
         if cleared:
             # the fault is gone, not accommodated: no diagnosis to latch, so the CMD
-            # frames name no faulty node and the nodes return to their own eps
-            ep.clear_diagnosis()
+            # frames name no faulty node and the nodes return to their own eps (or the
+            # next diagnosed node's episode starts)
+            ep.clear(self._faulty)
         self._end_episode()
 
     def _reports_healthy(self, node: int) -> bool:

@@ -21,6 +21,10 @@ class NodeView:
     ----------
     length_mm, velocity_mm_s, voltage_v, perf_index_mm_s:
         Last STATUS: rope length, its rate, applied voltage, and E_i of (26).
+    length_f_mm:
+        The filtered rope length: the last estimate moved on by the STATUS velocity,
+        then corrected towards the measured length with the filter's time constant
+        (a complementary filter; ``length_mm`` before the second STATUS).
     t_status_s:
         Time of the last STATUS (``-inf`` before the first).
     k_mm_s_v, tau_s, resistance_ohm, confidence_pct, health, eps_s:
@@ -48,6 +52,7 @@ class NodeView:
         "fresh",
         "health",
         "k_mm_s_v",
+        "length_f_mm",
         "length_mm",
         "missed_cycles",
         "node",
@@ -67,6 +72,7 @@ class NodeView:
     def __init__(self, node: int) -> None:
         self.node = node
         self.length_mm = math.nan
+        self.length_f_mm = math.nan
         self.velocity_mm_s = 0.0
         self.voltage_v = 0.0
         self.perf_index_mm_s = 0.0
@@ -97,13 +103,28 @@ class NodeView:
         stuck_speed_mm_s: float,
         runaway_speed_mm_s: float,
         drive_v: float,
+        filter_s: float = 0.0,
     ) -> None:
-        """Record a STATUS and advance the stuck / runaway counters.
+        """Record a STATUS, filter the length and advance the stuck / runaway counters.
+
+        ``filter_s`` is the time constant of the length filter, s (0: no filtering).
 
         Stuck: |velocity| < ``stuck_speed_mm_s`` while |voltage| > ``drive_v``.
         Runaway: |velocity| > ``runaway_speed_mm_s`` against a voltage of the other
         sign and magnitude above ``drive_v`` (the rope moves whatever it is told).
         """
+        lf = self.length_f_mm
+        dt = t_s - self.t_status_s
+        if filter_s > 0.0 and lf == lf and 0.0 < dt < math.inf:
+            # complementary filter: the measured length's noise is averaged over
+            # filter_s while the node's speed estimate carries the motion (no lag on a
+            # ramp); every rope is filtered alike, so a spread of the filtered lengths
+            # is the filtered spread
+            lf += 0.5 * (self.velocity_mm_s + velocity_mm_s) * dt
+            lf += dt / (filter_s + dt) * (length_mm - lf)
+        else:
+            lf = length_mm
+        self.length_f_mm = lf
         self.length_mm = length_mm
         self.velocity_mm_s = velocity_mm_s
         self.voltage_v = voltage_v

@@ -6,8 +6,8 @@ consumers run on the simulated-time :class:`LockstepBus` and, through
 
 >>> from ftcnet.fieldbus import Codec, LockstepBus, Schedule
 >>> codec = Codec()
->>> Schedule.default(n_nodes=3).load(500_000).mean_pct
-18.1
+>>> round(Schedule.default(n_nodes=3).load(500_000).mean_pct, 1)
+19.3
 """
 
 from __future__ import annotations

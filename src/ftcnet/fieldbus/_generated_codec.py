@@ -23,7 +23,7 @@ Decoder = Callable[[bytes], dict[str, Any]]
 Crc = Callable[[bytes], int]
 
 #: The DBC this file was generated from (the codec uses it only for that file).
-DBC_SHA256: Final = '0e7b14427b0ad4f7b865908086ed361705e9f36cfdfcfbe7c9a2ed15762446f3'
+DBC_SHA256: Final = '0e42965a58ed28dbad6f38d8e48c45c9aa9430018ff65f5cc0164892823889d0'
 
 EMCY_1_E1: Final = frozenset(int(m) for m in FaultClass)
 EMCY_1_M1: Final = {int(m): m for m in FaultClass}
@@ -283,7 +283,7 @@ def EMCY_3_decode(d: bytes) -> dict[str, Any]:
 
 
 def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
-    if len(s) == 5:
+    if len(s) == 8:
         acc = (alive & 15) << 8
     else:
         _keys('CMD_1', s)
@@ -359,6 +359,39 @@ def CMD_1_encode(s: Mapping[str, Any], alive: int) -> int:
         raise _bad('CMD_1', 6, x6)
     n6: int = _round(f6)
     acc |= (n6 & 15) << 42
+    try:
+        x7 = s['faulty_mask']
+    except KeyError:
+        _keys('CMD_1', s)
+    if type(x7) is not int and type(x7) is not float:
+        x7 = _number(x7, 'faulty_mask', 'CMD_1')
+    f7: float = x7
+    if not (-1e-06 <= f7 <= 32767.000001):
+        raise _bad('CMD_1', 7, x7)
+    n7: int = _round(f7)
+    acc |= (n7 & 32767) << 46
+    try:
+        x8 = s['sto']
+    except KeyError:
+        _keys('CMD_1', s)
+    if type(x8) is not int and type(x8) is not float:
+        x8 = _number(x8, 'sto', 'CMD_1')
+    f8: float = x8
+    if not (-1e-06 <= f8 <= 1.000001):
+        raise _bad('CMD_1', 8, x8)
+    n8: int = _round(f8)
+    acc |= (n8 & 1) << 61
+    try:
+        x9 = s['brake']
+    except KeyError:
+        _keys('CMD_1', s)
+    if type(x9) is not int and type(x9) is not float:
+        x9 = _number(x9, 'brake', 'CMD_1')
+    f9: float = x9
+    if not (-1e-06 <= f9 <= 1.000001):
+        raise _bad('CMD_1', 9, x9)
+    n9: int = _round(f9)
+    acc |= (n9 & 1) << 62
     return acc
 
 
@@ -388,6 +421,12 @@ def CMD_1_decode(d: bytes) -> dict[str, Any]:
         raise _bad('CMD_1', 5, r) from None
     r = (v >> 42) & 15
     x6 = r
+    r = (v >> 46) & 32767
+    x7 = r
+    r = (v >> 61) & 1
+    x8 = r
+    r = (v >> 62) & 1
+    x9 = r
     return {
         'crc': x0,
         'alive': x1,
@@ -396,6 +435,9 @@ def CMD_1_decode(d: bytes) -> dict[str, Any]:
         'faulty_node': x4,
         'fault_class': x5,
         'iteration': x6,
+        'faulty_mask': x7,
+        'sto': x8,
+        'brake': x9,
     }
 
 
@@ -405,6 +447,8 @@ def CMD_1_crc(d: bytes) -> int:
     c = T[c ^ d[3]]
     c = T[c ^ d[4]]
     c = T[c ^ d[5]]
+    c = T[c ^ d[6]]
+    c = T[c ^ d[7]]
     return c ^ 255
 
 
@@ -412,7 +456,7 @@ def CMD_1_crc(d: bytes) -> int:
 
 
 def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
-    if len(s) == 5:
+    if len(s) == 8:
         acc = (alive & 15) << 8
     else:
         _keys('CMD_2', s)
@@ -488,6 +532,39 @@ def CMD_2_encode(s: Mapping[str, Any], alive: int) -> int:
         raise _bad('CMD_2', 6, x6)
     n6: int = _round(f6)
     acc |= (n6 & 15) << 42
+    try:
+        x7 = s['faulty_mask']
+    except KeyError:
+        _keys('CMD_2', s)
+    if type(x7) is not int and type(x7) is not float:
+        x7 = _number(x7, 'faulty_mask', 'CMD_2')
+    f7: float = x7
+    if not (-1e-06 <= f7 <= 32767.000001):
+        raise _bad('CMD_2', 7, x7)
+    n7: int = _round(f7)
+    acc |= (n7 & 32767) << 46
+    try:
+        x8 = s['sto']
+    except KeyError:
+        _keys('CMD_2', s)
+    if type(x8) is not int and type(x8) is not float:
+        x8 = _number(x8, 'sto', 'CMD_2')
+    f8: float = x8
+    if not (-1e-06 <= f8 <= 1.000001):
+        raise _bad('CMD_2', 8, x8)
+    n8: int = _round(f8)
+    acc |= (n8 & 1) << 61
+    try:
+        x9 = s['brake']
+    except KeyError:
+        _keys('CMD_2', s)
+    if type(x9) is not int and type(x9) is not float:
+        x9 = _number(x9, 'brake', 'CMD_2')
+    f9: float = x9
+    if not (-1e-06 <= f9 <= 1.000001):
+        raise _bad('CMD_2', 9, x9)
+    n9: int = _round(f9)
+    acc |= (n9 & 1) << 62
     return acc
 
 
@@ -517,6 +594,12 @@ def CMD_2_decode(d: bytes) -> dict[str, Any]:
         raise _bad('CMD_2', 5, r) from None
     r = (v >> 42) & 15
     x6 = r
+    r = (v >> 46) & 32767
+    x7 = r
+    r = (v >> 61) & 1
+    x8 = r
+    r = (v >> 62) & 1
+    x9 = r
     return {
         'crc': x0,
         'alive': x1,
@@ -525,6 +608,9 @@ def CMD_2_decode(d: bytes) -> dict[str, Any]:
         'faulty_node': x4,
         'fault_class': x5,
         'iteration': x6,
+        'faulty_mask': x7,
+        'sto': x8,
+        'brake': x9,
     }
 
 
@@ -534,6 +620,8 @@ def CMD_2_crc(d: bytes) -> int:
     c = T[c ^ d[3]]
     c = T[c ^ d[4]]
     c = T[c ^ d[5]]
+    c = T[c ^ d[6]]
+    c = T[c ^ d[7]]
     return c ^ 255
 
 
@@ -541,7 +629,7 @@ def CMD_2_crc(d: bytes) -> int:
 
 
 def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
-    if len(s) == 5:
+    if len(s) == 8:
         acc = (alive & 15) << 8
     else:
         _keys('CMD_3', s)
@@ -617,6 +705,39 @@ def CMD_3_encode(s: Mapping[str, Any], alive: int) -> int:
         raise _bad('CMD_3', 6, x6)
     n6: int = _round(f6)
     acc |= (n6 & 15) << 42
+    try:
+        x7 = s['faulty_mask']
+    except KeyError:
+        _keys('CMD_3', s)
+    if type(x7) is not int and type(x7) is not float:
+        x7 = _number(x7, 'faulty_mask', 'CMD_3')
+    f7: float = x7
+    if not (-1e-06 <= f7 <= 32767.000001):
+        raise _bad('CMD_3', 7, x7)
+    n7: int = _round(f7)
+    acc |= (n7 & 32767) << 46
+    try:
+        x8 = s['sto']
+    except KeyError:
+        _keys('CMD_3', s)
+    if type(x8) is not int and type(x8) is not float:
+        x8 = _number(x8, 'sto', 'CMD_3')
+    f8: float = x8
+    if not (-1e-06 <= f8 <= 1.000001):
+        raise _bad('CMD_3', 8, x8)
+    n8: int = _round(f8)
+    acc |= (n8 & 1) << 61
+    try:
+        x9 = s['brake']
+    except KeyError:
+        _keys('CMD_3', s)
+    if type(x9) is not int and type(x9) is not float:
+        x9 = _number(x9, 'brake', 'CMD_3')
+    f9: float = x9
+    if not (-1e-06 <= f9 <= 1.000001):
+        raise _bad('CMD_3', 9, x9)
+    n9: int = _round(f9)
+    acc |= (n9 & 1) << 62
     return acc
 
 
@@ -646,6 +767,12 @@ def CMD_3_decode(d: bytes) -> dict[str, Any]:
         raise _bad('CMD_3', 5, r) from None
     r = (v >> 42) & 15
     x6 = r
+    r = (v >> 46) & 32767
+    x7 = r
+    r = (v >> 61) & 1
+    x8 = r
+    r = (v >> 62) & 1
+    x9 = r
     return {
         'crc': x0,
         'alive': x1,
@@ -654,6 +781,9 @@ def CMD_3_decode(d: bytes) -> dict[str, Any]:
         'faulty_node': x4,
         'fault_class': x5,
         'iteration': x6,
+        'faulty_mask': x7,
+        'sto': x8,
+        'brake': x9,
     }
 
 
@@ -663,6 +793,8 @@ def CMD_3_crc(d: bytes) -> int:
     c = T[c ^ d[3]]
     c = T[c ^ d[4]]
     c = T[c ^ d[5]]
+    c = T[c ^ d[6]]
+    c = T[c ^ d[7]]
     return c ^ 255
 
 
