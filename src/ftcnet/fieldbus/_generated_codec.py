@@ -23,7 +23,7 @@ Decoder = Callable[[bytes], dict[str, Any]]
 Crc = Callable[[bytes], int]
 
 #: The DBC this file was generated from (the codec uses it only for that file).
-DBC_SHA256: Final = '0e42965a58ed28dbad6f38d8e48c45c9aa9430018ff65f5cc0164892823889d0'
+DBC_SHA256: Final = 'd72f141410540142e66cbec1287189b8a1879e0bec0d826bcfc16e01f9e9e84a'
 
 EMCY_1_E1: Final = frozenset(int(m) for m in FaultClass)
 EMCY_1_M1: Final = {int(m): m for m in FaultClass}
