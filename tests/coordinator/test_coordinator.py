@@ -88,6 +88,8 @@ def _coordinator(strategy: str = "paper", **kw: float | str) -> Coordinator:
     # (the closed forms below are of the measured lengths: no length filter)
     ref = ReferenceProfile.ramp(400.0, 1400.0, start_s=1.0, duration_s=100.0)
     kw.setdefault("length_filter_s", 0.0)
+    # (the test plant's voltage is 2 V/mm of error, saturated: no reference governor)
+    kw.setdefault("saturation_v", 1e6)
     return Coordinator(CoordinatorConfig(strategy=strategy, **kw), ref)
 
 
@@ -376,9 +378,12 @@ def test_lock_in_place_holds_everyone_at_the_stuck_position() -> None:
     assert c.phase is Phase.HOLDING
     for cmd in c.commands:
         assert cmd.mode == Mode.HOLD and cmd.reference_mm == pytest.approx(stuck_at)
-    # every rope ends at the stuck one, and the coordinator logs the recovery
+    # every rope ends at the stuck one; the peer test (still while the peers move at
+    # 10 mm/s) detects it after stuck_s = 0.3 s, long before the spread reaches delta
     assert max(abs(y - stuck_at) for y in plant.y) < 1e-3
-    assert c.events.first("recovery") is not None
+    det = c.events.first("detection")
+    assert det is not None and det.t_s == pytest.approx(20.3, abs=0.015)
+    assert det.data["deviation_mm"] < 25.0
 
 
 @pytest.mark.parametrize("strategy", ["paper", "combined"])
@@ -401,7 +406,11 @@ def test_hard_over_stops_the_healthy_nodes(strategy: str) -> None:
     stop = c.events.first("safe_stop")
     assert stop is not None and stop.data["stopped"] == [1, 2]
     assert c.events.first("alarm") is not None
-    assert all(cmd.mode == Mode.SAFE_STOP for cmd in c.commands)
+    # the faulty drive cut and braked; every rope held at the faulty one's length,
+    # followed at most track_limit_mm = 60 mm (this test rope never stops)
+    assert [(cmd.sto, cmd.brake) for cmd in c.commands] == [(0, 0), (0, 0), (1, 1)]
+    assert all(cmd.mode == Mode.HOLD for cmd in c.commands)
+    assert {cmd.reference_mm for cmd in c.commands} == {stop.data["safe_reference_mm"] - 60.0}
     assert c.phase is Phase.STOPPED
 
 
@@ -451,7 +460,8 @@ def test_hold_becomes_stop_when_the_supervisor_reports_float() -> None:
         c.observe_condition(2, t, 0.0, 25.0, 0.0, 0.0, FaultClass.FLOAT, 1.0)
         c.step(t)
     assert c.phase is Phase.STOPPED
-    assert all(cmd.mode == Mode.SAFE_STOP for cmd in c.commands)
+    assert all(cmd.mode == Mode.HOLD for cmd in c.commands)
+    assert [(cmd.sto, cmd.brake) for cmd in c.commands] == [(0, 0), (1, 1), (0, 0)]
     assert c.events.first("safe_stop") is not None
 
 

@@ -70,25 +70,32 @@ def test_fault_free_run_logs_nothing() -> None:
 
 
 def test_node_diagnosis_is_logged_and_scored() -> None:
-    # hard_over (node 2) with the fault at 1 s: the node's supervisor announces
-    # HARD_OVER by EMCY within 3 s of the onset (the stated bound of
-    # tests/actuator/test_supervisor.py); the coordinator logs it as a diagnosis, no
-    # later than its own isolation on that evidence ("supervisor"), and the detection
-    # score takes the earlier of that diagnosis and the coordinator's detection.
+    # hard_over (node 2) with the fault at 1 s, from rest: the coordinator's STATUS test
+    # (a rope moving faster than every peer, not driven that way, for runaway_s) sees
+    # it first, within 1.1 s of the onset, and cuts the drive (safe torque off and
+    # brake, every rope held at node 2's length); the rope is still below
+    # hardover_speed_mm_s then, so it is classed FLOAT (the response to both is the
+    # same). The node's own report, logged as a diagnosis, follows; the detection score
+    # takes the earlier of the two.
     from ftcnet.analysis.metrics import detection_scores
-    from ftcnet.fieldbus.enums import FaultClass
 
     data = tomllib.loads(shipped_scenarios()["hard_over"].read_text())
     data.update(duration_s=4.0, windows=[])
     data["faults"][0]["onset_s"] = 1.0
     res = run(Scenario.from_mapping(data, "hard_over_short"))
-    (diag,) = res.events_of("diagnosis")
-    assert diag.node == 2 and diag.fault_class == FaultClass.HARD_OVER
-    assert 1.0 < diag.t_s <= 4.0
     (iso,) = res.events_of("isolation")
-    assert iso.data["evidence"] == "supervisor" and diag.t_s <= iso.t_s
+    assert iso.node == 2 and iso.data["evidence"] == "status"
     (det,) = res.events_of("detection")
+    assert 1.0 < det.t_s <= 2.1
+    (stop,) = res.events_of("safe_stop")
+    assert stop.data["safe_torque_off"] is True and stop.data["brake"] is True
+    (diag,) = res.events_of("diagnosis")
+    assert diag.node == 2 and det.t_s < diag.t_s <= 4.0
     (s,) = detection_scores(res.events)
-    assert s.detected_s == min(diag.t_s, det.t_s) and s.diagnosed_s == diag.t_s
-    assert s.detected_by == ("node" if diag.t_s < det.t_s else "coordinator")
-    assert s.isolation_correct is True and s.classification_correct is True
+    assert s.detected_s == det.t_s and s.diagnosed_s == diag.t_s
+    assert s.detected_by == "coordinator" and s.isolation_correct is True
+    # after the onset the rope travels (its drive cut after ~1 s) far less than the
+    # 60 mm of the issue's bound
+    y = res.lengths_mm()[:, 1]
+    t = res.t_s
+    assert float(np.abs(y[t >= 1.0] - y[t >= 1.0][0]).max()) <= 60.0

@@ -129,5 +129,7 @@ def test_total_failure_of_the_accommodated_node_escalates_to_a_stop() -> None:
     assert p.episode.escalation
     d = p.decide(10 * DT, views, _lengths(views))
     assert p.phase is Phase.STOPPED
-    assert d.mode == Mode.SAFE_STOP and d.hold_mm == [450.0, 400.0, 400.0]
+    # every rope held at the floating rope's length, its brake engaged
+    assert d.mode == Mode.HOLD and d.hold_mm == [450.0, 450.0, 450.0]
     assert d.fault_class == FaultClass.FLOAT
+    assert (d.brake_mask, d.sto_mask) == (0b001, 0b001)

@@ -202,6 +202,8 @@ class SmartActuator:
         self.faulty_node = 0
         self.fault_class = FaultClass.HEALTHY
         self.own_fault = 0  # this node is in the CMD's faulty_mask
+        self.cmd_sto = False  # the CMD's safe torque off, latched
+        self.cmd_brake = False  # the CMD's winch brake, latched
         self._iteration_done = 0
         self._stop_ref: float | None = None
         # measurement state
@@ -339,6 +341,16 @@ class SmartActuator:
         # own confident identification
         own_fault = (s["faulty_mask"] >> (self.node_id - 1)) & 1
         self.own_fault = own_fault
+        sto = bool(s["sto"])
+        brake = bool(s["brake"])
+        if (sto and not self.cmd_sto) or (brake and not self.cmd_brake):
+            # the coordinator cuts this node's drive / engages its winch brake: latched
+            # (a safe state is left by a reset, never by a later CMD)
+            self.cmd_sto = self.cmd_sto or sto
+            self.cmd_brake = self.cmd_brake or brake
+            set_safety = getattr(self.driver, "set_safety", None)
+            if set_safety is not None:
+                set_safety(safe_torque_off=self.cmd_sto, brake=self.cmd_brake)
         if self.eps_s != self._eps_nominal and fn != self.faulty_node and (
                 fn == 0 or fn == self.node_id):
             # the episode is over, or this node is now the faulty one (its eps retuned

@@ -84,6 +84,14 @@ class CoordinatorConfig:
     stuck_speed_mm_s, drive_v, stuck_s:
         Lock-in-place evidence from STATUS: |velocity| below ``stuck_speed_mm_s``
         while |voltage| is above ``drive_v`` for ``stuck_s``.
+    track_limit_mm:
+        After a total failure every rope is held at the faulty rope's length as it
+        comes to rest, within this distance of its length at the response, mm.
+    peer_moving:
+        The peer test of lock-in-place: the rope below ``stuck_speed_mm_s`` while the
+        median of its peers moves at ``peer_moving`` times that or more, for
+        ``stuck_s`` (float / hard-over: faster than the peers' median by
+        ``runaway_speed_mm_s``, for ``runaway_s``).
     runaway_speed_mm_s, hardover_speed_mm_s, runaway_s:
         Float / hard-over evidence from STATUS: moving faster than
         ``runaway_speed_mm_s`` against a drive above ``drive_v`` for ``runaway_s``;
@@ -98,6 +106,13 @@ class CoordinatorConfig:
     watchdog_cycles:
         A node whose STATUS has not arrived for this many cycles (after its first) is
         failed: the others are held at its last length (CiA 301 heartbeat consumer).
+    saturation_v, governor_slow, governor_stop, governor_hold_s, governor_slew_s:
+        The reference governor (strategies ``paper`` and ``combined``): while a node
+        diagnosed with a loss of effectiveness reports a voltage of at least
+        ``saturation_v`` (it cannot follow), the reference advances slower, at full
+        speed up to a spread of ``governor_slow`` delta and stopped from
+        ``governor_stop`` delta; back to full speed ``governor_hold_s`` after the last
+        saturated STATUS, the rate changing by at most 1 per ``governor_slew_s``.
     length_filter_s:
         Time constant of the coordinator's filter of each rope length (STATUS length
         corrected by its velocity), s; the synchronisation check (25) and every
@@ -131,6 +146,13 @@ class CoordinatorConfig:
     length_filter_s: float = 0.2
     weak_evidence_factor: float = 2.0
     watchdog_cycles: int = 3
+    peer_moving: float = 10.0
+    track_limit_mm: float = 60.0
+    saturation_v: float = 11.4
+    governor_slow: float = 0.3
+    governor_stop: float = 0.7
+    governor_hold_s: float = 0.5
+    governor_slew_s: float = 1.0
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"
@@ -169,6 +191,21 @@ class CoordinatorConfig:
         require_int_in_range("confirm_cycles", self.confirm_cycles, 1, 10_000, w)
         require_int_in_range("max_iterations", self.max_iterations, 1, 15, w)
         require_int_in_range("watchdog_cycles", self.watchdog_cycles, 1, 10_000, w)
+        object.__setattr__(self, "track_limit_mm", require_nonnegative(
+            "track_limit_mm", self.track_limit_mm, "mm", w))
+        object.__setattr__(self, "peer_moving", require_in_range(
+            "peer_moving", self.peer_moving, 1.0, 1000.0, "", w))
+        for name in ("saturation_v", "governor_hold_s", "governor_slew_s"):
+            object.__setattr__(self, name, require_positive(name, getattr(self, name),
+                                                            "V" if name[0] == "s" else "s", w))
+        object.__setattr__(self, "governor_slow", require_in_range(
+            "governor_slow", self.governor_slow, 0.0, 1.0, "", w))
+        object.__setattr__(self, "governor_stop", require_in_range(
+            "governor_stop", self.governor_stop, 0.0, 1.0, "", w, low_open=True))
+        if self.governor_stop <= self.governor_slow:
+            raise ConfigurationError(
+                f"governor_stop must be > governor_slow ({self.governor_slow!r}), got "
+                f"{self.governor_stop!r} ({w})")
         object.__setattr__(self, "weak_evidence_factor", require_in_range(
             "weak_evidence_factor", self.weak_evidence_factor, 1.0, 100.0, "", w))
         if self.repeat not in REPEATS:

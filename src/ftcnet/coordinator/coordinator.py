@@ -176,6 +176,8 @@ class Coordinator:
         self._timeout_cycles = config.cycles(config.status_timeout_s)
         self._watchdog_cycles = config.watchdog_cycles
         self._reported = False
+        self._ref_lag_s = 0.0
+        self._t_last = -math.inf
         self._init_frames()
 
     def _all_reported(self) -> bool:
@@ -410,7 +412,14 @@ class Coordinator:
             for i, (c, r) in enumerate(zip(self.commands, hold, strict=True)):
                 c.set(r, mode, faulty, fclass, 0, mask, (sto >> i) & 1, (brake >> i) & 1)
             return
-        r = self.reference.value_mm(t_s)
+        rate = d.rate
+        if rate != 1.0:
+            # the reference governor: the profile advances at ``rate``; it keeps the
+            # time it has lost (the profile resumes from where it slowed)
+            self._ref_lag_s += (1.0 - rate) * (t_s - self._t_last if self._t_last > -math.inf
+                                               else 0.0)
+        self._t_last = t_s
+        r = self.reference.value_mm(t_s - self._ref_lag_s)
         it = d.iteration
         for i, c in enumerate(self.commands):
             c.set(r, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)

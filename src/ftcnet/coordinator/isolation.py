@@ -9,8 +9,9 @@ evidence available, in this order:
    with enough identification confidence; the total-failure tests do not rest on the
    identification). The most confident report wins (EMCY counts as certain).
 2. **status** — a total failure seen in the STATUS stream for long enough: a rope
-   that does not move while its node drives it (lock-in-place) or one that moves fast
-   against its node's drive (hard-over at high speed, float otherwise).
+   that does not move while its node drives it or while its peers move
+   (lock-in-place), or one that moves fast against its node's drive or faster than
+   its peers (hard-over at high speed, float otherwise).
 3. **model** — an identified time constant or gain off the nominal by more than the
    tolerance (loss of effectiveness); the largest relative deviation wins.
 4. **performance** — a performance index E_i of (26) off the median of the others'
@@ -138,15 +139,17 @@ def isolate(
     stuck_n = config.cycles(config.stuck_s)
     run_n = config.cycles(config.runaway_s)
     for v in views:
-        if v.runaway_cycles >= run_n:
+        if v.runaway_cycles >= run_n or v.outrun_cycles >= run_n:
             fc = (
                 FaultClass.HARD_OVER
                 if abs(v.velocity_mm_s) >= config.hardover_speed_mm_s
                 else FaultClass.FLOAT
             )
-            cand = Isolation(v.node, fc, "status", float(v.runaway_cycles))
-        elif v.stuck_cycles >= stuck_n:
-            cand = Isolation(v.node, FaultClass.LOCK_IN_PLACE, "status", float(v.stuck_cycles))
+            cand = Isolation(v.node, fc, "status",
+                             float(max(v.runaway_cycles, v.outrun_cycles)))
+        elif v.stuck_cycles >= stuck_n or v.still_cycles >= stuck_n:
+            cand = Isolation(v.node, FaultClass.LOCK_IN_PLACE, "status",
+                             float(max(v.stuck_cycles, v.still_cycles)))
         else:
             continue
         if best is None or cand.score > best.score:

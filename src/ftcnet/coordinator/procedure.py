@@ -87,7 +87,6 @@ __all__ = ["Directive", "Episode", "Phase", "Procedure"]
 
 _RUN: Final = int(Mode.RUN)
 _RECONFIGURE: Final = int(Mode.RECONFIGURE)
-_SAFE_STOP: Final = int(Mode.SAFE_STOP)
 _HOLD: Final = int(Mode.HOLD)
 _HEALTHY: Final = int(FaultClass.HEALTHY)
 _LOE_VALUE: Final = int(FaultClass.LOSS_OF_EFFECTIVENESS)
@@ -169,6 +168,8 @@ class Episode:
         control objective missed, not a fault.
     t_desync_s:
         Start of the current excursion of the spread above delta.
+    track:
+        The node whose rope the hold of a total failure follows (0: a fixed hold).
     """
 
     __slots__ = (
@@ -186,6 +187,7 @@ class Episode:
         "t_desync_s",
         "t_detect_s",
         "t_start_s",
+        "track",
     )
 
     def __init__(self) -> None:
@@ -203,6 +205,7 @@ class Episode:
         self.lost: set[int] = set()
         self.detected = False
         self.t_desync_s = -math.inf
+        self.track = 0
 
     @property
     def diagnosis(self) -> Isolation | None:
@@ -268,10 +271,14 @@ class Directive:
     sto_mask, brake_mask:
         The nodes whose drive is cut (CMD ``sto``) and whose winch brake is engaged
         (CMD ``brake``), bit n-1 for node n.
+    rate:
+        How fast the reference profile advances, in s of profile per s (1: as
+        planned; below 1 while a faulty actuator cannot follow: the others slow to
+        it).
     """
 
     __slots__ = ("brake_mask", "fault_class", "faulty_mask", "faulty_node", "hold_mm",
-                 "iteration", "mode", "sto_mask")
+                 "iteration", "mode", "rate", "sto_mask")
 
     def __init__(self) -> None:
         self.mode: int = _RUN
@@ -282,6 +289,7 @@ class Directive:
         self.faulty_mask = 0
         self.sto_mask = 0
         self.brake_mask = 0
+        self.rate = 1.0
 
 
 class Procedure:
@@ -322,6 +330,8 @@ class Procedure:
         self.phase = Phase.MONITORING
         self.episode = Episode()
         self.hold_mm: list[float] = [0.0] * n_nodes
+        self.sto_mask = 0
+        self.brake_mask = 0
         self.directive = Directive()
         self._views: Sequence[NodeView] = ()
         self._t_phase = -math.inf
@@ -333,6 +343,22 @@ class Procedure:
         # an excursion without condition data (no supervisor report, no total failure
         # in STATUS, no identified model off the nominal) is a fault only beyond this
         self._weak_mm = config.weak_evidence_factor * config.delta_mm
+        self._stuck_speed = config.stuck_speed_mm_s
+        self._stuck_n = config.cycles(config.stuck_s)
+        self._track_from = 0.0
+        self._track_limit = config.track_limit_mm
+        self._run_n = config.cycles(config.runaway_s)
+        self._peer_moving = config.peer_moving * config.stuck_speed_mm_s
+        self._runaway_speed = config.runaway_speed_mm_s
+        # the reference governor (strategies that reconfigure: paper, combined)
+        self._governed = config.strategy in ("paper", "combined")
+        self._rate = 1.0
+        self._t_saturated = -math.inf
+        self._sat_v = config.saturation_v
+        self._gov_hold_s = config.governor_hold_s
+        self._gov_lo_mm = config.governor_slow * config.delta_mm
+        self._gov_hi_mm = config.governor_stop * config.delta_mm
+        self._gov_slew = config.period_s / config.governor_slew_s
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -387,10 +413,14 @@ class Procedure:
         edge = 0
         if y_mm is not None:
             edge = self.monitor.update(y_mm)
+        if y_mm is not None and len(views) >= 3:
+            self._peer_tests(views)
         if ep.lost:
             self._lost(t_s)
         if ep.new_reports:
             self._second_faults(t_s)
+        if self.phase is not _STOPPED and y_mm is not None:
+            self._total_failures(t_s, views)
         phase = self.phase
         self._phase_cycles += 1
         if phase is _MONITORING:
@@ -444,13 +474,54 @@ class Procedure:
         elif phase is _HOLDING or phase is _STOPPED:
             if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)
+            if ep.track:
+                # the faulty rope coming to rest (brake, cut drive): every rope to it,
+                # within track_limit_mm of where the response started (a rope that
+                # does not stop never drags the others along)
+                y = views[ep.track - 1].length_f_mm
+                lo = self._track_from - self._track_limit
+                hi = self._track_from + self._track_limit
+                safe = lo if y < lo else (hi if y > hi else y)
+                hold = self.hold_mm
+                for i in range(self.n_nodes):
+                    hold[i] = safe
             if edge == RESYNCED and self.phase is _HOLDING:
                 self.events.record(
                     t_s, EventKind.RECOVERY, self._faulty, self._fault_class,
                     deviation_mm=self.monitor.deviation_mm,
                     after_s=t_s - ep.t_detect_s, action="hold",
                 )
+        if self._governed:
+            self._govern(t_s)
         return self._direct()
+
+    def _govern(self, t_s: float) -> None:
+        """Synchronised to the slowest actuator: while a diagnosed faulty actuator
+        (loss of effectiveness) drives at its saturation, the reference advances
+        slower, down to a stop as the spread goes from ``governor_slow`` to
+        ``governor_stop`` times delta; it returns to full speed (slew-limited) when the
+        actuator is back inside its range for ``governor_hold_s``."""
+        ep = self.episode
+        target = 1.0
+        if ep.faults and not (self.phase is _HOLDING or self.phase is _STOPPED):
+            views = self._views
+            for n, iso in ep.faults.items():
+                if not iso.total_failure and abs(views[n - 1].voltage_v) >= self._sat_v:
+                    self._t_saturated = t_s
+            if t_s - self._t_saturated <= self._gov_hold_s:
+                sp = self.monitor.deviation_mm
+                lo = self._gov_lo_mm
+                hi = self._gov_hi_mm
+                target = 1.0 if sp <= lo else (0.0 if sp >= hi else (hi - sp) / (hi - lo))
+        r = self._rate
+        step = self._gov_slew
+        if target > r + step:
+            r += step
+        elif target < r - step:
+            r -= step
+        else:
+            r = target
+        self._rate = r
 
     def _direct(self) -> Directive:
         d = self.directive
@@ -458,14 +529,18 @@ class Procedure:
         diag = self.diagnosis
         d.faulty_node = diag.node if diag is not None else 0
         d.fault_class = int(diag.fault_class) if diag is not None else _HEALTHY
+        d.sto_mask = self.sto_mask
+        d.brake_mask = self.brake_mask
         if phase is _HOLDING or phase is _STOPPED:
-            d.mode = _HOLD if phase is _HOLDING else _SAFE_STOP
+            d.mode = _HOLD
             d.hold_mm = self.hold_mm
             d.iteration = 0
             d.faulty_mask = self.episode.mask
+            d.rate = 1.0
             return d
         d.faulty_mask = self.episode.mask
         d.hold_mm = None
+        d.rate = self._rate
         if phase is _RECONFIGURING:
             d.mode = _RECONFIGURE
             ep = self.episode
@@ -498,6 +573,90 @@ class Procedure:
     def _eps(self) -> list[float]:
         return [v.eps_s for v in self._views]
 
+    def _total_failures(self, t_s: float, views: Sequence[NodeView]) -> None:
+        """A total failure is answered as soon as the condition data show it (a node's
+        report, the STATUS and peer tests), without waiting for the spread: the
+        synchronisation term of the healthy nodes follows a runaway rope, so the spread
+        may stay within delta while every rope is dragged along."""
+        ep = self.episode
+        stuck_n = self._stuck_n
+        run_n = self._run_n
+        # while every rope is held, only the nodes' own reports count (the STATUS
+        # tests would read the hold's own transients as runaways)
+        held = self.phase is _HOLDING
+        for v in views:
+            fc = v.emcy_class
+            if not (fc in _TOTAL_FAILURE_VALUES or v.health in _TOTAL_FAILURE_VALUES
+                    or (not held and (v.stuck_cycles >= stuck_n or v.still_cycles >= stuck_n
+                                      or v.runaway_cycles >= run_n
+                                      or v.outrun_cycles >= run_n))):
+                continue
+            node = v.node
+            known = ep.faults.get(node)
+            if known is not None and (known.total_failure or known.evidence == "watchdog"):
+                continue
+            iso = isolate([v], self.config, allow_weak=False)
+            if iso is None or not iso.total_failure or (held and iso.evidence != "supervisor"):
+                continue
+            if self.phase is _HOLDING and iso.fault_class == FaultClass.LOCK_IN_PLACE:
+                continue  # already held
+            if not ep.detected:
+                self._detect(t_s)
+            old = known
+            ep.diagnose(iso)
+            ep.awaiting_class = False
+            self.events.record(
+                t_s, EventKind.ISOLATION, node, iso.fault_class,
+                evidence=iso.evidence, score=iso.score,
+                after_detection_s=t_s - ep.t_detect_s, faulty_nodes=sorted(ep.faults),
+            )
+            if old is not None:
+                self._log_class(t_s, iso, reclassified_from=old.fault_class.name,
+                                previous_evidence=old.evidence)
+            else:
+                self._log_class(t_s, iso)
+            self._respond_total(t_s, iso)
+            return
+
+    def _peer_tests(self, views: Sequence[NodeView]) -> None:
+        """Count, per node, the cycles its rope stood still while every peer moved the
+        same way (at ``peer_moving`` x the stuck speed or more), and those it moved
+        faster than every peer by more than the runaway speed without being driven
+        that way: lock-in-place, float and hard-over evidence that does not wait for
+        the node's voltage to build up. Not counted while every rope is held (the
+        hold's own transients)."""
+        hold = self.phase is _HOLDING or self.phase is _STOPPED
+        still = self._stuck_speed
+        moving = self._peer_moving
+        runaway = self._runaway_speed
+        n = len(views)
+        for i in range(n):
+            v = views[i]
+            if hold:
+                v.still_cycles = 0
+                v.outrun_cycles = 0
+                continue
+            lo = math.inf
+            hi = -math.inf
+            fastest = 0.0
+            for j in range(n):
+                if j != i:
+                    w = views[j].velocity_mm_s
+                    lo = w if w < lo else lo
+                    hi = w if w > hi else hi
+                    fastest = max(fastest, abs(w))
+            vi = v.velocity_mm_s
+            if -still < vi < still and (lo >= moving or hi <= -moving):
+                v.still_cycles += 1
+            else:
+                v.still_cycles = 0
+            if abs(vi) > fastest + runaway and vi * v.voltage_v <= 0.0:
+                # faster than every peer and not driven that way (a rope catching up
+                # after a loss of effectiveness is driven the way it moves)
+                v.outrun_cycles += 1
+            else:
+                v.outrun_cycles = 0
+
     def _second_faults(self, t_s: float) -> None:
         """Nodes that reported a fault of their own while another is diagnosed: each is
         isolated on its report and tracked beside it (a total failure gets its
@@ -518,8 +677,7 @@ class Procedure:
                 after_detection_s=t_s - ep.t_detect_s, faulty_nodes=sorted(ep.faults),
             )
             self._log_class(t_s, iso)
-            if iso.total_failure and self.phase is not _STOPPED and (
-                    self._strategy in ("paper", "combined")):
+            if iso.total_failure and self.phase is not _STOPPED:
                 ep.diagnose(iso)
                 self._respond_total(t_s, iso)
 
@@ -544,6 +702,7 @@ class Procedure:
             self._log_class(t_s, iso, reason="node silent")
             safe = v.length_f_mm
             self.hold_mm = [safe] * self.n_nodes
+            ep.track = 0  # its last length: nothing fresher will come
             self.events.record(
                 t_s, EventKind.RECONFIGURATION, node, iso.fault_class,
                 action="hold", safe_reference_mm=safe, eps_s=self._eps(),
@@ -688,37 +847,44 @@ class Procedure:
         self._respond_total(t_s, iso)
 
     def _respond_total(self, t_s: float, iso: Isolation) -> None:
-        strategy = self._strategy
+        """The safety response to a total failure, under every strategy (the strategy
+        chooses how a loss of effectiveness is accommodated, never whether a runaway
+        rope is stopped): the faulty drive is made safe (hard-over: safe torque off and
+        the winch brake; float: the brake), and every rope is held at the faulty rope's
+        length, followed as it comes to rest (lock-in-place: the stuck length)."""
         views = self._views
-        if strategy not in ("paper", "combined"):
+        ep = self.episode
+        j = iso.node
+        ep.track = j
+        bit = 1 << (j - 1)
+        safe = views[j - 1].length_f_mm
+        self._track_from = safe
+        self.hold_mm = [safe] * self.n_nodes
+        if iso.fault_class == FaultClass.LOCK_IN_PLACE:
             self.events.record(
-                t_s, EventKind.ALARM, iso.node, iso.fault_class,
-                reason=f"total failure ({iso.fault_class.name}); strategy "
-                f"{strategy!r} does not respond",
-            )
-            self._set_phase(Phase.MONITORING, t_s)
-        elif iso.fault_class == FaultClass.LOCK_IN_PLACE:
-            safe = views[iso.node - 1].length_f_mm
-            self.hold_mm = [safe] * self.n_nodes
-            self.events.record(
-                t_s, EventKind.RECONFIGURATION, iso.node, iso.fault_class,
+                t_s, EventKind.RECONFIGURATION, j, iso.fault_class,
                 action="hold", safe_reference_mm=safe, eps_s=self._eps(),
                 deviation_mm=self.monitor.deviation_mm,
             )
             self._set_phase(Phase.HOLDING, t_s)
-        else:
-            self.hold_mm = [w.length_f_mm for w in views]
-            healthy = [w.node for w in views if w.node != iso.node]
-            self.events.record(
-                t_s, EventKind.SAFE_STOP, iso.node, iso.fault_class,
-                stopped=healthy, length_mm=list(self.hold_mm),
-            )
-            self.events.record(
-                t_s, EventKind.ALARM, iso.node, iso.fault_class,
-                reason=f"total failure ({iso.fault_class.name}): healthy actuators "
-                "stopped",
-            )
-            self._set_phase(Phase.STOPPED, t_s)
+            return
+        # float and hard-over alike (one may be taken for the other at first; a cut
+        # drive does not hurt a floating winch): safe torque off and the brake
+        self.sto_mask |= bit
+        self.brake_mask |= bit
+        healthy = [w.node for w in views if w.node != j]
+        self.events.record(
+            t_s, EventKind.SAFE_STOP, j, iso.fault_class,
+            stopped=healthy, length_mm=[w.length_f_mm for w in views],
+            safe_reference_mm=safe, safe_torque_off=bool(self.sto_mask & bit),
+            brake=True,
+        )
+        self.events.record(
+            t_s, EventKind.ALARM, j, iso.fault_class,
+            reason=f"total failure ({iso.fault_class.name}): drive made safe, every "
+            "rope held at its length",
+        )
+        self._set_phase(Phase.STOPPED, t_s)
 
     def _next_iteration(self, t_s: float) -> None:
         ep = self.episode

@@ -37,6 +37,9 @@ class NodeView:
         Last HEARTBEAT (or EMCY) node state, ``None`` before any.
     stuck_cycles, runaway_cycles:
         Consecutive STATUS frames that met the lock-in-place and the runaway test.
+    still_cycles, outrun_cycles:
+        Consecutive cycles the rope stood still while its peers moved, and moved faster
+        than its peers (the peer tests, counted by the procedure).
     silent:
         Whether a status-timeout alarm is pending for this node.
     fresh, missed_cycles:
@@ -57,10 +60,12 @@ class NodeView:
         "missed_cycles",
         "node",
         "node_state",
+        "outrun_cycles",
         "perf_index_mm_s",
         "resistance_ohm",
         "runaway_cycles",
         "silent",
+        "still_cycles",
         "stuck_cycles",
         "t_cond_s",
         "t_status_s",
@@ -89,6 +94,8 @@ class NodeView:
         self.node_state: int | None = None
         self.stuck_cycles = 0
         self.runaway_cycles = 0
+        self.still_cycles = 0
+        self.outrun_cycles = 0
         self.silent = False
         self.fresh = False
         self.missed_cycles = 0
