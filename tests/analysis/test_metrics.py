@@ -275,3 +275,18 @@ def test_bad_inputs_name_the_parameter() -> None:
         m.window_mask(np.arange(5.0), 3.0, 3.0)
     with pytest.raises(ParameterError, match="finite"):
         m.deviation_mm([[1.0, math.nan]])
+
+
+def test_gain_smoothness_metrics_closed_form() -> None:
+    from ftcnet.analysis.metrics import gain_changes, time_at_bound_pct, total_variation
+
+    t = np.arange(10) * 0.1
+    # node 1 changes at samples 3 and 7, node 2 never: 2 changes
+    eps = np.column_stack([[1.0] * 3 + [2.0] * 4 + [8.0] * 3, [0.2] * 10])
+    assert gain_changes(eps) == 2
+    assert gain_changes(eps, t, 0.15, 0.45) == 1  # samples 2..4: 1.0, 2.0, 2.0
+    assert gain_changes(eps, t, 0.25, 0.65) == 0  # samples 3..6: 2.0 throughout
+    # at a bound of [0.2, 8]: node 1 for 3 samples (8.0), node 2 for all 10: 13 of 20
+    assert time_at_bound_pct(eps, 0.2, 8.0) == 65.0
+    u = np.column_stack([[0.0, 1.0, -1.0, 0.0], [2.0, 2.0, 2.0, 2.0]])
+    assert total_variation(u) == 4.0  # |1| + |-2| + |1|

@@ -70,32 +70,77 @@ def test_fault_free_run_logs_nothing() -> None:
 
 
 def test_node_diagnosis_is_logged_and_scored() -> None:
-    # hard_over (node 2) with the fault at 1 s, from rest: the coordinator's STATUS test
-    # (a rope moving faster than every peer, not driven that way, for runaway_s) sees
-    # it first, within 1.1 s of the onset, and cuts the drive (safe torque off and
-    # brake, every rope held at node 2's length); the rope is still below
-    # hardover_speed_mm_s then, so it is classed FLOAT (the response to both is the
-    # same). The node's own report, logged as a diagnosis, follows; the detection score
-    # takes the earlier of the two.
+    # hard_over (node 2) with the fault at 1 s: the node's supervisor announces
+    # HARD_OVER by EMCY within 3 s of the onset (the stated bound of
+    # tests/actuator/test_supervisor.py); the coordinator logs it as a diagnosis, isolates
+    # on it and cuts the drive (safe torque off and brake, every rope held at node 2's
+    # length); the detection score takes the earlier of the diagnosis and the detection.
     from ftcnet.analysis.metrics import detection_scores
+    from ftcnet.fieldbus.enums import FaultClass
 
     data = tomllib.loads(shipped_scenarios()["hard_over"].read_text())
     data.update(duration_s=4.0, windows=[])
     data["faults"][0]["onset_s"] = 1.0
     res = run(Scenario.from_mapping(data, "hard_over_short"))
+    # (after the cut drive the node may re-diagnose its now idle winch: the first
+    # diagnosis is the fault's)
+    diag = res.events_of("diagnosis")[0]
+    assert diag.node == 2 and diag.fault_class == FaultClass.HARD_OVER
+    assert 1.0 < diag.t_s <= 4.0
     (iso,) = res.events_of("isolation")
-    assert iso.node == 2 and iso.data["evidence"] == "status"
-    (det,) = res.events_of("detection")
-    assert 1.0 < det.t_s <= 2.1
+    assert iso.node == 2 and iso.fault_class == FaultClass.HARD_OVER
     (stop,) = res.events_of("safe_stop")
     assert stop.data["safe_torque_off"] is True and stop.data["brake"] is True
-    (diag,) = res.events_of("diagnosis")
-    assert diag.node == 2 and det.t_s < diag.t_s <= 4.0
+    (det,) = res.events_of("detection")
     (s,) = detection_scores(res.events)
-    assert s.detected_s == det.t_s and s.diagnosed_s == diag.t_s
-    assert s.detected_by == "coordinator" and s.isolation_correct is True
-    # after the onset the rope travels (its drive cut after ~1 s) far less than the
-    # 60 mm of the issue's bound
+    assert s.detected_s == min(diag.t_s, det.t_s) and s.diagnosed_s == diag.t_s
+    assert s.isolation_correct is True and s.classification_correct is True
+    # after the onset the rope travels (its drive cut) at most the issue's 60 mm
     y = res.lengths_mm()[:, 1]
     t = res.t_s
     assert float(np.abs(y[t >= 1.0] - y[t >= 1.0][0]).max()) <= 60.0
+
+
+def test_no_false_detection_at_a_tight_delta() -> None:
+    # Issue 14: fault-free at delta = 10 mm, the measured lengths spread up to ~20 mm
+    # (sensor noise) while the true spread stays under ~8 mm; the coordinator detects
+    # on filtered lengths and condition data: no detection, no node diagnosis (the
+    # unfiltered coordinator logged its first false detection at 14.1 s of this run).
+    from ftcnet.analysis.metrics import false_detections
+
+    sc = _scenario("paper_fault_paper", after_s=40.0, seed=23, faults=[],
+                   coordinator={**tomllib.loads(shipped_scenarios()["paper_fault_paper"]
+                                               .read_text())["coordinator"],
+                                "delta_mm": 10.0})
+    res = run(sc)
+    y = res.lengths_mm()
+    assert float((y.max(axis=1) - y.min(axis=1)).max()) < 10.0  # truly synchronised
+    assert false_detections(res.events) == []
+
+
+@pytest.mark.parametrize(("kind", "actuator", "onset_s", "strategy"), [
+    ("hard_over", 1, 20.0, "none"),
+    ("float", 3, 60.0, "local"),
+])
+def test_total_failure_never_drags_the_healthy_ropes(kind: str, actuator: int,
+                                                     onset_s: float, strategy: str) -> None:
+    # Issue 14: under none/local the synchronisation term (28) used to pull the healthy
+    # ropes to 1100-1500 mm (and under paper the faulty rope ran to the 1600 mm end
+    # stop). Now, under every strategy: the faulty drive is cut and braked (CMD sto,
+    # brake), the faulty rope travels <= 60 mm after onset, and every rope ends within
+    # delta of it.
+    data = tomllib.loads(shipped_scenarios()["paper_fault_paper"].read_text())
+    data.update(duration_s=onset_s + 15.0, windows=[],
+                faults=[{"kind": kind, "actuator": actuator, "onset_s": onset_s}])
+    data["coordinator"].update(strategy=strategy, repeat="resync")
+    sc = Scenario.from_mapping(data, f"{kind}_short")
+    res = run(sc)
+    y = res.lengths_mm()
+    t = res.t_s
+    j = actuator - 1
+    after = y[t >= onset_s, j]
+    assert float(np.abs(after - after[0]).max()) <= 60.0
+    assert float(y.max()) < 1000.0 and float(y.min()) > 250.0  # far from the end stops
+    assert float(np.abs(y[-1] - y[-1, j]).max()) <= sc.coordinator.delta_mm
+    (stop,) = res.events_of("safe_stop")
+    assert stop.node == actuator and stop.data["safe_torque_off"] is True

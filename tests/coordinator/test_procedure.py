@@ -9,6 +9,8 @@ length, the iteration 0 that announces an episode, the iteration bound.
 
 from __future__ import annotations
 
+import pytest
+
 from ftcnet.coordinator import CoordinatorConfig, EventLog, NodeView
 from ftcnet.coordinator.procedure import Phase, Procedure
 from ftcnet.fieldbus.enums import FaultClass, Mode
@@ -133,3 +135,85 @@ def test_total_failure_of_the_accommodated_node_escalates_to_a_stop() -> None:
     assert d.mode == Mode.HOLD and d.hold_mm == [450.0, 450.0, 450.0]
     assert d.fault_class == FaultClass.FLOAT
     assert (d.brake_mask, d.sto_mask) == (0b001, 0b001)
+
+
+def test_an_episode_on_weaker_evidence_becomes_receding_on_the_nodes_report() -> None:
+    # Issue 14, larger resistance faults: the spread detection (here the model rule,
+    # tau 6 s against the nominal 4 s) comes before the node's own EMCY; once the report
+    # arrives the episode lasts as long as it does (receding), instead of ending with
+    # "iteration bound reached without re-synchronisation".
+    cfg = CoordinatorConfig(repeat="receding", evaluation_period_s=0.1, max_iterations=3,
+                            isolation_wait_s=0.0, length_filter_s=0.0)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    views[0].update_condition(0.0, 9.43, 6.0, 15.5, 90.0, int(FaultClass.HEALTHY), 2.0)
+    views[0].update_status(0.0, 450.0, 0.0, 0.0, 100.0, 1.0, 20.0, 3.0)
+    for k in range(15):
+        p.decide(k * DT, views, _lengths(views))
+    assert p.diagnosis is not None and p.diagnosis.evidence == "model"
+    assert not p.episode.receding
+    views[0].emcy_class = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].update_condition(0.15, 9.43, 6.0, 15.5, 90.0,
+                              int(FaultClass.LOSS_OF_EFFECTIVENESS), 2.0)
+    p.report(1, int(FaultClass.LOSS_OF_EFFECTIVENESS))
+    for k in range(15, 300):
+        p.decide(k * DT, views, _lengths(views))
+    assert p.episode.receding and p.phase is Phase.RECONFIGURING
+    assert p.diagnosis is not None and p.diagnosis.evidence == "supervisor"
+    assert [e for e in p.events if e.kind == "alarm"] == []
+
+
+def test_a_second_fault_is_isolated_and_tracked_beside_the_first() -> None:
+    # Issue 14: node 1 under accommodation, then node 3 reports its own loss of
+    # effectiveness: node 3 is isolated on its report, both are in the CMD's
+    # faulty_mask (bits 0 and 2), and node 1 stays the node the others match.
+    cfg = CoordinatorConfig(repeat="receding", evaluation_period_s=1.0,
+                            length_filter_s=0.0)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].emcy_class = loe
+    p.report(1, loe)
+    for k in range(50):
+        d = p.decide(k * DT, views, _lengths(views))
+    assert d.faulty_node == 1 and d.faulty_mask == 0b001
+    views[2].emcy_class = loe
+    p.report(3, loe)
+    d = p.decide(50 * DT, views, _lengths(views))
+    iso = [e for e in p.events if e.kind == "isolation"]
+    assert [(e.node, e.data["evidence"]) for e in iso] == [(1, "supervisor"), (3, "supervisor")]
+    assert iso[1].data["faulty_nodes"] == [1, 3]
+    assert sorted(p.episode.faults) == [1, 3]
+    assert d.faulty_node == 1 and d.faulty_mask == 0b101
+    # node 1 recovers: node 3 becomes the node under accommodation
+    views[0].emcy_class = None
+    for k in range(51, 400):
+        d = p.decide(k * DT, views, _lengths(views))
+    assert d.faulty_node == 3 and d.faulty_mask == 0b100
+
+
+def test_the_reference_slows_while_a_faulty_actuator_saturates() -> None:
+    # Synchronised to the slowest actuator: node 1 diagnosed (LoE) at 12 V, the spread
+    # at 0.5 delta: the rate goes (slew 1 per s) to (0.7 - 0.5) / (0.7 - 0.3) = 0.5;
+    # at 0.8 delta to 0; the drive back inside its range for governor_hold_s = 0.5 s,
+    # it returns to 1.
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding")
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].emcy_class = loe
+    p.report(1, loe)
+
+    def run(k0: int, n: int, y1: float, u1: float) -> float:
+        d = None
+        for k in range(k0, k0 + n):
+            views[0].update_status(k * DT, y1, 0.0, u1, 100.0, 1.0, 20.0, 3.0)
+            d = p.decide(k * DT, views, _lengths(views))
+        assert d is not None
+        return d.rate
+
+    assert run(0, 10, 400.0, 6.0) == 1.0  # not saturated
+    assert run(10, 200, 410.0, 12.0) == pytest.approx(0.5)
+    assert run(210, 200, 416.0, 12.0) == pytest.approx(0.0, abs=1e-9)
+    assert run(410, 40, 416.0, 6.0) == pytest.approx(0.0, abs=1e-9)  # within the hold
+    assert run(450, 200, 416.0, 6.0) == pytest.approx(1.0)

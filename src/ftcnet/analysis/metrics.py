@@ -14,6 +14,9 @@ lengths in mm and times in s give J in mm, IAE in mm s.
   as detected at the earlier of the coordinator's detection and a node's own
   diagnosis (its EMCY, logged as ``diagnosis``), and the score says which.
 - :func:`change_pct`: relative change of an index against a reference, in percent.
+- :func:`gain_changes`, :func:`time_at_bound_pct`, :func:`total_variation`: how smooth
+  the gains and the control voltages are (eps changes, time at an admissible bound,
+  the voltages' total variation).
 
 Windows are half-open, ``start_s <= t < end_s``, as Table 2's windows (15-45 s, ...)
 are read; ``None`` leaves that side open.
@@ -38,9 +41,12 @@ __all__ = [
     "detection_scores",
     "deviation_mm",
     "false_detections",
+    "gain_changes",
     "max_deviation_mm",
     "sync_index_mm",
+    "time_at_bound_pct",
     "time_to_resync_s",
+    "total_variation",
     "tracking_iae",
     "window_mask",
 ]
@@ -156,6 +162,74 @@ def sync_index_mm(
     """
     sel = _windowed(y_mm, t_s, start_s, end_s)
     return float(np.mean(sel.max(axis=1) - sel.min(axis=1)))
+
+
+def gain_changes(
+    eps_s: ArrayLike,
+    t_s: ArrayLike | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+) -> int:
+    """How many times the gains change in a window: samples whose eps differs from the
+    previous sample's, summed over the columns.
+
+    Parameters
+    ----------
+    eps_s : array_like
+        Filter constants, shape (samples, nodes), s.
+    t_s : array_like, optional
+        Sample times, s; needed only with a window.
+    start_s, end_s : float, optional
+        The window, ``start_s <= t < end_s``.
+    """
+    sel = _windowed(eps_s, t_s, start_s, end_s)
+    if sel.shape[0] < 2:
+        return 0
+    return int(np.count_nonzero(np.diff(sel, axis=0)))
+
+
+def time_at_bound_pct(
+    eps_s: ArrayLike,
+    lower_s: ArrayLike,
+    upper_s: ArrayLike,
+    t_s: ArrayLike | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+    rel: float = 1e-3,
+) -> float:
+    """Share of the samples (over every column) whose eps sits at a bound of its
+    admissible interval (within ``rel`` of it), in percent.
+
+    Parameters
+    ----------
+    eps_s : array_like
+        Filter constants, shape (samples, nodes), s.
+    lower_s, upper_s : array_like
+        Each column's admissible interval, s (scalars or one value per column).
+    t_s, start_s, end_s :
+        As :func:`gain_changes`.
+    rel : float
+        Relative tolerance of "at the bound".
+    """
+    sel = _windowed(eps_s, t_s, start_s, end_s)
+    lo = np.broadcast_to(np.asarray(lower_s, dtype=float), sel.shape[1:])
+    hi = np.broadcast_to(np.asarray(upper_s, dtype=float), sel.shape[1:])
+    at = (sel <= lo * (1.0 + rel)) | (sel >= hi * (1.0 - rel))
+    return float(100.0 * np.mean(at))
+
+
+def total_variation(
+    u: ArrayLike,
+    t_s: ArrayLike | None = None,
+    start_s: float | None = None,
+    end_s: float | None = None,
+) -> float:
+    """Total variation sum_k |u[k+1] - u[k]| in a window, summed over the columns (a
+    control voltage's in V)."""
+    sel = _windowed(u, t_s, start_s, end_s)
+    if sel.shape[0] < 2:
+        return 0.0
+    return float(np.abs(np.diff(sel, axis=0)).sum())
 
 
 def max_deviation_mm(

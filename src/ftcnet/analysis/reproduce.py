@@ -100,6 +100,10 @@ class Row:
     normal_same_window_J_mm: float
     paper_J: float | None
     paper_change_pct: float | None
+    eps_changes: int = 0
+    eps_at_bound_pct: float = 0.0
+    voltage_tv_v: float = 0.0
+    voltage_tv_ratio: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (the ``rows`` items of ``ftcnet reproduce --json``)."""
@@ -114,6 +118,10 @@ class Row:
             "normal_same_window_J_mm": self.normal_same_window_J_mm,
             "paper_J": self.paper_J,
             "paper_change_pct": self.paper_change_pct,
+            "eps_changes": self.eps_changes,
+            "eps_at_bound_pct": self.eps_at_bound_pct,
+            "voltage_tv_v": self.voltage_tv_v,
+            "voltage_tv_ratio": self.voltage_tv_ratio,
         }
 
 
@@ -139,15 +147,18 @@ class ReproduceReport:
         """Table 2 as a Markdown table."""
         head = (
             "| case | window [s] | J [mm] (ours) | change [%] | J [mm] (paper) | "
-            "change [%] (paper) | max deviation [mm] |\n"
-            "|---|---|---:|---:|---:|---:|---:|\n"
+            "change [%] (paper) | max deviation [mm] | eps changes (healthy) | "
+            "eps at a bound [%] | voltage TV [V] (x normal) |\n"
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
         )
         lines = []
         for r in self.rows:
             lines.append(
                 f"| {r.case} | {r.start_s:g}-{r.end_s:g} | {r.J_mm:.3f} | "
                 f"{_fmt_pct(r.change_pct)} | {_fmt(r.paper_J, '.4f')} | "
-                f"{_fmt_pct(r.paper_change_pct)} | {r.max_deviation_mm:.1f} |"
+                f"{_fmt_pct(r.paper_change_pct)} | {r.max_deviation_mm:.1f} | "
+                f"{r.eps_changes} | {r.eps_at_bound_pct:.1f} | {r.voltage_tv_v:.0f} "
+                f"({_fmt(r.voltage_tv_ratio, '.2f')}) |"
             )
         return head + "\n".join(lines)
 
@@ -259,7 +270,9 @@ def reproduce(
         if scen not in results:
             continue
         w = _window(results[scen], wname)
+        wn = _window(normal, wname)
         paper = PAPER_TABLE2.get(case)
+        tv_n = float(wn.get("voltage_tv_v", 0.0))
         rows.append(
             Row(
                 case=case,
@@ -272,6 +285,10 @@ def reproduce(
                 normal_same_window_J_mm=float(_window(normal, wname)["J_mm"]),
                 paper_J=None if paper is None else paper[0],
                 paper_change_pct=None if paper is None else paper[1],
+                eps_changes=int(w.get("eps_changes", 0)),
+                eps_at_bound_pct=float(w.get("eps_at_bound_pct", 0.0)),
+                voltage_tv_v=float(w.get("voltage_tv_v", 0.0)),
+                voltage_tv_ratio=float(w["voltage_tv_v"]) / tv_n if tv_n > 0.0 else None,
             )
         )
     runs = {n: r.summary() for n, r in results.items()}

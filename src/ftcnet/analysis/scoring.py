@@ -32,16 +32,32 @@ def score(result: Result, scenario: Scenario) -> dict[str, Any]:
     t = result.t_s
     y = result.lengths_mm()
     delta = scenario.coordinator.delta_mm
-    windows = [
-        {
+    n = result.n_nodes
+    tr = result.traces
+    u = np.column_stack([tr[f"u{i}_v"] for i in range(1, n + 1)])
+    eps = np.column_stack([tr[f"eps{i}_s"] for i in range(1, n + 1)])
+    # the healthy nodes' gains (those of no fault of the scenario) and their admissible
+    # intervals [tau / N, eps_max] (eq. 15 and the node's upper bound)
+    faulty = {f.actuator for f in scenario.faults}
+    specs = {a.node: a for a in scenario.actuators}
+    healthy = [i for i in range(1, n + 1) if i not in faulty and i in specs]
+    lo = [specs[i].model_tau_s / specs[i].noise_ratio for i in healthy]
+    hi = [specs[i].eps_max_s for i in healthy]
+    eps_h = eps[:, [i - 1 for i in healthy]]
+    windows = []
+    for w in scenario.windows:
+        a, b = w.start_s, w.end_s
+        windows.append({
             "name": w.name,
-            "start_s": w.start_s,
-            "end_s": w.end_s,
-            "J_mm": m.sync_index_mm(y, t, w.start_s, w.end_s),
-            "max_deviation_mm": m.max_deviation_mm(y, t, w.start_s, w.end_s),
-        }
-        for w in scenario.windows
-    ]
+            "start_s": a,
+            "end_s": b,
+            "J_mm": m.sync_index_mm(y, t, a, b),
+            "max_deviation_mm": m.max_deviation_mm(y, t, a, b),
+            "eps_changes": m.gain_changes(eps_h, t, a, b) if healthy else 0,
+            "eps_at_bound_pct": m.time_at_bound_pct(eps_h, lo, hi, t, a, b)
+            if healthy else 0.0,
+            "voltage_tv_v": m.total_variation(u, t, a, b),
+        })
     onsets = sorted(f.onset_s for f in scenario.faults)
     faults = []
     for score_ in m.detection_scores(result.events):

@@ -64,6 +64,12 @@ class CoordinatorConfig:
         report starts the procedure, and an episode on that report goes on every
         ``evaluation_period_s`` until the node reports health again (the nodes then
         solve (27) from the loops' current state: ``NodeConfig.retune_from="state"``).
+    retune_every:
+        ``"period"`` (default): a receding episode retunes every
+        ``evaluation_period_s``; ``"segment"``: once per piece of the reference profile
+        (ramp, hold), at least ``evaluation_period_s`` after the last retuning, so that
+        the healthy gains change once per segment (on the shipped fault run this
+        holds a bound for a whole ramp: J +167 %, docs/coordinator-fault-tolerance.md).
     local_grace_s:
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.
@@ -129,6 +135,7 @@ class CoordinatorConfig:
     evaluation_period_s: float = 5.0
     max_iterations: int = MAX_ITERATIONS
     repeat: Literal["resync", "receding"] = "resync"
+    retune_every: Literal["period", "segment"] = "period"
     local_grace_s: float = 5.0
     nominal_k_mm_s_v: float = 9.43
     nominal_tau_s: float = 4.0
@@ -208,6 +215,11 @@ class CoordinatorConfig:
                 f"{self.governor_stop!r} ({w})")
         object.__setattr__(self, "weak_evidence_factor", require_in_range(
             "weak_evidence_factor", self.weak_evidence_factor, 1.0, 100.0, "", w))
+        if self.retune_every not in ("period", "segment"):
+            raise ParameterError(
+                f"retune_every must be 'period' or 'segment', got {self.retune_every!r} "
+                f"({w})"
+            )
         if self.repeat not in REPEATS:
             raise ParameterError(
                 f"repeat must be one of {list(REPEATS)}, got {self.repeat!r} ({w})"

@@ -178,6 +178,7 @@ class Coordinator:
         self._reported = False
         self._ref_lag_s = 0.0
         self._t_last = -math.inf
+        self._r_last = math.nan
         self._init_frames()
 
     def _all_reported(self) -> bool:
@@ -400,7 +401,8 @@ class Coordinator:
         """Advance the procedure of Fig. 7 to ``t_s`` and update :attr:`commands`."""
         self._check_silence(t_s)
         y = self._y if (self._reported or self._all_reported()) else None
-        d = self.procedure.decide(t_s, self.views, y)
+        ref = self.reference
+        d = self.procedure.decide(t_s, self.views, y, ref.segment, self._r_last)
         faulty = d.faulty_node
         fclass = d.fault_class
         mode = d.mode
@@ -420,6 +422,7 @@ class Coordinator:
                                                else 0.0)
         self._t_last = t_s
         r = self.reference.value_mm(t_s - self._ref_lag_s)
+        self._r_last = r
         it = d.iteration
         for i, c in enumerate(self.commands):
             c.set(r, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)

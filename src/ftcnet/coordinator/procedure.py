@@ -170,6 +170,8 @@ class Episode:
         Start of the current excursion of the spread above delta.
     track:
         The node whose rope the hold of a total failure follows (0: a fixed hold).
+    segment:
+        The piece of the reference profile of the latest iteration.
     """
 
     __slots__ = (
@@ -184,6 +186,7 @@ class Episode:
         "node_report",
         "primary",
         "receding",
+        "segment",
         "t_desync_s",
         "t_detect_s",
         "t_start_s",
@@ -206,6 +209,7 @@ class Episode:
         self.detected = False
         self.t_desync_s = -math.inf
         self.track = 0
+        self.segment = -1
 
     @property
     def diagnosis(self) -> Isolation | None:
@@ -352,6 +356,8 @@ class Procedure:
         self._runaway_speed = config.runaway_speed_mm_s
         # the reference governor (strategies that reconfigure: paper, combined)
         self._governed = config.strategy in ("paper", "combined")
+        self._per_segment = config.retune_every == "segment"
+        self._segment = 0
         self._rate = 1.0
         self._t_saturated = -math.inf
         self._sat_v = config.saturation_v
@@ -396,7 +402,8 @@ class Procedure:
 
     # ------------------------------------------------------------------ decision
     def decide(self, t_s: float, views: Sequence[NodeView],
-               y_mm: Sequence[float] | None) -> Directive:
+               y_mm: Sequence[float] | None, segment: int = 0,
+               reference_mm: float = math.nan) -> Directive:
         """Advance the procedure to ``t_s`` and return the commands it gives.
 
         Parameters
@@ -407,8 +414,15 @@ class Procedure:
             The condition data of every node, in node order.
         y_mm : sequence of float or None
             The rope lengths of the cycle, mm; ``None`` until every node has reported.
+        segment : int
+            Which piece of the reference profile (ramp, hold) the nodes follow.
+        reference_mm : float
+            The reference the nodes follow, mm (NaN: unknown; the peer test of a
+            runaway then stays off).
         """
         self._views = views
+        self._segment = segment
+        self._r_mm = reference_mm
         ep = self.episode
         edge = 0
         if y_mm is not None:
@@ -588,8 +602,10 @@ class Procedure:
             fc = v.emcy_class
             if not (fc in _TOTAL_FAILURE_VALUES or v.health in _TOTAL_FAILURE_VALUES
                     or (not held and (v.stuck_cycles >= stuck_n or v.still_cycles >= stuck_n
-                                      or v.runaway_cycles >= run_n
                                       or v.outrun_cycles >= run_n))):
+                # (the runaway test alone, a rope moving against its drive, also fits
+                # a sluggish loop braking after a loss of effectiveness: it decides only
+                # once a detection has been confirmed, in isolate)
                 continue
             node = v.node
             known = ep.faults.get(node)
@@ -629,6 +645,8 @@ class Procedure:
         still = self._stuck_speed
         moving = self._peer_moving
         runaway = self._runaway_speed
+        r = self._r_mm
+        far = self.monitor.delta_mm
         n = len(views)
         for i in range(n):
             v = views[i]
@@ -650,9 +668,12 @@ class Procedure:
                 v.still_cycles += 1
             else:
                 v.still_cycles = 0
-            if abs(vi) > fastest + runaway and vi * v.voltage_v <= 0.0:
-                # faster than every peer and not driven that way (a rope catching up
-                # after a loss of effectiveness is driven the way it moves)
+            away = (v.length_f_mm - r) * vi  # > 0: moving away from the reference
+            if (abs(vi) > fastest + runaway and vi * v.voltage_v <= 0.0 and away > 0.0
+                    and abs(v.length_f_mm - r) > far):
+                # faster than every peer, not driven that way (a rope catching up after
+                # a loss of effectiveness is), and running away from the reference
+                # beyond delta (a loop braking onto its reference moves towards it)
                 v.outrun_cycles += 1
             else:
                 v.outrun_cycles = 0
@@ -896,6 +917,11 @@ class Procedure:
             if self._reports_healthy(self._faulty):
                 self._recover(t_s, cleared=True)
                 return
+            if self._per_segment and self._segment == ep.segment:
+                # smooth gains: one retuning per piece of the reference (the healthy
+                # eps then changes once per ramp or hold, not every period)
+                self._phase_cycles = 0
+                return
             self._start_iteration(t_s, ep.iteration % self.config.max_iterations + 1)
             ep.announce = False
             return
@@ -917,6 +943,7 @@ class Procedure:
             ep.receding = self._receding and d is not None and d.evidence == "supervisor"
             ep.t_start_s = t_s
         ep.iteration = iteration
+        ep.segment = self._segment
         ep.announce = iteration == 1
         self.events.record(
             t_s, EventKind.RECONFIGURATION, self._faulty, self._fault_class,

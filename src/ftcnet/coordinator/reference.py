@@ -307,6 +307,12 @@ class ReferenceProfile:
         return np.array(self._t, dtype=float), np.array(self._v, dtype=float)
 
     @property
+    def segment(self) -> int:
+        """The index of the knot that begins the segment of the last :meth:`value_mm`
+        (the reference's current piece: a ramp, a hold)."""
+        return self._i
+
+    @property
     def start_mm(self) -> float:
         """The value before the first knot, mm."""
         return self._v[0]

@@ -279,7 +279,8 @@ class CoordinatorSpec(_Strict):
 
     ``delta_mm``, ``strategy``, ``max_iterations`` and the optional timings
     (``confirm_cycles``, ``resync_s``, ``isolation_wait_s``, ``evaluation_period_s``,
-    ``local_grace_s``, ``model_tolerance``; omitted: the defaults of
+    ``local_grace_s``, ``model_tolerance``, ``watchdog_cycles``, ``length_filter_s``;
+    omitted: the defaults of
     ``ftcnet.coordinator.CoordinatorConfig``) configure the coordinator; ``w1``, ``w2``,
     ``rho_s`` (eq. 26-27) and ``cond_every`` are passed to every node. ``repeat``:
     ``"resync"`` (the paper's step 7 read literally: iterations until the spread is back
@@ -303,6 +304,8 @@ class CoordinatorSpec(_Strict):
     evaluation_period_s: float | None = None
     local_grace_s: float | None = None
     model_tolerance: float | None = None
+    watchdog_cycles: int | None = None
+    length_filter_s: float | None = None
 
 
 class BusSpec(_Strict):
