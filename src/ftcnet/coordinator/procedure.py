@@ -9,64 +9,16 @@ the procedure is its :class:`Phase`; everything else about the current fault epi
 in one :class:`Episode` record (the faulty actuators and their diagnoses, the times, the
 iteration, the requests the nodes' reports raise).
 
-The procedure (states of :class:`Phase`):
-
-- ``MONITORING``: Fig. 7 steps 1-2. A detection (the spread above delta for
-  ``confirm_cycles``) logs ``detection`` and moves to ``ISOLATING``.
-- ``ISOLATING``: step 3, :func:`~ftcnet.coordinator.isolation.isolate` each cycle until
-  the evidence is conclusive (or, after ``isolation_wait_s``, the position outlier);
-  logs ``isolation`` and ``classification`` and responds per strategy. A diagnosis on
-  the position alone (class UNKNOWN) is logged at once, but the response waits for
-  conclusive evidence for up to ``unknown_wait_s`` more, then treats it as a loss of
-  effectiveness (retuning for a node in hard-over would only detune the healthy ones):
-
-  ======================  ==================  ===========================================
-  class                   strategy            response
-  ======================  ==================  ===========================================
-  lock-in-place           paper, combined     HOLD: every node gets the stuck rope's
-                                              length as reference and mode HOLD (step 4)
-  float, hard-over        paper, combined     SAFE_STOP to every node, ``alarm``
-  loss of eff., unknown   paper               RECONFIGURE iterations (steps 5-7)
-  loss of eff., unknown   combined            wait ``local_grace_s`` for the nodes' own
-                                              retuning, then RECONFIGURE iterations
-  any                     none, local         log only (total failures raise ``alarm``)
-  ======================  ==================  ===========================================
-
-- ``LOCAL_WAIT`` (``combined``): mode RUN while the nodes retune themselves; after
-  ``local_grace_s`` without re-synchronisation, the paper's iteration starts.
-- ``RECONFIGURING``: CMD mode RECONFIGURE with the faulty node, its class and the
-  iteration number (1, 2, ...). The first cycle of an episode carries iteration 0
-  (no retuning: it tells the nodes a new episode starts, so that the iteration 1 that
-  follows is new to them even if the previous episode also ended at 1). Each
-  iteration is given ``evaluation_period_s``; when the spread has stayed within delta
-  for ``resync_s`` the episode ends (``recovery``), otherwise the next iteration
-  starts, up to ``max_iterations`` (then ``alarm``).
-  With ``repeat="receding"`` (our reading of Fig. 7, run "at sample time k" with fresh
-  condition data: the shipped ``paper_fault_paper``; ``"resync"`` is the literal
-  reading, one episode per excursion, ``paper_fault_oneoff``) the iterations
-  go on every ``evaluation_period_s`` for as long as the diagnosis stands, without an
-  end on re-synchronisation or an iteration bound (the number cycles 1..
-  ``max_iterations``), and the nodes solve (27) from where the loops are now over the
-  next ``rho`` (a receding horizon; strategy ``paper`` only). A node's own
-  loss-of-effectiveness report (EMCY) starts the procedure in ``MONITORING`` without
-  waiting for the spread to reach delta. An episode whose diagnosis rests on that
-  report (supervisor evidence) repeats until the node reports HEALTHY again (its EMCY,
-  or a later COND: ``recovery`` with ``cleared``; the diagnosis is dropped, so the nodes
-  return to their configured eps); one on weaker evidence ends as the paper's does.
-  In either repeat, a total failure the node under accommodation reports switches to
-  its response (HOLD or SAFE_STOP).
-- ``HOLDING`` and ``STOPPED`` are final.
-
-A diagnosis is revisited every 10 cycles (during an episode, in the final phases, and
-while the excursion lasts) until it rests on the strongest evidence, a supervisor's
-report: stronger evidence with another verdict logs a new ``classification`` (data
-``reclassified_from``, ``previous_evidence``), and a total failure switches to its
-response (a hold becomes a stop for float or hard-over; a stop stays a stop).
-
-Re-synchronisation in ``MONITORING``/``ISOLATING``/``LOCAL_WAIT`` also ends an episode
-with ``recovery``. After an episode the diagnosis stays latched in the CMD frames
-(``faulty_node``, ``fault_class``, mode RUN) and the next excursion above delta is a new
-detection.
+The phases: ``MONITORING`` (Fig. 7 steps 1-2), ``ISOLATING`` (step 3: an excursion of
+the filtered spread above delta looks for the condition data that explain it),
+``LOCAL_WAIT`` (``combined``: the nodes retune themselves first), ``RECONFIGURING``
+(steps 5-7: CMD RECONFIGURE, one iteration per ``evaluation_period_s``; ``repeat =
+"receding"`` while the faulty node reports its fault), and the final ``HOLDING`` and
+``STOPPED`` (the total-failure responses, under every strategy: every rope held at the
+faulty rope's length; float and hard-over also cut and brake the faulty drive). A node
+the watchdog finds silent is failed and held at its last length. The reasoning is in
+docs/design.md (sections 6.5, 7.5, 7.6 and 14); the CMD contract in
+docs/interfaces.md.
 """
 
 from __future__ import annotations
