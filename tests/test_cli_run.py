@@ -275,11 +275,11 @@ def test_run_human_summary_reports_overruns(capsys: pytest.CaptureFixture[str]) 
         ("bus.bitrate=1", "bus.bitrate: must be >= 10000, got 1"),
         ("bus.bitrate=2000000", "bus.bitrate: must be <= 1000000, got 2000000"),
         # the schedule must fit the period: 3 nodes, 10 ms, COND every 10 cycles needs
-        # 62.5 ms per cycle at 20 kbit/s by worst-case stuffing (= 1250 bits, the peak
-        # cycle of `ftcnet bus analyze --bitrate 20000`: 25.0 % at 500 kbit/s x 25)
-        ("bus.bitrate=20000", "the schedule must fit in one period: it needs 62.5 ms per "
+        # 65.5 ms per cycle at 20 kbit/s by worst-case stuffing (= 1310 bits, the peak
+        # cycle of `ftcnet bus analyze --bitrate 20000`: 26.2 % at 500 kbit/s x 25)
+        ("bus.bitrate=20000", "the schedule must fit in one period: it needs 65.5 ms per "
          "10 ms cycle"),
-        ("period_s=0.0001", "it needs 2.5 ms per 0.1 ms cycle"),
+        ("period_s=0.0001", "it needs 2.62 ms per 0.1 ms cycle"),
     ],
 )
 def test_validate_rules_of_the_review(

@@ -534,7 +534,7 @@ def test_silent_node_is_failed_by_the_watchdog_and_the_others_hold_at_its_length
     # STATUS; every node is held at its last length, 430 mm. The status-timeout alarm
     # still fires at the 10th cycle (0.39 s) and clears with the status at k = 60; the
     # hold is a safe state and stays.
-    c = _coordinator(status_timeout_s=0.1)
+    c = _coordinator(status_timeout_s=0.1, watchdog_cycles=3)
     for k in range(100):
         t = k * DT
         for i in (1, 2) if 30 <= k < 60 else (1, 2, 3):

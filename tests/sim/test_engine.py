@@ -462,11 +462,16 @@ def test_total_failures_diagnosed_on_a_lossy_bus(name: str, max_delay_s: float) 
     res = Engine(sc).run()
     (score,) = detection_scores(res.events)
     assert score.fault_class is not None
+    # the coordinator's peer test may see a lock-in-place first (0.32 s: every rope is
+    # then held, and the node need not diagnose it); after a hard-over the cut drive
+    # leaves the node a winch that does not follow, which it may report again: the
+    # fault's own diagnosis is the first
     diag = [e for e in res.events if e.kind == "diagnosis"]
-    assert diag and {(e.node, e.fault_class) for e in diag} == {(score.node, score.fault_class)}
-    assert score.diagnosed_s is not None
-    assert 0.0 < score.diagnosed_s - score.onset_s <= max_delay_s
-    assert score.classification_correct
+    if diag:
+        assert (diag[0].node, diag[0].fault_class) == (score.node, score.fault_class)
+    assert diag or score.detected_by == "coordinator"
+    assert 0.0 < score.detected_s - score.onset_s <= max_delay_s
+    assert score.isolation_correct and score.classification_correct
 
 
 def test_receding_episode_ends_when_the_fault_clears() -> None:

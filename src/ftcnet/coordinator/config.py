@@ -111,7 +111,9 @@ class CoordinatorConfig:
         many times ``delta_mm``.
     watchdog_cycles:
         A node whose STATUS has not arrived for this many cycles (after its first) is
-        failed: the others are held at its last length (CiA 301 heartbeat consumer).
+        failed: the others are held at its last length (CiA 301 heartbeat consumer). The
+        default, 10 (the status timeout), does not trip on a bus that loses or delays
+        12 % of the frames (p^10 ~ 6e-10 per cycle); 3 would (p^3 ~ 2e-3 per cycle).
     saturation_v, governor_slow, governor_stop, governor_hold_s, governor_slew_s:
         The reference governor (strategies ``paper`` and ``combined``): while a node
         diagnosed with a loss of effectiveness reports a voltage of at least
@@ -152,7 +154,7 @@ class CoordinatorConfig:
     node_models: tuple[tuple[float, float], ...] | None = None
     length_filter_s: float = 0.2
     weak_evidence_factor: float = 2.0
-    watchdog_cycles: int = 3
+    watchdog_cycles: int = 10
     peer_moving: float = 10.0
     track_limit_mm: float = 60.0
     saturation_v: float = 11.4
