@@ -54,6 +54,10 @@ class CoordinatorConfig:
         How often Fig. 7 runs: one episode per excursion above delta, or every
         ``evaluation_period_s`` while the diagnosis stands (strategy ``"paper"``,
         ``max_iterations >= 2``; docs/design.md §7.5).
+    retune_every : Literal["period", "segment"]
+        ``"period"`` (default): a receding episode retunes every
+        ``evaluation_period_s``; ``"segment"``: once per piece of the reference profile
+        (ramp, hold), at least ``evaluation_period_s`` after the last retuning.
     local_grace_s : float
         ``combined`` only: how long the nodes' own retuning is given before the
         paper's iteration starts, s.
@@ -74,12 +78,41 @@ class CoordinatorConfig:
     stuck_speed_mm_s, drive_v, stuck_s : float
         Lock-in-place evidence from STATUS: |velocity| below ``stuck_speed_mm_s``
         while |voltage| is above ``drive_v`` for ``stuck_s``.
+    track_limit_mm : float
+        After a total failure every rope is held at the faulty rope's length as it
+        comes to rest, within this distance of its length at the response, mm.
+    peer_moving : float
+        The peer test of lock-in-place: the rope below ``stuck_speed_mm_s`` while the
+        median of its peers moves at ``peer_moving`` times that or more, for
+        ``stuck_s`` (float / hard-over: faster than the peers' median by
+        ``runaway_speed_mm_s``, for ``runaway_s``).
     runaway_speed_mm_s, hardover_speed_mm_s, runaway_s : float
         Float / hard-over evidence from STATUS: moving faster than
         ``runaway_speed_mm_s`` against a drive above ``drive_v`` for ``runaway_s``;
         hard-over at or above ``hardover_speed_mm_s``, float below.
     status_timeout_s : float
         A node whose STATUS has not arrived for this long raises an alarm, s.
+    weak_evidence_factor : float
+        An excursion of the spread that no condition data explain (no supervisor
+        report, no total failure in STATUS, no identified model off the nominal) counts
+        as a fault, isolated on the performance index or the position, only beyond this
+        many times ``delta_mm``.
+    watchdog_cycles : int
+        A node whose STATUS has not arrived for this many cycles (after its first) is
+        failed: the others are held at its last length (CiA 301 heartbeat consumer). The
+        default, 10 (the status timeout), does not trip on a bus that loses or delays
+        12 % of the frames (p^10 ~ 6e-10 per cycle); 3 would (p^3 ~ 2e-3 per cycle).
+    saturation_v, governor_slow, governor_stop, governor_hold_s, governor_slew_s : float
+        The reference governor (strategies ``paper`` and ``combined``): while a node
+        diagnosed with a loss of effectiveness reports a voltage of at least
+        ``saturation_v`` (it cannot follow), the reference advances slower, at full
+        speed up to a spread of ``governor_slow`` delta and stopped from
+        ``governor_stop`` delta; back to full speed ``governor_hold_s`` after the last
+        saturated STATUS, the rate changing by at most 1 per ``governor_slew_s``.
+    length_filter_s : float
+        Time constant of the coordinator's filter of each rope length (STATUS length
+        corrected by its velocity), s; the synchronisation check (25) and every
+        decision use the filtered lengths (0: the measured ones).
     """
 
     delta_mm: float = DELTA_MM
@@ -92,6 +125,7 @@ class CoordinatorConfig:
     evaluation_period_s: float = 5.0
     max_iterations: int = MAX_ITERATIONS
     repeat: Literal["resync", "receding"] = "resync"
+    retune_every: Literal["period", "segment"] = "period"
     local_grace_s: float = 5.0
     nominal_k_mm_s_v: float = 9.43
     nominal_tau_s: float = 4.0
@@ -106,6 +140,16 @@ class CoordinatorConfig:
     runaway_s: float = 0.3
     status_timeout_s: float = 0.1
     node_models: tuple[tuple[float, float], ...] | None = None
+    length_filter_s: float = 0.2
+    weak_evidence_factor: float = 2.0
+    watchdog_cycles: int = 10
+    peer_moving: float = 10.0
+    track_limit_mm: float = 60.0
+    saturation_v: float = 11.4
+    governor_slow: float = 0.3
+    governor_stop: float = 0.7
+    governor_hold_s: float = 0.5
+    governor_slew_s: float = 1.0
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"
@@ -133,7 +177,8 @@ class CoordinatorConfig:
             ("status_timeout_s", "s"),
         ):
             object.__setattr__(self, name, require_positive(name, getattr(self, name), unit, w))
-        for name in ("isolation_wait_s", "unknown_wait_s", "local_grace_s"):
+        for name in ("isolation_wait_s", "unknown_wait_s", "local_grace_s",
+                     "length_filter_s"):
             object.__setattr__(self, name, require_nonnegative(name, getattr(self, name), "s", w))
         object.__setattr__(
             self,
@@ -142,6 +187,29 @@ class CoordinatorConfig:
         )
         require_int_in_range("confirm_cycles", self.confirm_cycles, 1, 10_000, w)
         require_int_in_range("max_iterations", self.max_iterations, 1, 15, w)
+        require_int_in_range("watchdog_cycles", self.watchdog_cycles, 1, 10_000, w)
+        object.__setattr__(self, "track_limit_mm", require_nonnegative(
+            "track_limit_mm", self.track_limit_mm, "mm", w))
+        object.__setattr__(self, "peer_moving", require_in_range(
+            "peer_moving", self.peer_moving, 1.0, 1000.0, "", w))
+        for name in ("saturation_v", "governor_hold_s", "governor_slew_s"):
+            object.__setattr__(self, name, require_positive(name, getattr(self, name),
+                                                            "V" if name[0] == "s" else "s", w))
+        object.__setattr__(self, "governor_slow", require_in_range(
+            "governor_slow", self.governor_slow, 0.0, 1.0, "", w))
+        object.__setattr__(self, "governor_stop", require_in_range(
+            "governor_stop", self.governor_stop, 0.0, 1.0, "", w, low_open=True))
+        if self.governor_stop <= self.governor_slow:
+            raise ConfigurationError(
+                f"governor_stop must be > governor_slow ({self.governor_slow!r}), got "
+                f"{self.governor_stop!r} ({w})")
+        object.__setattr__(self, "weak_evidence_factor", require_in_range(
+            "weak_evidence_factor", self.weak_evidence_factor, 1.0, 100.0, "", w))
+        if self.retune_every not in ("period", "segment"):
+            raise ParameterError(
+                f"retune_every must be 'period' or 'segment', got {self.retune_every!r} "
+                f"({w})"
+            )
         if self.repeat not in REPEATS:
             raise ParameterError(
                 f"repeat must be one of {list(REPEATS)}, got {self.repeat!r} ({w})"

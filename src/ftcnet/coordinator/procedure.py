@@ -9,64 +9,16 @@ the procedure is its :class:`Phase`; everything else about the current fault epi
 in one :class:`Episode` record (the faulty actuators and their diagnoses, the times, the
 iteration, the requests the nodes' reports raise).
 
-The procedure (states of :class:`Phase`):
-
-- ``MONITORING``: Fig. 7 steps 1-2. A detection (the spread above delta for
-  ``confirm_cycles``) logs ``detection`` and moves to ``ISOLATING``.
-- ``ISOLATING``: step 3, :func:`~ftcnet.coordinator.isolation.isolate` each cycle until
-  the evidence is conclusive (or, after ``isolation_wait_s``, the position outlier);
-  logs ``isolation`` and ``classification`` and responds per strategy. A diagnosis on
-  the position alone (class UNKNOWN) is logged at once, but the response waits for
-  conclusive evidence for up to ``unknown_wait_s`` more, then treats it as a loss of
-  effectiveness (retuning for a node in hard-over would only detune the healthy ones):
-
-  ======================  ==================  ===========================================
-  class                   strategy            response
-  ======================  ==================  ===========================================
-  lock-in-place           paper, combined     HOLD: every node gets the stuck rope's
-                                              length as reference and mode HOLD (step 4)
-  float, hard-over        paper, combined     SAFE_STOP to every node, ``alarm``
-  loss of eff., unknown   paper               RECONFIGURE iterations (steps 5-7)
-  loss of eff., unknown   combined            wait ``local_grace_s`` for the nodes' own
-                                              retuning, then RECONFIGURE iterations
-  any                     none, local         log only (total failures raise ``alarm``)
-  ======================  ==================  ===========================================
-
-- ``LOCAL_WAIT`` (``combined``): mode RUN while the nodes retune themselves; after
-  ``local_grace_s`` without re-synchronisation, the paper's iteration starts.
-- ``RECONFIGURING``: CMD mode RECONFIGURE with the faulty node, its class and the
-  iteration number (1, 2, ...). The first cycle of an episode carries iteration 0
-  (no retuning: it tells the nodes a new episode starts, so that the iteration 1 that
-  follows is new to them even if the previous episode also ended at 1). Each
-  iteration is given ``evaluation_period_s``; when the spread has stayed within delta
-  for ``resync_s`` the episode ends (``recovery``), otherwise the next iteration
-  starts, up to ``max_iterations`` (then ``alarm``).
-  With ``repeat="receding"`` (our reading of Fig. 7, run "at sample time k" with fresh
-  condition data: the shipped ``paper_fault_paper``; ``"resync"`` is the literal
-  reading, one episode per excursion, ``paper_fault_oneoff``) the iterations
-  go on every ``evaluation_period_s`` for as long as the diagnosis stands, without an
-  end on re-synchronisation or an iteration bound (the number cycles 1..
-  ``max_iterations``), and the nodes solve (27) from where the loops are now over the
-  next ``rho`` (a receding horizon; strategy ``paper`` only). A node's own
-  loss-of-effectiveness report (EMCY) starts the procedure in ``MONITORING`` without
-  waiting for the spread to reach delta. An episode whose diagnosis rests on that
-  report (supervisor evidence) repeats until the node reports HEALTHY again (its EMCY,
-  or a later COND: ``recovery`` with ``cleared``; the diagnosis is dropped, so the nodes
-  return to their configured eps); one on weaker evidence ends as the paper's does.
-  In either repeat, a total failure the node under accommodation reports switches to
-  its response (HOLD or SAFE_STOP).
-- ``HOLDING`` and ``STOPPED`` are final.
-
-A diagnosis is revisited every 10 cycles (during an episode, in the final phases, and
-while the excursion lasts) until it rests on the strongest evidence, a supervisor's
-report: stronger evidence with another verdict logs a new ``classification`` (data
-``reclassified_from``, ``previous_evidence``), and a total failure switches to its
-response (a hold becomes a stop for float or hard-over; a stop stays a stop).
-
-Re-synchronisation in ``MONITORING``/``ISOLATING``/``LOCAL_WAIT`` also ends an episode
-with ``recovery``. After an episode the diagnosis stays latched in the CMD frames
-(``faulty_node``, ``fault_class``, mode RUN) and the next excursion above delta is a new
-detection.
+The phases: ``MONITORING`` (Fig. 7 steps 1-2), ``ISOLATING`` (step 3: an excursion of
+the filtered spread above delta looks for the condition data that explain it),
+``LOCAL_WAIT`` (``combined``: the nodes retune themselves first), ``RECONFIGURING``
+(steps 5-7: CMD RECONFIGURE, one iteration per ``evaluation_period_s``; ``repeat =
+"receding"`` while the faulty node reports its fault), and the final ``HOLDING`` and
+``STOPPED`` (the total-failure responses, under every strategy: every rope held at the
+faulty rope's length; float and hard-over also cut and brake the faulty drive). A node
+the watchdog finds silent is failed and held at its last length. The reasoning is in
+docs/design.md (sections 6.5, 7.5, 7.6 and 15); the CMD contract in
+docs/interfaces.md.
 """
 
 from __future__ import annotations
@@ -87,7 +39,6 @@ __all__ = ["Directive", "Episode", "Phase", "Procedure"]
 
 _RUN: Final = int(Mode.RUN)
 _RECONFIGURE: Final = int(Mode.RECONFIGURE)
-_SAFE_STOP: Final = int(Mode.SAFE_STOP)
 _HOLD: Final = int(Mode.HOLD)
 _HEALTHY: Final = int(FaultClass.HEALTHY)
 _LOE_VALUE: Final = int(FaultClass.LOSS_OF_EFFECTIVENESS)
@@ -100,7 +51,8 @@ _TOTAL_FAILURE_VALUES: Final = frozenset(
 _RECHECK_CYCLES: Final = 10
 
 #: Strength of the isolation rules (ftcnet.coordinator.isolation, strongest last).
-_RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4}
+_RANK = {"position": 0, "performance": 1, "model": 2, "status": 3, "supervisor": 4,
+         "watchdog": 5}
 
 
 class Phase(StrEnum):
@@ -156,19 +108,41 @@ class Episode:
     escalation:
         The node under accommodation reported a total failure (consumed by the next
         cycle).
+    new_reports:
+        Nodes outside :attr:`faults` that reported a fault of their own while another
+        is diagnosed (a second fault; consumed by the next cycle).
+    lost:
+        Nodes the watchdog found silent (consumed by the next cycle; a lost node stays
+        in :attr:`faults` with evidence ``"watchdog"``).
+    detected:
+        Whether the current excursion above delta has been confirmed as a fault (a
+        ``detection`` logged): an excursion that no condition data explain is the
+        control objective missed, not a fault.
+    t_desync_s:
+        Start of the current excursion of the spread above delta.
+    track:
+        The node whose rope the hold of a total failure follows (0: a fixed hold).
+    segment:
+        The piece of the reference profile of the latest iteration.
     """
 
     __slots__ = (
         "announce",
         "awaiting_class",
+        "detected",
         "escalation",
         "faults",
         "iteration",
+        "lost",
+        "new_reports",
         "node_report",
         "primary",
         "receding",
+        "segment",
+        "t_desync_s",
         "t_detect_s",
         "t_start_s",
+        "track",
     )
 
     def __init__(self) -> None:
@@ -182,27 +156,52 @@ class Episode:
         self.awaiting_class = False
         self.node_report = False
         self.escalation = False
+        self.new_reports: set[int] = set()
+        self.lost: set[int] = set()
+        self.detected = False
+        self.t_desync_s = -math.inf
+        self.track = 0
+        self.segment = -1
 
     @property
     def diagnosis(self) -> Isolation | None:
         """The diagnosis of the node under accommodation, ``None`` before the first."""
         return self.faults.get(self.primary) if self.primary else None
 
-    def diagnose(self, iso: Isolation) -> None:
-        """Make ``iso`` the diagnosis of the node under accommodation."""
-        self.faults.clear()
+    def diagnose(self, iso: Isolation, replaces: int = 0) -> None:
+        """Make ``iso`` the diagnosis of the node under accommodation; ``replaces``: the
+        node of a wrong earlier isolation, dropped."""
+        if replaces and replaces != iso.node:
+            self.faults.pop(replaces, None)
         self.faults[iso.node] = iso
         self.primary = iso.node
 
-    def clear_diagnosis(self) -> None:
-        """The fault cleared: no faulty node any more."""
-        self.faults.clear()
-        self.primary = 0
+    def add(self, iso: Isolation) -> None:
+        """Record another faulty actuator beside the one under accommodation."""
+        self.faults[iso.node] = iso
+        if not self.primary:
+            self.primary = iso.node
+
+    def clear(self, node: int) -> None:
+        """Node ``node``'s fault cleared; the next diagnosed node (if any) becomes the
+        one under accommodation."""
+        self.faults.pop(node, None)
+        if self.primary == node or not self.faults:
+            self.primary = next(iter(self.faults), 0)
+
+    @property
+    def mask(self) -> int:
+        """The diagnosed faulty nodes as a bit mask (bit n-1 for node n)."""
+        m = 0
+        for n in self.faults:
+            m |= 1 << (n - 1)
+        return m
 
     def end(self) -> None:
         """The episode ends (the diagnoses stay latched)."""
         self.receding = False
         self.awaiting_class = False
+        self.detected = False
         self.iteration = 0
 
     def __repr__(self) -> str:
@@ -221,10 +220,21 @@ class Directive:
         Per-node references of a hold or safe stop, mm; ``None`` while the nodes follow
         the reference profile.
     faulty_node, fault_class, iteration:
-        The CMD signals of the same names (plain ints).
+        The CMD signals of the same names (plain ints): the node under accommodation.
+    faulty_mask:
+        Every diagnosed faulty node, bit n-1 for node n (CMD ``faulty_mask``): a node
+        in it is never retuned as a healthy one.
+    sto_mask, brake_mask:
+        The nodes whose drive is cut (CMD ``sto``) and whose winch brake is engaged
+        (CMD ``brake``), bit n-1 for node n.
+    rate:
+        How fast the reference profile advances, in s of profile per s (1: as
+        planned; below 1 while a faulty actuator cannot follow: the others slow to
+        it).
     """
 
-    __slots__ = ("fault_class", "faulty_node", "hold_mm", "iteration", "mode")
+    __slots__ = ("brake_mask", "fault_class", "faulty_mask", "faulty_node", "hold_mm",
+                 "iteration", "mode", "rate", "sto_mask")
 
     def __init__(self) -> None:
         self.mode: int = _RUN
@@ -232,6 +242,10 @@ class Directive:
         self.faulty_node = 0
         self.fault_class: int = _HEALTHY
         self.iteration = 0
+        self.faulty_mask = 0
+        self.sto_mask = 0
+        self.brake_mask = 0
+        self.rate = 1.0
 
 
 class Procedure:
@@ -272,6 +286,8 @@ class Procedure:
         self.phase = Phase.MONITORING
         self.episode = Episode()
         self.hold_mm: list[float] = [0.0] * n_nodes
+        self.sto_mask = 0
+        self.brake_mask = 0
         self.directive = Directive()
         self._views: Sequence[NodeView] = ()
         self._t_phase = -math.inf
@@ -280,6 +296,27 @@ class Procedure:
         self._eval_cycles = config.cycles(config.evaluation_period_s)
         self._receding = config.repeat == "receding"  # (strategy "paper" only: config)
         self._unknown_deadline_s = config.isolation_wait_s + config.unknown_wait_s
+        # an excursion without condition data (no supervisor report, no total failure
+        # in STATUS, no identified model off the nominal) is a fault only beyond this
+        self._weak_mm = config.weak_evidence_factor * config.delta_mm
+        self._stuck_speed = config.stuck_speed_mm_s
+        self._stuck_n = config.cycles(config.stuck_s)
+        self._track_from = 0.0
+        self._track_limit = config.track_limit_mm
+        self._run_n = config.cycles(config.runaway_s)
+        self._peer_moving = config.peer_moving * config.stuck_speed_mm_s
+        self._runaway_speed = config.runaway_speed_mm_s
+        # the reference governor (strategies that reconfigure: paper, combined)
+        self._governed = config.strategy in ("paper", "combined")
+        self._per_segment = config.retune_every == "segment"
+        self._segment = 0
+        self._rate = 1.0
+        self._t_saturated = -math.inf
+        self._sat_v = config.saturation_v
+        self._gov_hold_s = config.governor_hold_s
+        self._gov_lo_mm = config.governor_slow * config.delta_mm
+        self._gov_hi_mm = config.governor_stop * config.delta_mm
+        self._gov_slew = config.period_s / config.governor_slew_s
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -305,10 +342,20 @@ class Procedure:
         if (fault_class in _TOTAL_FAILURE_VALUES and node == ep.primary
                 and (self.phase is _RECONFIGURING or self.phase is _LOCAL_WAIT)):
             ep.escalation = True
+        if (fault_class != _HEALTHY and ep.primary and node != ep.primary
+                and node not in ep.faults):
+            ep.new_reports.add(node)  # a second fault, on another node
+
+    def lost(self, node: int) -> None:
+        """The watchdog found node ``node`` silent: it is failed (next :meth:`decide`)."""
+        if node not in self.episode.faults or (
+                self.episode.faults[node].evidence != "watchdog"):
+            self.episode.lost.add(node)
 
     # ------------------------------------------------------------------ decision
     def decide(self, t_s: float, views: Sequence[NodeView],
-               y_mm: Sequence[float] | None) -> Directive:
+               y_mm: Sequence[float] | None, segment: int = 0,
+               reference_mm: float = math.nan) -> Directive:
         """Advance the procedure to ``t_s`` and return the commands it gives.
 
         Parameters
@@ -319,24 +366,45 @@ class Procedure:
             The condition data of every node, in node order.
         y_mm : sequence of float or None
             The rope lengths of the cycle, mm; ``None`` until every node has reported.
+        segment : int
+            Which piece of the reference profile (ramp, hold) the nodes follow.
+        reference_mm : float
+            The reference the nodes follow, mm (NaN: unknown; the peer test of a
+            runaway then stays off).
         """
         self._views = views
+        self._segment = segment
+        self._r_mm = reference_mm
         ep = self.episode
         edge = 0
         if y_mm is not None:
             edge = self.monitor.update(y_mm)
+        if y_mm is not None and len(views) >= 3:
+            self._peer_tests(views)
+        if ep.lost:
+            self._lost(t_s)
+        if ep.new_reports:
+            self._second_faults(t_s)
+        if self.phase is not _STOPPED and y_mm is not None:
+            self._total_failures(t_s, views)
         phase = self.phase
         self._phase_cycles += 1
         if phase is _MONITORING:
-            if edge == DETECTED or ep.node_report:
+            if ep.node_report or (self._receding and self._loe_reported()):
                 ep.node_report = False
                 self._detect(t_s)
+            elif edge == DETECTED:
+                self._desync(t_s)
+                self._look_for_evidence(t_s)
             elif (not self.monitor.synchronised and self._revisable
                   and self._phase_cycles % _RECHECK_CYCLES == 0):
                 self._revise(t_s)
         elif phase is _ISOLATING:
             if edge == RESYNCED:
-                self._recover(t_s, transient=True)
+                if ep.detected:
+                    self._recover(t_s, transient=True)
+                else:
+                    self._end_episode()  # the objective missed for a while: no fault
             elif ep.awaiting_class:
                 # isolated on the position only: wait for conclusive evidence
                 if self._phase_cycles % _RECHECK_CYCLES == 0:
@@ -345,19 +413,20 @@ class Procedure:
                     ep.awaiting_class = False
                     self._respond(t_s, self.diagnosis)  # type: ignore[arg-type]
             else:
-                iso = isolate(
-                    views,
-                    self.config,
-                    allow_fallback=t_s - ep.t_detect_s >= self.config.isolation_wait_s,
-                )
-                if iso is not None:
-                    self._isolated(t_s, iso)
+                self._look_for_evidence(t_s)
         elif phase is _LOCAL_WAIT or phase is _RECONFIGURING:
             if ep.escalation:
                 ep.escalation = False
                 self._revise(t_s, escalate=True)  # to HOLDING / STOPPED
             elif self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)  # may switch to HOLDING / STOPPED
+            d = self.diagnosis
+            if (self.phase is _RECONFIGURING and not ep.receding and self._receding
+                    and d is not None and d.evidence == "supervisor"):
+                # the node's own report arrived after a detection on weaker evidence:
+                # the episode now lasts as long as that report
+                ep.receding = True
+                ep.t_start_s = t_s
             if self.phase is _LOCAL_WAIT:
                 if edge == RESYNCED:
                     self._recover(t_s)
@@ -371,13 +440,54 @@ class Procedure:
         elif phase is _HOLDING or phase is _STOPPED:
             if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)
+            if ep.track:
+                # the faulty rope coming to rest (brake, cut drive): every rope to it,
+                # within track_limit_mm of where the response started (a rope that
+                # does not stop never drags the others along)
+                y = views[ep.track - 1].length_f_mm
+                lo = self._track_from - self._track_limit
+                hi = self._track_from + self._track_limit
+                safe = lo if y < lo else (hi if y > hi else y)
+                hold = self.hold_mm
+                for i in range(self.n_nodes):
+                    hold[i] = safe
             if edge == RESYNCED and self.phase is _HOLDING:
                 self.events.record(
                     t_s, EventKind.RECOVERY, self._faulty, self._fault_class,
                     deviation_mm=self.monitor.deviation_mm,
                     after_s=t_s - ep.t_detect_s, action="hold",
                 )
+        if self._governed:
+            self._govern(t_s)
         return self._direct()
+
+    def _govern(self, t_s: float) -> None:
+        """Synchronised to the slowest actuator: while a diagnosed faulty actuator
+        (loss of effectiveness) drives at its saturation, the reference advances
+        slower, down to a stop as the spread goes from ``governor_slow`` to
+        ``governor_stop`` times delta; it returns to full speed (slew-limited) when the
+        actuator is back inside its range for ``governor_hold_s``."""
+        ep = self.episode
+        target = 1.0
+        if ep.faults and not (self.phase is _HOLDING or self.phase is _STOPPED):
+            views = self._views
+            for n, iso in ep.faults.items():
+                if not iso.total_failure and abs(views[n - 1].voltage_v) >= self._sat_v:
+                    self._t_saturated = t_s
+            if t_s - self._t_saturated <= self._gov_hold_s:
+                sp = self.monitor.deviation_mm
+                lo = self._gov_lo_mm
+                hi = self._gov_hi_mm
+                target = 1.0 if sp <= lo else (0.0 if sp >= hi else (hi - sp) / (hi - lo))
+        r = self._rate
+        step = self._gov_slew
+        if target > r + step:
+            r += step
+        elif target < r - step:
+            r -= step
+        else:
+            r = target
+        self._rate = r
 
     def _direct(self) -> Directive:
         d = self.directive
@@ -385,12 +495,18 @@ class Procedure:
         diag = self.diagnosis
         d.faulty_node = diag.node if diag is not None else 0
         d.fault_class = int(diag.fault_class) if diag is not None else _HEALTHY
+        d.sto_mask = self.sto_mask
+        d.brake_mask = self.brake_mask
         if phase is _HOLDING or phase is _STOPPED:
-            d.mode = _HOLD if phase is _HOLDING else _SAFE_STOP
+            d.mode = _HOLD
             d.hold_mm = self.hold_mm
             d.iteration = 0
+            d.faulty_mask = self.episode.mask
+            d.rate = 1.0
             return d
+        d.faulty_mask = self.episode.mask
         d.hold_mm = None
+        d.rate = self._rate
         if phase is _RECONFIGURING:
             d.mode = _RECONFIGURE
             ep = self.episode
@@ -423,9 +539,198 @@ class Procedure:
     def _eps(self) -> list[float]:
         return [v.eps_s for v in self._views]
 
+    def _total_failures(self, t_s: float, views: Sequence[NodeView]) -> None:
+        """A total failure is answered as soon as the condition data show it (a node's
+        report, the STATUS and peer tests), without waiting for the spread: the
+        synchronisation term of the healthy nodes follows a runaway rope, so the spread
+        may stay within delta while every rope is dragged along."""
+        ep = self.episode
+        stuck_n = self._stuck_n
+        run_n = self._run_n
+        # while every rope is held, only the nodes' own reports count (the STATUS
+        # tests would read the hold's own transients as runaways)
+        held = self.phase is _HOLDING
+        for v in views:
+            fc = v.emcy_class
+            if not (fc in _TOTAL_FAILURE_VALUES or v.health in _TOTAL_FAILURE_VALUES
+                    or (not held and (v.stuck_cycles >= stuck_n or v.still_cycles >= stuck_n
+                                      or v.outrun_cycles >= run_n))):
+                # (the runaway test alone, a rope moving against its drive, also fits
+                # a sluggish loop braking after a loss of effectiveness: it decides only
+                # once a detection has been confirmed, in isolate)
+                continue
+            node = v.node
+            known = ep.faults.get(node)
+            if known is not None and (known.total_failure or known.evidence == "watchdog"):
+                continue
+            iso = isolate([v], self.config, allow_weak=False)
+            if iso is None or not iso.total_failure or (held and iso.evidence != "supervisor"):
+                continue
+            if self.phase is _HOLDING and iso.fault_class == FaultClass.LOCK_IN_PLACE:
+                continue  # already held
+            if not ep.detected:
+                self._detect(t_s)
+            old = known
+            ep.diagnose(iso)
+            ep.awaiting_class = False
+            self.events.record(
+                t_s, EventKind.ISOLATION, node, iso.fault_class,
+                evidence=iso.evidence, score=iso.score,
+                after_detection_s=t_s - ep.t_detect_s, faulty_nodes=sorted(ep.faults),
+            )
+            if old is not None:
+                self._log_class(t_s, iso, reclassified_from=old.fault_class.name,
+                                previous_evidence=old.evidence)
+            else:
+                self._log_class(t_s, iso)
+            self._respond_total(t_s, iso)
+            return
+
+    def _peer_tests(self, views: Sequence[NodeView]) -> None:
+        """Count, per node, the cycles its rope stood still while every peer moved the
+        same way (at ``peer_moving`` x the stuck speed or more), and those it moved
+        faster than every peer by more than the runaway speed without being driven
+        that way: lock-in-place, float and hard-over evidence that does not wait for
+        the node's voltage to build up. Not counted while every rope is held (the
+        hold's own transients)."""
+        hold = self.phase is _HOLDING or self.phase is _STOPPED
+        still = self._stuck_speed
+        moving = self._peer_moving
+        runaway = self._runaway_speed
+        r = self._r_mm
+        far = self.monitor.delta_mm
+        n = len(views)
+        for i in range(n):
+            v = views[i]
+            if hold:
+                v.still_cycles = 0
+                v.outrun_cycles = 0
+                continue
+            lo = math.inf
+            hi = -math.inf
+            fastest = 0.0
+            for j in range(n):
+                if j != i:
+                    w = views[j].velocity_mm_s
+                    lo = w if w < lo else lo
+                    hi = w if w > hi else hi
+                    fastest = max(fastest, abs(w))
+            vi = v.velocity_mm_s
+            if -still < vi < still and (lo >= moving or hi <= -moving):
+                v.still_cycles += 1
+            else:
+                v.still_cycles = 0
+            away = (v.length_f_mm - r) * vi  # > 0: moving away from the reference
+            if (abs(vi) > fastest + runaway and vi * v.voltage_v <= 0.0 and away > 0.0
+                    and abs(v.length_f_mm - r) > far):
+                # faster than every peer, not driven that way (a rope catching up after
+                # a loss of effectiveness is), and running away from the reference
+                # beyond delta (a loop braking onto its reference moves towards it)
+                v.outrun_cycles += 1
+            else:
+                v.outrun_cycles = 0
+
+    def _second_faults(self, t_s: float) -> None:
+        """Nodes that reported a fault of their own while another is diagnosed: each is
+        isolated on its report and tracked beside it (a total failure gets its
+        response)."""
+        ep = self.episode
+        nodes = sorted(ep.new_reports)
+        ep.new_reports.clear()
+        for node in nodes:
+            if node in ep.faults:
+                continue
+            iso = isolate([self._views[node - 1]], self.config, allow_weak=False)
+            if iso is None or iso.evidence != "supervisor":
+                continue
+            ep.add(iso)
+            self.events.record(
+                t_s, EventKind.ISOLATION, iso.node, iso.fault_class,
+                evidence=iso.evidence, score=iso.score,
+                after_detection_s=t_s - ep.t_detect_s, faulty_nodes=sorted(ep.faults),
+            )
+            self._log_class(t_s, iso)
+            if iso.total_failure and self.phase is not _STOPPED:
+                ep.diagnose(iso)
+                self._respond_total(t_s, iso)
+
+    def _lost(self, t_s: float) -> None:
+        """Nodes the watchdog found silent: failed (never judged on their last, stale
+        STATUS); every other rope is held at the failed rope's last length."""
+        ep = self.episode
+        nodes = sorted(ep.lost)
+        ep.lost.clear()
+        for node in nodes:
+            v = self._views[node - 1]
+            iso = Isolation(node, FaultClass.UNKNOWN, "watchdog", float(v.missed_cycles))
+            if not ep.detected:
+                self._detect(t_s)
+            ep.diagnose(iso)
+            ep.awaiting_class = False
+            self.events.record(
+                t_s, EventKind.ISOLATION, node, iso.fault_class, evidence="watchdog",
+                score=iso.score, after_detection_s=t_s - ep.t_detect_s,
+                faulty_nodes=sorted(ep.faults),
+            )
+            self._log_class(t_s, iso, reason="node silent")
+            safe = v.length_f_mm
+            self.hold_mm = [safe] * self.n_nodes
+            ep.track = 0  # its last length: nothing fresher will come
+            self.events.record(
+                t_s, EventKind.RECONFIGURATION, node, iso.fault_class,
+                action="hold", safe_reference_mm=safe, eps_s=self._eps(),
+                deviation_mm=self.monitor.deviation_mm, reason="watchdog",
+            )
+            self.events.record(
+                t_s, EventKind.ALARM, node, iso.fault_class,
+                reason=f"node silent for {v.missed_cycles} cycles: failed; the others "
+                "held at its last length",
+            )
+            self._set_phase(Phase.HOLDING, t_s)
+
+    def _look_for_evidence(self, t_s: float) -> None:
+        """Fig. 7 step 3 during an excursion: isolate on the condition data; the
+        performance index and the position count only beyond ``weak_evidence_factor``
+        delta (or once a node's report has confirmed a fault)."""
+        ep = self.episode
+        weak = ep.detected or self.monitor.peak_mm > self._weak_mm
+        start = ep.t_detect_s if ep.detected else ep.t_desync_s
+        iso = isolate(
+            self._views,
+            self.config,
+            allow_fallback=weak and t_s - start >= self.config.isolation_wait_s,
+            allow_weak=weak,
+            exclude=self._other_faults(),
+        )
+        if iso is not None:
+            if not ep.detected:
+                self._detect(t_s)
+            self._isolated(t_s, iso)
+
+    def _desync(self, t_s: float) -> None:
+        """The spread left delta: look for the condition data that explain it."""
+        ep = self.episode
+        ep.t_desync_s = t_s
+        ep.detected = False
+        self._set_phase(Phase.ISOLATING, t_s)
+
+    def _other_faults(self) -> set[int]:
+        """Diagnosed nodes other than the one under accommodation (not isolated again)."""
+        ep = self.episode
+        return {n for n in ep.faults if n != ep.primary}
+
+    def _loe_reported(self) -> bool:
+        """Whether a node reports a loss of effectiveness (its standing EMCY, not
+        contradicted by its COND)."""
+        for v in self._views:
+            if v.emcy_class == _LOE_VALUE and v.health != _HEALTHY:
+                return True  # (a later COND saying HEALTHY outweighs a lost EMCY)
+        return False
+
     def _detect(self, t_s: float) -> None:
         m = self.monitor
         self.episode.t_detect_s = t_s
+        self.episode.detected = True
         self.events.record(
             t_s, EventKind.DETECTION, 0, None,
             deviation_mm=m.deviation_mm, delta_mm=m.delta_mm,
@@ -481,7 +786,7 @@ class Procedure:
         reported a total failure, evidence as strong as the diagnosis's."""
         ep = self.episode
         old = self.diagnosis
-        iso = isolate(self._views, self.config)
+        iso = isolate(self._views, self.config, exclude=self._other_faults())
         if iso is None or old is None:
             return
         worse = escalate and iso.node == old.node and iso.total_failure and (
@@ -491,7 +796,7 @@ class Procedure:
         final = self.phase is Phase.HOLDING or self.phase is Phase.STOPPED
         if final and (iso.node != old.node or not iso.total_failure):
             return  # a hold or stop is only revised for the same node's total failure
-        ep.diagnose(iso)
+        ep.diagnose(iso, replaces=old.node)
         if iso.node == old.node and iso.fault_class == old.fault_class:
             return  # same verdict, stronger evidence
         if iso.node != old.node:
@@ -515,37 +820,44 @@ class Procedure:
         self._respond_total(t_s, iso)
 
     def _respond_total(self, t_s: float, iso: Isolation) -> None:
-        strategy = self._strategy
+        """The safety response to a total failure, under every strategy (the strategy
+        chooses how a loss of effectiveness is accommodated, never whether a runaway
+        rope is stopped): the faulty drive is made safe (hard-over: safe torque off and
+        the winch brake; float: the brake), and every rope is held at the faulty rope's
+        length, followed as it comes to rest (lock-in-place: the stuck length)."""
         views = self._views
-        if strategy not in ("paper", "combined"):
+        ep = self.episode
+        j = iso.node
+        ep.track = j
+        bit = 1 << (j - 1)
+        safe = views[j - 1].length_f_mm
+        self._track_from = safe
+        self.hold_mm = [safe] * self.n_nodes
+        if iso.fault_class == FaultClass.LOCK_IN_PLACE:
             self.events.record(
-                t_s, EventKind.ALARM, iso.node, iso.fault_class,
-                reason=f"total failure ({iso.fault_class.name}); strategy "
-                f"{strategy!r} does not respond",
-            )
-            self._set_phase(Phase.MONITORING, t_s)
-        elif iso.fault_class == FaultClass.LOCK_IN_PLACE:
-            safe = views[iso.node - 1].length_mm
-            self.hold_mm = [safe] * self.n_nodes
-            self.events.record(
-                t_s, EventKind.RECONFIGURATION, iso.node, iso.fault_class,
+                t_s, EventKind.RECONFIGURATION, j, iso.fault_class,
                 action="hold", safe_reference_mm=safe, eps_s=self._eps(),
                 deviation_mm=self.monitor.deviation_mm,
             )
             self._set_phase(Phase.HOLDING, t_s)
-        else:
-            self.hold_mm = [w.length_mm for w in views]
-            healthy = [w.node for w in views if w.node != iso.node]
-            self.events.record(
-                t_s, EventKind.SAFE_STOP, iso.node, iso.fault_class,
-                stopped=healthy, length_mm=list(self.hold_mm),
-            )
-            self.events.record(
-                t_s, EventKind.ALARM, iso.node, iso.fault_class,
-                reason=f"total failure ({iso.fault_class.name}): healthy actuators "
-                "stopped",
-            )
-            self._set_phase(Phase.STOPPED, t_s)
+            return
+        # float and hard-over alike (one may be taken for the other at first; a cut
+        # drive does not hurt a floating winch): safe torque off and the brake
+        self.sto_mask |= bit
+        self.brake_mask |= bit
+        healthy = [w.node for w in views if w.node != j]
+        self.events.record(
+            t_s, EventKind.SAFE_STOP, j, iso.fault_class,
+            stopped=healthy, length_mm=[w.length_f_mm for w in views],
+            safe_reference_mm=safe, safe_torque_off=bool(self.sto_mask & bit),
+            brake=True,
+        )
+        self.events.record(
+            t_s, EventKind.ALARM, j, iso.fault_class,
+            reason=f"total failure ({iso.fault_class.name}): drive made safe, every "
+            "rope held at its length",
+        )
+        self._set_phase(Phase.STOPPED, t_s)
 
     def _next_iteration(self, t_s: float) -> None:
         ep = self.episode
@@ -556,6 +868,11 @@ class Procedure:
             # only the episode's first iteration is announced with iteration 0
             if self._reports_healthy(self._faulty):
                 self._recover(t_s, cleared=True)
+                return
+            if self._per_segment and self._segment == ep.segment:
+                # smooth gains: one retuning per piece of the reference (the healthy
+                # eps then changes once per ramp or hold, not every period)
+                self._phase_cycles = 0
                 return
             self._start_iteration(t_s, ep.iteration % self.config.max_iterations + 1)
             ep.announce = False
@@ -578,6 +895,7 @@ class Procedure:
             ep.receding = self._receding and d is not None and d.evidence == "supervisor"
             ep.t_start_s = t_s
         ep.iteration = iteration
+        ep.segment = self._segment
         ep.announce = iteration == 1
         self.events.record(
             t_s, EventKind.RECONFIGURATION, self._faulty, self._fault_class,
@@ -602,8 +920,9 @@ class Procedure:
         self.events.record(t_s, EventKind.RECOVERY, self._faulty, self._fault_class, **data)
         if cleared:
             # the fault is gone, not accommodated: no diagnosis to latch, so the CMD
-            # frames name no faulty node and the nodes return to their own eps
-            ep.clear_diagnosis()
+            # frames name no faulty node and the nodes return to their own eps (or the
+            # next diagnosed node's episode starts)
+            ep.clear(self._faulty)
         self._end_episode()
 
     def _reports_healthy(self, node: int) -> bool:

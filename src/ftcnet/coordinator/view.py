@@ -21,6 +21,10 @@ class NodeView:
     ----------
     length_mm, velocity_mm_s, voltage_v, perf_index_mm_s:
         Last STATUS: rope length, its rate, applied voltage, and E_i of (26).
+    length_f_mm:
+        The filtered rope length: the last estimate moved on by the STATUS velocity,
+        then corrected towards the measured length with the filter's time constant
+        (a complementary filter; ``length_mm`` before the second STATUS).
     t_status_s:
         Time of the last STATUS (``-inf`` before the first).
     k_mm_s_v, tau_s, resistance_ohm, confidence_pct, health, eps_s:
@@ -33,6 +37,9 @@ class NodeView:
         Last HEARTBEAT (or EMCY) node state, ``None`` before any.
     stuck_cycles, runaway_cycles:
         Consecutive STATUS frames that met the lock-in-place and the runaway test.
+    still_cycles, outrun_cycles:
+        Consecutive cycles the rope stood still while its peers moved, and moved faster
+        than its peers (the peer tests, counted by the procedure).
     silent:
         Whether a status-timeout alarm is pending for this node.
     fresh, missed_cycles:
@@ -48,14 +55,17 @@ class NodeView:
         "fresh",
         "health",
         "k_mm_s_v",
+        "length_f_mm",
         "length_mm",
         "missed_cycles",
         "node",
         "node_state",
+        "outrun_cycles",
         "perf_index_mm_s",
         "resistance_ohm",
         "runaway_cycles",
         "silent",
+        "still_cycles",
         "stuck_cycles",
         "t_cond_s",
         "t_status_s",
@@ -67,6 +77,7 @@ class NodeView:
     def __init__(self, node: int) -> None:
         self.node = node
         self.length_mm = math.nan
+        self.length_f_mm = math.nan
         self.velocity_mm_s = 0.0
         self.voltage_v = 0.0
         self.perf_index_mm_s = 0.0
@@ -83,6 +94,8 @@ class NodeView:
         self.node_state: int | None = None
         self.stuck_cycles = 0
         self.runaway_cycles = 0
+        self.still_cycles = 0
+        self.outrun_cycles = 0
         self.silent = False
         self.fresh = False
         self.missed_cycles = 0
@@ -97,13 +110,28 @@ class NodeView:
         stuck_speed_mm_s: float,
         runaway_speed_mm_s: float,
         drive_v: float,
+        filter_s: float = 0.0,
     ) -> None:
-        """Record a STATUS and advance the stuck / runaway counters.
+        """Record a STATUS, filter the length and advance the stuck / runaway counters.
+
+        ``filter_s`` is the time constant of the length filter, s (0: no filtering).
 
         Stuck: |velocity| < ``stuck_speed_mm_s`` while |voltage| > ``drive_v``.
         Runaway: |velocity| > ``runaway_speed_mm_s`` against a voltage of the other
         sign and magnitude above ``drive_v`` (the rope moves whatever it is told).
         """
+        lf = self.length_f_mm
+        dt = t_s - self.t_status_s
+        if filter_s > 0.0 and lf == lf and 0.0 < dt < math.inf:
+            # complementary filter: the measured length's noise is averaged over
+            # filter_s while the node's speed estimate carries the motion (no lag on a
+            # ramp); every rope is filtered alike, so a spread of the filtered lengths
+            # is the filtered spread
+            lf += 0.5 * (self.velocity_mm_s + velocity_mm_s) * dt
+            lf += dt / (filter_s + dt) * (length_mm - lf)
+        else:
+            lf = length_mm
+        self.length_f_mm = lf
         self.length_mm = length_mm
         self.velocity_mm_s = velocity_mm_s
         self.voltage_v = voltage_v

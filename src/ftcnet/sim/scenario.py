@@ -279,11 +279,12 @@ class CoordinatorSpec(_Strict):
 
     ``delta_mm``, ``strategy``, ``max_iterations``, ``repeat`` and the optional timings
     (``confirm_cycles``, ``resync_s``, ``isolation_wait_s``, ``evaluation_period_s``,
-    ``local_grace_s``, ``model_tolerance``; omitted: the defaults of
-    ``ftcnet.coordinator.CoordinatorConfig``) configure the coordinator; ``delta_mm``,
-    ``strategy``, ``w1``, ``w2``, ``rho_s`` (eq. 26-27), ``max_iterations``,
-    ``cond_every`` and ``repeat`` (``"receding"``: ``retune_from = "state"``) the nodes
-    (``ftcnet.sim.wiring``; the readings of ``repeat``: docs/design.md §7.5).
+    ``local_grace_s``, ``model_tolerance``, ``watchdog_cycles``, ``length_filter_s``;
+    omitted: the defaults of ``ftcnet.coordinator.CoordinatorConfig``) configure the
+    coordinator; ``delta_mm``, ``strategy``, ``w1``, ``w2``, ``rho_s`` (eq. 26-27),
+    ``max_iterations``, ``cond_every`` and ``repeat`` (``"receding"``: ``retune_from =
+    "state"``) the nodes (``ftcnet.sim.wiring``; the readings of ``repeat``:
+    docs/design.md §7.5).
     """
 
     delta_mm: float = _coordinator_default("delta_mm")
@@ -300,6 +301,8 @@ class CoordinatorSpec(_Strict):
     evaluation_period_s: float | None = None
     local_grace_s: float | None = None
     model_tolerance: float | None = None
+    watchdog_cycles: int | None = None
+    length_filter_s: float | None = None
 
 
 class BusSpec(_Strict):
