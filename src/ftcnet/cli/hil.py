@@ -98,7 +98,7 @@ def _run(args: argparse.Namespace) -> Outcome:
             raise InputError(f"--out {exc}") from None
     data = result.summary()
     h = raw.hil
-    text = _text(data, args.out) + "\n" + _timing_text(h)
+    text = _text(data, args.out, result.events) + "\n" + _timing_text(h)
     if not h["complete"]:
         return Outcome(text=text, data=data, exit_code=1,
                        error=f"incomplete run: {h['error']}")
