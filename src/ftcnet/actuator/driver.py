@@ -14,14 +14,14 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any
 
-from ftcnet.actuator.interface import ActuatorDriver
+from ftcnet.actuator.interface import ActuatorDriver, SafetyOutputs
 from ftcnet.checks import require_finite
 from ftcnet.errors import ConfigurationError, ParameterError
 
 if TYPE_CHECKING:
     from ftcnet.plant.crane import Crane
 
-__all__ = ["ActuatorDriver", "SimulatedDriver"]
+__all__ = ["ActuatorDriver", "SafetyOutputs", "SimulatedDriver"]
 
 
 class SimulatedDriver:
@@ -124,6 +124,11 @@ class SimulatedDriver:
         if type(volts) is not float or not volts - volts == 0.0:
             volts = require_finite("volts", volts, "V", "SimulatedDriver.apply_voltage")
         self.voltage_v = volts
+
+    def set_safety(self, *, safe_torque_off: bool, brake: bool) -> None:
+        """The winch's safe-torque-off contactor and holding brake
+        (:meth:`ftcnet.plant.Crane.set_safety`), from the crane's next step on."""
+        self.crane.set_safety(self.index, safe_torque_off=safe_torque_off, brake=brake)
 
     def read_length_mm(self) -> float:
         """The sensor's reading of the true rope length, through the compensation."""

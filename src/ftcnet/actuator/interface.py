@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-__all__ = ["ActuatorDriver"]
+__all__ = ["ActuatorDriver", "SafetyOutputs"]
 
 
 @runtime_checkable
@@ -30,4 +30,19 @@ class ActuatorDriver(Protocol):
 
     def read_encoder_rad(self) -> float | None:
         """The motor shaft angle from the encoder, rad; None without an encoder."""
+        ...
+
+
+@runtime_checkable
+class SafetyOutputs(Protocol):
+    """The safety outputs of a driver that has them (optional: a node uses them where
+    its driver implements this protocol).
+
+    ``safe_torque_off`` opens a contactor between the driver and the motor (IEC
+    61800-5-2's STO: no torque, whatever the driver's output stage does); ``brake``
+    engages the winch's holding brake.
+    """
+
+    def set_safety(self, *, safe_torque_off: bool, brake: bool) -> None:
+        """Set the safety outputs (held until the next call)."""
         ...

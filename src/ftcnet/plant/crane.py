@@ -287,6 +287,10 @@ class Crane:
         self._theta_min_list: list[float] = self._theta_min.tolist()
         self._theta_max_list: list[float] = self._theta_max.tolist()
         self._faults: list[Fault] = []
+        # the safety inputs of each winch's driver: safe torque off (a contactor
+        # between the driver and the motor) and the holding brake (set_safety)
+        self._sto: list[bool] = [False] * self.n
+        self._brake: list[bool] = [False] * self.n
         self._cache: dict[tuple[Any, ...], _Mats] = {}
         self._winches = [Winch(self, i) for i in range(self.n)]
         self.reset(length_mm=np.full(self.n, 0.5 * (200.0 + 1500.0)))
@@ -491,8 +495,19 @@ class Crane:
                 gain[i] = 0.0
                 offset[i] = f.stuck_voltage_v(self._supply)
         for i in range(self.n):
-            if mech[i] == Mechanism.FLOAT:  # the open driver delivers nothing
-                gain[i] = 0.0
+            if self._sto[i]:
+                # safe torque off: the contactor opens the motor circuit downstream of
+                # the driver, whatever the driver does (a hard-over included)
+                mech[i] = Mechanism.FLOAT_HELD if mech[i] == Mechanism.HELD else Mechanism.FLOAT
+            if self._brake[i]:
+                # the holding brake stops and holds the drum (an ideal brake: it holds
+                # any torque the motor and the payload put on it)
+                if mech[i] == Mechanism.FREE:
+                    mech[i] = Mechanism.HELD
+                elif mech[i] == Mechanism.FLOAT:
+                    mech[i] = Mechanism.FLOAT_HELD
+            if mech[i] in (Mechanism.FLOAT, Mechanism.FLOAT_HELD):
+                gain[i] = 0.0  # the open driver (or contactor) delivers nothing
                 offset[i] = 0.0
         return _Config(
             physics=tuple(phys),
@@ -505,7 +520,8 @@ class Crane:
             offset_list=offset.tolist(),
             coulomb_list=[p.coulomb_nm for p in phys],
             kt_drive_list=[
-                0.0 if m == Mechanism.FLOAT else p.kt_nm_a for p, m in zip(phys, mech, strict=True)
+                0.0 if m in (Mechanism.FLOAT, Mechanism.FLOAT_HELD) else p.kt_nm_a
+                for p, m in zip(phys, mech, strict=True)
             ],
             load_list=[p.load_torque_nm for p in phys],
         )
@@ -517,9 +533,11 @@ class Crane:
         for i in range(self.n):
             was = Mechanism.FREE if old is None else old.mechanism[i]
             now = new.mechanism[i]
-            if now == Mechanism.HELD and was != Mechanism.HELD:
+            held = (Mechanism.HELD, Mechanism.FLOAT_HELD)
+            floating = (Mechanism.FLOAT, Mechanism.FLOAT_HELD)
+            if now in held and was not in held:
                 self._x[3 * i + 1] = 0.0  # the brake stops the drum
-            if now == Mechanism.FLOAT and was != Mechanism.FLOAT:
+            if now in floating and was not in floating:
                 self._x[3 * i] = 0.0  # the driver opens: no current
         self._xl = None  # the onset effects above change the state (state_floats)
         self._cfg = new
@@ -552,6 +570,34 @@ class Crane:
             self._cache[key] = mats
         self._fast = (h, mech, mats)
         return mats
+
+    # ---------------------------------------------------------------- safety
+    def set_safety(self, i: int, *, safe_torque_off: bool, brake: bool) -> None:
+        """Set winch ``i``'s safety inputs (0-based), from the next step on.
+
+        Parameters
+        ----------
+        i : int
+            0-based winch index.
+        safe_torque_off : bool
+            Open the contactor between the driver and the motor: no current and no
+            motor torque, whatever the driver applies (a hard-over included).
+        brake : bool
+            Engage the holding brake: the drum stops at once and holds (an ideal brake,
+            as the lock-in-place fault's); released, the drum turns again.
+        """
+        if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < self.n:
+            raise ParameterError(f"winch index must be an integer in [0, {self.n - 1}], got {i!r}")
+        sto, brk = bool(safe_torque_off), bool(brake)
+        if self._sto[i] == sto and self._brake[i] == brk:
+            return
+        self._sto[i] = sto
+        self._brake[i] = brk
+        self._apply_config(self._t)
+
+    def safety(self, i: int) -> tuple[bool, bool]:
+        """Winch ``i``'s safety inputs ``(safe_torque_off, brake)``."""
+        return self._sto[i], self._brake[i]
 
     # --------------------------------------------------------------- stepping
     def _check_inputs(
