@@ -130,7 +130,7 @@ class Rig:
         self.iteration = 0
         self._outboxes: list[list[Frame]] = [[], [], []]
         self._last_cmd: tuple[object, ...] | None = None
-        self.cmd_every = 10
+        self.cmd_every = 1  # the coordinator sends every CMD every cycle (the watchdog)
         self.sent: list[list[Frame]] = [[], [], []]
         self.keep_frames = False
         self.sync_loss = sync_loss

@@ -72,7 +72,6 @@ def test_measurement_identifies_the_plant_and_sees_it_change() -> None:
     assert model is not None
     assert model[1] == pytest.approx(plant.tau, rel=0.05)
     assert meas.off_nominal(has_current=False)
-    assert meas.model_changed(conf, has_current=False, retuned=False)
 
 
 @pytest.mark.parametrize(("r_ohm", "off"), [(15.5, False), (23.25, True), (7.75, True)])

@@ -13,6 +13,7 @@ apply, or None; it never sees a frame and calls nothing of the node.
 from __future__ import annotations
 
 from ftcnet.actuator.config import NodeConfig
+from ftcnet.actuator.controller import retune_gains
 from ftcnet.actuator.measurement import Measurement
 from ftcnet.actuator.reconfig import local_retune
 from ftcnet.fieldbus.enums import FaultClass
@@ -90,16 +91,10 @@ class LocalAccommodation:
         """
         if not self.enabled:
             return None
-        conf = measurement.ident.confidence_pct()
+        if health != FaultClass.LOSS_OF_EFFECTIVENESS:
+            return None  # a retuning is always a diagnosed (and reported) fault
+        conf = measurement.confidence_pct()
         retuned = self.gains is not None
-        if not (health == FaultClass.LOSS_OF_EFFECTIVENESS or (
-            health == FaultClass.HEALTHY
-            and measurement.model_changed(conf, has_current, retuned)
-        )):
-            # retune as soon as the own identification is confident that the plant
-            # changed, without waiting for the supervisor's persistence: every second
-            # of waiting lets the deviation grow at the mismatch's rate
-            return None
         model = measurement.plant_model(conf, has_current, retuned)
         if model is None:
             return None
@@ -119,7 +114,11 @@ class LocalAccommodation:
         self.model = (k_hat, tau_hat)
         self.authority = gains is not None
         if gains is None:
-            return None
+            # no authority: the loop saturates on the probe step whatever the gains;
+            # the gains of the identified model are still the best this node has (the
+            # others must slow down to it: its achievable speed is reported)
+            gains = retune_gains(k_hat, tau_hat, eps_s, derivative=c.derivative,
+                                 nominal_tau_s=c.model_tau_s)
         self.gains = gains
         self.retunes += 1
         return gains

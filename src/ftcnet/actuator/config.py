@@ -132,6 +132,23 @@ class NodeConfig:
     loe_enter, loe_exit:
         Supervisor: relative deviation of the identified tau (or k) from the nominal at
         which loss of effectiveness is declared, and below which it is cleared.
+    r_enter, r_exit, gain_enter, gain_exit:
+        Supervisor, electrical evidence (with a current measurement): the relative
+        deviation of the circuit resistance estimate from ``model_resistance_ohm``, and
+        of the effectiveness ``gamma = ke_v_s_rad / Ke_hat`` from 1, at which loss of
+        effectiveness is declared and below which it is cleared. Above the
+        manufacturing spread a healthy winch shows (R within 1.5 %, Ke within 3 % at
+        the default 3 % spread; docs/node-fault-tolerance.md).
+    electrical_persistence_s, electrical_recovery_s:
+        How long the electrical indication of a loss of effectiveness (of its end)
+        must persist before the class changes: the estimates are filtered (RLS) and
+        settled, so a shorter persistence than the identification's is enough.
+    hard_over_persistence_s:
+        How long a hard-over or float indication must persist before the class
+        changes (the node then cuts the drive: safe torque off and the brake).
+    cmd_timeout_cycles:
+        The watchdog: a node that has accepted no CMD for this many cycles goes to its
+        safe state (holds its length on the brake, 0 V) and reports it.
     min_confidence_pct:
         Identification confidence needed before the supervisor uses the estimates.
     persistence_s, recovery_s:
@@ -189,6 +206,14 @@ class NodeConfig:
     res_min_current_a: float = 0.05
     loe_enter: float = 0.25
     loe_exit: float = 0.12
+    r_enter: float = 0.05
+    r_exit: float = 0.03
+    gain_enter: float = 0.06
+    gain_exit: float = 0.04
+    electrical_persistence_s: float = 0.6
+    electrical_recovery_s: float = 0.6
+    hard_over_persistence_s: float = 0.3
+    cmd_timeout_cycles: int = 3
     min_confidence_pct: float = 50.0
     persistence_s: float = 1.0
     recovery_s: float = 3.0
@@ -218,6 +243,9 @@ class NodeConfig:
             ("rope_mm_per_rad", "mm/rad"),
             ("persistence_s", "s"),
             ("recovery_s", "s"),
+            ("electrical_persistence_s", "s"),
+            ("electrical_recovery_s", "s"),
+            ("hard_over_persistence_s", "s"),
             ("stall_voltage_v", "V"),
             ("stall_speed_mm_s", "mm/s"),
             ("float_current_a", "A"),
@@ -243,7 +271,7 @@ class NodeConfig:
             object.__setattr__(
                 self, name, require_in_range(name, getattr(self, name), 0.5, 1.0, "", w)
             )
-        for name in ("loe_enter", "loe_exit"):
+        for name in ("loe_enter", "loe_exit", "r_enter", "r_exit", "gain_enter", "gain_exit"):
             object.__setattr__(
                 self, name, require_in_range(name, getattr(self, name), 0.0, 1.0, "", w,
                                              low_open=True, high_open=True)
@@ -257,6 +285,7 @@ class NodeConfig:
             ("cond_every", 1, 10_000),
             ("heartbeat_every", 1, 10_000),
             ("stale_cycles", 1, 10_000),
+            ("cmd_timeout_cycles", 1, 10_000),
             ("n_nodes", 1, 15),
         ):
             require_int_in_range(name, getattr(self, name), lo, hi, w)
@@ -279,6 +308,12 @@ class NodeConfig:
                 f"loe_exit must be < loe_enter ({self.loe_enter!r}) for hysteresis, "
                 f"got {self.loe_exit!r} ({w})"
             )
+        for enter, exit_ in (("r_enter", "r_exit"), ("gain_enter", "gain_exit")):
+            if getattr(self, exit_) >= getattr(self, enter):
+                raise ConfigurationError(
+                    f"{exit_} must be < {enter} ({getattr(self, enter)!r}) for hysteresis, "
+                    f"got {getattr(self, exit_)!r} ({w})"
+                )
         if self.rls_window_s < 2.0 * self.period_s:
             raise ConfigurationError(
                 f"rls_window_s must be >= 2 control periods ({2.0 * self.period_s!r} s), "

@@ -8,6 +8,16 @@ index of eq. (26) (:class:`~ftcnet.actuator.diagnosis.PerformanceIndex`), with t
 judgements on them that the node's decisions read: whether the plant changed, whether
 it is off the nominal model, and the best model of it for a retuning.
 
+With a current measurement the electrical equation tells the faults apart. The
+resistance estimate regresses the node's *commanded* voltage ``u`` on ``u = R i + Ke w``;
+the winch receives ``gamma u`` (a loss of effectiveness), so the regression finds
+``R' = R / gamma`` and ``Ke' = Ke / gamma``. The back-EMF constant of a motor does not
+change in service: ``gamma_hat = Ke_nominal / Ke'`` is the effectiveness, and with it
+``R = R' gamma_hat`` the circuit resistance; a resistance fault moves ``R'`` alone, a
+loss of effectiveness both in proportion, a friction fault neither (only the
+mechanical model the identification finds). :meth:`Measurement.electrical` gives the
+two deviations, :meth:`Measurement.fault_kind` the kind.
+
 The class takes samples (numbers) and returns numbers and flags; it never sees a frame
 and calls nothing of the node.
 """
@@ -17,7 +27,10 @@ from __future__ import annotations
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.diagnosis import PerformanceIndex, ResistanceEstimator, VelocityIdentifier
 
-__all__ = ["Measurement"]
+__all__ = ["LOE_KINDS", "Measurement"]
+
+#: The kinds of loss of effectiveness :meth:`Measurement.fault_kind` tells apart.
+LOE_KINDS = ("resistance", "gain", "mechanical")
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -60,6 +73,11 @@ class Measurement:
         self.perf = PerformanceIndex(period_s=c.period_s, window_cycles=c.rho_cycles)
         self.r_settled = True
         self._r_prev = c.model_resistance_ohm
+        self._ke_prev = c.ke_v_s_rad
+        self._resets_at_change = -1
+        self._ke_n = c.ke_v_s_rad
+        self._r_enter = c.r_enter
+        self._gain_enter = c.gain_enter
         self.feedforward_v = 0.0
         self._ff_on = c.load_feedforward
         self._ff_lim = 0.25 * c.u_max_v
@@ -105,6 +123,17 @@ class Measurement:
             ff = True
         return ff, ident.resets != resets
 
+    def mark_change(self) -> None:
+        """The plant changed (the electrical evidence changed the class): the
+        identified model is the plant before it until the identifier resets."""
+        self._resets_at_change = self.ident.resets
+
+    def confidence_pct(self) -> float:
+        """The identification's confidence, % (0 for a model identified before the
+        last :meth:`mark_change`: it describes the plant before the change)."""
+        ident = self.ident
+        return 0.0 if ident.resets == self._resets_at_change else ident.confidence_pct()
+
     def update_resistance(
         self, u_prev_v: float, current_a: float, omega_rad_s: float
     ) -> None:
@@ -113,10 +142,77 @@ class Measurement:
 
     def check_settled(self) -> None:
         """Compare the resistance estimate with the one of the last check (every 10
-        cycles): :attr:`r_settled` when it moved by at most 2 %."""
-        r_ohm = self.resistance.theta[0]
-        self.r_settled = abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
+        cycles): :attr:`r_settled` when it moved by at most 2 %, and Ke by at most
+        0.5 % (Ke carries a gain fault: a quarter of the smallest deviation tested)."""
+        r_ohm, ke = self.resistance.theta
+        self.r_settled = (abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
+                          and abs(ke - self._ke_prev) <= 0.005 * ke)
         self._r_prev = r_ohm
+        self._ke_prev = ke
+
+    def _gain_factor(self) -> float:
+        """``1 / gamma_hat``: ``Ke' / Ke_n`` where R' moved with it (a loss of
+        effectiveness scales both by ``1 / gamma``), else 1 (a resistance change moves
+        R' alone, and the part of it the regression puts into Ke' while R is poorly
+        excited is not a gain fault)."""
+        r, ke = self.resistance.theta
+        kk = ke / self._ke_n
+        rr = r / self._r_n
+        if abs(kk - 1.0) >= self._gain_enter and abs(rr - kk) < 0.5 * abs(kk - 1.0):
+            return kk
+        return 1.0
+
+    def electrical(self, has_current: bool) -> tuple[float, float] | None:
+        """``(dr, dg)``: the relative deviations of the circuit resistance from the
+        nominal and of the effectiveness ``gamma_hat`` from 1; None without a current
+        measurement or before the estimate has settled (and seen 100 samples).
+
+        A gain fault is recognised where R' and Ke' moved together
+        (:meth:`_gain_factor`); the resistance is then ``R' gamma_hat``, else R'
+        itself (against the nominal: the spread of Ke, 3 %, stays out of it).
+        """
+        res = self.resistance
+        if not has_current or not self.r_settled or res.updates < 100:
+            return None
+        r, ke = res.theta
+        if not (r > 0.0 and ke > 0.0):
+            return None
+        kk = self._gain_factor()
+        return abs(r / (kk * self._r_n) - 1.0), abs(1.0 / kk - 1.0)
+
+    def electrical_model(self) -> tuple[float, float]:
+        """``(k, tau)`` of the plant from the electrical estimates: ``k = k_n
+        gamma_hat`` and ``tau = tau_n R / R_n`` (a DC motor with little friction: tau
+        is proportional to R, k does not depend on it; a loss of effectiveness scales
+        the gain)."""
+        r = self.resistance.theta[0]
+        kk = self._gain_factor()
+        return self._k_n / kk, self._tau_n * max(r / (kk * self._r_n), 0.1)
+
+    def fault_kind(self, has_current: bool) -> str:
+        """The kind of a loss of effectiveness (:data:`LOE_KINDS`): ``"gain"`` where
+        the effectiveness is off by ``gain_enter``, ``"resistance"`` where the
+        resistance is off by ``r_enter``, else ``"mechanical"`` (the identified model
+        alone is off: friction, or no current measurement to tell)."""
+        e = self.electrical(has_current)
+        if e is not None:
+            if e[1] >= self._gain_enter:
+                return "gain"
+            if e[0] >= self._r_enter:
+                return "resistance"
+        return "mechanical"
+
+    def achievable_speed_mm_s(self, u_max_v: float, has_current: bool) -> float:
+        """The steady rope speed the winch reaches at ``u_max_v``, mm/s: ``k u_max``
+        with the best known gain (the confident identification, else the electrical
+        model, else the nominal)."""
+        if self.confidence_pct() >= self._min_conf:
+            k = self.ident.k
+        elif self.electrical(has_current) is not None:
+            k = self.electrical_model()[0]
+        else:
+            k = self._k_n
+        return k * u_max_v
 
     def off_nominal(self, has_current: bool) -> bool:
         """Is the plant off the nominal model by more than ``loe_enter``?
@@ -125,49 +221,36 @@ class Measurement:
         few tenths of a second); otherwise the identification, once confident, by its
         model; False without either.
         """
+        e = self.electrical(has_current)
+        if e is not None:
+            return e[0] >= self._r_enter or e[1] >= self._gain_enter
         enter = self._loe_enter
-        if has_current and self.r_settled and self._r_n > 0:
-            return abs(self.resistance.r_ohm / self._r_n - 1.0) > enter
         ident = self.ident
         if ident.confidence_pct() >= self._min_conf:
             return (abs(ident.tau_s / self._tau_n - 1.0) > enter
                     or abs(ident.k / self._k_n - 1.0) > enter)
         return False
 
-    def model_changed(self, conf: float, has_current: bool, retuned: bool) -> bool:
-        """The identifier saw the plant change (a covariance reset) and the model of
-        :meth:`plant_model` differs from the nominal by ``loe_enter``. (Without a
-        reset, the first identification from the weak prior could retune a healthy
-        node.)"""
-        if self.ident.resets == 0:
-            return False
-        m = self.plant_model(conf, has_current, retuned)
-        if m is None:
-            return False
-        enter = self._loe_enter
-        return (abs(m[1] / self._tau_n - 1.0) > enter
-                or abs(m[0] / self._k_n - 1.0) > enter)
-
     def plant_model(
         self, conf: float, has_current: bool, retuned: bool
     ) -> tuple[float, float] | None:
         """``(k, tau)`` of the plant for a retuning.
 
-        The confident identification, or, while the identifier re-identifies after a
-        plant change, the resistance model ``tau = model_tau R_hat / model_R``,
-        ``k = model_k`` (``resistance_model``: the current gives R within a few tenths
-        of a second, the identifier needs five windows; used once the estimate has
-        settled); None when neither is available, or when the resistance model is
-        within ``loe_enter`` of the nominal and the node runs no retuned gains
-        (``retuned`` False).
+        With ``resistance_model`` and settled electrical estimates that are off the
+        nominal, the electrical model (:meth:`electrical_model`: the current gives R
+        and gamma within a few tenths of a second, the identifier needs five windows,
+        and until it resets it holds the plant before the change); else the confident
+        identification (friction, no current measurement); None when neither is
+        available, or when the electrical model is within its thresholds and the node
+        runs no retuned gains (``retuned`` False) and the identification is not
+        confident.
         """
         ident = self.ident
+        e = self.electrical(has_current) if self._resistance_model else None
+        if e is not None and (e[0] >= self._r_enter or e[1] >= self._gain_enter):
+            return self.electrical_model()
         if conf >= self._min_conf:
             return ident.k, ident.tau_s
-        if (not self._resistance_model or ident.resets == 0 or not has_current
-                or not self.r_settled):
+        if e is None or ident.resets == 0 or not retuned:
             return None
-        ratio = self.resistance.r_ohm / self._r_n
-        if abs(ratio - 1.0) <= self._loe_enter and not retuned:
-            return None
-        return self._k_n, self._tau_n * max(ratio, 0.1)
+        return self.electrical_model()

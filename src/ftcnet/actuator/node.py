@@ -46,7 +46,7 @@ from ftcnet.actuator.diagnosis import (
     SpeedObserver,
     VelocityIdentifier,
 )
-from ftcnet.actuator.driver import ActuatorDriver
+from ftcnet.actuator.driver import ActuatorDriver, SafetyOutputs
 from ftcnet.actuator.measurement import Measurement
 from ftcnet.actuator.reconfig import Bumpless, LoopModel, solve_eps
 from ftcnet.actuator.supervisor import TOTAL_FAILURES, Supervisor
@@ -57,7 +57,7 @@ from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.imc import IntegratingLag, ParameterIntervals, admissible_eps, paper_pd
 
-__all__ = ["FAULT_CODES", "TRACE_FIELDS", "PeerData", "SmartActuator"]
+__all__ = ["FAULT_CODES", "LOE_CODES", "TRACE_FIELDS", "WATCHDOG_CODE", "PeerData", "SmartActuator"]
 
 #: The signals of :meth:`SmartActuator.trace_row`, in :meth:`SmartActuator.trace_into`'s
 #: order.
@@ -75,6 +75,12 @@ FAULT_CODES: dict[FaultClass, int] = {
     FaultClass.UNKNOWN: 0x1000,
 }
 
+#: EMCY ``fault_code`` of a loss of effectiveness per kind
+#: (:data:`ftcnet.actuator.measurement.LOE_KINDS`), and of the watchdog (CiA 301 0x8130:
+#: life guard / heartbeat error: no CMD or SYNC for ``cmd_timeout_cycles``).
+LOE_CODES: dict[str, int] = {"resistance": 0x8110, "gain": 0x8120, "mechanical": 0x8140}
+WATCHDOG_CODE: Final = 0x8130
+
 _COUNTERS = (
     "cmd_accepted",
     "cmd_rejected",
@@ -90,6 +96,7 @@ _COUNTERS = (
     "emcy_repeats",
     "sync_ignored",
     "sync_gaps",
+    "watchdog_trips",
 )
 
 
@@ -118,6 +125,7 @@ class PeerData:
 _SAFE_STOP: Final = Mode.SAFE_STOP
 _RECONFIGURE: Final = Mode.RECONFIGURE
 _HARD_OVER: Final = FaultClass.HARD_OVER
+_FLOAT: Final = FaultClass.FLOAT
 _HEALTHY: Final = FaultClass.HEALTHY
 _LOSS_OF_EFFECTIVENESS: Final = FaultClass.LOSS_OF_EFFECTIVENESS
 _NAN: Final = math.nan
@@ -240,6 +248,12 @@ class SmartActuator:
         self._repeat_from = 0
         self._emcy_seq = 0
         self.last_reconfig: dict[str, Any] | None = None
+        # the safe state: (safe torque off, brake) applied, and why (safe_state)
+        self._safety = (False, False)
+        self._safe_reason = ""
+        self._has_safety = isinstance(driver, SafetyOutputs)
+        self._cmd_age = -1  # cycles since the last accepted CMD (-1: none yet)
+        self._loe_kind = "mechanical"
         self._pred_dec = c.prediction_cycles
         self._ref_hist: deque[float] = deque(
             maxlen=max(2, round(c.replay_s / (self._pred_dec * c.period_s)))
@@ -341,10 +355,15 @@ class SmartActuator:
             self.counters["cmd_rejected"] += 1
             return
         self.counters["cmd_accepted"] += 1
+        self._cmd_age = 0
         ref = s["reference_mm"]
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
+            if self._safety == (False, False):
+                self._set_safety(False, True, "safe_stop")  # the rope on its brake
+        elif mode != _SAFE_STOP and self._safe_reason == "safe_stop":
+            self._set_safety(False, False, "")  # released: the control holds it again
         if self.eps_s != self._eps_nominal and fn != self.faulty_node and (
                 fn == 0 or fn == self.node_id):
             # the episode is over, or this node is now the faulty one (its eps retuned
@@ -485,6 +504,7 @@ class SmartActuator:
             self.counters["sync_gaps"] += 1
         y, v, cur, omega = self._sample(dt)
         u_prev = self.u_v
+        wd = self._watchdog_cycle(t_s)
         self.y_mm, self.v_mm_s, self.current_a = y, v, cur
         frames: list[Frame] = []
         if not y - y == 0.0:  # nothing valid measured yet (y is a float: inf or NaN)
@@ -532,23 +552,38 @@ class SmartActuator:
         r_th = meas.resistance.theta  # (R, Ke)
         # the supervisor in its two halves: the identified model (and what only the
         # window's classification reads) is looked up when a window closes
+        has_cur = cur is not None
         if not outage and sup.add_sample(u_prev, v, cur, omega, dt, r_th[0], r_th[1]):
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
-            if sup.close_window(th[1], th[0], ident.confidence_pct(),
-                                th[2] if ident.updates else 0.0, x_enc is None):
-                self.health = sup.state
+            # a model identified before the last change of class (no reset since)
+            # is the plant before it: no evidence
+            if sup.close_window(th[1], th[0], meas.confidence_pct(),
+                                th[2] if ident.updates else 0.0, x_enc is None,
+                                meas.electrical(has_cur)):
+                self.health = health = sup.state
+                if sup.electrical_evidence:
+                    meas.mark_change()
                 self._emcy_seq = 0  # a new class: its base code
                 self._repeat_pending = False
+                if health == _LOSS_OF_EFFECTIVENESS:
+                    self._loe_kind = meas.fault_kind(has_cur)
                 frames.append(self._emcy(t_s))
-                if acc.on_health(self.health):
+                if acc.on_health(health):
                     self._set_eps(self.eps_s)
+                if health == _HARD_OVER:
+                    # cut the drive (the contactor: honoured whatever the driver's
+                    # output does) and hold the rope
+                    self._set_safety(True, True, "hard_over")
+                elif health == _FLOAT:
+                    self._set_safety(True, True, "float")
         if self._repeat_pending and cyc >= self._repeat_from:
-            if meas.off_nominal(cur is not None):
+            if meas.off_nominal(has_cur):
                 self._repeat_pending = False
+                self._loe_kind = meas.fault_kind(has_cur)
                 self._emcy_seq += 1
                 frames.append(self._emcy(t_s))
                 self.counters["emcy_repeats"] += 1
-        gains = acc.decide(self.health, meas, cur is not None, self.eps_s)
+        gains = acc.decide(self.health, meas, has_cur, self.eps_s)
         if gains is not None:
             self.controller.set_gains(*gains)
             self.counters["local_retunes"] += 1
@@ -558,7 +593,11 @@ class SmartActuator:
             peers: list[float] = []
         else:
             peers = self._fresh_lengths()
-        if x_enc is None and self._bad_sensor >= c.stale_cycles:
+        if wd is not None:
+            frames.append(wd)
+        if self._safety != (False, False):
+            u = 0.0  # the safe state: the drive cut or the rope on its brake
+        elif x_enc is None and self._bad_sensor >= c.stale_cycles:
             u = 0.0  # blind: neither the sensor nor an encoder
         else:
             u = self.controller.step(r, y, v, peers)
@@ -612,15 +651,78 @@ class SmartActuator:
                                        timestamp=t_s))
         return frames
 
-    def _emcy(self, t_s: float) -> Frame:
+    def _emcy(self, t_s: float, code: int | None = None) -> Frame:
         # a repeat of the class (a new fault of it) adds its count, modulo 16, to the
         # code's low nibble: consecutive EMCYs of a class then differ in their code, so
         # the coordinator logs a repeat and not a duplicated frame
+        if code is None:
+            h = self.health
+            base = LOE_CODES[self._loe_kind] if h == _LOSS_OF_EFFECTIVENESS else FAULT_CODES[h]
+            code = base + (self._emcy_seq & 0xF)
         return self.codec.encode("EMCY", self.node_id, {
-            "fault_code": FAULT_CODES[self.health] + (self._emcy_seq & 0xF),
+            "fault_code": code,
             "fault_class": self.health,
             "node_state": self.state,
         }, timestamp=t_s)
+
+    # ------------------------------------------------------------------ safe state
+    @property
+    def safe_state(self) -> tuple[bool, bool, str]:
+        """``(safe_torque_off, brake, reason)``: the safety outputs the node applies
+        and why (``""`` none, ``"hard_over"``, ``"float"``, ``"safe_stop"`` (the
+        coordinator's SAFE_STOP), ``"watchdog"``)."""
+        return self._safety[0], self._safety[1], self._safe_reason
+
+    @property
+    def achievable_speed_mm_s(self) -> float:
+        """The steady rope speed this winch reaches at the supply, mm/s (its best known
+        gain times ``u_max_v``; 0 in a safe state): what the others must slow to."""
+        if self._safety != (False, False):
+            return 0.0
+        return self.measurement.achievable_speed_mm_s(
+            self.config.u_max_v, self.current_a is not None)
+
+    def _set_safety(self, sto: bool, brake: bool, reason: str) -> None:
+        if (sto, brake) == self._safety:
+            return
+        self._safety = (sto, brake)
+        self._safe_reason = reason if (sto or brake) else ""
+        if self._has_safety:
+            self.driver.set_safety(safe_torque_off=sto, brake=brake)  # type: ignore[attr-defined]
+        self._apply(0.0)
+
+    def _watchdog_cycle(self, t_s: float) -> Frame | None:
+        """Count the cycles without an accepted CMD; at ``cmd_timeout_cycles`` go to the
+        safe state (the brake holds the length, 0 V) and report it (EMCY 0x8130, node
+        state STOPPED); a CMD again resumes."""
+        age = self._cmd_age
+        if age < 0:
+            return None  # no CMD yet: the node holds where it is (reference_mm)
+        if age == 0 and self._safe_reason == "watchdog":
+            self._set_safety(False, False, "")
+            self.state = NodeState.OPERATIONAL
+            self.controller.reset(self.y_mm, self.y_mm)
+            return self._emcy(t_s)
+        self._cmd_age = age + 1
+        if age == self.config.cmd_timeout_cycles and self._safety == (False, False):
+            return self._trip(t_s)
+        return None
+
+    def _trip(self, t_s: float) -> Frame:
+        self.counters["watchdog_trips"] += 1
+        self._set_safety(False, True, "watchdog")
+        self.state = NodeState.STOPPED
+        return self._emcy(t_s, WATCHDOG_CODE)
+
+    def tick(self, t_s: float) -> list[Frame]:
+        """The node's own timer, once a period whatever the bus brings: without a SYNC
+        for ``cmd_timeout_cycles`` periods the node goes to its safe state (the brake
+        holds the length, 0 V) and reports it (the frames to send: one EMCY)."""
+        t_last = self._t_last
+        if (t_last is None or self._safety != (False, False)
+                or t_s - t_last < (self.config.cmd_timeout_cycles - 0.5) * self._T):
+            return []
+        return [self._trip(t_s)]
 
     # ------------------------------------------------------------------ strategies
     def _nominal_gains(self, eps: float) -> tuple[float, float]:

@@ -48,6 +48,8 @@ construction and cannot clear it).
 
 from __future__ import annotations
 
+import math
+
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.fieldbus.enums import FaultClass
 
@@ -80,8 +82,19 @@ class Supervisor:
         self.loe_exit = c.loe_exit
         self.min_conf = c.min_confidence_pct
         self.min_dv = c.rls_min_dv_mm_s
-        self.persist_evals = max(1, round(c.persistence_s / (self.window * c.period_s)))
-        self.recover_evals = max(1, round(c.recovery_s / (self.window * c.period_s)))
+        w_s = self.window * c.period_s
+        self.persist_evals = max(1, round(c.persistence_s / w_s))
+        self.recover_evals = max(1, round(c.recovery_s / w_s))
+        self.persist_elec = max(1, round(c.electrical_persistence_s / w_s))
+        self.recover_elec = max(1, round(c.electrical_recovery_s / w_s))
+        self.persist_total = max(1, round(c.hard_over_persistence_s / w_s))
+        self.r_enter, self.r_exit = c.r_enter, c.r_exit
+        self.gain_enter, self.gain_exit = c.gain_enter, c.gain_exit
+        #: the last window's indication came from the electrical evidence (the
+        #: shorter persistence applies)
+        self.electrical_evidence = False
+        #: the last window's hard-over indication came from the electrical equation
+        self.fast_total = False
         self.float_current_a = c.float_current_a
         self.state = FaultClass.HEALTHY
         self.indication: FaultClass | None = None
@@ -89,6 +102,7 @@ class Supervisor:
         self._cand: FaultClass | None = None
         self._count = 0
         self._reset_window()
+        self._electrical: tuple[float, float] | None = None
         #: the identified speed offset (mm/s) and whether the speed is an observer's
         #: (:meth:`close_window`), for the window being classified
         self.offset_mm_s = 0.0
@@ -113,6 +127,9 @@ class Supervisor:
         self._i_n = 0
         self._i_exp_sum = 0.0
         self._i_exp_n = 0
+        self._ue_sum = 0.0  # the voltage the electrical equation says the motor gets
+        self._ue_min = math.inf
+        self._ue_max = -math.inf
 
     @property
     def is_total_failure(self) -> bool:
@@ -184,6 +201,14 @@ class Supervisor:
                 ke_hat = self._ke_n if ke_hat_v_s_rad is None else ke_hat_v_s_rad
                 self._i_exp_sum += (u_prev_v - ke_hat * omega_rad_s) / r_hat
                 self._i_exp_n += 1
+                # with the nominal R and Ke: the estimates absorb a hard-over within a
+                # few samples (R's prior is wide)
+                ue = self._r_n * current_a + self._ke_n * omega_rad_s
+                self._ue_sum += ue
+                if ue < self._ue_min:
+                    self._ue_min = ue
+                if ue > self._ue_max:
+                    self._ue_max = ue
         # half a period below the window, so that round-off in the sum does not count
         return periods > self.window - 0.5
 
@@ -194,6 +219,7 @@ class Supervisor:
         confidence_pct: float,
         offset_mm_s: float = 0.0,
         noisy_speed: bool = False,
+        electrical: tuple[float, float] | None = None,
     ) -> bool:
         """Classify the full window (:meth:`add_sample`), start the next.
 
@@ -209,6 +235,11 @@ class Supervisor:
             encoder): the tests comparing the change of speed with the model's
             prediction are off (the observer's speed is partly that prediction, and a
             stuck rope would read as a speed change against the command).
+        electrical : tuple of float or None
+            ``(dr, dg)``: the settled electrical estimates' relative deviations of the
+            circuit resistance and of the effectiveness
+            (:meth:`ftcnet.actuator.measurement.Measurement.electrical`), None where
+            there are none.
 
         Returns
         -------
@@ -217,6 +248,8 @@ class Supervisor:
         """
         self.offset_mm_s = offset_mm_s
         self.noisy_speed = noisy_speed
+        self._electrical = electrical
+        self.electrical_evidence = False
         ind = self._indicate(k_hat, tau_hat_s, confidence_pct)
         self._reset_window()
         self.indication = ind
@@ -244,11 +277,34 @@ class Supervisor:
         # the change of speed the nominal model predicts for this window's voltage and
         # motion, tau dv = k U + c W - dx (the identified offset, kept plausible)
         c = min(max(self.offset_mm_s, -0.1 * self.v_max), 0.1 * self.v_max)
-        dv_pred = (self.k_n * u * w + c * w - self._dx) / self.tau_n
+        # the model: the confident identification where there is one (a diagnosed loss
+        # of effectiveness changes k or tau, and the nominal model would see a gain
+        # fault's slower speed change as one against the command), else the nominal
+        if conf >= self.min_conf and k_hat > 0.0 and tau_hat > 0.0:
+            k_m, tau_m = k_hat, tau_hat
+        else:
+            k_m, tau_m = self.k_n, self.tau_n
+        dv_pred = (k_m * u * w + c * w - self._dx) / tau_m
         informative = not self.noisy_speed and abs(dv_pred) >= 5.0 * self.min_dv
         ratio = dv / dv_pred if informative else 1.0
+        # the voltage the motor gets by the electrical equation (the estimates of R and
+        # Ke): near the supply, steady, and well above or against the command is a
+        # driver stuck at a rail (a loss of effectiveness gets less than the command, a
+        # resistance change is absorbed by the estimate of R)
+        ue_hard_over = False
+        if self._i_exp_n:
+            ue = self._ue_sum / self._i_exp_n
+            um = self.u_max
+            ue_hard_over = (
+                0.7 * um <= abs(ue) <= 1.25 * um
+                and self._ue_max - self._ue_min <= 0.2 * um
+                and (u * ue < 0.0 or abs(ue) - abs(u) >= 0.35 * um)
+            )
+        self.fast_total = ue_hard_over
         if driving and still:
             total = FaultClass.FLOAT if open_circuit else FaultClass.LOCK_IN_PLACE
+        elif ue_hard_over and not open_circuit:
+            total = FaultClass.HARD_OVER
         elif open_circuit and (driving or i_exp is not None):
             total = FaultClass.FLOAT
         elif informative and ratio <= -0.15:
@@ -275,17 +331,55 @@ class Supervisor:
             return total
         if self.state in TOTAL_FAILURES and not ok_total:
             return None  # no evidence either way: keep the total-failure class
+        # loss of effectiveness: the electrical evidence (fast, where there is a current
+        # measurement) and the identified model (the mechanical evidence: friction)
+        elec = self._electrical_indication()
+        mech = self._mechanical_indication(k_hat, tau_hat, conf)
+        # the settled electrical estimates first where there are any (the identified
+        # model lags a change by its re-identification, five windows); the identified
+        # model alone shows a friction increase (it moves neither R nor Ke); the node
+        # gives conf 0 for a model identified before the last change of class, which
+        # would otherwise keep a cleared fault
+        if elec == FaultClass.LOSS_OF_EFFECTIVENESS:
+            self.electrical_evidence = True
+            return elec
+        if mech == FaultClass.LOSS_OF_EFFECTIVENESS:
+            return mech
+        if elec is not None:
+            self.electrical_evidence = True
+            return elec
+        if mech is not None:
+            return mech
         if conf >= self.min_conf:
-            dev = max(abs(tau_hat / self.tau_n - 1.0), abs(k_hat / self.k_n - 1.0))
-            if dev >= self.loe_enter:
-                return FaultClass.LOSS_OF_EFFECTIVENESS
-            if dev < self.loe_exit:
-                return FaultClass.HEALTHY
             # between the thresholds: the hysteresis band keeps the class
             return self.state if self.state != FaultClass.HARD_OVER else None
         if self.state == FaultClass.LOSS_OF_EFFECTIVENESS:
             return None
         return FaultClass.HEALTHY if ok_total or self.state in TOTAL_FAILURES else None
+
+    def _electrical_indication(self) -> FaultClass | None:
+        e = self._electrical
+        if e is None:
+            return None
+        dr, dg = e
+        if dr >= self.r_enter or dg >= self.gain_enter:
+            return FaultClass.LOSS_OF_EFFECTIVENESS
+        if dr < self.r_exit and dg < self.gain_exit:
+            return FaultClass.HEALTHY
+        # the hysteresis band keeps the class
+        st = self.state
+        return st if st in (FaultClass.HEALTHY, FaultClass.LOSS_OF_EFFECTIVENESS) else None
+
+    def _mechanical_indication(self, k_hat: float, tau_hat: float,
+                               conf: float) -> FaultClass | None:
+        if conf < self.min_conf:
+            return None
+        dev = max(abs(tau_hat / self.tau_n - 1.0), abs(k_hat / self.k_n - 1.0))
+        if dev >= self.loe_enter:
+            return FaultClass.LOSS_OF_EFFECTIVENESS
+        if dev < self.loe_exit:
+            return FaultClass.HEALTHY
+        return None
 
     def _persist(self, ind: FaultClass | None) -> bool:
         if self.state == FaultClass.HARD_OVER and ind == FaultClass.LOCK_IN_PLACE:
@@ -300,7 +394,14 @@ class Supervisor:
             self._cand = ind
             self._count = 0
         self._count += 1
-        need = self.recover_evals if ind == FaultClass.HEALTHY else self.persist_evals
+        if ind == FaultClass.HEALTHY:
+            need = self.recover_elec if self.electrical_evidence else self.recover_evals
+        elif ind == FaultClass.LOSS_OF_EFFECTIVENESS:
+            need = self.persist_elec if self.electrical_evidence else self.persist_evals
+        elif ind == FaultClass.FLOAT or (ind == FaultClass.HARD_OVER and self.fast_total):
+            need = self.persist_total
+        else:
+            need = self.persist_evals
         if self._count >= need:
             self.state = ind
             self._cand = None
