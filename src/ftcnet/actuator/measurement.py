@@ -75,6 +75,17 @@ class Measurement:
         self._r_prev = c.model_resistance_ohm
         self._ke_prev = c.ke_v_s_rad
         self._resets_at_change = -1
+        self._lam = c.res_forgetting
+        self._w2 = 0.0
+        # the rms motor speed a gain fault's evidence needs: 90 rad/s (15 mm/s of rope
+        # at the default drum): at lower speeds the back-EMF term is a few tenths of a
+        # volt and an abrupt change of R leaks into Ke' (docs)
+        self._w2_min = (15.0 / c.rope_mm_per_rad) ** 2
+        self._samples = 0  # identify() calls: one a cycle
+        self._reset_at = -(10**9)  # the sample of the identifier's last reset
+        # a reset this recent when the class changes belongs to that change (the
+        # electrical diagnosis takes up to ~3 s; the identifier resets within 0.6 s)
+        self._fresh_samples = round(3.0 / c.period_s)
         self._ke_n = c.ke_v_s_rad
         self._r_enter = c.r_enter
         self._gain_enter = c.gain_enter
@@ -109,6 +120,7 @@ class Measurement:
             its covariance (the plant changed: a fault, or a fault clearing).
         """
         ident = self.ident
+        self._samples += 1
         if x_enc_mm is None:
             ident.reset_window()
             return False, False
@@ -121,12 +133,17 @@ class Measurement:
             lim = self._ff_lim
             self.feedforward_v = _clip(-ident.offset_mm_s / ident.k, -lim, lim)
             ff = True
-        return ff, ident.resets != resets
+        if ident.resets != resets:
+            self._reset_at = self._samples
+            return ff, True
+        return ff, False
 
     def mark_change(self) -> None:
         """The plant changed (the electrical evidence changed the class): the
         identified model is the plant before it until the identifier resets."""
-        self._resets_at_change = self.ident.resets
+        resets = self.ident.resets
+        recent = self._samples - self._reset_at <= self._fresh_samples
+        self._resets_at_change = resets - 1 if recent else resets
 
     def confidence_pct(self) -> float:
         """The identification's confidence, % (0 for a model identified before the
@@ -137,8 +154,19 @@ class Measurement:
     def update_resistance(
         self, u_prev_v: float, current_a: float, omega_rad_s: float
     ) -> None:
-        """Feed one sample of ``u = R i + Ke w`` to the resistance estimate."""
-        self.resistance.update(u_prev_v, current_a, omega_rad_s)
+        """Feed one sample of ``u = R i + Ke w`` to the resistance estimate.
+
+        A sample below 1 V is skipped: near 0 V the motor brakes on its own back-EMF,
+        ``0 = R i + Ke w``, which fits ``(R, Ke)`` and ``(R, Ke) / gamma`` alike and
+        lets the estimate drift along the scale a loss of effectiveness sets.
+        """
+        if -1.0 < u_prev_v < 1.0:
+            return
+        if self.resistance.update(u_prev_v, current_a, omega_rad_s):
+            # the speed's mean square over the samples used, with the estimate's own
+            # memory: Ke is only observable at speed
+            lam = self._lam
+            self._w2 = lam * self._w2 + (1.0 - lam) * omega_rad_s * omega_rad_s
 
     def check_settled(self) -> None:
         """Compare the resistance estimate with the one of the last check (every 10
@@ -152,13 +180,15 @@ class Measurement:
 
     def _gain_factor(self) -> float:
         """``1 / gamma_hat``: ``Ke' / Ke_n`` where R' moved with it (a loss of
-        effectiveness scales both by ``1 / gamma``), else 1 (a resistance change moves
+        effectiveness scales both by ``1 / gamma``: equal within ``gain_enter``, above
+        the spread of R and Ke together, 4.5 %), else 1 (a resistance change moves
         R' alone, and the part of it the regression puts into Ke' while R is poorly
         excited is not a gain fault)."""
         r, ke = self.resistance.theta
         kk = ke / self._ke_n
         rr = r / self._r_n
-        if abs(kk - 1.0) >= self._gain_enter and abs(rr - kk) < 0.5 * abs(kk - 1.0):
+        if (abs(kk - 1.0) >= self._gain_enter and abs(rr / kk - 1.0) < self._gain_enter
+                and self._w2 >= self._w2_min):
             return kk
         return 1.0
 
@@ -208,7 +238,7 @@ class Measurement:
         model, else the nominal)."""
         if self.confidence_pct() >= self._min_conf:
             k = self.ident.k
-        elif self.electrical(has_current) is not None:
+        elif has_current and self.resistance.updates >= 100:
             k = self.electrical_model()[0]
         else:
             k = self._k_n
@@ -236,21 +266,22 @@ class Measurement:
     ) -> tuple[float, float] | None:
         """``(k, tau)`` of the plant for a retuning.
 
-        With ``resistance_model`` and settled electrical estimates that are off the
+        The confident identification (``conf``: :meth:`confidence_pct`, 0 for a model
+        identified before the last change): the plant itself, with its manufacturing
+        spread. Else, with ``resistance_model`` and settled electrical estimates off the
         nominal, the electrical model (:meth:`electrical_model`: the current gives R
-        and gamma within a few tenths of a second, the identifier needs five windows,
-        and until it resets it holds the plant before the change); else the confident
-        identification (friction, no current measurement); None when neither is
-        available, or when the electrical model is within its thresholds and the node
-        runs no retuned gains (``retuned`` False) and the identification is not
-        confident.
+        and gamma within a few tenths of a second, the identifier needs five windows).
+        None when neither is available, or when the electrical model is within its
+        thresholds and the node runs no retuned gains (``retuned`` False).
         """
         ident = self.ident
+        if conf >= self._min_conf:
+            # identified after the change: the plant itself (with its manufacturing
+            # spread, which the electrical model does not know)
+            return ident.k, ident.tau_s
         e = self.electrical(has_current) if self._resistance_model else None
         if e is not None and (e[0] >= self._r_enter or e[1] >= self._gain_enter):
             return self.electrical_model()
-        if conf >= self._min_conf:
-            return ident.k, ident.tau_s
         if e is None or ident.resets == 0 or not retuned:
             return None
         return self.electrical_model()

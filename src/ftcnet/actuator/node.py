@@ -583,6 +583,13 @@ class SmartActuator:
                 self._emcy_seq += 1
                 frames.append(self._emcy(t_s))
                 self.counters["emcy_repeats"] += 1
+        if self.health == _LOSS_OF_EFFECTIVENESS and cyc % 10 == 0:
+            kind = meas.fault_kind(has_cur)
+            if kind != self._loe_kind and kind != "mechanical":
+                # the kind became clear (a gain fault needs the rope at speed): say so
+                self._loe_kind = kind
+                self._emcy_seq += 1
+                frames.append(self._emcy(t_s))
         gains = acc.decide(self.health, meas, has_cur, self.eps_s)
         if gains is not None:
             self.controller.set_gains(*gains)

@@ -1,0 +1,179 @@
+"""Regression tests of the node-side defects over the fault envelope (issue 14).
+
+Each is a short run of a shipped scenario with a fault swapped in. The bounds are the
+issue's targets (detection times, 60 mm of rope after a hard-over, a watchdog of 3
+cycles) or physical facts of the winch (a loss of effectiveness scales the velocity
+gain, the time constant is proportional to the circuit resistance).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ftcnet.actuator import NodeConfig
+from ftcnet.actuator.node import LOE_CODES, WATCHDOG_CODE
+from ftcnet.fieldbus.enums import FaultClass, NodeState
+from ftcnet.sim import load_scenario
+from ftcnet.sim.engine import Engine
+from ftcnet.sim.result import Result
+
+from .harness import Rig, ramped_square
+
+K_N, TAU_N, R_N = 9.43, 4.0, 15.5
+
+
+def _run(faults: str, duration_s: float, strategy: str = "local",
+         base: str = "paper_fault_local") -> tuple[Engine, Result]:
+    eng = Engine(load_scenario(base, (
+        f"duration_s={duration_s}", "windows=[]", f"faults={faults}",
+        f'coordinator.strategy="{strategy}"',
+    )))
+    return eng, eng.run()
+
+
+def _diagnoses(res: Result, node: int) -> list[tuple[float, int, int]]:
+    return [(e.t_s, int(e.fault_class or 0), int(e.data["fault_code"]))
+            for e in res.events if e.kind == "diagnosis" and e.node == node]
+
+
+def test_a_0_75x_resistance_fault_is_detected_and_reported() -> None:
+    # The missed fault of the issue: 11.625 ohm (0.75 x 15.5) on actuator 1 at 30 s.
+    # R' of the electrical equation drops 25 %, five times r_enter (5 %): a loss of
+    # effectiveness of the resistance kind within the LoE class's p95 target (3 s),
+    # reported by EMCY before the local retuning acts on it.
+    eng, res = _run('[{kind="resistance", actuator=1, onset_s=30.0, resistance_ohm=11.625}]',
+                    36.0)
+    d = _diagnoses(res, 1)
+    assert d, "no EMCY from node 1"
+    t, cls, code = d[0]
+    assert cls == FaultClass.LOSS_OF_EFFECTIVENESS
+    assert code & 0xFFF0 == LOE_CODES["resistance"]
+    assert 30.0 < t <= 33.0
+    node = eng.nodes[0]
+    assert node.local_gains is not None  # accommodated
+    # the electrical model: tau in proportion to R (the friction-free DC motor)
+    k, tau = node.measurement.electrical_model()
+    assert tau == pytest.approx(TAU_N * 0.75, rel=0.08)
+    assert k == pytest.approx(K_N, rel=0.01)
+
+
+def test_a_loss_of_effectiveness_is_told_from_a_resistance_fault() -> None:
+    # gamma = 0.5 on actuator 2 at 40 s: the node's commanded voltage reaches the motor
+    # halved, so R' and Ke' of u = R i + Ke w both double (R_hat read 31 ohm before).
+    # The node classifies a gain fault, models k = gamma k_n with tau unchanged, never
+    # a hard-over, and reports the speed it can reach (gamma k_n 12 V ~ 57 mm/s, below
+    # the 60 mm/s ramp: the others must slow to it).
+    # (The kind needs the rope at speed: a first EMCY of the loss of effectiveness
+    # within the LoE class's 3 s, the gain kind's when the next ramp has shown it.)
+    eng, res = _run('[{kind="loss_of_effectiveness", actuator=2, onset_s=40.0, gamma=0.5}]',
+                    54.0)
+    d = _diagnoses(res, 2)
+    assert d and d[0][1] == FaultClass.LOSS_OF_EFFECTIVENESS and d[0][0] - 40.0 <= 3.0
+    assert any(code & 0xFFF0 == LOE_CODES["gain"] for _, _, code in d)
+    assert all(cls != FaultClass.HARD_OVER for _, cls, _ in d)
+    node = eng.nodes[1]
+    k, tau = node.measurement.electrical_model()
+    # within the spread of Ke (3 %) and of what 8 s at the rails tell the estimate
+    assert k == pytest.approx(0.5 * K_N, rel=0.12)
+    assert tau == pytest.approx(TAU_N, rel=0.12)
+    assert node.achievable_speed_mm_s == pytest.approx(0.5 * K_N * 12.0, rel=0.12)
+    assert node.achievable_speed_mm_s < 60.0
+
+
+def test_an_intermittent_fault_ends_and_returns_as_fast() -> None:
+    # A resistance fault (2x) on actuator 1, on 30-45 s, off, on again from 60 s. The
+    # end is detected and reported (EMCY HEALTHY; nothing was logged before) sooner
+    # than the 5.4 s the faulty tuning was kept before, the nominal tuning comes back
+    # with it, and the re-onset is diagnosed within 0.5 s of the first onset's delay
+    # (the issue: 6.4 s against 2.7 s before).
+    faults = ('[{kind="resistance", actuator=1, onset_s=30.0, end_s=45.0, resistance_ohm=31.0},'
+              ' {kind="resistance", actuator=1, onset_s=60.0, resistance_ohm=31.0}]')
+    eng, res = _run(faults, 66.0)
+    d = _diagnoses(res, 1)
+    first = next(t for t, c, _ in d if c == FaultClass.LOSS_OF_EFFECTIVENESS and t > 30.0)
+    end = next(t for t, c, code in d if c == FaultClass.HEALTHY and code == 0 and t > 45.0)
+    again = next(t for t, c, _ in d if c == FaultClass.LOSS_OF_EFFECTIVENESS and t > 60.0)
+    assert end - 45.0 < 5.4
+    assert again - 60.0 <= (first - 30.0) + 0.5
+    # between the end and the re-onset the node ran its nominal gains
+    eps = res.traces["eps1_s"]
+    t = res.traces["t_s"]
+    assert np.all(np.isfinite(eps[(t > end + 0.1) & (t < 60.0)]))
+    assert eng.nodes[0].local_gains is not None  # retuned again for the re-onset
+
+
+def test_a_hard_over_is_cut_within_60_mm() -> None:
+    # A hard-over (+supply) on actuator 1 at 30 s, mid-ramp. The node sees the
+    # electrical equation give ~12 V for a smaller command, classifies it (first, no
+    # loss of effectiveness before it), opens the safe-torque-off contactor and
+    # engages the brake: the rope travels <= 60 mm after the onset (the issue's bound).
+    eng, res = _run('[{kind="hard_over", actuator=1, onset_s=30.0, direction=1}]', 40.0)
+    d = _diagnoses(res, 1)
+    assert d and d[0][1] == FaultClass.HARD_OVER
+    t = res.traces["t_s"]
+    y = res.traces["y1_mm"]
+    i0 = int(np.searchsorted(t, 30.0))
+    assert np.max(np.abs(y[i0:] - y[i0])) <= 60.0
+    assert eng.nodes[0].safe_state == (True, True, "hard_over")
+    assert eng.crane.safety(0) == (True, True)
+    assert eng.crane.current_a[0] == 0.0
+
+
+def test_a_float_is_held_by_the_brake() -> None:
+    # A float (the driver opens) on actuator 3 at 32 s: no current although the
+    # equation asks for one; the node engages the brake and the rope stays put.
+    eng, res = _run('[{kind="float", actuator=3, onset_s=32.0}]', 40.0)
+    d = _diagnoses(res, 3)
+    assert d and d[0][1] == FaultClass.FLOAT and d[0][0] - 32.0 <= 0.5
+    t = res.traces["t_s"]
+    y = res.traces["y3_mm"]
+    after = y[t >= d[0][0] + 0.05]
+    assert np.ptp(after) == 0.0  # the drum does not turn
+    assert eng.nodes[2].safe_state[1]
+
+
+def test_the_watchdog_holds_a_node_that_misses_its_cmds() -> None:
+    # The coordinator stops sending CMD: after cmd_timeout_cycles = 3 cycles without
+    # one (the cycle after the last CMD still has it: the 4th step) the node engages
+    # its brake, applies 0 V, reports EMCY 0x8130 (CiA 301: life guard) with node
+    # state STOPPED; a CMD again resumes it.
+    rig = Rig(configs=NodeConfig(strategy="none"), seed=4)
+    rig.keep_frames = True
+    rig.run(12.0, ramped_square(400.0, 700.0, 20.0, 60.0, 2.0))
+    node = rig.nodes[0]
+    assert node.safe_state == (False, False, "")
+    rig.cmd_every = 10**9  # the reference is held: no CMD is sent any more
+    rig._last_cmd = (500.0, rig.mode, rig.faulty_node, rig.fault_class, rig.iteration)
+    n_sent = len(rig.sent[0])
+    for _ in range(3):
+        rig.step(500.0)
+    assert node.safe_state == (False, False, "")
+    rig.step(500.0)
+    assert node.safe_state == (False, True, "watchdog")
+    assert node.state == NodeState.STOPPED
+    emcy = [f for f in rig.sent[0][n_sent:] if rig.codec.decode(f).name == "EMCY"]
+    assert [rig.codec.decode(f).signals["fault_code"] for f in emcy] == [WATCHDOG_CODE]
+    held = float(rig.crane.length_mm[0])
+    rig.run(2.0, lambda t: 500.0)
+    assert float(rig.crane.length_mm[0]) == held and node.u_v == 0.0
+    rig.cmd_every = 1
+    rig._last_cmd = None
+    rig.step(500.0)
+    rig.step(500.0)
+    assert node.safe_state == (False, False, "") and node.state == NodeState.OPERATIONAL
+
+
+def test_the_sync_timeout_trips_the_watchdog() -> None:
+    # No SYNC at all (a silent coordinator): the node's own timer (tick) trips after
+    # 3 periods, once.
+    rig = Rig(configs=NodeConfig(strategy="none"), seed=5)
+    rig.run(3.0, lambda t: 400.0)
+    node = rig.nodes[1]
+    t0 = rig.t
+    assert node.tick(t0) == []
+    assert node.tick(t0 + 0.01) == []
+    frames = node.tick(t0 + 0.03)
+    assert len(frames) == 1 and rig.codec.decode(frames[0]).signals["fault_code"] == WATCHDOG_CODE
+    assert node.safe_state == (False, True, "watchdog")
+    assert node.tick(t0 + 0.04) == []  # reported once
