@@ -140,7 +140,7 @@ class NodeConfig:
         of the effectiveness ``gamma = ke_v_s_rad / Ke_hat`` from 1, at which loss of
         effectiveness is declared and below which it is cleared. Above the
         manufacturing spread a healthy winch shows (R within 1.5 %, Ke within 3 % at
-        the default 3 % spread; docs/node-fault-tolerance.md).
+        the default 3 % spread; docs/design.md §14).
     electrical_persistence_s, electrical_recovery_s:
         How long the electrical indication of a loss of effectiveness (of its end)
         must persist before the class changes: the estimates are filtered (RLS) and

@@ -26,8 +26,16 @@ with :meth:`SmartActuator.handle`; the node answers with the frames it sends.
   ``stale_cycles`` bad readings in a row without an encoder the node applies 0 V.
 
 Modes: ``RUN`` and ``RECONFIGURE`` follow the CMD reference; ``HOLD`` follows it (the
-coordinator sends the stuck rope's length); ``SAFE_STOP`` holds the length measured
-when the stop arrived, without the synchronisation term.
+coordinator sends the stuck rope's length); ``SAFE_STOP`` engages the holding brake
+(0 V) where the rope is.
+
+The decisions are apart from the frames: :class:`~ftcnet.actuator.measurement.Measurement`
+(what the node knows about its plant), :class:`~ftcnet.actuator.supervisor.Supervisor`
+(its health) and :class:`~ftcnet.actuator.accommodation.LocalAccommodation` (the local
+retuning). The node adds the safety outputs (safe torque off and the brake on a
+hard-over or a float, :attr:`SmartActuator.safe_state`) and the watchdog (no CMD for
+``cmd_timeout_cycles`` cycles, no SYNC for as many periods: :meth:`SmartActuator.tick`);
+docs/design.md §14.
 """
 
 from __future__ import annotations
