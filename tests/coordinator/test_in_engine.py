@@ -85,10 +85,14 @@ def test_node_diagnosis_is_logged_and_scored() -> None:
     (diag,) = res.events_of("diagnosis")
     assert diag.node == 2 and diag.fault_class == FaultClass.HARD_OVER
     assert 1.0 < diag.t_s <= 4.0
-    (iso,) = res.events_of("isolation")
-    assert iso.data["evidence"] == "supervisor" and diag.t_s <= iso.t_s
-    (det,) = res.events_of("detection")
+    # the node cuts its drive (safe torque off and the brake, docs/design.md §14.3):
+    # where the spread never reaches delta the coordinator detects nothing, and the
+    # node's diagnosis is the detection
+    det = res.events_of("detection")
+    for iso in res.events_of("isolation"):
+        assert iso.data["evidence"] == "supervisor" and diag.t_s <= iso.t_s
     (s,) = detection_scores(res.events)
-    assert s.detected_s == min(diag.t_s, det.t_s) and s.diagnosed_s == diag.t_s
-    assert s.detected_by == ("node" if diag.t_s < det.t_s else "coordinator")
-    assert s.isolation_correct is True and s.classification_correct is True
+    t_det = min([diag.t_s] + [d.t_s for d in det])
+    assert s.detected_s == t_det and s.diagnosed_s == diag.t_s
+    assert s.detected_by == ("node" if t_det == diag.t_s else "coordinator")
+    assert s.classification_correct is True

@@ -115,15 +115,15 @@ def _assert_bit_identical(
 def test_lockstep_run_exercises_the_closed_loop(
     lockstep: tuple[Result, list[tuple[float, int, bytes]]],
 ) -> None:
-    # What the comparison below covers: the detection, isolation and safe stop of the
-    # hard-over (node 2), and 400 cycles of SYNC + 3 CMD + 3 STATUS (docs/design.md §5),
-    # plus COND and HEARTBEAT of each node every 10th cycle and the EMCY frames.
+    # What the comparison below covers: the hard-over of node 2, which the node
+    # diagnoses and cuts itself (safe torque off and the brake, docs/design.md §14.3),
+    # and 400 cycles of SYNC + 3 CMD + 3 STATUS (docs/design.md §5), plus COND and
+    # HEARTBEAT of each node every 10th cycle and the EMCY frames.
     res, received = lockstep
     kinds = [e.kind for e in res.events]
     assert kinds[0] == "fault_onset"
-    assert {"diagnosis", "detection", "isolation", "safe_stop"} <= set(kinds)
-    iso = next(e for e in res.events if e.kind == "isolation")
-    assert iso.node == 2
+    diag = next(e for e in res.events if e.kind == "diagnosis")
+    assert diag.node == 2 and diag.fault_class == 4  # HARD_OVER
     n_cycles = round(DURATION_S / 0.01)
     assert res.can_log is not None
     ids = [aid for _t, aid, _d in res.can_log]

@@ -135,6 +135,13 @@ class Measurement:
             ff = True
         if ident.resets != resets:
             self._reset_at = self._samples
+            # the plant changed: the resistance estimate may move again as fast as
+            # 10 % of R per sample's worth of information (its covariance in R raised
+            # to (0.1 R)^2 where it had shrunk below), so that it follows the new plant
+            res = self.resistance
+            p_min = (0.1 * res.theta[0]) ** 2
+            if res.P[0][0] < p_min:
+                res.P[0][0] = p_min
             return ff, True
         return ff, False
 
@@ -245,16 +252,19 @@ class Measurement:
         return k * u_max_v
 
     def off_nominal(self, has_current: bool) -> bool:
-        """Is the plant off the nominal model by more than ``loe_enter``?
+        """Is the plant off the nominal model by more than ``loe_enter`` (after a plant
+        change under a diagnosed loss of effectiveness: a new fault of the class)?
 
         With a current measurement, the settled resistance estimate decides (within a
         few tenths of a second); otherwise the identification, once confident, by its
         model; False without either.
         """
+        enter = self._loe_enter
         e = self.electrical(has_current)
         if e is not None:
-            return e[0] >= self._r_enter or e[1] >= self._gain_enter
-        enter = self._loe_enter
+            # a new fault of the class, not the estimate still on its way back from the
+            # last one: off by the identification's own threshold
+            return e[0] > enter or e[1] > enter
         ident = self.ident
         if ident.confidence_pct() >= self._min_conf:
             return (abs(ident.tau_s / self._tau_n - 1.0) > enter

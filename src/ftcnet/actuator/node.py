@@ -581,7 +581,8 @@ class SmartActuator:
                 self.counters["emcy_repeats"] += 1
         if self.health == _LOSS_OF_EFFECTIVENESS and cyc % 10 == 0:
             kind = meas.fault_kind(has_cur)
-            if kind != self._loe_kind and kind != "mechanical":
+            if kind != self._loe_kind and kind != "mechanical" and (
+                    not self._repeat_pending and meas.off_nominal(has_cur)):
                 # the kind became clear (a gain fault needs the rope at speed): say so
                 self._loe_kind = kind
                 self._emcy_seq += 1

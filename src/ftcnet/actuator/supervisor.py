@@ -366,9 +366,7 @@ class Supervisor:
             return FaultClass.LOSS_OF_EFFECTIVENESS
         if dr < self.r_exit and dg < self.gain_exit:
             return FaultClass.HEALTHY
-        # the hysteresis band keeps the class
-        st = self.state
-        return st if st in (FaultClass.HEALTHY, FaultClass.LOSS_OF_EFFECTIVENESS) else None
+        return None  # the hysteresis band: no evidence (the identified model may tell)
 
     def _mechanical_indication(self, k_hat: float, tau_hat: float,
                                conf: float) -> FaultClass | None:
