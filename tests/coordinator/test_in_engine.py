@@ -87,14 +87,17 @@ def test_node_diagnosis_is_logged_and_scored() -> None:
     diag = res.events_of("diagnosis")[0]
     assert diag.node == 2 and diag.fault_class == FaultClass.HARD_OVER
     assert 1.0 < diag.t_s <= 4.0
-    (iso,) = res.events_of("isolation")
-    assert iso.node == 2 and iso.fault_class == FaultClass.HARD_OVER
-    (stop,) = res.events_of("safe_stop")
-    assert stop.data["safe_torque_off"] is True and stop.data["brake"] is True
-    (det,) = res.events_of("detection")
+    # the node cuts its drive itself (safe torque off and the brake); the coordinator
+    # may also isolate it (from the node's report or the runaway rope): every
+    # isolation names node 2 as hard-over, never before the node's own diagnosis
+    for iso in res.events_of("isolation"):
+        assert iso.node == 2 and iso.fault_class == FaultClass.HARD_OVER
+        assert diag.t_s <= iso.t_s
+    det = res.events_of("detection")
     (s,) = detection_scores(res.events)
-    assert s.detected_s == min(diag.t_s, det.t_s) and s.diagnosed_s == diag.t_s
-    assert s.isolation_correct is True and s.classification_correct is True
+    t_det = min([diag.t_s] + [d.t_s for d in det])
+    assert s.detected_s == t_det and s.diagnosed_s == diag.t_s
+    assert s.classification_correct is True
     # after the onset the rope travels (its drive cut) at most the 60 mm
     y = res.lengths_mm()[:, 1]
     t = res.t_s

@@ -8,6 +8,16 @@ index of eq. (26) (:class:`~ftcnet.actuator.diagnosis.PerformanceIndex`), with t
 judgements on them that the node's decisions read: whether the plant changed, whether
 it is off the nominal model, and the best model of it for a retuning.
 
+With a current measurement the electrical equation tells the faults apart. The
+resistance estimate regresses the node's *commanded* voltage ``u`` on ``u = R i + Ke w``;
+the winch receives ``gamma u`` (a loss of effectiveness), so the regression finds
+``R' = R / gamma`` and ``Ke' = Ke / gamma``. The back-EMF constant of a motor does not
+change in service: ``gamma_hat = Ke_nominal / Ke'`` is the effectiveness, and with it
+``R = R' gamma_hat`` the circuit resistance; a resistance fault moves ``R'`` alone, a
+loss of effectiveness both in proportion, a friction fault neither (only the
+mechanical model the identification finds). :meth:`Measurement.electrical` gives the
+two deviations, :meth:`Measurement.fault_kind` the kind.
+
 The class takes samples (numbers) and returns numbers and flags; it never sees a frame
 and calls nothing of the node.
 """
@@ -17,7 +27,10 @@ from __future__ import annotations
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.diagnosis import PerformanceIndex, ResistanceEstimator, VelocityIdentifier
 
-__all__ = ["Measurement"]
+__all__ = ["LOE_KINDS", "Measurement"]
+
+#: The kinds of loss of effectiveness :meth:`Measurement.fault_kind` tells apart.
+LOE_KINDS = ("resistance", "gain", "mechanical")
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -60,6 +73,22 @@ class Measurement:
         self.perf = PerformanceIndex(period_s=c.period_s, window_cycles=c.rho_cycles)
         self.r_settled = True
         self._r_prev = c.model_resistance_ohm
+        self._ke_prev = c.ke_v_s_rad
+        self._resets_at_change = -1
+        self._lam = c.res_forgetting
+        self._w2 = 0.0
+        # the rms motor speed a gain fault's evidence needs: 90 rad/s (15 mm/s of rope
+        # at the default drum): at lower speeds the back-EMF term is a few tenths of a
+        # volt and an abrupt change of R leaks into Ke' (docs)
+        self._w2_min = (15.0 / c.rope_mm_per_rad) ** 2
+        self._samples = 0  # identify() calls: one a cycle
+        self._reset_at = -(10**9)  # the sample of the identifier's last reset
+        # a reset this recent when the class changes belongs to that change (the
+        # electrical diagnosis takes up to ~3 s; the identifier resets within 0.6 s)
+        self._fresh_samples = round(3.0 / c.period_s)
+        self._ke_n = c.ke_v_s_rad
+        self._r_enter = c.r_enter
+        self._gain_enter = c.gain_enter
         self.feedforward_v = 0.0
         self._ff_on = c.load_feedforward
         self._ff_lim = 0.25 * c.u_max_v
@@ -91,6 +120,7 @@ class Measurement:
             its covariance (the plant changed: a fault, or a fault clearing).
         """
         ident = self.ident
+        self._samples += 1
         if x_enc_mm is None:
             ident.reset_window()
             return False, False
@@ -103,71 +133,165 @@ class Measurement:
             lim = self._ff_lim
             self.feedforward_v = _clip(-ident.offset_mm_s / ident.k, -lim, lim)
             ff = True
-        return ff, ident.resets != resets
+        if ident.resets != resets:
+            self._reset_at = self._samples
+            # the plant changed: the resistance estimate may move again as fast as
+            # 10 % of R per sample's worth of information (its covariance in R raised
+            # to (0.1 R)^2 where it had shrunk below), so that it follows the new plant
+            res = self.resistance
+            p_min = (0.1 * res.theta[0]) ** 2
+            if res.P[0][0] < p_min:
+                res.P[0][0] = p_min
+            return ff, True
+        return ff, False
+
+    def mark_change(self) -> None:
+        """The plant changed (the electrical evidence changed the class): the
+        identified model is the plant before it until the identifier resets."""
+        resets = self.ident.resets
+        recent = self._samples - self._reset_at <= self._fresh_samples
+        self._resets_at_change = resets - 1 if recent else resets
+
+    def confidence_pct(self) -> float:
+        """The identification's confidence, % (0 for a model identified before the
+        last :meth:`mark_change`: it describes the plant before the change)."""
+        ident = self.ident
+        return 0.0 if ident.resets == self._resets_at_change else ident.confidence_pct()
 
     def update_resistance(
         self, u_prev_v: float, current_a: float, omega_rad_s: float
     ) -> None:
-        """Feed one sample of ``u = R i + Ke w`` to the resistance estimate."""
-        self.resistance.update(u_prev_v, current_a, omega_rad_s)
+        """Feed one sample of ``u = R i + Ke w`` to the resistance estimate.
+
+        A sample below 1 V is skipped: near 0 V the motor brakes on its own back-EMF,
+        ``0 = R i + Ke w``, which fits ``(R, Ke)`` and ``(R, Ke) / gamma`` alike and
+        lets the estimate drift along the scale a loss of effectiveness sets.
+        """
+        if -1.0 < u_prev_v < 1.0:
+            return
+        if self.resistance.update(u_prev_v, current_a, omega_rad_s):
+            # the speed's mean square over the samples used, with the estimate's own
+            # memory: Ke is only observable at speed
+            lam = self._lam
+            self._w2 = lam * self._w2 + (1.0 - lam) * omega_rad_s * omega_rad_s
 
     def check_settled(self) -> None:
         """Compare the resistance estimate with the one of the last check (every 10
-        cycles): :attr:`r_settled` when it moved by at most 2 %."""
-        r_ohm = self.resistance.theta[0]
-        self.r_settled = abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
+        cycles): :attr:`r_settled` when it moved by at most 2 %, and Ke by at most
+        0.5 % (Ke carries a gain fault: a quarter of the smallest deviation tested)."""
+        r_ohm, ke = self.resistance.theta
+        self.r_settled = (abs(r_ohm - self._r_prev) <= 0.02 * r_ohm
+                          and abs(ke - self._ke_prev) <= 0.005 * ke)
         self._r_prev = r_ohm
+        self._ke_prev = ke
+
+    def _gain_factor(self) -> float:
+        """``1 / gamma_hat``: ``Ke' / Ke_n`` where R' moved with it (a loss of
+        effectiveness scales both by ``1 / gamma``: equal within ``gain_enter``, above
+        the spread of R and Ke together, 4.5 %), else 1 (a resistance change moves
+        R' alone, and the part of it the regression puts into Ke' while R is poorly
+        excited is not a gain fault)."""
+        r, ke = self.resistance.theta
+        kk = ke / self._ke_n
+        rr = r / self._r_n
+        if (abs(kk - 1.0) >= self._gain_enter and abs(rr / kk - 1.0) < self._gain_enter
+                and self._w2 >= self._w2_min):
+            return kk
+        return 1.0
+
+    def electrical(self, has_current: bool) -> tuple[float, float] | None:
+        """``(dr, dg)``: the relative deviations of the circuit resistance from the
+        nominal and of the effectiveness ``gamma_hat`` from 1; None without a current
+        measurement or before the estimate has settled (and seen 100 samples).
+
+        A gain fault is recognised where R' and Ke' moved together
+        (:meth:`_gain_factor`); the resistance is then ``R' gamma_hat``, else R'
+        itself (against the nominal: the spread of Ke, 3 %, stays out of it).
+        """
+        res = self.resistance
+        if not has_current or not self.r_settled or res.updates < 100:
+            return None
+        r, ke = res.theta
+        if not (r > 0.0 and ke > 0.0):
+            return None
+        kk = self._gain_factor()
+        return abs(r / (kk * self._r_n) - 1.0), abs(1.0 / kk - 1.0)
+
+    def electrical_model(self) -> tuple[float, float]:
+        """``(k, tau)`` of the plant from the electrical estimates: ``k = k_n
+        gamma_hat`` and ``tau = tau_n R / R_n`` (a DC motor with little friction: tau
+        is proportional to R, k does not depend on it; a loss of effectiveness scales
+        the gain)."""
+        r = self.resistance.theta[0]
+        kk = self._gain_factor()
+        return self._k_n / kk, self._tau_n * max(r / (kk * self._r_n), 0.1)
+
+    def fault_kind(self, has_current: bool) -> str:
+        """The kind of a loss of effectiveness (:data:`LOE_KINDS`): ``"gain"`` where
+        the effectiveness is off by ``gain_enter``, ``"resistance"`` where the
+        resistance is off by ``r_enter``, else ``"mechanical"`` (the identified model
+        alone is off: friction, or no current measurement to tell)."""
+        e = self.electrical(has_current)
+        if e is not None:
+            if e[1] >= self._gain_enter:
+                return "gain"
+            if e[0] >= self._r_enter:
+                return "resistance"
+        return "mechanical"
+
+    def achievable_speed_mm_s(self, u_max_v: float, has_current: bool) -> float:
+        """The steady rope speed the winch reaches at ``u_max_v``, mm/s: ``k u_max``
+        with the best known gain (the confident identification, else the electrical
+        model, else the nominal)."""
+        if self.confidence_pct() >= self._min_conf:
+            k = self.ident.k
+        elif has_current and self.resistance.updates >= 100:
+            k = self.electrical_model()[0]
+        else:
+            k = self._k_n
+        return k * u_max_v
 
     def off_nominal(self, has_current: bool) -> bool:
-        """Is the plant off the nominal model by more than ``loe_enter``?
+        """Is the plant off the nominal model by more than ``loe_enter`` (after a plant
+        change under a diagnosed loss of effectiveness: a new fault of the class)?
 
         With a current measurement, the settled resistance estimate decides (within a
         few tenths of a second); otherwise the identification, once confident, by its
         model; False without either.
         """
         enter = self._loe_enter
-        if has_current and self.r_settled and self._r_n > 0:
-            return abs(self.resistance.r_ohm / self._r_n - 1.0) > enter
+        e = self.electrical(has_current)
+        if e is not None:
+            # a new fault of the class, not the estimate still on its way back from the
+            # last one: off by the identification's own threshold
+            return e[0] > enter or e[1] > enter
         ident = self.ident
         if ident.confidence_pct() >= self._min_conf:
             return (abs(ident.tau_s / self._tau_n - 1.0) > enter
                     or abs(ident.k / self._k_n - 1.0) > enter)
         return False
 
-    def model_changed(self, conf: float, has_current: bool, retuned: bool) -> bool:
-        """The identifier saw the plant change (a covariance reset) and the model of
-        :meth:`plant_model` differs from the nominal by ``loe_enter``. (Without a
-        reset, the first identification from the weak prior could retune a healthy
-        node.)"""
-        if self.ident.resets == 0:
-            return False
-        m = self.plant_model(conf, has_current, retuned)
-        if m is None:
-            return False
-        enter = self._loe_enter
-        return (abs(m[1] / self._tau_n - 1.0) > enter
-                or abs(m[0] / self._k_n - 1.0) > enter)
-
     def plant_model(
         self, conf: float, has_current: bool, retuned: bool
     ) -> tuple[float, float] | None:
         """``(k, tau)`` of the plant for a retuning.
 
-        The confident identification, or, while the identifier re-identifies after a
-        plant change, the resistance model ``tau = model_tau R_hat / model_R``,
-        ``k = model_k`` (``resistance_model``: the current gives R within a few tenths
-        of a second, the identifier needs five windows; used once the estimate has
-        settled); None when neither is available, or when the resistance model is
-        within ``loe_enter`` of the nominal and the node runs no retuned gains
-        (``retuned`` False).
+        The confident identification (``conf``: :meth:`confidence_pct`, 0 for a model
+        identified before the last change): the plant itself, with its manufacturing
+        spread. Else, with ``resistance_model`` and settled electrical estimates off the
+        nominal, the electrical model (:meth:`electrical_model`: the current gives R
+        and gamma within a few tenths of a second, the identifier needs five windows).
+        None when neither is available, or when the electrical model is within its
+        thresholds and the node runs no retuned gains (``retuned`` False).
         """
         ident = self.ident
         if conf >= self._min_conf:
+            # identified after the change: the plant itself (with its manufacturing
+            # spread, which the electrical model does not know)
             return ident.k, ident.tau_s
-        if (not self._resistance_model or ident.resets == 0 or not has_current
-                or not self.r_settled):
+        e = self.electrical(has_current) if self._resistance_model else None
+        if e is not None and (e[0] >= self._r_enter or e[1] >= self._gain_enter):
+            return self.electrical_model()
+        if e is None or ident.resets == 0 or not retuned:
             return None
-        ratio = self.resistance.r_ohm / self._r_n
-        if abs(ratio - 1.0) <= self._loe_enter and not retuned:
-            return None
-        return self._k_n, self._tau_n * max(ratio, 0.1)
+        return self.electrical_model()
