@@ -17,7 +17,7 @@ the filtered spread above delta looks for the condition data that explain it),
 ``STOPPED`` (the total-failure responses, under every strategy: every rope held at the
 faulty rope's length; float and hard-over also cut and brake the faulty drive). A node
 the watchdog finds silent is failed and held at its last length. The reasoning is in
-docs/design.md (sections 6.5, 7.5, 7.6 and 15); the CMD contract in
+docs/design.md (sections 6.5, 7.5, 7.6 and 17); the CMD contract in
 docs/interfaces.md.
 """
 
