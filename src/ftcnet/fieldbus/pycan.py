@@ -18,10 +18,19 @@ window delivered, then polls its python-can bus without blocking.
 
 The receive timeouts are measured on an injected ``clock`` (default
 :func:`time.monotonic`), so a HIL pacer that owns time can pass its own.
+
+A lost link fails cleanly: a python-can-remote server that dies (its socket closed,
+reset or broken) raises :class:`~ftcnet.errors.BusError` from the send or receive
+that met it, and every python-can bus of the adapter is closed at once, so nothing
+fails again at interpreter exit. A server that stops answering (frozen) raises
+:class:`~ftcnet.errors.BusTimeoutError` after ``receive_timeout_s``, and
+:meth:`PythonCanBus.shutdown` returns within :data:`SHUTDOWN_TIMEOUT_S` of the clock
+whatever the server does.
 """
 
 from __future__ import annotations
 
+import socket
 import time
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
@@ -33,10 +42,55 @@ from ftcnet.errors import BusError, BusTimeoutError, ParameterError
 from ftcnet.fieldbus.bus import Endpoint, FieldBus
 from ftcnet.fieldbus.frame import Frame
 
-__all__ = ["PythonCanBus", "PythonCanEndpoint", "frame_from_message", "message_from_frame"]
+__all__ = [
+    "SHUTDOWN_TIMEOUT_S",
+    "PythonCanBus",
+    "PythonCanEndpoint",
+    "frame_from_message",
+    "message_from_frame",
+]
 
 #: Interfaces whose python-can bus keeps the timestamps we send.
 _TIMESTAMP_PRESERVING = ("virtual", "remote")
+
+#: The longest :meth:`PythonCanBus.shutdown` waits for servers to acknowledge the
+#: close of their connections (seconds of the bus's clock, all endpoints together).
+SHUTDOWN_TIMEOUT_S = 1.0
+
+
+def _link_errors() -> tuple[type[BaseException], ...]:
+    """What a python-can bus raises when its link is gone: python-can's errors, the
+    socket's (reset, broken pipe, timeout) and python-can-remote's WebsocketClosed,
+    which derives from neither."""
+    errors: tuple[type[BaseException], ...] = (can.CanError, OSError)
+    try:
+        from can_remote.websocket import WebsocketClosed
+    except ImportError:  # python-can-remote is a dependency, but a bus works without
+        return errors
+    return (*errors, WebsocketClosed)
+
+
+_LINK_ERRORS = _link_errors()
+#: What opening a python-can bus raises when it cannot: the link errors, a bad
+#: configuration, a missing backend, and python-can-remote's handshake checks (asserts).
+_OPEN_ERRORS: tuple[type[BaseException], ...] = (
+    *_LINK_ERRORS, ValueError, ImportError, AssertionError
+)
+
+
+def _remote_socket(can_bus: can.BusABC) -> socket.socket | None:
+    """The websocket's socket of a python-can-remote bus, None for other buses."""
+    sock = getattr(can_bus, "socket", None)
+    if getattr(can_bus, "remote_protocol", None) is not None and isinstance(
+        sock, socket.socket
+    ):
+        return sock
+    return None
+
+
+def _describe(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def message_from_frame(frame: Frame) -> can.Message:
@@ -67,13 +121,14 @@ def frame_from_message(msg: can.Message) -> Frame | None:
 class PythonCanEndpoint(Endpoint):
     """An endpoint backed by one python-can bus object."""
 
-    __slots__ = ("_owned", "can_bus")
+    __slots__ = ("_closed", "_owned", "can_bus")
 
     def __init__(self, bus: PythonCanBus, name: str, index: int, can_bus: can.BusABC,
                  owned: bool, accept: frozenset[int] | None = None) -> None:
         super().__init__(bus, name, index, accept)
         self.can_bus = can_bus
         self._owned = owned
+        self._closed = False
 
     def recv(self) -> Frame | None:
         """The next received frame, or None (polls the python-can bus, no blocking)."""
@@ -105,10 +160,52 @@ class PythonCanEndpoint(Endpoint):
                 return fr
 
     def _poll(self, timeout_s: float) -> can.Message | None:
+        if self._closed:
+            raise BusError(f"receive on endpoint {self.name}: its bus is shut down")
         try:
             return self.can_bus.recv(timeout=timeout_s)
-        except can.CanError as exc:
-            raise BusError(f"receive failed on endpoint {self.name}: {exc}") from exc
+        except _LINK_ERRORS as exc:
+            raise self._lost("receive", exc) from exc
+
+    def _lost(self, what: str, exc: BaseException) -> BusError:
+        """The error of a failed send or receive; the adapter's buses are closed."""
+        bus = self._bus
+        where = f"{what} failed on endpoint {self.name}"
+        if isinstance(bus, PythonCanBus):
+            where += f" ({bus.interface} {bus.channel!r})"
+            bus._abandon()
+        cls = BusTimeoutError if isinstance(exc, TimeoutError) else BusError
+        return cls(f"{where}: {_describe(exc)}")
+
+    def _close(self, deadline: float, clock: Callable[[], float]) -> None:
+        """Close this endpoint's python-can bus if it owns it, by ``deadline``.
+
+        python-can-remote's own shutdown waits, without limit, for the server to
+        acknowledge the close; here the wait ends at ``deadline`` (then, or on any
+        error of a dead link, the socket is simply closed).
+        """
+        if self._closed:
+            return
+        self._closed = True
+        if not self._owned:
+            return
+        cb = self.can_bus
+        sock = _remote_socket(cb)
+        if sock is None:
+            cb.shutdown()
+            return
+        protocol = getattr(cb, "remote_protocol")  # noqa: B009  (python-can-remote only)
+        try:
+            sock.settimeout(max(0.01, deadline - clock()))  # bounds sendall and reads
+            protocol.close()  # sends the websocket CLOSE
+            while (left := deadline - clock()) > 0.0:
+                sock.settimeout(max(0.01, left))
+                protocol.recv(min(0.1, left))  # WebsocketClosed: the server's answer
+        except _LINK_ERRORS:
+            pass  # acknowledged (WebsocketClosed), or the link is gone: nothing to wait for
+        finally:
+            sock.close()
+            can.BusABC.shutdown(cb)  # python-can's own bookkeeping: no second shutdown
 
 
 class PythonCanBus(FieldBus):
@@ -197,11 +294,14 @@ class PythonCanBus(FieldBus):
             return PythonCanEndpoint(self, name, index, self._given, False, accept)
         try:
             cb = can.Bus(interface=self.interface, channel=self.channel, **self._can_options)
-        except (can.CanError, OSError, ValueError, ImportError) as exc:
+        except _OPEN_ERRORS as exc:
             raise BusError(
                 f"cannot open {self.interface} bus on channel {self.channel!r} for "
-                f"endpoint {name}: {exc}"
+                f"endpoint {name}: {_describe(exc)}"
             ) from exc
+        sock = _remote_socket(cb)
+        if sock is not None:  # a frozen server: a blocked send ends as a timeout
+            sock.settimeout(self.receive_timeout_s)
         return PythonCanEndpoint(self, name, index, cb, True, accept)
 
     @property
@@ -215,10 +315,12 @@ class PythonCanBus(FieldBus):
         sender = eps[src]
         if not isinstance(sender, PythonCanEndpoint):
             raise BusError(f"sender {sender.name} must be a PythonCanEndpoint, got {sender!r}")
+        if sender._closed:
+            raise BusError(f"send on endpoint {sender.name}: its bus is shut down")
         try:
             sender.can_bus.send(message_from_frame(frame), timeout=self.receive_timeout_s)
-        except can.CanError as exc:
-            raise BusError(f"send failed on endpoint {sender.name}: {exc} ({frame!r})") from exc
+        except _LINK_ERRORS as exc:
+            raise sender._lost(f"send of {frame!r}", exc) from exc
         if not self.synchronous:
             return
         aid = frame.arbitration_id
@@ -255,11 +357,27 @@ class PythonCanBus(FieldBus):
 
     # --- lifetime -------------------------------------------------------------------
     def shutdown(self) -> None:
-        """Shut down every python-can bus this adapter opened."""
+        """Shut down every python-can bus this adapter opened.
+
+        Returns within :data:`SHUTDOWN_TIMEOUT_S` (of :attr:`clock`) plus a few
+        socket operations, even if a python-can-remote server is frozen or dead.
+        """
+        clock = self.clock
+        deadline = clock() + SHUTDOWN_TIMEOUT_S
         for ep in self._endpoints:
-            assert isinstance(ep, PythonCanEndpoint)
-            if ep._owned:
-                ep.can_bus.shutdown()
+            if isinstance(ep, PythonCanEndpoint):
+                ep._close(deadline, clock)
+
+    def _abandon(self) -> None:
+        """Close every python-can bus at once, without waiting (the link is lost)."""
+        clock = self.clock
+        deadline = clock()
+        for ep in self._endpoints:
+            if isinstance(ep, PythonCanEndpoint):
+                try:
+                    ep._close(deadline, clock)
+                except _LINK_ERRORS:
+                    pass  # another bus of a dead link: closed as far as it can be
 
     def __enter__(self) -> PythonCanBus:
         return self
