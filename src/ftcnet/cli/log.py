@@ -3,6 +3,13 @@
 Prints one line per frame (time, message, signals, enum names for enumerated
 signals) and the frames the codec rejects with the reason; ``--trace OUT.parquet``
 (or ``.csv``) also writes the decoded trace, one row per signal.
+
+Damage is reported, never passed over: lines the reader could not parse, a file that
+ends mid-record, frames the codec rejects (unknown id, length, range, E2E CRC) and
+frames whose E2E alive counter repeats or skips are listed and counted (``damage``
+in the JSON) with one warning line on stderr; under ``--strict`` the command exits
+with 2 instead (and writes no trace). A BLF whose object structure is damaged is an
+error (exit 2) either way.
 """
 
 from __future__ import annotations
@@ -33,6 +40,9 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
                    help="print at most N frames (the counts still cover the whole log)")
     d.add_argument("--trace", default=None, metavar="OUT",
                    help="also write the decoded trace to OUT (.parquet or .csv)")
+    d.add_argument("--strict", action="store_true",
+                   help="exit with 2 if the log is damaged (unparsed lines, cut short, "
+                        "rejected frames, E2E failures) instead of warning")
     d.set_defaults(func=_decode)
 
 
@@ -46,13 +56,19 @@ def _decimals(scale: float) -> int:
 
 def _decode(args: argparse.Namespace) -> Outcome:
     from ftcnet.checks import require_int_in_range
-    from ftcnet.fieldbus.canlog import decode_frames, read_log, write_decoded_trace
+    from ftcnet.fieldbus.canlog import (
+        decode_frames,
+        e2e_faults,
+        read_log_report,
+        write_decoded_trace,
+    )
     from ftcnet.fieldbus.codec import Codec
 
     limit = None if args.limit is None else require_int_in_range(
         "--limit", args.limit, 0, 1 << 62)
     codec = Codec()
-    frames = read_log(args.file)
+    read = read_log_report(args.file)
+    frames, damage = read.frames, read.damage
     if not frames:  # exit 0 (an empty log is valid), but do not pass silently
         import sys
 
@@ -61,6 +77,7 @@ def _decode(args: argparse.Namespace) -> Outcome:
             "(an empty log, or not a CAN log)\n"
         )
     decoded, rejected = decode_frames(frames, codec)
+    counter_faults = e2e_faults([f for f, _, _ in decoded], codec)
     wanted = set(args.message)
     known = {s.base for s in codec.specs} | {s.name for s in codec.specs}
     unknown = sorted(wanted - known)
@@ -97,11 +114,32 @@ def _decode(args: argparse.Namespace) -> Outcome:
                          "message": name, "signals": values})
     for f, reason in rejected:
         lines.append(f"{f.timestamp:12.6f}  0x{f.arbitration_id:03X} rejected: {reason}")
+    for f, reason in counter_faults:
+        lines.append(f"{f.timestamp:12.6f}  0x{f.arbitration_id:03X} E2E: {reason}")
+    for number, why in damage.examples:
+        lines.append(f"line {number}: unparsed: {why}")
+    if damage.unparsed > len(damage.examples):
+        lines.append(f"... {damage.unparsed - len(damage.examples)} more unparsed lines")
+    if damage.truncated is not None:
+        lines.append(f"ends mid-record: {damage.truncated}")
+    problems = []
+    if damage.unparsed:
+        problems.append(f"{damage.unparsed} unparsed line(s)")
+    if damage.truncated is not None:
+        problems.append(f"ends mid-record ({damage.truncated})")
+    if damage.out_of_order:
+        problems.append(f"{damage.out_of_order} frame(s) stamped before the frame before them")
+    if rejected:
+        problems.append(f"{len(rejected)} frame(s) rejected by the codec")
+    if counter_faults:
+        problems.append(f"{len(counter_faults)} frame(s) fail the E2E counter check")
+    damaged = bool(problems)
     n_rows = None
-    if args.trace:
+    if args.trace and not (damaged and args.strict):
         n_rows = write_decoded_trace(frames, args.trace, codec)
     summary = (
         f"{args.file}: {len(frames)} frames, {len(decoded)} decoded, {len(rejected)} rejected"
+        + ("" if not damaged else "; DAMAGED: " + "; ".join(problems))
         + (f"; {n_rows} trace rows written to {args.trace}" if n_rows is not None else "")
     )
     data = {
@@ -109,5 +147,25 @@ def _decode(args: argparse.Namespace) -> Outcome:
         "rejected": [{"t_s": f.timestamp, "arbitration_id": f.arbitration_id,
                       "data": f.data.hex(), "reason": r} for f, r in rejected],
         "shown": out_rows, "trace": args.trace, "trace_rows": n_rows,
+        "damage": {
+            "clean": not damaged,
+            "unparsed_lines": damage.unparsed,
+            "unparsed": [{"line": n, "reason": why} for n, why in damage.examples],
+            "truncated": damage.truncated,
+            "out_of_order": damage.out_of_order,
+            "rejected_frames": len(rejected),
+            "e2e_failures": len(counter_faults),
+            "e2e": [{"t_s": f.timestamp, "arbitration_id": f.arbitration_id,
+                     "data": f.data.hex(), "reason": r} for f, r in counter_faults],
+        },
+        "warnings": [] if not damaged else [f"{args.file}: damaged log: " + "; ".join(problems)],
     }
-    return Outcome(text="\n".join([*lines, summary]), data=data)
+    exit_code = 0
+    if damaged:
+        import sys
+
+        kind = "error" if args.strict else "warning"
+        sys.stderr.write(f"ftcnet log decode: {kind}: {args.file}: damaged log: "
+                         + "; ".join(problems) + "\n")
+        exit_code = 2 if args.strict else 0
+    return Outcome(text="\n".join([*lines, summary]), data=data, exit_code=exit_code)

@@ -11,16 +11,23 @@ Resolution: BLF stores integer nanoseconds (the writer rounds to the nearest), A
 six decimals (microseconds).
 
 :func:`read_log` reads either back as :class:`~ftcnet.fieldbus.frame.Frame` objects;
-:func:`decode_frames` turns frames into rows of decoded signals and
-:func:`write_decoded_trace` writes them as Parquet or CSV (one row per signal: time,
-id, message, node, signal, value, and the enum name for enumerated signals).
+:func:`read_log_report` also says what it could not read (:class:`LogDamage`: ASC
+lines it could not parse, a file that ends mid-record; a BLF whose object structure
+is damaged is an error). :func:`decode_frames` turns frames into rows of decoded
+signals, :func:`e2e_faults` lists the frames whose E2E alive counter repeats or skips,
+and :func:`write_decoded_trace` writes the rows as Parquet or CSV (one row per signal:
+time, id, message, node, signal, value, and the enum name for enumerated signals).
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import dataclasses
+import io
+import itertools
 import os
+import re
 import struct
 import sys
 import zlib
@@ -32,11 +39,14 @@ from types import TracebackType
 from typing import Any
 
 import can
+from can.io import blf as _blf
+from can.io.asc import ASC_MESSAGE_REGEX
 from can.io.blf import BLFParseError
 
 from ftcnet.atomic import atomic_path, atomic_write
 from ftcnet.errors import CodecError, ConfigurationError
 from ftcnet.fieldbus.codec import Codec
+from ftcnet.fieldbus.e2e import E2EReceiver, E2EStatus
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.pycan import frame_from_message, message_from_frame
 
@@ -44,8 +54,12 @@ __all__ = [
     "LOG_SUFFIXES",
     "CanLogWriter",
     "DecodedRow",
+    "LogDamage",
+    "LogRead",
     "decode_frames",
+    "e2e_faults",
     "read_log",
+    "read_log_report",
     "write_decoded_trace",
 ]
 
@@ -133,14 +147,79 @@ class CanLogWriter:
             self._stack.__exit__(exc_type, exc, tb)  # removes the temporary file
 
 
+#: How many damaged lines a :class:`LogDamage` quotes (all are counted).
+MAX_QUOTED = 20
+
+
+@dataclass(frozen=True)
+class LogDamage:
+    """What a log reader could not read.
+
+    Attributes
+    ----------
+    unparsed:
+        Lines (ASC) the reader could not parse, counted; they are skipped.
+    examples:
+        The first :data:`MAX_QUOTED` of them: (1-based line number, why).
+    truncated:
+        Why the file ends mid-record (no final newline, no ``End TriggerBlock``),
+        or None.
+    out_of_order:
+        Frames stamped earlier than the frame before them (a log is written in wire
+        order, so a time that goes back is a damaged time stamp).
+    """
+
+    unparsed: int = 0
+    examples: tuple[tuple[int, str], ...] = ()
+    truncated: str | None = None
+    out_of_order: int = 0
+
+    @property
+    def clean(self) -> bool:
+        """Nothing unread, not truncated, every frame's time at or after the last."""
+        return self.unparsed == 0 and self.truncated is None and self.out_of_order == 0
+
+
+@dataclass(frozen=True)
+class LogRead:
+    """The frames of a log and what the reader could not read."""
+
+    frames: list[Frame]
+    damage: LogDamage
+
+
 def read_log(path: str | os.PathLike[str]) -> list[Frame]:
-    """Read a BLF or ASC log as frames (error, remote and extended frames skipped)."""
+    """Read a BLF or ASC log as frames (error, remote and extended frames skipped).
+
+    Damaged ASC lines are skipped; :func:`read_log_report` counts them.
+    """
+    return read_log_report(path).frames
+
+
+def read_log_report(path: str | os.PathLike[str]) -> LogRead:
+    """Read a BLF or ASC log: its frames and what could not be read.
+
+    Raises
+    ------
+    ConfigurationError
+        Not a file, a BLF cut short (its header declares more bytes), a BLF whose
+        object structure is damaged (a container that does not decompress, an object
+        size beyond the data, fewer objects than its header declares), or content
+        python-can cannot read.
+    """
     p = Path(path)
-    _suffix(p, LOG_SUFFIXES, "CAN log")
+    suffix = _suffix(p, LOG_SUFFIXES, "CAN log")
     if not p.is_file():
         raise ConfigurationError(f"CAN log {str(p)!r} must be an existing file")
+    damage = LogDamage()
     try:
-        reader = can.LogReader(p)
+        if suffix == ".asc":
+            text, damage = _screen_asc(p)
+            reader: Any = can.ASCReader(io.StringIO(text))
+        else:
+            raw = p.read_bytes()
+            _check_blf(p, raw)
+            reader = can.BLFReader(io.BytesIO(raw))
         frames = [f for f in map(frame_from_message, reader) if f is not None]
     except (
         ValueError, OSError, KeyError, IndexError, zlib.error, struct.error, BLFParseError
@@ -151,16 +230,195 @@ def read_log(path: str | os.PathLike[str]) -> list[Frame]:
         raise ConfigurationError(
             f"CAN log {str(p)!r} cannot be read: {type(exc).__name__}: {exc}"
         ) from exc
+    back = sum(1 for a, b in itertools.pairwise(frames) if b.timestamp < a.timestamp)
+    if back:
+        damage = dataclasses.replace(damage, out_of_order=back)
+    return LogRead(frames, damage)
+
+
+# --- ASC: python-can skips every line it cannot parse without a word (its reader's
+# loop continues on them), so the lines are screened first. A line is a header line,
+# an event (a time stamp and text), or a frame python-can reads; a frame line must be
+# complete (its DLC's data bytes present) to pass. What is neither is counted and
+# left out; the rest goes to python-can's reader, which then parses every line it
+# gets. --------------------------------------------------------------------------------
+
+_ASC_HEADER = re.compile(
+    r"(date\s|base\s|(no\s+)?internal\s+events\s+logged|begin\s+triggerblock|"
+    r"end\s+triggerblock|//)",
+    re.IGNORECASE,
+)
+_ASC_CLASSIC = re.compile(
+    r"\d+\.\d+\s+\d+\s+[0-9A-F]{1,8}x?\s+(Rx|Tx)\s+"
+    r"(d\s+(?P<dlc>[0-9A-F])(?P<data>(\s+[0-9A-F]{2})*)(\s+\D.*)?|r(\s.*)?)",
+    re.ASCII | re.IGNORECASE,
+)
+_ASC_ERROR_OR_FD = re.compile(r"\d+\.\d+\s+(\d+\s+ErrorFrame|CANFD\s)", re.IGNORECASE)
+#: A frame line with one bad field (channel, id, direction): not an event
+_ASC_FRAMEISH = re.compile(r"\S+\s+\S+\s+\S+\s+\S{2}\s+[dr]\s+[0-9A-F]\b", re.IGNORECASE)
+_ASC_EVENT = re.compile(r"\d+\.\d+\s+(?!\d+\s)\S")  # a time, then no channel number
+_ASC_BASE_DEC = re.compile(r"base\s+dec", re.IGNORECASE)
+
+
+def _screen_asc(p: Path) -> tuple[str, LogDamage]:
+    raw = p.read_bytes()
+    text = raw.decode("utf-8", errors="replace")
+    lines = text.splitlines()
+    kept: list[str] = []
+    bad = 0
+    examples: list[tuple[int, str]] = []
+    in_block = ended = False
+    decimal = False
+    last = ""
+
+    def reject(number: int, why: str) -> None:
+        nonlocal bad
+        bad += 1
+        if len(examples) < MAX_QUOTED:
+            examples.append((number, why))
+
+    for number, line_raw in enumerate(lines, start=1):
+        line = line_raw.strip()
+        if not line:
+            continue
+        last = line
+        if "\ufffd" in line:
+            reject(number, "not text (bytes that are not UTF-8)")
+            continue
+        if _ASC_HEADER.match(line):
+            low = line.lower()
+            if low.startswith("begin"):
+                in_block = True
+            elif low.startswith("end"):
+                ended = True
+            decimal = decimal or bool(_ASC_BASE_DEC.match(line))
+            kept.append(line)
+            continue
+        if ASC_MESSAGE_REGEX.match(line):  # python-can takes it as a frame
+            if decimal or _ASC_ERROR_OR_FD.match(line):
+                kept.append(line)  # decimal bases and FD lines: python-can's checks only
+                continue
+            m = _ASC_CLASSIC.fullmatch(line)
+            if m is None:
+                reject(number, f"not a CAN frame line: {line[:60]!r}")
+                continue
+            if m.group("dlc") is not None:
+                dlc = int(m.group("dlc"), 16)
+                have = len(m.group("data").split())
+                if dlc > 8 or have < dlc:
+                    reject(number, f"DLC {dlc} with {have} data bytes: {line[:60]!r}")
+                    continue
+            kept.append(line)
+            continue
+        if _ASC_FRAMEISH.match(line):
+            reject(number, f"a CAN frame line with a bad field: {line[:60]!r}")
+            continue
+        if _ASC_EVENT.match(line):
+            kept.append(line)
+            continue
+        reject(number, f"not a line of an ASC log: {line[:60]!r}")
+    truncated = None
+    if raw and not raw.endswith(b"\n"):
+        truncated = f"the last line ({len(lines)}) has no line end"
+    elif in_block and not ended:
+        truncated = f"no End TriggerBlock after the last line ({last[:60]!r})"
+    elif in_block and not last.lower().startswith("end"):
+        truncated = f"lines after End TriggerBlock ({last[:60]!r})"
+    return "\n".join(kept) + "\n", LogDamage(bad, tuple(examples), truncated)
+
+
+# --- BLF: python-can stops quietly where an object's size points beyond the data it
+# has (it takes the object to continue in a next container that never comes), so a
+# corrupted size passes as a shorter log. The object structure is walked first: the
+# outer objects (log containers) by their sizes, their decompressed contents by the
+# inner objects' sizes, which must end exactly at the end of the data, and the count
+# against the file header's. Only the framing is checked here; python-can parses the
+# contents. -------------------------------------------------------------------------
+
+
+def _check_blf(p: Path, raw: bytes) -> None:
+    name = repr(str(p))
+    head = _blf.FILE_HEADER_STRUCT
+    if len(raw) < head.size or raw[:4] != b"LOGG":
+        raise BLFParseError("unexpected file format")
+    header = head.unpack_from(raw, 0)
+    header_size, declared, object_count = header[1], header[10], header[12]
     # python-can stops quietly at the end of the data: a BLF cut short (an interrupted
     # copy) would pass as a shorter log. Its header records the size of the whole file.
-    declared = getattr(reader, "file_size", None)
-    actual = p.stat().st_size
-    if isinstance(declared, int) and declared > actual:
+    if declared > len(raw):
         raise ConfigurationError(
-            f"CAN log {str(p)!r} is truncated: its header declares {declared} bytes, "
-            f"the file has {actual}"
+            f"CAN log {name} is truncated: its header declares {declared} bytes, "
+            f"the file has {len(raw)}"
         )
-    return frames
+    base = _blf.OBJ_HEADER_BASE_STRUCT
+    container = _blf.LOG_CONTAINER_STRUCT
+    chunks: list[bytes] = []
+    pos = header_size
+    outer = 0
+    while pos < len(raw):
+        if len(raw) - pos < base.size:
+            raise ConfigurationError(
+                f"CAN log {name} is damaged: {len(raw) - pos} bytes after the last "
+                "container, less than an object header"
+            )
+        sig, _, _, size, kind = base.unpack_from(raw, pos)
+        if sig != b"LOBJ" or size < base.size or pos + size > len(raw):
+            raise ConfigurationError(
+                f"CAN log {name} is damaged: container {outer} at byte {pos} "
+                f"(signature {sig!r}, size {size}) does not fit the file ({len(raw)} bytes)"
+            )
+        if kind == _blf.LOG_CONTAINER:
+            body = raw[pos + base.size : pos + size]
+            method, declared_size = container.unpack_from(body)
+            data = body[container.size :]
+            if method == _blf.ZLIB_DEFLATE:
+                # a decompressobj, not zlib.decompress, which ignores what follows the
+                # end of the stream: a container size grown by a bit flip would
+                # swallow the next containers without a word
+                z = zlib.decompressobj()
+                data = z.decompress(data)
+                if not z.eof or z.unused_data.strip(b"\x00"):
+                    raise ConfigurationError(
+                        f"CAN log {name} is damaged: container {outer} at byte {pos} "
+                        f"(size {size}) does not hold exactly one compressed stream"
+                    )
+            elif method != _blf.NO_COMPRESSION:
+                raise ConfigurationError(
+                    f"CAN log {name} is damaged: container {outer} has compression "
+                    f"method {method}"
+                )
+            if len(data) != declared_size:
+                raise ConfigurationError(
+                    f"CAN log {name} is damaged: container {outer} at byte {pos} holds "
+                    f"{len(data)} bytes of log data, its header declares {declared_size}"
+                )
+            chunks.append(data)
+        pos += size + size % 4  # python-can's reader skips size % 4 padding bytes
+        outer += 1
+    inner = b"".join(chunks)
+    pos = count = 0
+    while pos < len(inner):
+        at = inner.find(b"LOBJ", pos, pos + 8)  # up to 7 padding bytes, as python-can
+        if at < 0:
+            if not inner[pos:].strip(b"\x00"):
+                break  # trailing padding
+            raise ConfigurationError(
+                f"CAN log {name} is damaged: no object at byte {pos} of the log data "
+                f"after object {count}"
+            )
+        size = base.unpack_from(inner, at)[3] if at + base.size <= len(inner) else 0
+        if size < base.size or at + size > len(inner):
+            raise ConfigurationError(
+                f"CAN log {name} is damaged: object {count} at byte {at} of the log data "
+                f"declares {size} bytes, {len(inner) - at} are left"
+            )
+        pos = at + size
+        count += 1
+    if count != object_count:
+        raise ConfigurationError(
+            f"CAN log {name} is damaged: its header declares {object_count} objects, "
+            f"the file holds {count}"
+        )
 
 
 @dataclass(frozen=True)
@@ -196,6 +454,34 @@ def decode_frames(
             continue
         ok.append((f, codec.decode_name(f), d.signals))
     return ok, bad
+
+
+def e2e_faults(frames: Iterable[Frame], codec: Codec | None = None) -> list[tuple[Frame, str]]:
+    """The frames of E2E-protected messages whose alive counter fails the check.
+
+    The frames are checked in order, per sender (arbitration id), as a receiver
+    would (:class:`~ftcnet.fieldbus.e2e.E2EReceiver`): a counter that repeats the
+    previous one, or skips values (frames missing between two of one sender). Pass
+    frames the codec accepted (:func:`decode_frames`); CRC failures are the codec's.
+    """
+    codec = codec or Codec()
+    rx = E2EReceiver(protected_ids=codec.e2e_ids)
+    out: list[tuple[Frame, str]] = []
+    last: dict[int, int] = {}
+    for f in frames:
+        status = rx.check(f)
+        counter = f.data[1] & 0x0F if len(f.data) > 1 else -1
+        prev = last.get(f.arbitration_id)
+        if status is E2EStatus.REPEATED:
+            out.append((f, f"alive counter {counter} repeats the previous frame's"))
+        elif status is E2EStatus.OK_SOME_LOST and prev is not None:
+            out.append((f, f"alive counter {counter} after {prev}: frames of this sender "
+                           "missing"))
+        elif status in (E2EStatus.WRONG_CRC, E2EStatus.MALFORMED):
+            out.append((f, f"E2E check failed ({status.name})"))
+        if status is not E2EStatus.UNPROTECTED:
+            last[f.arbitration_id] = counter
+    return out
 
 
 def _rows(
