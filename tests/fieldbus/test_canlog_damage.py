@@ -19,12 +19,12 @@ import struct
 import can
 import pytest
 from can.io import blf
+from test_canlog import traffic
 
 from ftcnet.cli import main
 from ftcnet.errors import ConfigurationError
 from ftcnet.fieldbus import Codec, E2ESender
 from ftcnet.fieldbus.canlog import CanLogWriter, e2e_faults, read_log, read_log_report
-from test_canlog import traffic
 
 CODEC = Codec()
 
