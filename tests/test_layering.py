@@ -26,6 +26,7 @@ LAYERS: dict[str, float] = {
     "rounding": 1,  # round_half_even, for the encoders and the sensors (imports nothing)
     "checks": 1.5,  # argument checks raising ftcnet.errors
     "atomic": 1.5,  # atomic file and folder writes (DESIGN.md §5)
+    "workers": 1,  # process pools whose workers die with their parent
     "imc": 2,
     "plant": 2,
     "fieldbus": 2,

@@ -13,6 +13,13 @@ leaves a half-written file, or a results folder mixing two runs, under a final n
 
 The temporary names start with a dot and end in ``.part`` (files) or contain
 ``.part-`` (folders). On failure they are removed and the target is left as it was.
+
+A writer that is killed (SIGKILL, power loss) cannot remove its temporary; the next
+write to the same target does (:func:`remove_stale_parts`). To tell a dead writer's
+temporary from a live one's, every writer holds an exclusive ``flock`` while it
+writes: on the temporary file itself, or on a ``.lock`` sibling of the temporary
+folder. The kernel releases the lock when the writer dies, however it dies, so a
+temporary whose lock can be taken is stale; one whose lock is held is left alone.
 This module is layer 1 (it imports nothing of ftcnet but the exception tree).
 """
 
@@ -20,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator
@@ -28,7 +36,106 @@ from typing import IO, Any
 
 from ftcnet.errors import ParameterError
 
-__all__ = ["atomic_folder", "atomic_path", "atomic_with", "atomic_write"]
+try:
+    import fcntl
+except ImportError:  # not POSIX: no locks, stale temporaries are left in place
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = [
+    "atomic_folder",
+    "atomic_path",
+    "atomic_with",
+    "atomic_write",
+    "remove_stale_parts",
+]
+
+#: tempfile's random part of a name: 8 characters of this alphabet
+_RANDOM = "[a-z0-9_]{8}"
+
+
+def _try_lock(fd: int, *, wait: bool = False) -> bool:
+    """Take the exclusive flock of ``fd``; False if another process holds it."""
+    if fcntl is None:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    try:
+        a, b = os.fstat(fd), os.stat(path, follow_symlinks=False)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
+
+
+def _stale(lock_path: Path) -> int | None:
+    """An fd holding the lock of ``lock_path`` if its writer is gone, else None."""
+    try:
+        fd = os.open(lock_path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:  # gone meanwhile (renamed into place, or cleaned by another)
+        return None
+    if _try_lock(fd) and _same_file(fd, lock_path):
+        return fd
+    os.close(fd)
+    return None
+
+
+def remove_stale_parts(path: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporaries of ``path`` that writers which died left behind.
+
+    A temporary is stale when its lock is free (its writer exited without renaming
+    or removing it); those of live writers are kept. A folder temporary without its
+    ``.lock`` sibling (a writer between creating the two) is kept too.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The final file or folder name whose temporaries to look for.
+
+    Returns
+    -------
+    list of Path
+        The temporaries removed.
+    """
+    target = Path(path)
+    parent = target.parent
+    if fcntl is None:
+        return []
+    name = re.escape(target.name)
+    file_re = re.compile(rf"\.{name}\.{_RANDOM}\.part.*", re.DOTALL)
+    dir_re = re.compile(rf"\.{name}\.part-{_RANDOM}")
+    lock_re = re.compile(rf"\.{name}\.part-{_RANDOM}\.lock")
+    removed: list[Path] = []
+    try:
+        entries = list(os.scandir(parent))
+    except OSError:
+        return []
+    for entry in entries:
+        p = Path(entry.path)
+        if file_re.fullmatch(entry.name) and entry.is_file(follow_symlinks=False):
+            fd = _stale(p)
+            if fd is not None:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(p)
+                    removed.append(p)
+                os.close(fd)
+        elif lock_re.fullmatch(entry.name) and entry.is_file(follow_symlinks=False):
+            fd = _stale(p)
+            if fd is not None:
+                folder = p.with_name(p.name[: -len(".lock")])
+                if folder.is_dir() and not folder.is_symlink():
+                    shutil.rmtree(folder, ignore_errors=True)
+                    removed.append(folder)
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(p)
+                os.close(fd)
+        elif dir_re.fullmatch(entry.name):
+            continue  # handled through its .lock sibling
+    return removed
 
 
 def _umask_mode(base: int = 0o666) -> int:
@@ -53,11 +160,18 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str = "") -> Iterator[P
     the format by suffix, such as python-can's ``.blf``/``.asc``).
     """
     target = Path(path)
-    fd, tmp_name = tempfile.mkstemp(
-        prefix=f".{target.name}.", suffix=f".part{suffix}", dir=target.parent
-    )
-    os.close(fd)
-    tmp = Path(tmp_name)
+    remove_stale_parts(target)
+    while True:
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{target.name}.", suffix=f".part{suffix}", dir=target.parent
+        )
+        tmp = Path(tmp_name)
+        # the lock that marks this temporary as in use; a cleaner that took the
+        # unlocked file in the instant before it removed it: take a new one
+        _try_lock(fd, wait=True)
+        if _same_file(fd, tmp):
+            break
+        os.close(fd)
     try:
         os.chmod(tmp, _umask_mode())
         yield tmp
@@ -67,6 +181,8 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str = "") -> Iterator[P
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+    finally:
+        os.close(fd)
 
 
 @contextlib.contextmanager
@@ -130,7 +246,26 @@ def atomic_folder(
             raise FileExistsError(17, "exists and is not a folder", str(target))
         if any(target.iterdir()) and not (replace is not None and replace(target)):
             raise FileExistsError(17, "exists and is not empty", str(target))
+    remove_stale_parts(target)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.part-", dir=target.parent))
+    lock = tmp.with_name(tmp.name + ".lock")  # held while the folder is being written
+    try:
+        lock_fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+    except BaseException:
+        tmp.rmdir()
+        raise
+    _try_lock(lock_fd, wait=True)
+    try:
+        yield from _fill_folder(target, tmp, replace)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(lock)
+        os.close(lock_fd)
+
+
+def _fill_folder(
+    target: Path, tmp: Path, replace: Callable[[Path], bool] | None
+) -> Iterator[Path]:
     try:
         os.chmod(tmp, _umask_mode(0o777))
         yield tmp

@@ -29,13 +29,13 @@ import math
 import os
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ftcnet.analysis.metrics import change_pct
 from ftcnet.errors import ScenarioError
+from ftcnet.workers import worker_pool
 
 if TYPE_CHECKING:  # pragma: no cover
     from ftcnet.sim.result import Result
@@ -246,7 +246,7 @@ def reproduce(
         # fault runs (more coordinator and node work) first, the normal run last, so the
         # two processes finish close together
         order = sorted(jobs, key=lambda j: (j[0] == "paper_normal", j[0]))
-        with ProcessPoolExecutor(max_workers=n_workers) as pool:
+        with worker_pool(n_workers) as pool:  # workers die with this process
             futures = {j[0]: pool.submit(_run_one, j) for j in order}
             results = {n: futures[n].result() for n in names}
     else:
