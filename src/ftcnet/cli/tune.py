@@ -24,6 +24,9 @@ __all__ = ["parse_intervals", "register"]
 
 #: Largest magnitude of a model parameter or eps on the command line.
 _MAX_MAGNITUDE = 1e12
+#: Smallest magnitude of a non-zero model parameter or eps (products such as k eps and
+#: tau / eps stay inside the normal floating-point range: 1e-12 * 1e-12 = 1e-24).
+_MIN_MAGNITUDE = 1e-12
 
 _PARAMS: tuple[tuple[str, str], ...] = (
     ("k", "process gain (output units per input unit; per second for integrating models)"),
@@ -122,6 +125,16 @@ def _run(args: argparse.Namespace) -> Outcome:
                 f"--{name} must be within +-{_MAX_MAGNITUDE:g} (floating-point range of the "
                 f"gains), got {value!r}"
             )
+        if value is not None and 0.0 < abs(value) < _MIN_MAGNITUDE:
+            raise ParameterError(
+                f"--{name} must be 0 or at least {_MIN_MAGNITUDE:g} in magnitude "
+                f"(floating-point range of the gains), got {value!r}"
+            )
+    for name, value in (("noise-ratio", args.noise_ratio),):
+        if value is not None and math.isfinite(value) and not abs(value) <= _MAX_MAGNITUDE:
+            raise ParameterError(
+                f"--{name} must be within +-{_MAX_MAGNITUDE:g}, got {value!r}"
+            )
     model = make_model(args.model, **params)
     want_interval = bool(args.uncertainty) or args.noise_ratio is not None or (
         args.eps_max is not None
@@ -178,7 +191,9 @@ def _run(args: argparse.Namespace) -> Outcome:
             lines += _gain_lines(gains)
             data["closed_loop"] = _closed_loop_figures(model, gains, closed_loop, step_metrics)
             cl = data["closed_loop"]
-            if cl["stable"]:
+            if "not_computed" in cl:
+                lines.append(f"closed loop (nominal model): {cl['not_computed']}")
+            elif cl["stable"]:
                 lines.append(
                     f"closed loop (nominal model, Pade order {cl['pade_order']}): IAE "
                     f"{cl['iae_s']:.4g} s, overshoot {cl['overshoot_pct']:.3g} %, settling "
@@ -222,10 +237,30 @@ def _gain_lines(gains: Any) -> list[str]:
 
 def _closed_loop_figures(model: Any, gains: Any, closed_loop: Any, step_metrics: Any
                          ) -> dict[str, Any]:
+    import numpy as np
+
     pade_order = 5 if model.dead_time > 0.0 else 1
-    t = closed_loop(model, gains, pade_order=pade_order)
+    try:
+        with np.errstate(all="ignore"):
+            t = closed_loop(model, gains, pade_order=pade_order)
+            poles = np.atleast_1d(t.poles())
+    except (np.linalg.LinAlgError, OverflowError, ZeroDivisionError, ValueError) as exc:
+        # parameters within the options' ranges whose time scales lie too far apart for
+        # the transfer-function algebra (e.g. tau 1e-12 s against eps 1e12 s)
+        return {"stable": None, "pade_order": pade_order,
+                "not_computed": f"the closed loop cannot be formed in floating point "
+                                f"({type(exc).__name__})"}
+    if not np.all(np.isfinite(poles)):
+        return {"stable": None, "pade_order": pade_order,
+                "not_computed": "the closed loop's poles are not finite in floating point"}
+    if poles.size and np.any(poles.real >= 0.0):
+        return {"stable": False, "pade_order": pade_order}
     try:
         m = step_metrics(t)
-    except TuningError:
-        return {"stable": False, "pade_order": pade_order}
-    return {"stable": True, "pade_order": pade_order, **m.as_dict()}
+    except TuningError as exc:
+        return {"stable": True, "pade_order": pade_order, "not_computed": str(exc)}
+    figures = m.as_dict()
+    if any(figures[k] is None for k in ("iae_s", "overshoot_pct", "settling_time_s")):
+        return {"stable": True, "pade_order": pade_order,
+                "not_computed": "the step figures are not finite in floating point"}
+    return {"stable": True, "pade_order": pade_order, **figures}

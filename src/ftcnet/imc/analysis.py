@@ -168,10 +168,22 @@ def step_metrics(
     if poles.size:
         # resolve the fastest mode with >= 20 samples per time constant (capped)
         fastest = float(np.max(np.abs(poles)))
-        points = int(min(max(points, math.ceil(20.0 * horizon * fastest) + 1), 200_001))
+        samples = 20.0 * horizon * fastest
+        if not (math.isfinite(horizon) and math.isfinite(samples)):
+            raise TuningError(
+                f"the closed loop's time scales (poles from {np.min(np.abs(poles)):.3g} to "
+                f"{fastest:.3g} rad/s) exceed floating point: no step figures"
+            )
+        points = int(min(max(points, math.ceil(samples) + 1), 200_001))
     t = np.linspace(0.0, horizon, points)
-    resp = control.step_response(system, T=t)
+    with np.errstate(all="ignore"):  # a failure is the non-finite response below
+        resp = control.step_response(system, T=t)
     y = np.asarray(resp.outputs, dtype=float).reshape(t.shape)
+    if not np.all(np.isfinite(y)):
+        raise TuningError(
+            "the closed loop's step response is not finite in floating point (time "
+            f"scales over {horizon:.3g} s): no step figures"
+        )
     y_final = float(np.real(control.dcgain(system)))
     return _metrics(t, y, y_final, b, horizon)
 
