@@ -19,7 +19,9 @@ This module is layer 4 with the rest of ftcnet.sim (it imports only ftcnet.error
 from __future__ import annotations
 
 import re
+import sys
 import tomllib
+from pathlib import Path
 from typing import Any
 
 from ftcnet.errors import ScenarioError
@@ -29,8 +31,10 @@ __all__ = [
     "MAX_NESTING",
     "MAX_OVERRIDE_CHARS",
     "MAX_SCENARIO_BYTES",
+    "check_override",
     "check_toml_text",
     "loads_toml",
+    "read_scenario_text",
 ]
 
 #: Largest scenario file (bytes). The shipped ones are under 8 KiB; the scan of the
@@ -173,6 +177,57 @@ def loads_toml(text: str, source: str) -> dict[str, Any]:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
     except ValueError as exc:  # int() of more than 4,300 digits
-        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+        raise ScenarioError(
+            f"{source}: not valid TOML: an integer of more than "
+            f"{sys.get_int_max_str_digits()} digits ({str(exc).split(':')[0]})"
+        ) from None
     except RecursionError:  # unreachable below MAX_NESTING; kept as the last guard
         raise ScenarioError(f"{source}: not valid TOML: nested too deeply") from None
+
+
+def read_scenario_text(path: Path, source: str) -> str:
+    """The text of a scenario file, refused over :data:`MAX_SCENARIO_BYTES`.
+
+    Raises
+    ------
+    ScenarioError
+        Too large (checked before reading it whole), unreadable, not UTF-8.
+    """
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_SCENARIO_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{source}: cannot read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            f"{source}: a scenario file must be at most {MAX_SCENARIO_BYTES} bytes "
+            f"(the shipped ones are under 8 KiB), got a larger file"
+        )
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{source}: not valid TOML: must be UTF-8 text, got byte "
+            f"0x{exc.object[exc.start]:02x} at offset {exc.start}"
+        ) from None
+
+
+def check_override(text: str, parts: int) -> None:
+    """Refuse a ``--set`` argument over :data:`MAX_OVERRIDE_CHARS` or with a key path
+    of more than :data:`MAX_KEY_PARTS` parts.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the limit.
+    """
+    if len(text) > MAX_OVERRIDE_CHARS:
+        raise ScenarioError(
+            f"--set {text[:40]!r}...: must be at most {MAX_OVERRIDE_CHARS} characters, "
+            f"got {len(text)}"
+        )
+    if parts > MAX_KEY_PARTS:
+        raise ScenarioError(
+            f"--set {text[:40]!r}...: a key path of more than {MAX_KEY_PARTS} parts "
+            f"(the scenario schema uses 3), got {parts}"
+        )

@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import math
 import re
+import sys
 import tomllib
 from collections.abc import Mapping, Sequence
 from importlib import resources
@@ -32,6 +33,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.coordinator.config import CoordinatorConfig
 from ftcnet.errors import ScenarioError
+from ftcnet.sim.input_limits import (
+    check_override,
+    check_toml_text,
+    loads_toml,
+    read_scenario_text,
+)
 from ftcnet.strategy import PERIOD_S, Strategy
 
 __all__ = [
@@ -538,12 +545,19 @@ def parse_override(text: str) -> tuple[list[str | int], Any]:
     parts = [p for p in key.split(".")]
     if not key or any(p == "" for p in parts):
         raise ScenarioError(f"--set {text!r}: key path must be non-empty names separated by dots")
-    path: list[str | int] = [int(p) if p.isdigit() else p for p in parts]
+    check_override(text, len(parts))
+    path: list[str | int] = [int(p) if p.isdigit() and len(p) < 10 else p for p in parts]
     raw = raw.strip()
+    value_text = f"v = {raw}"
+    check_toml_text(value_text, f"--set {key}")  # nesting: refused, not a string
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
+        value = tomllib.loads(value_text)["v"]
     except tomllib.TOMLDecodeError:
         value = raw
+    except ValueError:  # an integer over Python's digit limit: a number, not a word
+        raise ScenarioError(
+            f"--set {key}: an integer of more than {sys.get_int_max_str_digits()} digits"
+        ) from None
     return path, value
 
 
@@ -646,17 +660,7 @@ def load_scenario(
     """
     path = resolve_scenario_path(name_or_path)
     src = source or str(name_or_path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{src}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"{src}: not valid TOML: must be UTF-8 text, got byte 0x{exc.object[exc.start]:02x} "
-            f"at offset {exc.start}"
-        ) from None
-    except OSError as exc:
-        raise ScenarioError(f"{src}: cannot read: {exc.strerror}") from None
+    # size, nesting and key depth limited before tomllib parses (sim.input_limits)
+    data = loads_toml(read_scenario_text(path, src), src)
     data = apply_overrides(data, overrides)
     return Scenario.from_mapping(data, src)
