@@ -37,6 +37,25 @@ DERIVATIVES = ("prefiltered", "measurement")
 RETUNE_FROM = ("rest", "state")
 
 
+#: Longest time constant of a design model or of its uncertainty interval, s.
+_TAU_MAX_S = 1000.0
+
+#: Physical ranges of the NodeConfig values a scenario sets: (name, low, high, unit).
+#: The nominal design (k = 9.43 mm/s/V, tau = 4 s, eps = 3 s) lies well inside each.
+_SCENARIO_RANGES: tuple[tuple[str, float, float, str], ...] = (
+    ("model_k_mm_s_v", 0.01, 1000.0, "mm/s/V"),  # 1000x either side of the winch's 9.43
+    ("model_tau_s", 1e-4, _TAU_MAX_S, "s"),  # and >= period_s (below)
+    ("eps_s", 1e-4, 1000.0, "s"),
+    ("eps_max_s", 1e-4, 1000.0, "s"),
+    ("kf", 0.0, 10.0, "V/mm"),  # 10 V/mm saturates the 12 V drive at 1.2 mm
+    ("ref_filter_s", 0.0, 1000.0, "s"),
+    ("w1", 0.0, 1e6, ""),
+    ("w2", 0.0, 1e6, ""),
+    ("rho_s", 1e-4, 120.0, "s"),  # and >= one period and one prediction step (below)
+    ("u_max_v", 1e-3, 48.0, "V"),  # the supply: small DC-motor drives stay <= 48 V
+)
+
+
 @dataclass(frozen=True, kw_only=True)
 class NodeConfig:
     """Everything a :class:`~ftcnet.actuator.SmartActuator` needs besides its driver.
@@ -288,10 +307,26 @@ class NodeConfig:
                 f"rls_window_s must be >= 2 control periods ({2.0 * self.period_s!r} s), "
                 f"got {self.rls_window_s!r} ({w})"
             )
+        # the physical ranges of the values a scenario sets (docs/reliability.md): a
+        # design model, a filter constant or a horizon beyond them is no design, and the
+        # products of the retuning (k eps, rho / period) leave floating point
+        for name, lo, hi, unit in _SCENARIO_RANGES:
+            require_in_range(name, getattr(self, name), lo, hi, unit, w)
+        if self.model_tau_s < self.period_s:
+            raise ConfigurationError(
+                f"model_tau_s must be >= period_s ({self.period_s!r} s): a lag shorter "
+                f"than a control period is not resolved, got {self.model_tau_s!r} ({w})"
+            )
+        horizon_min = max(self.period_s, self.prediction_step_s)
+        if self.rho_s < horizon_min:
+            raise ConfigurationError(
+                f"rho_s must be >= {horizon_min!r} s (a control period and a prediction "
+                f"step), got {self.rho_s!r} ({w})"
+            )
         if self.tau_range_s is not None:
             lo_t, hi_t = self.tau_range_s
-            lo_t = require_positive("tau_range_s[0]", lo_t, "s", w)
-            hi_t = require_positive("tau_range_s[1]", hi_t, "s", w)
+            lo_t = require_in_range("tau_range_s[0]", lo_t, self.period_s, _TAU_MAX_S, "s", w)
+            hi_t = require_in_range("tau_range_s[1]", hi_t, self.period_s, _TAU_MAX_S, "s", w)
             if hi_t < lo_t:
                 raise ConfigurationError(
                     f"tau_range_s must be (low, high) with low <= high, got "

@@ -178,6 +178,15 @@ class CoordinatorConfig:
                 f"({w})"
             )
 
+        # the physical ranges of the values a scenario sets (docs/reliability.md)
+        object.__setattr__(
+            self, "delta_mm", require_in_range("delta_mm", self.delta_mm, 0.1, 1300.0, "mm", w)
+        )  # a spread of ropes in [200, 1500] mm never exceeds 1300 mm
+        for name in ("resync_s", "isolation_wait_s", "unknown_wait_s", "evaluation_period_s",
+                     "local_grace_s"):
+            require_in_range(name, getattr(self, name), 0.0, 86_400.0, "s", w)
+        require_in_range("model_tolerance", self.model_tolerance, 0.0, 100.0, "", w)
+
         if self.node_models is not None:
             models = []
             for i, (k, tau) in enumerate(self.node_models):

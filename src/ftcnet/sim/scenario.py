@@ -28,7 +28,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    model_validator,
+)
 
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.coordinator.config import CoordinatorConfig
@@ -67,9 +75,28 @@ N_ACTUATORS = 3
 class _Strict(BaseModel):
     """Base of every scenario table: unknown keys are errors, values are not coerced,
     floats must be finite (NaN and infinities are refused with that rule, not with
-    whichever bound check happens to fail first)."""
+    whichever bound check happens to fail first).
 
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=False, allow_inf_nan=False)
+    pydantic's strict mode: a number field takes a TOML integer or float, never a
+    string (``"3.0"``) or a boolean (``true``); an integer field never a float; a
+    boolean field only ``true``/``false``. The pairs (TOML arrays of two numbers) and
+    the strategy name are validated with ``Strict(False)`` on the container only: a
+    TOML array is a list, not a tuple, and the strategy a string, not the enum; their
+    items are still strict.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+def _integer_not_bool(v: Any) -> Any:
+    """Refuse what a Literal of integers would take by equality (``true``, ``1.0``)."""
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ValueError(f"must be the integer 1 or -1, got {v!r}")
+    return v
+
+
+#: A pair of numbers from a TOML array (its items strict).
+_Pair = Annotated[tuple[float, float], Strict(False)]
 
 
 def _node_default(name: str) -> Any:
@@ -108,8 +135,10 @@ class PlantSpec(_Strict):
     initial_length_mm: list[Annotated[float, Field(ge=200.0, le=1500.0)]] = Field(
         default_factory=lambda: [400.0, 400.0, 400.0]
     )
-    external_resistor_ohm: Annotated[float, Field(ge=0.0)] = 7.5
-    supply_v: Annotated[float, Field(gt=0.0)] = 12.0
+    # a series resistor of 1 kohm leaves the motor 12 mA at 12 V (no motion); small
+    # DC-motor drives stay <= 48 V
+    external_resistor_ohm: Annotated[float, Field(ge=0.0, le=1000.0)] = 7.5
+    supply_v: Annotated[float, Field(gt=0.0, le=48.0)] = 12.0
 
     @model_validator(mode="after")
     def _check(self) -> PlantSpec:
@@ -167,7 +196,7 @@ class ActuatorSpec(_Strict):
     eps_max_s: float = _node_default("eps_max_s")
     model_k_mm_s_v: float = _node_default("model_k_mm_s_v")
     model_tau_s: float = _node_default("model_tau_s")
-    tau_range_s: tuple[float, float] | None = _node_default("tau_range_s")
+    tau_range_s: _Pair | None = _node_default("tau_range_s")
     kf: float = _node_default("kf")
     sync_law: Literal["paper28", "cross", "none"] = _node_default("sync_law")
     derivative: Literal["prefiltered", "measurement"] = _node_default("derivative")
@@ -192,11 +221,15 @@ class FaultSpec(_Strict):
     actuator: Annotated[int, Field(ge=1)]
     onset_s: Annotated[float, Field(ge=0.0)]
     end_s: Annotated[float, Field(gt=0.0)] | None = None
-    resistance_ohm: Annotated[float, Field(gt=0.0)] | None = None
+    # the circuit of the winch: its winding alone is 8 ohm (fault type 1), the normal
+    # circuit 15.5 ohm; 0.1 ohm a short of the wiring, 10 kohm as good as open (float)
+    resistance_ohm: Annotated[float, Field(ge=0.1, le=10_000.0)] | None = None
     gamma: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
-    direction: Literal[1, -1] | None = None
-    viscous_factor: Annotated[float, Field(ge=1.0)] | None = None
-    coulomb_nm: Annotated[float, Field(ge=0.0)] | None = None
+    direction: Annotated[Literal[1, -1], BeforeValidator(_integer_not_bool)] | None = None
+    # the motor's stall torque is about 0.014 N m (Kt 12 V / 15.5 ohm): 1 N m of dry
+    # friction, or 1000 times the viscous friction, locks the winch already
+    viscous_factor: Annotated[float, Field(ge=1.0, le=1000.0)] | None = None
+    coulomb_nm: Annotated[float, Field(ge=0.0, le=1.0)] | None = None
     label: str = ""
 
     @model_validator(mode="after")
@@ -244,7 +277,7 @@ class ReferenceSpec(_Strict):
     """
 
     kind: Literal["steps", "ramps", "square", "table"] = "steps"
-    points: list[tuple[float, float]] = Field(default_factory=list)
+    points: list[_Pair] = Field(default_factory=list)
     low_mm: Annotated[float, Field(ge=200.0, le=1500.0)] = 400.0
     high_mm: Annotated[float, Field(ge=200.0, le=1500.0)] = 800.0
     period_s: Annotated[float, Field(gt=0.0)] = 60.0
@@ -297,7 +330,7 @@ class CoordinatorSpec(_Strict):
     """
 
     delta_mm: float = _coordinator_default("delta_mm")
-    strategy: Strategy = Strategy(_coordinator_default("strategy"))
+    strategy: Annotated[Strategy, Strict(False)] = Strategy(_coordinator_default("strategy"))
     w1: float = _node_default("w1")
     w2: float = _node_default("w2")
     rho_s: float = _node_default("rho_s")
@@ -352,11 +385,12 @@ class Scenario(_Strict):
     in-memory table (with the same error messages).
     """
 
-    name: Annotated[str, Field(min_length=1)]
+    name: Annotated[str, Field(min_length=1, max_length=200)]
     description: str = ""
     duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)]
-    period_s: Annotated[float, Field(gt=0.0, le=1.0)] = PERIOD_S
-    seed: Annotated[int, Field(ge=0)] = 0
+    # the bus schedule needs about 1 ms even at CAN's 1 Mbit/s (checked exactly below)
+    period_s: Annotated[float, Field(ge=0.001, le=1.0)] = PERIOD_S
+    seed: Annotated[int, Field(ge=0, le=2**64 - 1)] = 0
     plant: PlantSpec = Field(default_factory=PlantSpec)
     sensor: SensorSpec = Field(default_factory=SensorSpec)
     actuators: list[ActuatorSpec] = Field(
@@ -419,10 +453,12 @@ def _check_semantics(s: Scenario, source: str) -> None:
                 f"{source}: {key}.actuator: must name an actuator of the scenario "
                 f"(1..{N_ACTUATORS}), got {f.actuator}"
             )
-        if f.onset_s > s.duration_s:
+        last = (s.n_cycles - 1) * s.period_s  # the last sample of the run
+        if f.onset_s > last:
             raise ScenarioError(
-                f"{source}: {key}.onset_s: must be <= duration_s ({s.duration_s!r} s), "
-                f"got {f.onset_s!r}"
+                f"{source}: {key}.onset_s: must be <= the last sample of the run, "
+                f"duration_s - period_s ({last!r} s): a fault must act for at least "
+                f"one control period, got {f.onset_s!r}"
             )
     for i, w in enumerate(s.windows):
         if w.end_s > s.duration_s:
@@ -519,6 +555,15 @@ def _describe(exc: ValidationError, source: str) -> str:
             "less_than": f"must be < {ctx.get('lt')}",
             "less_than_equal": f"must be <= {ctx.get('le')}",
             "finite_number": "must be a finite number",
+            "float_type": "must be a number (a TOML integer or float, not a string or a "
+                          "boolean)",
+            "int_type": "must be an integer (not a float, a string or a boolean)",
+            "bool_type": "must be true or false",
+            "string_type": "must be a string",
+            "list_type": "must be an array",
+            "tuple_type": "must be an array",
+            "model_type": "must be a table",
+            "dict_type": "must be a table",
         }
         rule = bounds.get(kind, str(err["msg"]).lower())
     return f"{source}: {key}: {rule}, got {value!r}"

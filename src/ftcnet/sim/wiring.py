@@ -350,3 +350,15 @@ def check(scenario: Scenario, source: str) -> None:
         coordinator_config(scenario)
     except InputError as exc:
         raise ScenarioError(_scenario_error(exc, source, key_of, "coordinator")) from None
+    # the crane with its faults, as the engine builds it: what validate accepts, run
+    # accepts (the winch's own limits, faults that may not act at once)
+    plant_keys = {"external_resistance_ohm": "plant.external_resistor_ohm",
+                  "supply_v": "plant.supply_v", "spread": "plant.spread_pct"}
+    try:
+        crane_params(scenario)
+    except InputError as exc:
+        raise ScenarioError(_scenario_error(exc, source, plant_keys, "plant")) from None
+    try:
+        build_crane(scenario, run_seeds(scenario))
+    except InputError as exc:
+        raise ScenarioError(_scenario_error(exc, source, {}, "faults")) from None
