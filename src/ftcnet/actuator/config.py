@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DERIVATIVES", "STRATEGIES", "SYNC_LAWS", "NodeConfig"]
 
-#: Synchronisation laws of eq. (28): the reconstruction of DESIGN.md §3, a plain
+#: Synchronisation laws of eq. (28): the reconstruction of docs/design.md §7.3, a plain
 #: cross-coupled term, none.
 SYNC_LAWS = ("paper28", "cross", "none")
 #: Where the derivative of the IMC-PD law acts (see :mod:`ftcnet.actuator.controller`).
@@ -103,7 +103,7 @@ class NodeConfig:
         estimate, ``tau = model_tau_s R_hat / model_resistance_ohm`` and
         ``k = model_k_mm_s_v`` (a DC motor without friction: the mechanical time
         constant is proportional to R, the velocity gain 1/Ke does not depend on it,
-        DESIGN.md §3). Needs the current measurement.
+        docs/design.md §7.1). Needs the current measurement.
     sync_law, kf, delta_mm:
         Synchronisation term of eq. (28) (``"paper28"``, ``"cross"``, ``"none"``), its
         gain in V/mm and the synchronisation bound delta of eq. (25), mm.
@@ -307,7 +307,7 @@ class NodeConfig:
                 f"rls_window_s must be >= 2 control periods ({2.0 * self.period_s!r} s), "
                 f"got {self.rls_window_s!r} ({w})"
             )
-        # the physical ranges of the values a scenario sets (docs/reliability.md): a
+        # the physical ranges of the values a scenario sets (docs/design.md §14.1): a
         # design model, a filter constant or a horizon beyond them is no design, and the
         # products of the retuning (k eps, rho / period) leave floating point
         for name, lo, hi, unit in _SCENARIO_RANGES:

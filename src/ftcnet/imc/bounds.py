@@ -14,7 +14,7 @@ Two criteria bound ``eps`` from below:
   plants, python-control for transfer functions; ``|H| = |f|``, ``G+`` being all-pass)
   and refined between grid points.  For a time-constant mismatch ``tau -> tau'`` of
   the integrating lag the peak has the closed form ``|tau - tau'| / (tau' + eps)``
-  (DESIGN.md §3), so ``eps* = max(0, tau - 2 tau'_min)``.
+  (docs/design.md §6.2), so ``eps* = max(0, tau - 2 tau'_min)``.
 
 An upper bound comes from the application (``eps_max``: the slowest closed loop it
 accepts).  :func:`admissible_eps` returns the interval with the reason for each end.
@@ -34,16 +34,17 @@ import itertools
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeAlias
 
-import control
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import minimize_scalar
 
 from ftcnet.checks import require_finite, require_in_range, require_positive
 from ftcnet.errors import ParameterError, TuningError
 from ftcnet.imc.models import ProcessModel, pade_tf
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "BoundFunction",
@@ -174,7 +175,9 @@ class ParameterIntervals:
 
 
 #: What :func:`admissible_eps` accepts as the uncertainty.
-Uncertainty = BoundFunction | ParameterIntervals | Sequence[ProcessModel | control.TransferFunction]
+Uncertainty: TypeAlias = (
+    "BoundFunction | ParameterIntervals | Sequence[ProcessModel | control.TransferFunction]"
+)
 
 
 @dataclass(frozen=True)
@@ -231,7 +234,7 @@ class EpsInterval:
 def tau_mismatch_peak(tau: float, tau_true: float, eps: float) -> float:
     """Closed form of ``||H l_m||_inf`` for the paper's PD under ``tau -> tau'``.
 
-    ``|tau - tau'| / (tau' + eps)`` (DESIGN.md §3, from (13) with
+    ``|tau - tau'| / (tau' + eps)`` (docs/design.md §6.2, from (13) with
     ``l_m = |tau - tau'| w / |1 + j w tau'|`` and ``H = 1 / (1 + j w eps)``; the peak
     is at ``w = 1 / sqrt(tau' eps)``).
     """
@@ -273,6 +276,7 @@ def complementary_sensitivity(
     ``f = 1 / (eps s + 1)^r``.  Its magnitude equals that of ``f``: the dead time adds
     phase only.
     """
+    import control
     e = require_positive("eps", eps, "s")
     r = _filter_order(filter_order)
     f = control.tf([1.0], np.polynomial.polynomial.polypow([1.0, e], r)[::-1].tolist())
@@ -289,6 +293,7 @@ def _filter_order(filter_order: object) -> int:
 
 def _evaluate(plant: ProcessModel | control.TransferFunction, w: npt.NDArray[np.float64]
               ) -> npt.NDArray[np.complex128]:
+    import control
     if isinstance(plant, ProcessModel):
         return plant.frequency_response(w)
     if isinstance(plant, control.TransferFunction):
@@ -317,6 +322,7 @@ def relative_error_bound(model: ProcessModel, uncertainty: Uncertainty) -> Bound
     callable
         ``l_m(omega) -> numpy.ndarray``, omega in rad/s.
     """
+    import control
     if isinstance(uncertainty, ParameterIntervals):
         plants: Sequence[ProcessModel | control.TransferFunction] = uncertainty.plants(model)
     elif callable(uncertainty) and not isinstance(uncertainty, control.TransferFunction):
@@ -439,6 +445,8 @@ def _peak(eps: float, lm: BoundFunction, w: npt.NDArray[np.float64], lmw: npt.ND
         def neg(logw: float) -> float:
             wi = np.array([math.exp(logw)])
             return -float(np.asarray(lm(wi), dtype=float)[0] * _h_magnitude(eps, r, wi)[0])
+
+        from scipy.optimize import minimize_scalar
 
         res = minimize_scalar(neg, bounds=(lo, hi), method="bounded",
                               options={"xatol": 1e-10})
