@@ -72,6 +72,7 @@ def _validate(capsys, path, *sets):
     ("coordinator.delta_mm=1e-300", "coordinator.delta_mm"),
     ("coordinator.rho_s=0.001", "coordinator.rho_s"),  # shorter than a period
     ("period_s=5e-324", "period_s"),
+    ("reference.period_s=5e-324", "reference.period_s"),
     ("seed=" + "9" * 30, "seed"),
     # coercions: a string or a boolean is not a number
     ('duration_s="1.0"', "duration_s"),

@@ -280,9 +280,11 @@ class ReferenceSpec(_Strict):
     points: list[_Pair] = Field(default_factory=list)
     low_mm: Annotated[float, Field(ge=200.0, le=1500.0)] = 400.0
     high_mm: Annotated[float, Field(ge=200.0, le=1500.0)] = 800.0
-    period_s: Annotated[float, Field(gt=0.0)] = 60.0
+    # a square wave faster than 0.1 s is far beyond the winches (60 mm/s); the number
+    # of its edges over the run is bounded by the profile (200,000)
+    period_s: Annotated[float, Field(ge=0.1, le=86_400.0)] = 60.0
     start_s: Annotated[float, Field(ge=0.0)] = 0.0
-    rate_mm_s: Annotated[float, Field(ge=0.0)] = 0.0
+    rate_mm_s: Annotated[float, Field(ge=0.0, le=1e6)] = 0.0
 
     @model_validator(mode="after")
     def _check(self) -> ReferenceSpec:
