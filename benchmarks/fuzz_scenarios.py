@@ -326,6 +326,7 @@ class Figures:
     long: int = 0
     slowest_s: float = 0.0
     slowest: str = ""
+    warmup_s: float = 0.0
     failures: list[str] = field(default_factory=list)
 
     def broken(self) -> bool:
@@ -391,6 +392,13 @@ def fuzz(seed: int, files: int, sets: int, tunes: int, max_cycles: int,
         folder = Path(tmp)
         base_path = folder / "base.toml"
         base_path.write_text(to_toml(bases[0]))
+        # the first call of the process imports numpy, scipy, pydantic, python-control
+        # (seconds on a loaded machine): paid once here, outside the cases' timing
+        warm = Figures()
+        t_warm = time.perf_counter()
+        call(["validate", str(base_path)], warm, "warm-up")
+        call(["run", str(base_path)], warm, "warm-up")
+        figures.warmup_s = time.perf_counter() - t_warm
         todo: list[tuple[str, int]] = (
             [("file", i) for i in range(files)] + [("set", i) for i in range(sets)]
             + [("tune", i) for i in range(tunes)]
@@ -436,7 +444,8 @@ def main(argv: list[str] | None = None) -> int:
     print("exit codes: " + ", ".join(f"{k}: {v}" for k, v in sorted(figures.exit_codes.items())))
     print(f"accepted by validate: {figures.accepted}; run: {figures.ran}; "
           f"long (over {a.max_cycles} cycles, not run): {figures.long}")
-    print(f"slowest call: {figures.slowest_s:.2f} s ({figures.slowest})")
+    print(f"slowest call: {figures.slowest_s:.2f} s ({figures.slowest}); the process's "
+          f"first validate + run (imports): {figures.warmup_s:.1f} s, not counted")
     print(f"broken promises (exit 1, traceback, over {SLOW_S:g} s, validate-yes/run-no): "
           f"{len(figures.failures)}")
     for f in figures.failures[:50]:
