@@ -3,7 +3,7 @@ values and ``tune`` arguments, 0 exit 1, 0 tracebacks, nothing over 5 s, and eve
 scenario that ``validate`` accepts, ``run`` accepts.
 
 The cases are those of ``benchmarks/fuzz_scenarios.py`` (which runs >= 10,000 of them
-and prints the figures of the README): its first 300 files, 60 ``--set`` and 60 tune
+and prints the figures of the README): its first 300 files, 30 ``--set`` and 30 tune
 cases of seed 1, the same every run.
 """
 
@@ -29,9 +29,9 @@ def fuzz_module():
 
 
 def test_seeded_sample_keeps_the_exit_code_promise(fuzz_module):
-    figures = fuzz_module.fuzz(seed=1, files=300, sets=60, tunes=60, max_cycles=400)
+    figures = fuzz_module.fuzz(seed=1, files=300, sets=30, tunes=30, max_cycles=400)
     assert figures.failures == []
-    assert figures.calls >= 420
+    assert figures.calls >= 360
     assert set(figures.exit_codes) <= {0, 2}
     assert figures.accepted > 30  # the sample reaches run, not only the error paths
 

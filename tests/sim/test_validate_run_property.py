@@ -91,7 +91,7 @@ def overrides(draw: st.DrawFn) -> list[str]:
     return out
 
 
-@settings(max_examples=30, deadline=None, derandomize=True,
+@settings(max_examples=40, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(sets=overrides())
 def test_validate_accepts_then_run_accepts(tmp_path_factory, sets):
