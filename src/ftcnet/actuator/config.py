@@ -310,8 +310,8 @@ class NodeConfig:
         # the physical ranges of the values a scenario sets (docs/design.md §14.1): a
         # design model, a filter constant or a horizon beyond them is no design, and the
         # products of the retuning (k eps, rho / period) leave floating point
-        for name, lo, hi, unit in _SCENARIO_RANGES:
-            require_in_range(name, getattr(self, name), lo, hi, unit, w)
+        for name, low, high, unit in _SCENARIO_RANGES:
+            require_in_range(name, getattr(self, name), low, high, unit, w)
         if self.model_tau_s < self.period_s:
             raise ConfigurationError(
                 f"model_tau_s must be >= period_s ({self.period_s!r} s): a lag shorter "
