@@ -27,7 +27,7 @@ LAYERS: dict[str, float] = {
     "strategy": 1,  # the strategies and the defaults nodes and coordinator share
     "checks": 1.5,  # argument checks raising ftcnet.errors
     "atomic": 1.5,  # atomic file and folder writes (docs/design.md §12)
-    "workers": 1,  # process pools whose workers die with their parent (design.md §14)
+    "workers": 1,  # process pools whose workers die with their parent (design.md §17)
     "imc": 2,
     "plant": 2,
     "fieldbus": 2,

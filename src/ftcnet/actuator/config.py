@@ -307,7 +307,7 @@ class NodeConfig:
                 f"rls_window_s must be >= 2 control periods ({2.0 * self.period_s!r} s), "
                 f"got {self.rls_window_s!r} ({w})"
             )
-        # the physical ranges of the values a scenario sets (docs/design.md §14.1): a
+        # the physical ranges of the values a scenario sets (docs/design.md §17.1): a
         # design model, a filter constant or a horizon beyond them is no design, and the
         # products of the retuning (k eps, rho / period) leave floating point
         for name, low, high, unit in _SCENARIO_RANGES:

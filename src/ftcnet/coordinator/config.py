@@ -178,7 +178,7 @@ class CoordinatorConfig:
                 f"({w})"
             )
 
-        # the physical ranges of the values a scenario sets (docs/design.md §14.1)
+        # the physical ranges of the values a scenario sets (docs/design.md §17.1)
         object.__setattr__(
             self, "delta_mm", require_in_range("delta_mm", self.delta_mm, 0.1, 1300.0, "mm", w)
         )  # a spread of ropes in [200, 1500] mm never exceeds 1300 mm
