@@ -121,7 +121,8 @@ def test_delta_must_be_positive(tmp_path: Path, delta: str) -> None:
 
 def test_fault_after_the_run_and_end_before_onset(tmp_path: Path) -> None:
     late = MINIMAL + '\n[[faults]]\nkind = "float"\nactuator = 2\nonset_s = 11.0\n'
-    assert "faults[0].onset_s: must be <= duration_s" in _error(_write(tmp_path, late))
+    message = _error(_write(tmp_path, late))
+    assert "faults[0].onset_s: must be <= the last sample of the run" in message
     back = (
         MINIMAL + '\n[[faults]]\nkind = "float"\nactuator = 2\nonset_s = 5.0\nend_s = 4.0\n'
     )

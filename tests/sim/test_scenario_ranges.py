@@ -71,7 +71,7 @@ def _validate(capsys, path, *sets):
     ("faults.0.resistance_ohm=1e-300", "faults[0].resistance_ohm"),
     ("coordinator.delta_mm=1e-300", "coordinator.delta_mm"),
     ("coordinator.rho_s=0.001", "coordinator.rho_s"),  # shorter than a period
-    ("period_s=5e-324", "period_s"),
+    ("period_s=5e-324", "duration_s / period_s must be at most"),
     ("reference.period_s=5e-324", "reference.period_s"),
     ("seed=" + "9" * 30, "seed"),
     # coercions: a string or a boolean is not a number
@@ -109,12 +109,24 @@ def test_edges_of_the_ranges_run(capsys, base, override):
     assert "error" not in capsys.readouterr().err
 
 
-def test_validate_builds_what_run_builds(capsys, base):
-    # the winch's own limit (series resistor too large for the design time constant)
-    # and two resistance faults at once: the engine refused them after validate passed
+def test_validate_refuses_what_run_refuses(capsys, base):
+    # a series resistor too large for the winch's design lag, and two resistance faults
+    # at once: the engine refused them after validate had passed them
     rc, err = _validate(capsys, base, "plant.external_resistor_ohm=1000")
-    assert rc == 2 and "plant" in err
+    assert rc == 2 and "plant.external_resistor_ohm" in err
     two = ('faults=[{kind = "resistance", actuator = 1, onset_s = 0.5, resistance_ohm = 8.0},'
            ' {kind = "resistance", actuator = 1, onset_s = 0.6, resistance_ohm = 23.0}]')
     rc, err = _validate(capsys, base, two)
-    assert rc == 2 and "faults" in err and "at once" in err
+    assert rc == 2 and "faults[1]" in err and "at once" in err
+    assert main(["run", str(base), "--set", two]) == 2  # the crane's own refusal
+
+
+def test_fault_groups_are_the_cranes():
+    from ftcnet.sim.scenario import FaultSpec
+    from ftcnet.sim.wiring import FAULT_GROUPS, plant_fault
+
+    extra = {"resistance": {"resistance_ohm": 8.0}, "loss_of_effectiveness": {"gamma": 0.5},
+             "friction": {"coulomb_nm": 0.1}}
+    for kind, group in FAULT_GROUPS.items():
+        spec = FaultSpec(kind=kind, actuator=1, onset_s=0.0, **extra.get(kind, {}))
+        assert plant_fault(spec).group == group

@@ -38,8 +38,10 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.sim.scenario import load_scenario
+    from ftcnet.sim.wiring import check_fault_overlaps
 
     s = load_scenario(args.scenario, args.overrides)
+    check_fault_overlaps(s, args.scenario)  # the crane's rule: what run would refuse
     faults = [
         {"kind": f.kind, "actuator": f.actuator, "onset_s": f.onset_s, "end_s": f.end_s}
         for f in s.faults

@@ -70,14 +70,14 @@ class CraneParams:
 
     Parameters
     ----------
-    winch:
+    winch : WinchParams
         The design of every winch (before the spread).
-    n:
+    n : int
         Number of winches (3).
-    spread:
+    spread : float
         Half-width of the relative manufacturing spread on R, Kt (= Ke) and J, in
         ``[0, 0.2]`` (0.03: up to 3 %).
-    coulomb_substep_s:
+    coulomb_substep_s : float
         Longest substep while Coulomb friction is on, s (1 ms).
     """
 
@@ -106,9 +106,9 @@ class CraneTrajectory:
 
     Attributes
     ----------
-    t_s:
+    t_s : np.ndarray
         ``(steps,)`` end time of each step, s.
-    length_mm, speed_mm_s, current_a, motor_angle_rad, applied_v:
+    length_mm, speed_mm_s, current_a, motor_angle_rad, applied_v : np.ndarray
         As the crane's properties of the same names, after each step.
     """
 
@@ -126,12 +126,10 @@ class _Config:
 
     physics: tuple[WinchPhysics, ...]
     mechanism: tuple[Mechanism, ...]
-    gain: np.ndarray  # applied = gain * saturated command + offset
-    offset: np.ndarray
+    gain: list[float]  # applied = gain * saturated command + offset
+    offset: list[float]
     voltage_faulted: bool
     coulomb: bool
-    gain_list: list[float]
-    offset_list: list[float]
     coulomb_list: list[float]
     kt_drive_list: list[float]  # Kt, or 0 where the driver is open (no motor torque)
     load_list: list[float]
@@ -190,7 +188,7 @@ class Winch:
 
         Parameters
         ----------
-        t_s:
+        t_s : float | None
             Time, s; ``None``: without faults.
         """
         if t_s is None:
@@ -213,7 +211,7 @@ class Winch:
 
         Parameters
         ----------
-        t_s:
+        t_s : float
             Time, s.
         """
         cfg = self._crane._config_at(_time("t_s", t_s))
@@ -241,9 +239,9 @@ class Crane:
 
     Parameters
     ----------
-    params:
+    params : CraneParams | None
         Crane parameters (default :class:`CraneParams()`).
-    seed:
+    seed : int
         Seed of the manufacturing spread (an integer >= 0).
 
     Examples
@@ -280,12 +278,11 @@ class Crane:
             )
         self._base: tuple[WinchPhysics, ...] = tuple(base)
         self._supply = wp.supply_v
-        self._rope_mm = np.array([p.rope_m_per_rad * 1e3 for p in base])
-        self._rope_mm_list: list[float] = self._rope_mm.tolist()
-        self._theta_min = wp.min_length_mm / self._rope_mm
-        self._theta_max = wp.max_length_mm / self._rope_mm
-        self._theta_min_list: list[float] = self._theta_min.tolist()
-        self._theta_max_list: list[float] = self._theta_max.tolist()
+        # per winch, as Python floats (the per-step code reads them one at a time; the
+        # array code makes arrays of them where it needs them)
+        self._rope_mm: list[float] = [p.rope_m_per_rad * 1e3 for p in base]
+        self._theta_min: list[float] = [wp.min_length_mm / r for r in self._rope_mm]
+        self._theta_max: list[float] = [wp.max_length_mm / r for r in self._rope_mm]
         self._faults: list[Fault] = []
         self._cache: dict[tuple[Any, ...], _Mats] = {}
         self._winches = [Winch(self, i) for i in range(self.n)]
@@ -299,9 +296,9 @@ class Crane:
 
         Parameters
         ----------
-        length_mm:
+        length_mm : np.ndarray | Sequence[float]
             ``(n,)`` rope lengths, mm, within the end stops.
-        t_s:
+        t_s : float
             The crane's clock after the reset, s.
         """
         lengths = np.asarray(length_mm, dtype=float)
@@ -326,7 +323,7 @@ class Crane:
         self._slices = (slice(0, 3 * n), slice(3 * n, 4 * n), slice(2, 3 * n, 3))
         self._x = self._z[: 3 * n]
         self._theta = self._x[2::3]  # a view, as x
-        self._theta[:] = lengths / self._rope_mm
+        self._theta[:] = lengths / np.array(self._rope_mm)
         self._stop = np.zeros(n, dtype=int)
         self._any_stop = False
         self._cfg: _Config | None = None
@@ -342,7 +339,13 @@ class Crane:
     @property
     def length_mm(self) -> np.ndarray:
         """True rope lengths, mm, ``(n,)``."""
-        return self._theta * self._rope_mm
+        return self._theta * np.array(self._rope_mm)
+
+    @property
+    def rope_mm_per_rad(self) -> tuple[float, ...]:
+        """Rope length per motor angle of each winch, mm/rad: ``length_mm[i] ==
+        state_floats()[3 i + 2] * rope_mm_per_rad[i]``, the same products."""
+        return tuple(self._rope_mm)
 
     def state_floats(self) -> tuple[float, ...]:
         """The state ``(i_1, omega_1, theta_1, i_2, ...)`` (A, rad/s, rad) as Python floats.
@@ -363,14 +366,14 @@ class Crane:
         xl = self.state_floats()
         k = 2
         # an index loop, not a zip over slices: compiled (mypyc), native float products
-        for r in self._rope_mm_list:
+        for r in self._rope_mm:
             out.append(xl[k] * r)
             k += 3
 
     @property
     def speed_mm_s(self) -> np.ndarray:
         """Rope speeds, mm/s (positive: paying out), ``(n,)``."""
-        return self._x[1::3] * self._rope_mm
+        return self._x[1::3] * np.array(self._rope_mm)
 
     @property
     def current_a(self) -> np.ndarray:
@@ -467,8 +470,8 @@ class Crane:
     def _config_at(self, t_s: float) -> _Config:
         phys = list(self._base)
         mech = [Mechanism.FREE] * self.n
-        gain = np.ones(self.n)
-        offset = np.zeros(self.n)
+        gain = [1.0] * self.n
+        offset = [0.0] * self.n
         for f in self._faults:
             if not f.active(t_s):
                 continue
@@ -486,10 +489,10 @@ class Crane:
             elif isinstance(f, Float):
                 mech[i] = Mechanism.FLOAT
             elif isinstance(f, LossOfEffectiveness):
-                gain[i] = f.gamma
+                gain[i] = float(f.gamma)
             elif isinstance(f, HardOver):
                 gain[i] = 0.0
-                offset[i] = f.stuck_voltage_v(self._supply)
+                offset[i] = float(f.stuck_voltage_v(self._supply))
         for i in range(self.n):
             if mech[i] == Mechanism.FLOAT:  # the open driver delivers nothing
                 gain[i] = 0.0
@@ -499,10 +502,8 @@ class Crane:
             mechanism=tuple(mech),
             gain=gain,
             offset=offset,
-            voltage_faulted=bool(np.any(gain != 1.0) or np.any(offset != 0.0)),
+            voltage_faulted=any(g != 1.0 for g in gain) or any(o != 0.0 for o in offset),
             coulomb=any(p.coulomb_nm > 0.0 for p in phys),
-            gain_list=gain.tolist(),
-            offset_list=offset.tolist(),
             coulomb_list=[p.coulomb_nm for p in phys],
             kt_drive_list=[
                 0.0 if m == Mechanism.FLOAT else p.kt_nm_a for p, m in zip(phys, mech, strict=True)
@@ -591,11 +592,11 @@ class Crane:
 
         Parameters
         ----------
-        t_s:
+        t_s : float
             Start of the step, s: the crane's clock (within 1 us).
-        dt_s:
+        dt_s : float
             Step, s (> 0).
-        voltages_v:
+        voltages_v : np.ndarray | Sequence[float]
             ``(n,)`` commanded voltages, V (finite).
         """
         self._xl = None  # the state changes from here on (state_floats)
@@ -655,7 +656,7 @@ class Crane:
         assert cfg is not None
         n = self.n
         if cfg.voltage_faulted:
-            g, o = cfg.gain_list, cfg.offset_list
+            g, o = cfg.gain, cfg.offset
             u = [v[i] * g[i] + o[i] for i in range(n)]
         else:
             u = v
@@ -673,7 +674,7 @@ class Crane:
         else:
             z[xs] = self._mats(h, self._mech).g.dot(z)
         self._applied = list(u)
-        lo, hi = self._theta_min_list, self._theta_max_list
+        lo, hi = self._theta_min, self._theta_max
         # the new state as Python floats: the stop check reads its angles, and it is
         # state_floats' until a stop clamps the state
         xl = self._x.tolist()
@@ -772,11 +773,11 @@ class Crane:
 
         Parameters
         ----------
-        t_s:
+        t_s : float
             Start time, s (the crane's clock).
-        dt_s:
+        dt_s : float
             Step, s (> 0).
-        voltages_v:
+        voltages_v : np.ndarray
             ``(steps, n)`` commands, V: row ``k`` is held over step ``k``.
         """
         self._xl = None  # the state changes from here on (state_floats)
@@ -815,13 +816,13 @@ class Crane:
                 continue
             u = sat[k : k + seg]
             if cfg.voltage_faulted:
-                u = u * cfg.gain + cfg.offset
+                u = u * np.array(cfg.gain) + np.array(cfg.offset)
             mats = self._mats(dt, self._mech)
             block = states[k : k + seg]  # a view: written in place
             for i, prop in enumerate(mats.propagators()):
                 block[:, 3 * i : 3 * i + 3] = propagate(prop, self._x[3 * i : 3 * i + 3], u[:, i])
             th = block[:, 2::3]
-            out = (th > self._theta_max) | (th < self._theta_min)
+            out = (th > np.array(self._theta_max)) | (th < np.array(self._theta_min))
             if out.any():
                 first = int(np.flatnonzero(out.any(axis=1))[0])
                 if first == 0:
@@ -839,7 +840,7 @@ class Crane:
             self._applied = u[-1].tolist()
             k += seg
         self._t = t0 + steps * dt
-        rope = self._rope_mm
+        rope = np.array(self._rope_mm)
         return CraneTrajectory(
             t_s=t0 + dt * np.arange(1, steps + 1),
             length_mm=states[:, 2::3] * rope,

@@ -68,11 +68,11 @@ class Fault:
 
     Parameters
     ----------
-    actuator:
+    actuator : int
         Which actuator, 1-based (1..n of the crane).
-    onset_s:
+    onset_s : float
         Onset time, s (>= 0).
-    end_s:
+    end_s : float | None
         End time, s (> onset), or ``None`` for a permanent fault.
     """
 
@@ -140,9 +140,9 @@ class HardOver(Fault):
 
     Parameters
     ----------
-    direction:
+    direction : int
         +1: ``+supply`` (pays rope out at full speed); -1: ``-supply`` (hauls in).
-    voltage_v:
+    voltage_v : float | None
         The stuck voltage, V, instead of ``direction * supply`` (eq. 18's
         ``u_stuck``); its magnitude must not exceed the supply (checked when the fault is
         added to a crane) and its sign must agree with ``direction``.
@@ -196,7 +196,7 @@ class ResistanceChange(Fault):
 
     Parameters
     ----------
-    resistance_ohm:
+    resistance_ohm : float
         The faulty circuit resistance, ohm (> 0): 8.0 for the paper's fault type 1,
         23.0 for type 2; any positive value is allowed.
     """
@@ -215,9 +215,9 @@ class FrictionIncrease(Fault):
 
     Parameters
     ----------
-    viscous_factor:
+    viscous_factor : float
         Multiplies the total viscous friction at the motor shaft (>= 1).
-    coulomb_nm:
+    coulomb_nm : float
         Coulomb friction added at the motor shaft, N m (>= 0). Dry friction makes the
         plant nonlinear: the crane then integrates in substeps.
     """

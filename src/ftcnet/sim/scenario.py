@@ -70,6 +70,8 @@ __all__ = [
 
 #: Number of winches of the crane (``ftcnet.plant.Crane.n``).
 N_ACTUATORS = 3
+#: Most control cycles of a run: a day at 1 ms (the bus schedule needs about 1 ms).
+_MAX_CYCLES = 86_400_000.0
 
 
 class _Strict(BaseModel):
@@ -135,9 +137,10 @@ class PlantSpec(_Strict):
     initial_length_mm: list[Annotated[float, Field(ge=200.0, le=1500.0)]] = Field(
         default_factory=lambda: [400.0, 400.0, 400.0]
     )
-    # a series resistor of 1 kohm leaves the motor 12 mA at 12 V (no motion); small
-    # DC-motor drives stay <= 48 V
-    external_resistor_ohm: Annotated[float, Field(ge=0.0, le=1000.0)] = 7.5
+    # the winch's design lag (4 s) needs the motor's electrical damping: with much more
+    # than 200 ohm in series the rotor alone is slower (WinchParams refuses 1 kohm);
+    # small DC-motor drives stay <= 48 V
+    external_resistor_ohm: Annotated[float, Field(ge=0.0, le=200.0)] = 7.5
     supply_v: Annotated[float, Field(gt=0.0, le=48.0)] = 12.0
 
     @model_validator(mode="after")
@@ -390,8 +393,7 @@ class Scenario(_Strict):
     name: Annotated[str, Field(min_length=1, max_length=200)]
     description: str = ""
     duration_s: Annotated[float, Field(gt=0.0, le=86_400.0)]
-    # the bus schedule needs about 1 ms even at CAN's 1 Mbit/s (checked exactly below)
-    period_s: Annotated[float, Field(ge=0.001, le=1.0)] = PERIOD_S
+    period_s: Annotated[float, Field(gt=0.0, le=1.0)] = PERIOD_S
     seed: Annotated[int, Field(ge=0, le=2**64 - 1)] = 0
     plant: PlantSpec = Field(default_factory=PlantSpec)
     sensor: SensorSpec = Field(default_factory=SensorSpec)
@@ -413,6 +415,11 @@ class Scenario(_Strict):
                 f"actuators must list nodes 1..{N_ACTUATORS} once each, got {nodes}"
             )
         ratio = self.duration_s / self.period_s
+        if not ratio <= _MAX_CYCLES:  # a subnormal period_s: no whole number to round to
+            raise ValueError(
+                f"duration_s / period_s must be at most {_MAX_CYCLES:g} cycles, got "
+                f"{ratio:g} (duration_s {self.duration_s!r} s, period_s {self.period_s!r} s)"
+            )
         if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
             raise ValueError(
                 f"duration_s must be a whole number of period_s ({self.period_s!r} s), "

@@ -14,6 +14,7 @@ every derived configuration, with errors that name the file and the key
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -350,15 +351,37 @@ def check(scenario: Scenario, source: str) -> None:
         coordinator_config(scenario)
     except InputError as exc:
         raise ScenarioError(_scenario_error(exc, source, key_of, "coordinator")) from None
-    # the crane with its faults, as the engine builds it: what validate accepts, run
-    # accepts (the winch's own limits, faults that may not act at once)
-    plant_keys = {"external_resistance_ohm": "plant.external_resistor_ohm",
-                  "supply_v": "plant.supply_v", "spread": "plant.spread_pct"}
-    try:
-        crane_params(scenario)
-    except InputError as exc:
-        raise ScenarioError(_scenario_error(exc, source, plant_keys, "plant")) from None
-    try:
-        build_crane(scenario, run_seeds(scenario))
-    except InputError as exc:
-        raise ScenarioError(_scenario_error(exc, source, {}, "faults")) from None
+
+
+#: The crane's fault group of each scenario fault kind (``Fault.group`` of the
+#: ftcnet.plant.faults class that plant_fault builds; tests/sim/test_scenario_ranges.py
+#: checks the two agree). Kept here so that ``ftcnet validate`` need not import the
+#: plant (it imports python-control).
+FAULT_GROUPS: dict[str, str] = {
+    "loss_of_effectiveness": "voltage", "hard_over": "voltage",
+    "lock_in_place": "mechanism", "float": "mechanism",
+    "resistance": "resistance", "friction": "friction",
+}
+
+
+def check_fault_overlaps(scenario: Scenario, source: str) -> None:
+    """Refuse faults of one group that act at once on one actuator (the crane would).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the later of the two faults.
+    """
+    seen: list[tuple[int, Any]] = []
+    for i, f in enumerate(scenario.faults):
+        end = math.inf if f.end_s is None else f.end_s
+        for j, g in seen:
+            g_end = math.inf if g.end_s is None else g.end_s
+            if (g.actuator == f.actuator and FAULT_GROUPS[g.kind] == FAULT_GROUPS[f.kind]
+                    and f.onset_s < g_end and g.onset_s < end):
+                raise ScenarioError(
+                    f"{source}: faults[{i}]: must not act at once with faults[{j}] (two "
+                    f"{FAULT_GROUPS[f.kind]} faults on actuator {f.actuator}), got onset_s "
+                    f"{f.onset_s!r} s within [{g.onset_s!r}, {g_end!r}) s"
+                )
+        seen.append((i, f))
