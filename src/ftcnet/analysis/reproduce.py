@@ -32,7 +32,6 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -42,6 +41,7 @@ import numpy as np
 from ftcnet.analysis.metrics import change_pct
 from ftcnet.atomic import atomic_folder, atomic_write
 from ftcnet.errors import ScenarioError
+from ftcnet.workers import worker_pool
 
 if TYPE_CHECKING:  # pragma: no cover
     from ftcnet.sim.result import Result
@@ -449,8 +449,8 @@ def _run_pool(
     # fault runs (more coordinator and node work) first, the normal run last, so the
     # two processes finish close together
     order = sorted(jobs, key=lambda j: (j[0] == "paper_normal", j[0]))
-    with ProcessPoolExecutor(max_workers=n_workers, initializer=_init_worker,
-                             initargs=(q,)) as pool:
+    # workers die with this process (a SIGKILL of ftcnet leaves no orphan)
+    with worker_pool(n_workers, _init_worker, (q,)) as pool:
         futures = {j[0]: pool.submit(_run_one, j) for j in order}
         if q is not None and progress is not None:
             pending = set(futures.values())
@@ -508,7 +508,7 @@ def _write_folder(
         wins = [w for w in res.metrics["windows"] if w["name"] in keep]
         jobs.append((res, stem, FIGURES[stem][1], wins, tmp))
     if workers > 1 and len(jobs) > 1:  # each figure in three formats: ~2.5 s of CPU
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with worker_pool(workers) as pool:  # workers die with this process
             for names in pool.map(_draw, jobs):
                 files += names
     else:
