@@ -121,3 +121,15 @@ def test_resume_after_sigkill_keeps_every_row_and_runs_only_the_rest(
     assert rc == 0 and json.loads(capsys.readouterr().out)["ran"] == 0
     assert main(["campaign", "run", str(spec_path), "--out", str(out), "--workers", "1"]) == 2
     assert "use --resume" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("address", ["foo", "tcp://127.0.0.1:port", "nosuch://h:1"])
+def test_a_malformed_scheduler_address_exits_2_before_anything(
+    tmp_path: Path, address: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec_path = write_spec(tmp_path)
+    rc = main(["campaign", "run", str(spec_path), "--out", str(tmp_path / "o"),
+               "--scheduler", address])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "not a scheduler address" in err
+    assert not (tmp_path / "o").exists()  # no folder left behind

@@ -85,7 +85,7 @@ def folder(tmp_path: Path) -> Path:
         _row("e1", ok=False, error_class="FaultError", error_message="overlaps", J_mm=None),
     ]
     store = CampaignStore(tmp_path / "c")
-    store.open("hand", "spec", len(rows), resume=False)
+    store.open("hand", "spec", [r["key"] for r in rows], resume=False)
     store.write_batch(rows[:5])
     store.write_batch(rows[5:])
     return tmp_path / "c"

@@ -74,7 +74,7 @@ def test_a_run_that_raises_is_a_row_with_its_error(plan) -> None:  # type: ignor
 def test_store_round_trip_keeps_one_row_per_key(tmp_path: Path, plan) -> None:  # type: ignore[no-untyped-def]
     rows = [run_one(p.payload()) for p in plan[:2]]
     store = CampaignStore(tmp_path / "c")
-    store.open("small", "x", len(plan), resume=False)
+    store.open("small", "x", [p.key for p in plan], resume=False)
     store.write_batch(rows)
     store.write_batch(rows[:1])  # a batch written again (a resumed campaign's race)
     (store.runs / ".part-x.parquet.part").write_bytes(b"half")  # an interrupted write
@@ -89,16 +89,58 @@ def test_store_round_trip_keeps_one_row_per_key(tmp_path: Path, plan) -> None:  
 
 def test_a_folder_of_results_is_not_overwritten(tmp_path: Path) -> None:
     store = CampaignStore(tmp_path / "c")
-    store.open("small", "x", 1, resume=False)
+    store.open("small", "x", ["k"], resume=False)
     assert store.write_batch([]) is None
     # a campaign that stored no row yet (no cluster reached) leaves a reusable folder
-    CampaignStore(tmp_path / "c").open("other", "x", 1, resume=False)
-    store.open("small", "x", 1, resume=False)
+    CampaignStore(tmp_path / "c").open("other", "x", ["k"], resume=False)
+    store.open("small", "x", ["k"], resume=False)
     (tmp_path / "c" / "runs" / "part-0.parquet").write_bytes(b"")  # a stored batch
     with pytest.raises(InputError, match="use --resume"):
-        CampaignStore(tmp_path / "c").open("small", "x", 1, resume=False)
+        CampaignStore(tmp_path / "c").open("small", "x", ["k"], resume=False)
     with pytest.raises(InputError, match="holds campaign 'small', not 'other'"):
-        CampaignStore(tmp_path / "c").open("other", "x", 1, resume=True)
+        CampaignStore(tmp_path / "c").open("other", "x", ["k"], resume=True)
     (tmp_path / "f").write_text("x")
     with pytest.raises(InputError, match="not a folder"):
-        CampaignStore(tmp_path / "f").open("small", "x", 1, resume=False)
+        CampaignStore(tmp_path / "f").open("small", "x", ["k"], resume=False)
+
+
+def test_resume_of_another_version_or_spec_text_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    from ftcnet.cli import main
+
+    spec = write_spec(tmp_path)
+    out = tmp_path / "c"
+    store = CampaignStore(out)
+    store.open("small", spec.read_text(), ["k"], resume=False)
+    (out / "runs" / "part-0.parquet").write_bytes(b"")  # a stored batch
+    # the same folder, resumed from an edited spec text: refused before anything runs
+    edited = write_spec(tmp_path, spec.read_text() + "\n# edited\n", "edited.toml")
+    assert main(["campaign", "run", str(edited), "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "another text of spec 'small'" in err
+    # the folder written by another ftcnet version
+    m = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").write_text(json.dumps({**m, "ftcnet_version": "0.0.1"}))
+    assert main(["campaign", "run", str(spec), "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "written by ftcnet 0.0.1" in err
+    (out / "manifest.json").write_text("{half")  # a corrupt manifest: exit 2 too
+    assert main(["campaign", "run", str(spec), "--out", str(out), "--resume"]) == 2
+    assert "not a campaign manifest" in capsys.readouterr().err
+
+
+def test_the_report_reads_only_the_plans_keys(tmp_path: Path, plan) -> None:  # type: ignore[no-untyped-def]
+    from ftcnet.campaign.report import build_report
+
+    rows = [run_one(p.payload()) for p in plan[:2]]
+    store = CampaignStore(tmp_path / "c")
+    store.open("small", "x", [rows[0]["key"]], resume=False)  # a plan of the first run only
+    store.write_batch(rows)  # the second row: a run of an older plan of this folder
+    assert stored_keys(tmp_path / "c") == {r["key"] for r in rows}
+    assert read_runs(tmp_path / "c", [rows[0]["key"]]).column("key").to_pylist() == [
+        rows[0]["key"]]
+    rep = build_report(tmp_path / "c")
+    assert rep.runs["key"].tolist() == [rows[0]["key"]]

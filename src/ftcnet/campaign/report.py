@@ -147,8 +147,10 @@ _RUN_COLS = ["key", "baseline_key", "case", "seed", "strategy", "repeat", "delta
              "above_delta_frac"]
 
 
-def _frames(folder: str | os.PathLike[str]) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    table = read_runs(folder)
+def _frames(
+    folder: str | os.PathLike[str], keys: list[str] | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    table = read_runs(folder, keys)
     runs = table.drop_columns(["windows", "faults", "tracking_iae_mm_s"]).to_pandas()
     # the paper's strategy read literally (one retuning per excursion) apart from the
     # receding one (paper_fault_oneoff against paper_fault_paper)
@@ -343,9 +345,10 @@ def build_report(folder: str | os.PathLike[str]) -> CampaignReport:
     InputError
         The folder is not a campaign folder.
     """
-    store = CampaignStore(folder)
-    name = str(store.manifest().get("name", Path(folder).name))
-    runs, faults, windows = _frames(folder)
+    manifest = CampaignStore(folder).manifest()
+    name = str(manifest.get("name", Path(folder).name))
+    keys = manifest.get("keys")  # the plan's runs only (a folder of before 0.1 has none)
+    runs, faults, windows = _frames(folder, None if keys is None else list(keys))
     return CampaignReport(name, runs, faults, windows)
 
 

@@ -4,17 +4,31 @@
 stored when resuming, submits the rest to a Dask cluster (a LocalCluster of worker
 processes, or an existing cluster by its scheduler's address) and writes the finished
 rows in batches (:class:`ftcnet.campaign.store.CampaignStore`): a batch is written when
-it holds ``batch_size`` rows or ``flush_s`` seconds after its first row, and at the
-end. Runs are independent and deterministic, so the table does not depend on the
-number of workers or the order in which runs finish.
+it holds ``batch_size`` rows or ``flush_s`` seconds after its first row finished,
+whether or not another run finishes in between (the loop waits for the next run with a
+timeout), and at the end. A SIGKILL so loses the runs in flight and at most the rows
+finished in the last ``flush_s`` seconds (none with ``flush_s = 0``). Runs are
+independent and deterministic, so the table does not depend on the number of workers or
+the order in which runs finish.
+
+Only what :func:`ftcnet.campaign.worker.run_one` returns is stored: a run that raised
+is stored as its error row, but a run the cluster lost (a worker killed, the scheduler
+unreachable: ``KilledWorker``, ``CommClosedError``, a cancelled future) is not stored,
+so ``--resume`` runs it again; the session then ends with a :class:`CampaignError`
+naming how many runs were lost, and a lost scheduler ends it at once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import queue
+import signal
+import threading
 import time
 import uuid
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,9 +37,9 @@ from ftcnet import __version__
 from ftcnet.campaign.progress import Progress
 from ftcnet.campaign.spec import CampaignError, CampaignSpec, PlannedRun
 from ftcnet.campaign.store import CampaignStore, stored_keys
-from ftcnet.campaign.worker import error_row, prepare, run_one, worker_info
+from ftcnet.campaign.worker import prepare, run_one, worker_info
 
-__all__ = ["CampaignOutcome", "run_campaign", "run_serial"]
+__all__ = ["CampaignOutcome", "check_address", "run_campaign", "run_serial"]
 
 
 @dataclass
@@ -79,6 +93,8 @@ class CampaignOutcome:
 
 
 class _Batcher:
+    """Rows waiting to be written: at ``batch_size`` rows or ``flush_s`` s after the first."""
+
     def __init__(self, store: CampaignStore, batch_size: int, flush_s: float) -> None:
         self.store = store
         self.batch_size = batch_size
@@ -89,9 +105,21 @@ class _Batcher:
 
     def add(self, row: dict[str, Any]) -> None:
         if not self.rows:
-            self.first_at = time.perf_counter()
+            self.first_at = time.monotonic()
         self.rows.append(row)
-        if len(self.rows) >= self.batch_size or time.perf_counter() - self.first_at >= self.flush_s:
+        if len(self.rows) >= self.batch_size:
+            self.flush()
+        else:
+            self.flush_if_due()
+
+    def wait_s(self) -> float | None:
+        """How long the loop may wait for the next run before a flush is due (None: forever)."""
+        if not self.rows:
+            return None
+        return max(0.0, self.first_at + self.flush_s - time.monotonic())
+
+    def flush_if_due(self) -> None:
+        if self.rows and time.monotonic() - self.first_at >= self.flush_s:
             self.flush()
 
     def flush(self) -> None:
@@ -99,6 +127,33 @@ class _Batcher:
             self.store.write_batch(self.rows)
             self.written += 1
             self.rows = []
+
+
+_DONE = object()
+
+
+def _completed(futures: list[Any], out: queue.Queue[Any]) -> None:
+    """Put each future on ``out`` as it completes (a thread: the main one waits with a timeout)."""
+    from distributed import as_completed
+
+    try:
+        for fut in as_completed(futures):
+            out.put(fut)
+    finally:
+        out.put(_DONE)
+
+
+def _lost(fut: Any) -> str | None:
+    """Why the cluster lost a completed future's run (None: it returned its row)."""
+    if fut.status == "finished":
+        return None
+    if fut.status == "cancelled":
+        return "cancelled"
+    try:
+        exc = fut.exception()
+    except Exception as e:  # noqa: BLE001 - a lost scheduler while asking
+        return type(e).__name__
+    return type(exc).__name__
 
 
 def run_serial(runs: Sequence[PlannedRun]) -> list[dict[str, Any]]:
@@ -110,25 +165,50 @@ def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
+        check_address(scheduler)
         try:
             client = Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise CampaignError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         return client, None
-    n = workers if workers is not None else (os.cpu_count() or 1)
+    n = workers if workers is not None else len(os.sched_getaffinity(0))
     # on this machine only (127.0.0.1), the HTTP server on a free port
     cluster = LocalCluster(
         n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
         dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
     )
-    return Client(cluster), cluster
+    try:
+        return Client(cluster), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def check_address(scheduler: str) -> None:
+    """Check a scheduler address's form (``tcp://HOST:PORT``) without connecting.
+
+    Raises
+    ------
+    CampaignError
+        Not an address of a scheme dask.distributed knows, or no port.
+    """
+    from distributed.comm import get_address_host_port
+
+    try:
+        get_address_host_port(scheduler)
+    except (ValueError, TypeError) as exc:
+        raise CampaignError(
+            f"--scheduler {scheduler!r}: not a scheduler address ({exc}); "
+            "expected tcp://HOST:PORT"
+        ) from None
 
 
 def _check_workers(client: Any, scheduler: str | None) -> dict[str, Any]:
     try:
         client.wait_for_workers(1, timeout=30)
     except TimeoutError:
-        raise CampaignError(f"--scheduler {scheduler}: no worker connected in 30 s") from None
+        where = f"--scheduler {scheduler}" if scheduler is not None else "local cluster"
+        raise CampaignError(f"{where}: no worker connected in 30 s") from None
     info: dict[str, Any] = client.run(worker_info)
     client.run(prepare)
     for addr, i in info.items():
@@ -167,8 +247,10 @@ def run_campaign(
         Address of an existing cluster's scheduler (``tcp://host:port``).
     resume : bool
         Skip the runs already stored in ``out`` (by key).
-    batch_size, flush_s : int, float
-        A batch is written at ``batch_size`` rows or ``flush_s`` s after its first row.
+    batch_size : int
+        A batch is written when it holds this many rows ...
+    flush_s : float
+        ... or this many seconds after its first row finished, whatever happens next.
     progress : bool
         Report progress on stderr.
     plan : sequence of PlannedRun, optional
@@ -177,59 +259,98 @@ def run_campaign(
     Raises
     ------
     CampaignError
-        A bad spec (before anything runs), a folder of another campaign, a cluster that
-        cannot be reached or runs another ftcnet version.
+        A bad spec (before anything runs), a folder of another campaign, version or
+        spec text, a malformed scheduler address, a cluster that cannot be reached or
+        runs another ftcnet version; runs the cluster lost (after the rows stored).
     """
     if batch_size < 1:
         raise CampaignError(f"--batch must be >= 1, got {batch_size}")
+    if not flush_s >= 0.0:
+        raise CampaignError(f"--flush must be >= 0 s, got {flush_s}")
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers must be >= 1, got {workers}")
+    if scheduler is not None:
+        check_address(scheduler)
     runs = list(plan) if plan is not None else spec.plan()
     store = CampaignStore(out)
-    store.open(spec.name, spec.text, len(runs), resume=resume)
+    store.open(spec.name, spec.text, [r.key for r in runs], resume=resume)
     done = stored_keys(out) if resume else set()
     todo = [r for r in runs if r.key not in done]
     outcome = CampaignOutcome(planned=len(runs), skipped=len(runs) - len(todo))
     if not todo:
         return outcome
-    from distributed import as_completed
-
-    start = time.perf_counter()
-    client, cluster = _client(workers, scheduler)
-    try:
-        info = _check_workers(client, scheduler)
-        outcome.start_s = time.perf_counter() - start
-        outcome.workers = len(info)
-        outcome.scheduler = str(client.scheduler.address)
-        token = uuid.uuid4().hex[:8]
-        payloads = {f"ftcnet-run-{token}-{r.index}": r.payload() for r in todo}
-        futures = client.map(run_one, list(payloads.values()), key=list(payloads), pure=False)
-        batcher = _Batcher(store, batch_size, flush_s)
-        bar = Progress(len(todo), enabled=progress)
-        try:
-            for fut in as_completed(futures):
-                payload = payloads.pop(fut.key)
-                try:
-                    row = fut.result()
-                except Exception as exc:  # a lost worker (KilledWorker), not the run
-                    row = error_row(payload, exc, None)
-                fut.release()
-                batcher.add(row)
-                outcome.ran += 1
-                outcome.failed += 0 if row["ok"] else 1
-                outcome.simulated_s += row["simulated_s"] or 0.0
-                bar.update(bool(row["ok"]), row["simulated_s"])
-        finally:
-            batcher.flush()
-            bar.close()
-        outcome.batches = batcher.written
-        outcome.wall_s = time.perf_counter() - start
-        end_info = list(client.run(worker_info).values())
-        outcome.worker_rss_bytes = [int(i["rss_bytes"]) for i in end_info]
-        outcome.worker_peak_rss_bytes = [int(i["peak_rss_bytes"]) for i in end_info]
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    with contextlib.ExitStack() as stack:
+        if threading.current_thread() is threading.main_thread():
+            # a plain `kill` (SIGTERM) ends the session like Ctrl-C: the batch is written
+            old = signal.signal(signal.SIGTERM, _interrupt)
+            stack.callback(signal.signal, signal.SIGTERM, old)
+        _run(store, todo, outcome, workers, scheduler, batch_size, flush_s, progress, stack)
     return outcome
 
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _run(
+    store: CampaignStore, todo: list[PlannedRun], outcome: CampaignOutcome,
+    workers: int | None, scheduler: str | None, batch_size: int, flush_s: float,
+    progress: bool, stack: contextlib.ExitStack,
+) -> None:
+    start = time.perf_counter()
+    client, cluster = _client(workers, scheduler)
+    if cluster is not None:
+        stack.callback(cluster.close)
+    stack.callback(client.close)
+    info = _check_workers(client, scheduler)
+    outcome.start_s = time.perf_counter() - start
+    outcome.workers = len(info)
+    outcome.scheduler = str(client.scheduler.address)
+    token = uuid.uuid4().hex[:8]
+    payloads = {f"ftcnet-run-{token}-{r.index}": r.payload() for r in todo}
+    futures = client.map(run_one, list(payloads.values()), key=list(payloads), pure=False)
+    completed: queue.Queue[Any] = queue.Queue()
+    threading.Thread(target=_completed, args=(futures, completed), daemon=True,
+                     name="ftcnet-campaign-completed").start()
+    batcher = _Batcher(store, batch_size, flush_s)
+    bar = Progress(len(todo), enabled=progress)
+    lost: Counter[str] = Counter()
+    try:
+        while True:
+            try:
+                fut = completed.get(timeout=batcher.wait_s())
+            except queue.Empty:  # no run finished: the waiting rows are due
+                batcher.flush_if_due()
+                continue
+            if fut is _DONE:
+                break
+            payloads.pop(fut.key, None)
+            why = _lost(fut)
+            if why is not None:  # the cluster's fault, not the run's: not stored
+                lost[why] += 1
+                fut.release()
+                if why == "cancelled":  # the client lost its scheduler: stop now
+                    break
+                continue
+            row = fut.result()  # run_one returns the row of a run that raised
+            fut.release()
+            batcher.add(row)
+            outcome.ran += 1
+            outcome.failed += 0 if row["ok"] else 1
+            outcome.simulated_s += row["simulated_s"] or 0.0
+            bar.update(bool(row["ok"]), row["simulated_s"])
+    finally:
+        batcher.flush()
+        bar.close()
+        outcome.batches = batcher.written
+    outcome.wall_s = time.perf_counter() - start
+    if lost:
+        n = len(todo) - outcome.ran
+        why = ", ".join(f"{k} x{v}" for k, v in sorted(lost.items()))
+        raise CampaignError(
+            f"{n} of {len(todo)} runs not stored: the cluster lost them ({why}; scheduler "
+            f"{outcome.scheduler}); {outcome.ran} stored; --resume runs the rest"
+        )
+    end_info = list(client.run(worker_info).values())
+    outcome.worker_rss_bytes = [int(i["rss_bytes"]) for i in end_info]
+    outcome.worker_peak_rss_bytes = [int(i["peak_rss_bytes"]) for i in end_info]

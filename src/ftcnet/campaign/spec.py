@@ -49,7 +49,6 @@ import tomllib
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -58,7 +57,7 @@ import numpy as np
 from ftcnet import __version__
 from ftcnet.campaign.expressions import Expression, ExpressionError
 from ftcnet.errors import InputError, ScenarioError
-from ftcnet.sim.scenario import Scenario, resolve_scenario_path
+from ftcnet.sim.scenario import Scenario, resolve_scenario_path, resolve_shipped, shipped
 
 __all__ = [
     "CampaignError",
@@ -516,11 +515,6 @@ class CampaignSpec:
             f"(replicate {rep})"
         )
 
-    @property
-    def n_declared(self) -> int:
-        """Runs the cases declare (before duplicates and twins)."""
-        return sum(c.n_points * c.count for c in self.cases)
-
 
 def _params_text(params: Mapping[str, Any]) -> str:
     parts = []
@@ -543,30 +537,12 @@ def _validate(table: dict[str, Any], where: str) -> dict[str, Any]:
 
 def shipped_campaigns() -> dict[str, Path]:
     """The campaign specs shipped inside the package, by name (file stem)."""
-    root = resources.files("ftcnet") / "scenarios" / "campaigns"
-    out: dict[str, Path] = {}
-    try:
-        for entry in root.iterdir():
-            if entry.name.endswith(".toml"):
-                out[entry.name.removesuffix(".toml")] = Path(str(entry))
-    except (FileNotFoundError, NotADirectoryError):
-        pass
-    return dict(sorted(out.items()))
+    return shipped("campaigns")
 
 
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
     """A campaign spec file: an existing path, or the name of a shipped campaign."""
-    p = Path(name_or_path)
-    if p.is_file():
-        return p
-    shipped = shipped_campaigns()
-    stem = p.name.removesuffix(".toml")
-    if stem in shipped and not p.exists():
-        return shipped[stem]
-    raise CampaignError(
-        f"{name_or_path}: no such campaign file or shipped campaign "
-        f"(shipped: {', '.join(shipped) or 'none'})"
-    )
+    return resolve_shipped(name_or_path, "campaigns", what="campaign", error=CampaignError)
 
 
 def _table(v: Any, where: str) -> dict[str, Any]:

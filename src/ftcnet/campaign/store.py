@@ -3,7 +3,8 @@
 Layout of a campaign folder::
 
     DIR/campaign.toml      the spec as it was run (its text)
-    DIR/manifest.json      campaign name, ftcnet version, planned runs
+    DIR/manifest.json      campaign name, ftcnet version, SHA-256 of the spec text,
+                           the plan's run keys
     DIR/runs/part-*.parquet  one file per batch of finished runs
 
 Every file is written through :mod:`ftcnet.atomic` (a temporary sibling renamed into
@@ -11,16 +12,20 @@ place), so a killed campaign leaves whole batch files only: it loses the runs th
 running or waiting in the unwritten batch, never a stored one. A run's row is keyed by
 :func:`ftcnet.campaign.spec.run_key`; :func:`read_runs` keeps one row per key (a batch
 written twice by a resumed campaign adds nothing), and :func:`stored_keys` is what
-``--resume`` skips. The schema is fixed (:data:`SCHEMA`), the same for every batch.
+``--resume`` skips. A resume is refused when the folder was written by another ftcnet
+version or from another spec text (its rows would be other runs); the manifest keeps
+the plan's keys, and :func:`read_runs` with ``keys`` (what the report uses) reads only
+those. The schema is fixed (:data:`SCHEMA`), the same for every batch.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
 import uuid
-from collections.abc import Iterable, Mapping
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -131,27 +136,41 @@ class CampaignStore:
         self.folder = Path(folder)
         self.runs = self.folder / _RUNS
 
-    def open(self, name: str, spec_text: str, planned: int, *, resume: bool) -> None:
+    def open(self, name: str, spec_text: str, keys: Sequence[str], *, resume: bool) -> None:
         """Create the folder, or check it for a resumed campaign; write spec and manifest.
+
+        Parameters
+        ----------
+        name : str
+            The campaign's name.
+        spec_text : str
+            The spec file's text (kept as ``campaign.toml``; its SHA-256 in the manifest).
+        keys : sequence of str
+            The plan's run keys, in plan order (kept in the manifest).
+        resume : bool
+            Add to the results already in the folder.
 
         Raises
         ------
         InputError
-            The folder holds another campaign's results (a different name), holds
-            results and ``resume`` is False, is not a folder, or is a non-empty folder
-            of something else.
+            The folder holds another campaign's results (a different name), results of
+            another ftcnet version or spec text, holds results and ``resume`` is False,
+            is not a folder, or is a non-empty folder of something else.
         """
+        from ftcnet import __version__
+
         f = self.folder
         if f.exists() and not f.is_dir():
             raise InputError(f"--out {f}: exists and is not a folder")
         manifest = f / "manifest.json"
+        spec_sha = hashlib.sha256(spec_text.encode()).hexdigest()
         # a folder whose campaign stored no row yet (it could not reach its cluster,
         # say) is taken as new
         has_rows = self.runs.is_dir() and any(self.runs.glob("part-*.parquet"))
         if f.is_dir() and any(f.iterdir()) and (has_rows or not manifest.is_file()):
             if not manifest.is_file():
                 raise InputError(f"--out {f}: exists, is not empty and holds no campaign")
-            old = json.loads(manifest.read_text(encoding="utf-8"))
+            old = self.manifest()
             if not resume:
                 raise InputError(
                     f"--out {f}: holds the results of campaign {old.get('name')!r}; "
@@ -162,14 +181,23 @@ class CampaignStore:
                     f"--out {f}: holds campaign {old.get('name')!r}, not {name!r}: "
                     "resume it with its own spec"
                 )
+            if old.get("ftcnet_version") != __version__:
+                raise InputError(
+                    f"--out {f}: written by ftcnet {old.get('ftcnet_version')}, this is "
+                    f"{__version__}: its runs are not this version's; use another folder"
+                )
+            if old.get("spec_sha256") != spec_sha:
+                raise InputError(
+                    f"--out {f}: written from another text of spec {name!r} (sha256 "
+                    f"{str(old.get('spec_sha256'))[:12]}, this one {spec_sha[:12]}): resume "
+                    "it with the spec it was run from, or use another folder"
+                )
         self.runs.mkdir(parents=True, exist_ok=True)
         with atomic_write(f / "campaign.toml") as fh:
             fh.write(spec_text)
-        from ftcnet import __version__
-
         with atomic_write(manifest) as fh:
-            json.dump({"name": name, "ftcnet_version": __version__, "planned": planned},
-                      fh, indent=1)
+            json.dump({"name": name, "ftcnet_version": __version__, "spec_sha256": spec_sha,
+                       "planned": len(keys), "keys": list(keys)}, fh, indent=1)
             fh.write("\n")
 
     def write_batch(self, rows: Iterable[Mapping[str, Any]]) -> Path | None:
@@ -184,11 +212,22 @@ class CampaignStore:
         return path
 
     def manifest(self) -> dict[str, Any]:
-        """The manifest (campaign name, ftcnet version, planned runs)."""
+        """The manifest (campaign name, ftcnet version, spec SHA-256, the plan's keys).
+
+        Raises
+        ------
+        InputError
+            No manifest, or one that is not a JSON object.
+        """
         p = self.folder / "manifest.json"
         if not p.is_file():
             raise InputError(f"{self.folder}: not a campaign folder (no manifest.json)")
-        data: dict[str, Any] = json.loads(p.read_text(encoding="utf-8"))
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise InputError(f"{p}: not a campaign manifest: {exc}") from None
+        if not isinstance(data, dict):
+            raise InputError(f"{p}: not a campaign manifest: not a JSON object")
         return data
 
 
@@ -200,20 +239,31 @@ def _parts(folder: Path) -> list[Path]:
     return sorted(p for p in runs.glob("part-*.parquet") if not p.name.startswith("."))
 
 
-def read_runs(folder: str | os.PathLike[str]) -> pa.Table:
-    """Every stored run of a campaign folder, one row per key (in write order)."""
+def read_runs(
+    folder: str | os.PathLike[str], keys: Collection[str] | None = None
+) -> pa.Table:
+    """The stored runs of a campaign folder, one row per key (in write order).
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The campaign folder.
+    keys : collection of str, optional
+        Read only the rows of these keys (the plan's: ``manifest()["keys"]``); all if None.
+    """
     parts = _parts(Path(folder))
     if not parts:
         return SCHEMA.empty_table()
     table = pa.concat_tables([pq.read_table(p, schema=SCHEMA) for p in parts])
-    keys = table.column("key").to_pylist()
+    stored = table.column("key").to_pylist()
+    wanted = None if keys is None else set(keys)
     seen: set[str] = set()
     keep = []
-    for i, k in enumerate(keys):
-        if k not in seen:
+    for i, k in enumerate(stored):
+        if k not in seen and (wanted is None or k in wanted):
             seen.add(k)
             keep.append(i)
-    if len(keep) == len(keys):
+    if len(keep) == len(stored):
         return table
     return table.take(pa.array(keep, type=pa.int64()))
 

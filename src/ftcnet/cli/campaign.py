@@ -47,7 +47,10 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
     r.add_argument("--resume", action="store_true",
                    help="skip the runs already stored in DIR")
     r.add_argument("--batch", type=int, default=16, metavar="N",
-                   help="rows per batch file (a batch is also written 5 s after its first row)")
+                   help="rows per batch file (default 16)")
+    r.add_argument("--flush", type=float, default=5.0, metavar="S",
+                   help="a batch is also written S s after its first row finished "
+                        "(default 5; 0 writes every row at once)")
     r.set_defaults(func=_run)
 
     rp = sub.add_parser("report", parents=[parent], help="statistics of a campaign folder")
@@ -77,14 +80,16 @@ def _plan(args: argparse.Namespace) -> Outcome:
 
 
 def _run(args: argparse.Namespace) -> Outcome:
-    from ftcnet.campaign.runner import run_campaign
+    from ftcnet.campaign.runner import check_address, run_campaign
     from ftcnet.campaign.spec import load_campaign
 
     spec = load_campaign(args.spec)
+    if args.scheduler is not None:
+        check_address(args.scheduler)  # before the plan and the folder
     runs = spec.plan()  # every run validated before anything starts
     out = run_campaign(
         spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-        batch_size=args.batch, plan=runs,
+        batch_size=args.batch, flush_s=args.flush, plan=runs,
     )
     data = {"campaign": spec.name, "out": str(args.out), **out.to_dict()}
     text = (

@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.coordinator.config import CoordinatorConfig
-from ftcnet.errors import ScenarioError
+from ftcnet.errors import InputError, ScenarioError
 from ftcnet.strategy import PERIOD_S, Strategy
 
 __all__ = [
@@ -50,6 +50,8 @@ __all__ = [
     "load_scenario",
     "parse_override",
     "resolve_scenario_path",
+    "resolve_shipped",
+    "shipped",
     "shipped_scenarios",
 ]
 
@@ -621,9 +623,22 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
 # Files
 
 
-def shipped_scenarios() -> dict[str, Path]:
-    """The scenarios shipped inside the package, by name (file stem)."""
+def shipped(subfolder: str = "") -> dict[str, Path]:
+    """The TOML files shipped in the package's ``scenarios/`` folder (or a subfolder).
+
+    Parameters
+    ----------
+    subfolder : str
+        A folder inside ``scenarios/`` (``"campaigns"``), or ``""`` for the scenarios.
+
+    Returns
+    -------
+    dict of str to Path
+        The files by name (file stem), sorted.
+    """
     root = resources.files("ftcnet") / "scenarios"
+    if subfolder:
+        root = root / subfolder
     out: dict[str, Path] = {}
     try:
         for entry in root.iterdir():
@@ -634,6 +649,46 @@ def shipped_scenarios() -> dict[str, Path]:
     return dict(sorted(out.items()))
 
 
+def resolve_shipped(
+    name_or_path: str | Path, subfolder: str = "", *, what: str = "scenario",
+    error: type[InputError] = ScenarioError,
+) -> Path:
+    """A file: an existing path, or the name of a file of :func:`shipped` ``(subfolder)``.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A path, or a shipped name (with or without ``.toml``).
+    subfolder : str
+        See :func:`shipped`.
+    what : str
+        What the file is, for the message (``"scenario"``, ``"campaign"``).
+    error : type of InputError
+        The error raised when neither exists.
+
+    Raises
+    ------
+    InputError
+        (``error``) If neither exists; the message lists the shipped names.
+    """
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    files = shipped(subfolder)
+    stem = p.name.removesuffix(".toml")
+    if stem in files and not p.exists():
+        return files[stem]
+    raise error(
+        f"{name_or_path}: no such {what} file or shipped {what} "
+        f"(shipped: {', '.join(files) or 'none'})"
+    )
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """The scenarios shipped inside the package, by name (file stem)."""
+    return shipped()
+
+
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file: an existing path, or the name of a shipped scenario.
 
@@ -642,17 +697,7 @@ def resolve_scenario_path(name_or_path: str | Path) -> Path:
     ScenarioError
         If neither exists.
     """
-    p = Path(name_or_path)
-    if p.is_file():
-        return p
-    shipped = shipped_scenarios()
-    stem = p.name.removesuffix(".toml")
-    if stem in shipped and not p.exists():
-        return shipped[stem]
-    raise ScenarioError(
-        f"{name_or_path}: no such scenario file or shipped scenario "
-        f"(shipped: {', '.join(shipped) or 'none'})"
-    )
+    return resolve_shipped(name_or_path)
 
 
 def load_scenario(
