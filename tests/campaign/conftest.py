@@ -82,9 +82,12 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
         proc.wait(timeout=10)
 
 
-@pytest.fixture(scope="module")
-def dask_cluster() -> Iterator[str]:
-    """A real ``dask scheduler`` and one ``dask worker`` process; yields the address."""
+@contextlib.contextmanager
+def external_cluster() -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
+    """A real ``dask scheduler`` and one ``dask worker`` process, stopped after.
+
+    Yields the scheduler's address and its process.
+    """
     dask = str(Path(sys.executable).parent / "dask")
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -104,8 +107,15 @@ def dask_cluster() -> Iterator[str]:
 
         with Client(address, timeout="60s") as client:
             client.wait_for_workers(1, timeout=120)
-        yield address
+        yield address, sched
     finally:
         if worker is not None:
             _stop(worker)
         _stop(sched)
+
+
+@pytest.fixture(scope="module")
+def dask_cluster() -> Iterator[str]:
+    """A real ``dask scheduler`` and one ``dask worker`` process; yields the address."""
+    with external_cluster() as (address, _):
+        yield address

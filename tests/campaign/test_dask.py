@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -17,11 +18,11 @@ import psutil
 import pytest
 
 from ftcnet.campaign.runner import run_campaign
-from ftcnet.campaign.spec import load_campaign
+from ftcnet.campaign.spec import CampaignError, load_campaign
 from ftcnet.campaign.store import read_runs
 from ftcnet.cli import main
 
-from .conftest import write_spec
+from .conftest import external_cluster, write_spec
 
 #: Columns that depend on the machine, not on the run.
 TIMING = ("wall_s",)
@@ -133,3 +134,77 @@ def test_a_malformed_scheduler_address_exits_2_before_anything(
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "\n" not in err and "not a scheduler address" in err
     assert not (tmp_path / "o").exists()  # no folder left behind
+
+
+FLUSH_SPEC = """
+name = "flush"
+scenario = "paper_normal"
+seed = 1
+[set]
+windows = []
+[[cases]]
+name = "short"
+[cases.set]
+duration_s = 1.0
+[[cases]]
+name = "long"
+[cases.set]
+duration_s = 150.0
+"""
+
+
+def test_a_finished_row_is_on_disk_within_the_flush_interval(tmp_path: Path) -> None:
+    # a batch of 100 rows never fills: the short run's row must be written 0.2 s after
+    # it finished, while the long run (seconds of wall time) is still running
+    spec_path = write_spec(tmp_path, FLUSH_SPEC, "flush.toml")
+    out = tmp_path / "out"
+    ftcnet = str(Path(sys.executable).parent / "ftcnet")
+    proc = subprocess.Popen(
+        [ftcnet, "campaign", "run", str(spec_path), "--out", str(out), "--workers", "1",
+         "--batch", "100", "--flush", "0.2"],
+        start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 180.0
+        while not (parts := list((out / "runs").glob("part-*.parquet"))):
+            assert proc.poll() is None, "the campaign ended before a batch was stored"
+            assert time.monotonic() < deadline, "no batch stored in 180 s"
+            time.sleep(0.02)
+        assert proc.poll() is None  # the long run is still running
+        assert [r["case"] for r in read_runs(out).to_pylist()] == ["short"]
+        assert len(parts) == 1
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    psutil.wait_procs(_session_processes(proc.pid), timeout=30)
+
+
+@pytest.mark.slow  # two cluster starts and a lost scheduler: about 20-40 s
+def test_runs_lost_with_the_scheduler_are_not_stored_and_resume_runs_them(
+    tmp_path: Path, dask_cluster: str
+) -> None:
+    spec_path = write_spec(tmp_path, SLOW_SPEC, "killed.toml")
+    spec = load_campaign(spec_path)
+    out = tmp_path / "out"
+
+    def kill_scheduler_after_first_batch(sched: subprocess.Popen[bytes]) -> None:
+        deadline = time.monotonic() + 180.0
+        while not list((out / "runs").glob("part-*.parquet")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        os.killpg(sched.pid, signal.SIGKILL)
+
+    with external_cluster() as (address, sched):
+        killer = threading.Thread(target=kill_scheduler_after_first_batch, args=(sched,))
+        killer.start()
+        try:
+            with pytest.raises(CampaignError, match="the cluster lost them"):
+                run_campaign(spec, out, scheduler=address, batch_size=1, flush_s=0.0,
+                             progress=False)
+        finally:
+            killer.join()
+    before = read_runs(out).to_pylist()
+    assert 1 <= len(before) < 10
+    assert all(r["ok"] for r in before)  # no cancelled future stored as a failed run
+    again = run_campaign(spec, out, scheduler=dask_cluster, resume=True, progress=False)
+    assert (again.skipped, again.ran, again.failed) == (len(before), 10 - len(before), 0)
+    assert set(_rows(out)) == {p.key for p in spec.plan()}

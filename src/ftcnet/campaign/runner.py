@@ -151,7 +151,7 @@ def _lost(fut: Any) -> str | None:
         return "cancelled"
     try:
         exc = fut.exception()
-    except Exception as e:  # noqa: BLE001 - a lost scheduler while asking
+    except Exception as e:  # a lost scheduler while asking
         return type(e).__name__
     return type(exc).__name__
 
