@@ -44,3 +44,11 @@ def test_require_in_range_open_and_closed() -> None:
     assert checks.require_in_range("gamma", 0.5, 0.0, 1.0, low_open=True, high_open=True) == 0.5
     with pytest.raises(errors.ParameterError, match=r"gamma must be in \(0.0, 1.0\)"):
         checks.require_in_range("gamma", 1.0, 0.0, 1.0, low_open=True, high_open=True)
+
+
+def test_the_one_clip_limits_and_sends_nan_to_the_low_end() -> None:
+    import math
+
+    from ftcnet.checks import clip
+
+    assert [clip(x, -1.0, 2.0) for x in (-5.0, 0.5, 7.0, math.nan)] == [-1.0, 0.5, 2.0, -1.0]

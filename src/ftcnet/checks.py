@@ -14,6 +14,7 @@ from numbers import Real
 from ftcnet.errors import ParameterError
 
 __all__ = [
+    "clip",
     "require_finite",
     "require_in_range",
     "require_int_in_range",
@@ -100,3 +101,24 @@ def require_int_in_range(
     if not low <= value <= high:
         raise ParameterError(f"{name} must be an integer in [{low}, {high}], got {value!r}{w}")
     return value
+
+
+def clip(x: float, lo: float, hi: float) -> float:
+    """``x`` limited to ``[lo, hi]``; NaN gives ``lo``.
+
+    The nodes' one clip (a NaN estimate or signal never leaves a node: it becomes the
+    low end of its range). Plain comparisons, not ``min``/``max`` or ``numpy.clip``:
+    called on scalars every cycle, and those pass NaN through.
+
+    Parameters
+    ----------
+    x, lo, hi : float
+        The value and its bounds (``lo <= hi``).
+
+    Returns
+    -------
+    float
+    """
+    if x != x:  # NaN
+        return lo
+    return lo if x < lo else hi if x > hi else x

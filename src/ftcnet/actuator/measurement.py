@@ -16,12 +16,9 @@ from __future__ import annotations
 
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.diagnosis import PerformanceIndex, ResistanceEstimator, VelocityIdentifier
+from ftcnet.checks import clip as _clip
 
 __all__ = ["Measurement"]
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
 
 
 class Measurement:

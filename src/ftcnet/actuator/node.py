@@ -50,6 +50,7 @@ from ftcnet.actuator.driver import ActuatorDriver
 from ftcnet.actuator.measurement import Measurement
 from ftcnet.actuator.reconfig import Bumpless, LoopModel, solve_eps
 from ftcnet.actuator.supervisor import TOTAL_FAILURES, Supervisor
+from ftcnet.checks import clip as _clip
 from ftcnet.errors import CodecError, ConfigurationError, ParameterError
 from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender
@@ -121,12 +122,6 @@ _HARD_OVER: Final = FaultClass.HARD_OVER
 _HEALTHY: Final = FaultClass.HEALTHY
 _LOSS_OF_EFFECTIVENESS: Final = FaultClass.LOSS_OF_EFFECTIVENESS
 _NAN: Final = math.nan
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    if x != x:  # NaN
-        return lo
-    return lo if x < lo else hi if x > hi else x
 
 
 class SmartActuator:
