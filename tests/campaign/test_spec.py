@@ -257,3 +257,11 @@ def test_shipped_campaigns_plan_and_every_run_is_valid() -> None:
 def test_parse_rejects_a_missing_base(tmp_path: Path) -> None:
     with pytest.raises(CampaignError, match="scenario: "):
         parse_campaign({"name": "x", "scenario": "no_such_scenario"}, "spec.toml", tmp_path)
+
+
+def test_a_huge_integer_power_is_refused_not_computed() -> None:
+    from ftcnet.campaign.expressions import Expression, ExpressionError
+
+    assert Expression("2 ** 10", "x").evaluate({}, {}) == 1024  # 2^10 (small: computed)
+    with pytest.raises(ExpressionError, match="more than 4096 bits"):
+        Expression("2 ** 10 ** 9", "derive.x").evaluate({}, {})

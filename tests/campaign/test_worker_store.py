@@ -144,3 +144,14 @@ def test_the_report_reads_only_the_plans_keys(tmp_path: Path, plan) -> None:  # 
         rows[0]["key"]]
     rep = build_report(tmp_path / "c")
     assert rep.runs["key"].tolist() == [rows[0]["key"]]
+
+
+def test_isolation_time_is_that_of_the_scored_node() -> None:
+    from ftcnet.campaign.worker import _isolated_s
+    from ftcnet.coordinator.events import Event
+
+    # two faults with one onset (10 s): node 2 isolated at 12 s, node 3 at 14 s
+    events = [Event(12.0, "isolation", 2), Event(14.0, "isolation", 3)]
+    score = {"isolated_by": "coordinator", "onset_s": 10.0, "isolated_node": 3}
+    assert _isolated_s(events, score, float("inf")) == 14.0
+    assert _isolated_s(events, {**score, "isolated_node": 2}, float("inf")) == 12.0

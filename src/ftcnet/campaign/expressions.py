@@ -38,6 +38,18 @@ class ExpressionError(InputError):
     """An expression of a campaign spec is malformed or cannot be evaluated."""
 
 
+#: Largest integer a ``**`` may produce, in bits (``2 ** 10 ** 9`` would hang the planner).
+MAX_POW_BITS = 4096
+
+
+def _pow(a: Any, b: Any) -> Any:
+    """``a ** b``, refused for an integer result of more than :data:`MAX_POW_BITS` bits."""
+    if (isinstance(a, int) and isinstance(b, int) and b > 0 and abs(a) > 1
+            and (abs(a).bit_length() - 1) * b > MAX_POW_BITS):
+        raise ValueError(f"{a} ** {b} has more than {MAX_POW_BITS} bits")
+    return operator.pow(a, b)
+
+
 _BINOPS: dict[type[ast.operator], Callable[[Any, Any], Any]] = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
@@ -45,7 +57,7 @@ _BINOPS: dict[type[ast.operator], Callable[[Any, Any], Any]] = {
     ast.Div: operator.truediv,
     ast.FloorDiv: operator.floordiv,
     ast.Mod: operator.mod,
-    ast.Pow: operator.pow,
+    ast.Pow: _pow,
 }
 _CMPOPS: dict[type[ast.cmpop], Callable[[Any, Any], Any]] = {
     ast.Eq: operator.eq,

@@ -87,8 +87,9 @@ def _isolated_s(events: Sequence[Any], score: Mapping[str, Any], t1: float) -> f
     if score.get("isolated_by") != "coordinator":
         return None
     t0 = float(score["onset_s"])
-    for e in events:
-        if e.kind == "isolation" and t0 <= e.t_s < t1:
+    node = score.get("isolated_node")
+    for e in events:  # the isolation of the node the score names (two faults may share an onset)
+        if e.kind == "isolation" and e.node == node and t0 <= e.t_s < t1:
             return float(e.t_s)
     return None
 
