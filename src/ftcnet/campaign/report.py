@@ -515,7 +515,8 @@ def markdown(rep: CampaignReport) -> str:
         f"{s['faults']} faults, {s['simulated_h']:.2f} h simulated.\n",
         "## Diagnosis per fault kind and strategy\n",
         "Rates over the faults of the kind; isolation and classification over the "
-        "detected ones; times in s after the onset.\n",
+        "detected ones; times in s after the onset. Every threshold delta of the "
+        "campaign pooled (per delta: the threshold study below).\n",
         markdown_table(rep.diagnosis),
         "## False alarms\n",
         "False-positive rate: fault-free runs with any detection. Per hour: every "
