@@ -50,7 +50,7 @@ class Command:
 
     Attributes
     ----------
-    reference_mm, mode, faulty_node, fault_class, iteration:
+    reference_mm, mode, faulty_node, fault_class, iteration, faulty_mask, sto, brake:
         The CMD signals (docs/interfaces.md); ``mode`` and ``fault_class`` are the
         plain int values of :class:`~ftcnet.fieldbus.enums.Mode` and
         :class:`~ftcnet.fieldbus.enums.FaultClass` (equal to the members; plain ints
@@ -60,7 +60,8 @@ class Command:
         frame is only re-protected: new alive counter and CRC).
     """
 
-    __slots__ = ("changed", "fault_class", "faulty_node", "iteration", "mode", "reference_mm")
+    __slots__ = ("brake", "changed", "fault_class", "faulty_mask", "faulty_node",
+                 "iteration", "mode", "reference_mm", "sto")
 
     def __init__(self) -> None:
         self.reference_mm = 0.0
@@ -68,19 +69,26 @@ class Command:
         self.faulty_node = 0
         self.fault_class: int = _HEALTHY
         self.iteration = 0
+        self.faulty_mask = 0
+        self.sto = 0
+        self.brake = 0
         self.changed = True
 
     def set(self, reference_mm: float, mode: int, faulty_node: int, fault_class: int,
-            iteration: int) -> None:
+            iteration: int, faulty_mask: int = 0, sto: int = 0, brake: int = 0) -> None:
         """Set the signals; ``changed`` records whether any differs from before."""
         if (reference_mm != self.reference_mm or mode != self.mode
                 or faulty_node != self.faulty_node or fault_class != self.fault_class
-                or iteration != self.iteration):
+                or iteration != self.iteration or faulty_mask != self.faulty_mask
+                or sto != self.sto or brake != self.brake):
             self.reference_mm = reference_mm
             self.mode = mode
             self.faulty_node = faulty_node
             self.fault_class = fault_class
             self.iteration = iteration
+            self.faulty_mask = faulty_mask
+            self.sto = sto
+            self.brake = brake
             self.changed = True
 
     def as_tuple(self) -> tuple[float, int, int, int, int]:
@@ -153,6 +161,7 @@ class Coordinator:
         self._stuck_speed_mm_s: float = config.stuck_speed_mm_s
         self._runaway_speed_mm_s: float = config.runaway_speed_mm_s
         self._drive_v: float = config.drive_v
+        self._filter_s: float = config.length_filter_s
         self.reference = reference
         self.codec = codec
         self.events = EventLog()
@@ -163,7 +172,11 @@ class Coordinator:
         self.frames_rejected = 0
         self._y = [math.nan] * self.n_nodes
         self._timeout_cycles = config.cycles(config.status_timeout_s)
+        self._watchdog_cycles = config.watchdog_cycles
         self._reported = False
+        self._ref_lag_s = 0.0
+        self._t_last = -math.inf
+        self._r_last = math.nan
         self._init_frames()
 
     def _all_reported(self) -> bool:
@@ -233,7 +246,7 @@ class Coordinator:
         sig = self._cmd_signals
         last = self._last_cmd
         ids = self._cmd_ids
-        shared_key: tuple[float, int, int, int, int] | None = None
+        shared_key: tuple[float, int, int, int, int, int, int, int] | None = None
         shared_data = b""
         for i, c in enumerate(self.commands):
             prev = last[i]
@@ -253,7 +266,8 @@ class Coordinator:
                 self._next_cmd[i].clear()
                 r = c.reference_mm
                 r = self._ref_lo if r < self._ref_lo else (self._ref_hi if r > self._ref_hi else r)
-                key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration)
+                key = (r, c.mode, c.faulty_node, c.fault_class, c.iteration,
+                       c.faulty_mask, c.sto, c.brake)
                 if key == shared_key:
                     # the previous node's encoding with this node's id, counter and CRC
                     fr = sender.protect(_new(Frame, (ids[i], shared_data, 0.0)))
@@ -263,6 +277,9 @@ class Coordinator:
                     sig["faulty_node"] = c.faulty_node
                     sig["fault_class"] = c.fault_class
                     sig["iteration"] = c.iteration
+                    sig["faulty_mask"] = c.faulty_mask
+                    sig["sto"] = c.sto
+                    sig["brake"] = c.brake
                     fr = codec.encode("CMD", i + 1, sig, e2e=sender)
                     if self._cmd_shared:
                         shared_key, shared_data = key, fr.data
@@ -334,8 +351,8 @@ class Coordinator:
         v = self.views[node - 1]
         v.update_status(t_s, float(length_mm), float(velocity_mm_s), float(voltage_v),
                         float(perf_index_mm_s), self._stuck_speed_mm_s,
-                        self._runaway_speed_mm_s, self._drive_v)
-        self._y[node - 1] = v.length_mm
+                        self._runaway_speed_mm_s, self._drive_v, self._filter_s)
+        self._y[node - 1] = v.length_f_mm
         if v.silent:
             v.silent = False
             self.events.record(t_s, EventKind.ALARM, node, None, reason="status resumed")
@@ -400,19 +417,31 @@ class Coordinator:
         """Advance the procedure of Fig. 7 to ``t_s`` and update :attr:`commands`."""
         self._check_silence(t_s)
         y = self._y if (self._reported or self._all_reported()) else None
-        d = self.procedure.decide(t_s, self.views, y)
+        ref = self.reference
+        d = self.procedure.decide(t_s, self.views, y, ref.segment, self._r_last)
         faulty = d.faulty_node
         fclass = d.fault_class
         mode = d.mode
         hold = d.hold_mm
+        mask = d.faulty_mask
+        sto = d.sto_mask
+        brake = d.brake_mask
         if hold is not None:
-            for c, r in zip(self.commands, hold, strict=True):
-                c.set(r, mode, faulty, fclass, 0)
+            for i, (c, r) in enumerate(zip(self.commands, hold, strict=True)):
+                c.set(r, mode, faulty, fclass, 0, mask, (sto >> i) & 1, (brake >> i) & 1)
             return
-        r = self.reference.value_mm(t_s)
+        rate = d.rate
+        if rate != 1.0:
+            # the reference governor: the profile advances at ``rate``; it keeps the
+            # time it has lost (the profile resumes from where it slowed)
+            self._ref_lag_s += (1.0 - rate) * (t_s - self._t_last if self._t_last > -math.inf
+                                               else 0.0)
+        self._t_last = t_s
+        r = self.reference.value_mm(t_s - self._ref_lag_s)
+        self._r_last = r
         it = d.iteration
-        for c in self.commands:
-            c.set(r, mode, faulty, fclass, it)
+        for i, c in enumerate(self.commands):
+            c.set(r, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)
 
     def _check_silence(self, t_s: float) -> None:
         limit = self._timeout_cycles
@@ -422,6 +451,8 @@ class Coordinator:
                 v.missed_cycles = 0
                 continue
             v.missed_cycles += 1
+            if v.missed_cycles == self._watchdog_cycles and v.t_status_s > -math.inf:
+                self.procedure.lost(v.node)
             if not v.silent and v.missed_cycles >= limit:
                 v.silent = True
                 self.events.record(

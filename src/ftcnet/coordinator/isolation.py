@@ -9,8 +9,9 @@ evidence available, in this order:
    with enough identification confidence; the total-failure tests do not rest on the
    identification). The most confident report wins (EMCY counts as certain).
 2. **status** — a total failure seen in the STATUS stream for long enough: a rope
-   that does not move while its node drives it (lock-in-place) or one that moves fast
-   against its node's drive (hard-over at high speed, float otherwise).
+   that does not move while its node drives it or while its peers move
+   (lock-in-place), or one that moves fast against its node's drive or faster than
+   its peers (hard-over at high speed, float otherwise).
 3. **model** — an identified time constant or gain off the nominal by more than the
    tolerance (loss of effectiveness); the largest relative deviation wins.
 4. **performance** — a performance index E_i of (26) off the median of the others'
@@ -24,7 +25,7 @@ evidence available, in this order:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 from ftcnet.coordinator.config import CoordinatorConfig
@@ -84,7 +85,12 @@ def _fault_class(value: int | None) -> FaultClass | None:
 
 
 def isolate(
-    views: Sequence[NodeView], config: CoordinatorConfig, *, allow_fallback: bool = False
+    views: Sequence[NodeView],
+    config: CoordinatorConfig,
+    *,
+    allow_fallback: bool = False,
+    allow_weak: bool = True,
+    exclude: Collection[int] = (),
 ) -> Isolation | None:
     """Name the faulty node and its class from the nodes' views, or return ``None``.
 
@@ -97,6 +103,10 @@ def isolate(
     allow_fallback : bool
         Whether rule 5 (position outlier, class UNKNOWN) may decide when no stronger
         evidence exists.
+    allow_weak:
+        Whether rule 4 (performance index) may decide.
+    exclude:
+        Nodes not to consider (already diagnosed with another fault, or lost).
 
     Returns
     -------
@@ -104,6 +114,8 @@ def isolate(
         ``None`` when the evidence is not conclusive (yet).
     """
     # 1. supervisor reports
+    if exclude:
+        views = [v for v in views if v.node not in exclude]
     best: Isolation | None = None
     for v in views:
         fc = _fault_class(v.emcy_class)
@@ -127,15 +139,17 @@ def isolate(
     stuck_n = config.cycles(config.stuck_s)
     run_n = config.cycles(config.runaway_s)
     for v in views:
-        if v.runaway_cycles >= run_n:
+        if v.runaway_cycles >= run_n or v.outrun_cycles >= run_n:
             fc = (
                 FaultClass.HARD_OVER
                 if abs(v.velocity_mm_s) >= config.hardover_speed_mm_s
                 else FaultClass.FLOAT
             )
-            cand = Isolation(v.node, fc, "status", float(v.runaway_cycles))
-        elif v.stuck_cycles >= stuck_n:
-            cand = Isolation(v.node, FaultClass.LOCK_IN_PLACE, "status", float(v.stuck_cycles))
+            cand = Isolation(v.node, fc, "status",
+                             float(max(v.runaway_cycles, v.outrun_cycles)))
+        elif v.stuck_cycles >= stuck_n or v.still_cycles >= stuck_n:
+            cand = Isolation(v.node, FaultClass.LOCK_IN_PLACE, "status",
+                             float(max(v.stuck_cycles, v.still_cycles)))
         else:
             continue
         if best is None or cand.score > best.score:
@@ -160,7 +174,7 @@ def isolate(
 
     # 4. performance index off the others'
     n = len(views)
-    if n >= 3:
+    if n >= 3 and allow_weak:
         for i, v in enumerate(views):
             others = [views[j].perf_index_mm_s for j in range(n) if j != i]
             ref = _median(others)
@@ -174,8 +188,8 @@ def isolate(
     # 5. position outlier
     if allow_fallback and n >= 2:
         for i, v in enumerate(views):
-            others = [views[j].length_mm for j in range(n) if j != i]
-            dist = abs(v.length_mm - _median(others))
+            others = [views[j].length_f_mm for j in range(n) if j != i]
+            dist = abs(v.length_f_mm - _median(others))
             if math.isfinite(dist) and (best is None or dist > best.score):
                 best = Isolation(v.node, FaultClass.UNKNOWN, "position", dist)
     return best

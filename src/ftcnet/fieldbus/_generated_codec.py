@@ -26,7 +26,7 @@ Decoder = Callable[[bytes, str], dict[str, Any]]
 Crc = Callable[[bytes, int], int]
 
 #: The DBC this file was generated from (the codec uses it only for that file).
-DBC_SHA256: Final = 'df72549f660886074d136eddbbf7bfd28cec78ffc236be35b2760b6fae00f3a9'
+DBC_SHA256: Final = 'd72f141410540142e66cbec1287189b8a1879e0bec0d826bcfc16e01f9e9e84a'
 
 EMCY_E1: Final = frozenset(int(m) for m in FaultClass)
 EMCY_M1: Final = {int(m): m for m in FaultClass}
@@ -138,7 +138,7 @@ def EMCY_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def CMD_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
-    if len(s) == 5:
+    if len(s) == 8:
         acc = (alive & 15) << 8
     else:
         _keys(m, s)
@@ -214,6 +214,39 @@ def CMD_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
         raise _bad(m, 6, x6)
     n6: int = _round(f6)
     acc |= (n6 & 15) << 42
+    try:
+        x7 = s['faulty_mask']
+    except KeyError:
+        _keys(m, s)
+    if type(x7) is not int and type(x7) is not float:
+        x7 = _number(x7, 'faulty_mask', m)
+    f7: float = x7
+    if not (-1e-06 <= f7 <= 32767.000001):
+        raise _bad(m, 7, x7)
+    n7: int = _round(f7)
+    acc |= (n7 & 32767) << 46
+    try:
+        x8 = s['sto']
+    except KeyError:
+        _keys(m, s)
+    if type(x8) is not int and type(x8) is not float:
+        x8 = _number(x8, 'sto', m)
+    f8: float = x8
+    if not (-1e-06 <= f8 <= 1.000001):
+        raise _bad(m, 8, x8)
+    n8: int = _round(f8)
+    acc |= (n8 & 1) << 61
+    try:
+        x9 = s['brake']
+    except KeyError:
+        _keys(m, s)
+    if type(x9) is not int and type(x9) is not float:
+        x9 = _number(x9, 'brake', m)
+    f9: float = x9
+    if not (-1e-06 <= f9 <= 1.000001):
+        raise _bad(m, 9, x9)
+    n9: int = _round(f9)
+    acc |= (n9 & 1) << 62
     return acc
 
 
@@ -243,6 +276,12 @@ def CMD_decode(d: bytes, m: str) -> dict[str, Any]:
         raise _bad(m, 5, r) from None
     r = (v >> 42) & 15
     x6 = r
+    r = (v >> 46) & 32767
+    x7 = r
+    r = (v >> 61) & 1
+    x8 = r
+    r = (v >> 62) & 1
+    x9 = r
     return {
         'crc': x0,
         'alive': x1,
@@ -251,6 +290,9 @@ def CMD_decode(d: bytes, m: str) -> dict[str, Any]:
         'faulty_node': x4,
         'fault_class': x5,
         'iteration': x6,
+        'faulty_mask': x7,
+        'sto': x8,
+        'brake': x9,
     }
 
 
@@ -260,6 +302,8 @@ def CMD_crc(d: bytes, c0: int) -> int:
     c = T[c ^ d[3]]
     c = T[c ^ d[4]]
     c = T[c ^ d[5]]
+    c = T[c ^ d[6]]
+    c = T[c ^ d[7]]
     return c ^ 255
 
 
