@@ -26,15 +26,12 @@ from __future__ import annotations
 
 from ftcnet.actuator.config import NodeConfig
 from ftcnet.actuator.diagnosis import PerformanceIndex, ResistanceEstimator, VelocityIdentifier
+from ftcnet.checks import clip as _clip
 
 __all__ = ["LOE_KINDS", "Measurement"]
 
 #: The kinds of loss of effectiveness :meth:`Measurement.fault_kind` tells apart.
 LOE_KINDS = ("resistance", "gain", "mechanical")
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
 
 
 class Measurement:
