@@ -478,4 +478,9 @@ def test_receding_episode_ends_when_the_fault_clears() -> None:
         eps = res.traces[f"eps{n}_s"]
         assert len(np.unique(eps[(t > 35.0) & (t < 90.0)])) > 50  # re-chosen all along
         assert np.all(eps[t > rec[0].t_s + 0.1] == 3.0)
-    assert float(np.max(res.deviation_mm()[t > 92.0])) < 5.0
+    # after the fault clears the spread stays within delta (the control objective (25))
+    # and settles: the node reports the end ~3 s after it (docs/design.md §18), so the
+    # transient of the change back is no longer under 5 mm at once, but is by the end
+    dev = res.deviation_mm()
+    assert float(np.max(dev[t > 92.0])) < sc.coordinator.delta_mm
+    assert float(np.max(dev[t > 98.0])) < 5.0
