@@ -13,7 +13,7 @@ import argparse
 from typing import Any
 
 from ftcnet.cli.common import Outcome
-from ftcnet.cli.node import add_rig_options
+from ftcnet.cli.node import add_rig_options, part_setup
 
 __all__ = ["register"]
 
@@ -36,18 +36,12 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 
 def _run(args: argparse.Namespace) -> Outcome:
-    from ftcnet.errors import BusError, InputError
-    from ftcnet.hil.busspec import parse_bus
+    from ftcnet.errors import BusError
     from ftcnet.hil.coordinator_runner import run_coordinator
-    from ftcnet.hil.process import check_speed, part_signals, say
+    from ftcnet.hil.process import part_signals, say
     from ftcnet.hil.timing import TimingRecord
-    from ftcnet.sim.scenario import load_scenario
 
-    spec = parse_bus(args.bus)
-    if spec.channel is None:
-        raise InputError("--bus remote needs the server's URL here: remote:ws://HOST:PORT/")
-    speed = check_speed(args.speed)
-    scenario = load_scenario(args.scenario, args.overrides)
+    spec, speed, scenario = part_setup(args)
     stop = part_signals()
     quiet = getattr(args, "json", False)
     try:

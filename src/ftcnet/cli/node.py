@@ -16,7 +16,32 @@ from typing import Any
 from ftcnet.cli.common import Outcome
 from ftcnet.cli.validate import add_set_option
 
-__all__ = ["add_rig_options", "register"]
+__all__ = ["add_rig_options", "part_setup", "register"]
+
+
+def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
+    """The bus spec, speed and scenario of one rig part's command line.
+
+    Returns
+    -------
+    tuple
+        ``(BusSpec, speed, Scenario)``.
+
+    Raises
+    ------
+    InputError
+        A ``remote`` bus without the server's URL, a bad speed or a bad scenario.
+    """
+    from ftcnet.errors import InputError
+    from ftcnet.hil.busspec import parse_bus
+    from ftcnet.hil.process import check_speed
+    from ftcnet.sim.scenario import load_scenario
+
+    spec = parse_bus(args.bus)
+    if spec.channel is None:
+        raise InputError("--bus remote needs the server's URL here: remote:ws://HOST:PORT/")
+    speed = check_speed(args.speed)
+    return spec, speed, load_scenario(args.scenario, args.overrides)
 
 
 def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:
@@ -58,19 +83,11 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.errors import BusError
-    from ftcnet.hil.busspec import parse_bus
     from ftcnet.hil.node_runner import run_node
     from ftcnet.hil.parts import build_node
-    from ftcnet.hil.process import check_speed, key_values, part_signals, say
-    from ftcnet.sim.scenario import load_scenario
+    from ftcnet.hil.process import key_values, part_signals, say
 
-    spec = parse_bus(args.bus)
-    if spec.channel is None:
-        from ftcnet.errors import InputError
-
-        raise InputError("--bus remote needs the server's URL here: remote:ws://HOST:PORT/")
-    speed = check_speed(args.speed)
-    scenario = load_scenario(args.scenario, args.overrides)
+    spec, speed, scenario = part_setup(args)
     options = key_values(args.driver_options, "--driver-option")
     parts = build_node(scenario, args.node_id, args.driver, options)  # bad input: exit 2
     stop = part_signals()
