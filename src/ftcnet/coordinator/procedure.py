@@ -346,6 +346,14 @@ class Procedure:
                 and node not in ep.faults):
             ep.new_reports.add(node)  # a second fault, on another node
 
+    def _known_length(self, v: NodeView) -> float:
+        """The rope's filtered length, else its last measured one, else the hold in
+        force (a hold is never NaN: a CMD reference must be a length)."""
+        for y in (v.length_f_mm, v.length_mm):
+            if math.isfinite(y):
+                return y
+        return self.hold_mm[v.node - 1]
+
     def lost(self, node: int) -> None:
         """The watchdog found node ``node`` silent: it is failed (next :meth:`decide`)."""
         if node not in self.episode.faults or (
@@ -440,10 +448,11 @@ class Procedure:
         elif phase is _HOLDING or phase is _STOPPED:
             if self._revisable and self._phase_cycles % _RECHECK_CYCLES == 0:
                 self._revise(t_s)
-            if ep.track:
+            if ep.track and math.isfinite(views[ep.track - 1].length_f_mm):
                 # the faulty rope coming to rest (brake, cut drive): every rope to it,
                 # within track_limit_mm of where the response started (a rope that
-                # does not stop never drags the others along)
+                # does not stop never drags the others along; a length not known, NaN,
+                # keeps the hold where it is)
                 y = views[ep.track - 1].length_f_mm
                 lo = self._track_from - self._track_limit
                 hi = self._track_from + self._track_limit
@@ -673,7 +682,7 @@ class Procedure:
                 faulty_nodes=sorted(ep.faults),
             )
             self._log_class(t_s, iso, reason="node silent")
-            safe = v.length_f_mm
+            safe = self._known_length(v)
             self.hold_mm = [safe] * self.n_nodes
             ep.track = 0  # its last length: nothing fresher will come
             self.events.record(
@@ -830,7 +839,7 @@ class Procedure:
         j = iso.node
         ep.track = j
         bit = 1 << (j - 1)
-        safe = views[j - 1].length_f_mm
+        safe = self._known_length(views[j - 1])
         self._track_from = safe
         self.hold_mm = [safe] * self.n_nodes
         if iso.fault_class == FaultClass.LOCK_IN_PLACE:
