@@ -380,3 +380,59 @@ class _Silent:
 
     def __getattr__(self, name: str) -> object:
         return getattr(self.node, name)
+
+
+def _identical_loops_solve(**extra: float) -> float:
+    """The identical-loops case above (J of (27) is 0 at the faulty loop's eps 2 s),
+    with the extra arguments of the smooth-gain options."""
+    from ftcnet.actuator.reconfig import solve_eps
+
+    kp_j, kd_j = imc_pd_gains(K, TAU, 2.0)
+    refs = [500.0 + 60.0 * 0.05 * (q + 1) for q in range(60)]
+    state = (480.0, 55.0, 470.0)
+    res = solve_eps(
+        lower_s=0.2, upper_s=8.0, own=LoopModel(K, TAU, 0.0, 0.0, 0.0),
+        faulty=LoopModel(K, TAU, 0.0, kp_j, kd_j), design_k=K, design_tau_s=TAU,
+        w1=0.0, w2=1.0, r_mm=refs, own_state=state, faulty_state=state, horizon_s=3.0,
+        step_s=0.05, u_max_v=12.0, derivative="prefiltered", ref_filter_s=1.0,
+        **extra,  # type: ignore[arg-type]
+    )
+    return res.x
+
+
+def test_solve_eps_dead_band_and_move_suppression() -> None:
+    # J = 0 at eps 2 s (identical loops) and J(3 s) > 0. The eps in use is kept when
+    # J(keep) - J(opt) <= band J(keep): never with J(opt) = 0 and a band below 1, so
+    # 3 s gives way to the optimum; an eps in use at the optimum stays. Move suppression
+    # puts the minimiser strictly between the eps in use and the optimum.
+    assert _identical_loops_solve(keep_s=3.0) == pytest.approx(2.0, abs=2e-3)
+    assert _identical_loops_solve(keep_s=3.0, dead_band=0.999) == pytest.approx(2.0, abs=2e-3)
+    assert _identical_loops_solve(keep_s=2.0, dead_band=0.5) == 2.0
+    x = _identical_loops_solve(keep_s=3.0, move_weight=5.0)
+    assert 2.0 + 2e-3 < x < 3.0
+    assert _identical_loops_solve(keep_s=2.0, move_weight=5.0) == 2.0
+
+
+def test_retune_from_state_rate_limit_confines_the_search() -> None:
+    # The receding retuning with eps_rate_per_s = 0.1 /s: its first search (no earlier
+    # retuning: dt = rho_s = 3 s) is confined to [eps / e^0.3, eps e^0.3] around the eps
+    # in use (NodeConfig's eps_s); the same case without a limit goes outside it.
+    free = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0)
+    rig = _slowed_node_1(free, noise_mm=0.5)
+    rig.run(4.0, lambda t: 400.0 + 20.0 * (t - 14.0))
+    _reconfigure_for_node_1(rig)
+    rig.run(0.02, lambda t: 400.0 + 20.0 * (t - 14.0))
+    f = math.exp(0.1 * 3.0)
+    e0 = free.eps_s
+    assert max(abs(math.log(n.eps_s / e0)) for n in rig.nodes[1:]) > 0.3
+    cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0, eps_rate_per_s=0.1)
+    rig = _slowed_node_1(cfg, noise_mm=0.5)
+    rig.run(4.0, lambda t: 400.0 + 20.0 * (t - 14.0))
+    _reconfigure_for_node_1(rig)
+    rig.run(0.02, lambda t: 400.0 + 20.0 * (t - 14.0))
+    for node in rig.nodes[1:]:
+        assert node.counters["reconfigurations"] == 1
+        assert node.eps_s != e0
+        assert e0 / f * (1.0 - 1e-12) <= node.eps_s <= e0 * f * (1.0 + 1e-12)
+    with pytest.raises(ParameterError, match="eps_dead_band"):
+        NodeConfig(eps_dead_band=1.0)

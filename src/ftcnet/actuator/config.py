@@ -119,6 +119,15 @@ class NodeConfig:
     retune_from : Literal["rest", "state"]
         The predictions of (27) start from rest over the replayed reference, or from
         the loops' current state over the next ``rho_s`` (docs/design.md §7.4).
+    eps_rate_per_s, eps_dead_band, eps_move_weight : float
+        The receding retuning (``retune_from = "state"``) only: the search of (27) is
+        confined to ``[eps / f, eps f]`` around the eps in use, ``f = exp(
+        eps_rate_per_s dt)`` for the time ``dt`` since the last retuning (a rate limit
+        on ln eps, 1/s; 0: the whole admissible interval), and the eps in use is kept
+        unless the optimum predicts a J of (27) lower by more than ``eps_dead_band`` of
+        the J it predicts for the eps in use; ``eps_move_weight`` adds
+        ``eps_move_weight J(eps in use) ln(eps / eps in use)^2`` to the J searched (move
+        suppression; docs/design.md §17).
     cond_every, heartbeat_every : int
         A COND (HEARTBEAT) frame is sent every this many cycles.
     stale_cycles : int
@@ -198,6 +207,9 @@ class NodeConfig:
     prediction_step_s: float = 0.05
     replay_s: float = 20.0
     retune_from: Literal["rest", "state"] = "rest"
+    eps_rate_per_s: float = 0.0
+    eps_dead_band: float = 0.0
+    eps_move_weight: float = 0.0
     cond_every: int = 10
     heartbeat_every: int = 10
     stale_cycles: int = 5
@@ -266,6 +278,8 @@ class NodeConfig:
             ("ref_filter_s", "s"),
             ("rls_min_dv_mm_s", "mm/s"),
             ("res_min_current_a", "A"),
+            ("eps_rate_per_s", "1/s"),
+            ("eps_move_weight", ""),
         ):
             object.__setattr__(
                 self, name, require_nonnegative(name, getattr(self, name), unit, w)
@@ -274,6 +288,8 @@ class NodeConfig:
             self, "noise_ratio", require_in_range("noise_ratio", self.noise_ratio, 10.0, 20.0,
                                                   "", w)
         )
+        object.__setattr__(self, "eps_dead_band", require_in_range(
+            "eps_dead_band", self.eps_dead_band, 0.0, 1.0, "", w, high_open=True))
         for name in ("rls_forgetting", "res_forgetting"):
             object.__setattr__(
                 self, name, require_in_range(name, getattr(self, name), 0.5, 1.0, "", w)

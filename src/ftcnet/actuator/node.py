@@ -216,6 +216,7 @@ class SmartActuator:
         self.cmd_sto = False  # the CMD's safe torque off, latched
         self.cmd_brake = False  # the CMD's winch brake, latched
         self._iteration_done = 0
+        self._t_retune: float | None = None  # time of the last receding retuning
         self._stop_ref: float | None = None
         # measurement state
         self.cycle = 0
@@ -858,12 +859,32 @@ class SmartActuator:
         iv = self.eps_interval
         lo = iv.clip(iv.lower)
         hi = iv.upper
+        keep: float | None = None
+        if c.retune_from == "state" and (c.eps_rate_per_s > 0.0 or c.eps_dead_band > 0.0
+                                         or c.eps_move_weight > 0.0):
+            # smooth gains (docs/design.md §17): the receding search is confined to a
+            # trust region around the eps in use, ln eps moving at most eps_rate_per_s
+            # per s, and a dead band keeps the eps in use on a nearly flat J
+            t_now = self._t_last if self._t_last is not None else 0.0
+            if c.eps_rate_per_s > 0.0:
+                dt = c.rho_s if self._t_retune is None else min(t_now - self._t_retune,
+                                                                c.rho_s)
+                f = math.exp(c.eps_rate_per_s * max(dt, c.period_s))
+                lo = max(lo, self.eps_s / f)
+                hi = min(hi, self.eps_s * f)
+            self._t_retune = t_now
+            if lo <= self.eps_s <= hi:
+                keep = self.eps_s
+            if not lo < hi:
+                self.counters["reconfig_skipped"] += 1
+                return
         res = solve_eps(
             lower_s=lo, upper_s=hi, own=own, faulty=faulty, design_k=c.model_k_mm_s_v,
             design_tau_s=c.model_tau_s, w1=c.w1, w2=c.w2, r_mm=refs,
             own_state=own_state, faulty_state=faulty_state, horizon_s=c.rho_s,
             step_s=h, u_max_v=c.u_max_v, derivative=c.derivative,
-            ref_filter_s=c.ref_filter_s, bumpless=bumpless,
+            ref_filter_s=c.ref_filter_s, bumpless=bumpless, keep_s=keep,
+            dead_band=c.eps_dead_band, move_weight=c.eps_move_weight,
         )
         self.last_reconfig = {
             "iteration": iteration, "faulty_node": j, "eps_s": res.x, "cost": res.fun,

@@ -337,11 +337,19 @@ def solve_eps(
     ref_filter_s: float,
     xtol: float = 1e-3,
     bumpless: Bumpless | None = None,
+    keep_s: float | None = None,
+    dead_band: float = 0.0,
+    move_weight: float = 0.0,
 ) -> GoldenResult:
     """Solve (27) for the healthy node's eps on ``[lower_s, upper_s]`` (Fig. 7 step 5).
 
     ``own_state`` and ``faulty_state`` are ``(y_mm, v_mm_s, r_f_mm)`` now;
-    ``bumpless`` as for :func:`retune_cost`.
+    ``bumpless`` as for :func:`retune_cost`. ``keep_s`` (the eps in use) is returned
+    instead of the optimum unless the optimum's J is lower than ``keep_s``'s by more
+    than ``dead_band`` (a fraction) of it: a dead band around the objective, so that a
+    nearly flat J does not move the gains. ``move_weight`` (with ``keep_s``) adds
+    ``move_weight J(keep_s) ln(eps / keep_s)^2`` to the cost searched: move
+    suppression.
     """
     common: dict[str, Any] = {
         "r_mm": r_mm,
@@ -374,7 +382,27 @@ def solve_eps(
         # fsum is correctly rounded: retune_cost's sum of the same terms
         return w1 * abs(e_index - fe) + w2 * math.fsum(dev) / len(dev)
 
-    return golden_section(cost, lower_s, upper_s, xtol=xtol)
+    if keep_s is None:
+        return golden_section(cost, lower_s, upper_s, xtol=xtol)
+    f_keep = cost(keep_s)
+    if move_weight > 0.0:
+        # move suppression (as in model predictive control): a change of ln eps costs
+        # move_weight (ln eps/eps_in_use)^2 of the J the eps in use predicts
+        w_move = move_weight * f_keep
+        ln_keep = math.log(keep_s)
+
+        def penalised(eps: float) -> float:
+            return cost(eps) + w_move * (math.log(eps) - ln_keep) ** 2
+
+        res = golden_section(penalised, lower_s, upper_s, xtol=xtol)
+    else:
+        res = golden_section(cost, lower_s, upper_s, xtol=xtol)
+    if keep_s == res.x:
+        return res
+    if f_keep - res.fun <= dead_band * f_keep:
+        return GoldenResult(keep_s, f_keep, res.nfev + 1, res.nit,
+                            max(res.spread, abs(f_keep - res.fun)))
+    return res
 
 
 def local_retune(

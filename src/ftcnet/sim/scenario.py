@@ -343,6 +343,9 @@ class CoordinatorSpec(_Strict):
     max_iterations: int = _coordinator_default("max_iterations")
     repeat: Literal["resync", "receding"] = _coordinator_default("repeat")
     cond_every: int = _node_default("cond_every")
+    eps_rate_per_s: float = _node_default("eps_rate_per_s")
+    eps_dead_band: float = _node_default("eps_dead_band")
+    eps_move_weight: float = _node_default("eps_move_weight")
     confirm_cycles: int | None = None
     resync_s: float | None = None
     isolation_wait_s: float | None = None
