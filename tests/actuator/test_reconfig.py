@@ -434,5 +434,13 @@ def test_retune_from_state_rate_limit_confines_the_search() -> None:
         assert node.counters["reconfigurations"] == 1
         assert node.eps_s != e0
         assert e0 / f * (1.0 - 1e-12) <= node.eps_s <= e0 * f * (1.0 + 1e-12)
+    # a floor at 0.9 of the nominal eps: the search starts there
+    cfg = NodeConfig(strategy="paper", retune_from="state", rho_s=3.0, eps_floor=0.9)
+    rig = _slowed_node_1(cfg, noise_mm=0.5)
+    rig.run(4.0, lambda t: 400.0 + 20.0 * (t - 14.0))
+    _reconfigure_for_node_1(rig)
+    rig.run(0.02, lambda t: 400.0 + 20.0 * (t - 14.0))
+    for node in rig.nodes[1:]:
+        assert node.eps_s >= 0.9 * e0
     with pytest.raises(ParameterError, match="eps_dead_band"):
         NodeConfig(eps_dead_band=1.0)

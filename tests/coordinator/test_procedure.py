@@ -217,3 +217,27 @@ def test_the_reference_slows_while_a_faulty_actuator_saturates() -> None:
     assert run(210, 200, 416.0, 12.0) == pytest.approx(0.0, abs=1e-9)
     assert run(410, 40, 416.0, 6.0) == pytest.approx(0.0, abs=1e-9)  # within the hold
     assert run(450, 200, 416.0, 6.0) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("strategy", ["local", "combined"])
+def test_the_reference_slows_to_a_saturated_actuator_under_every_strategy(
+        strategy: str) -> None:
+    # Issue 14 (gamma 0.48 on actuator 3 at 31.6 s, seed 42042: the spread above delta
+    # for 16.8 s under local, 2.1 s under combined, 0 under paper): node 1 reports a
+    # loss of effectiveness itself (EMCY and COND) and drives at 12 V; the spread of
+    # 0.5 delta is below delta, so nothing is diagnosed yet, and the rate still goes to
+    # (0.7 - 0.5) / (0.7 - 0.3) = 0.5. Strategy "none" never governs.
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    for strat, want in ((strategy, 0.5), ("none", 1.0)):
+        cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy=strat)
+        p = Procedure(cfg, EventLog(), 3)
+        views = _views([400.0, 400.0, 400.0])
+        views[0].emcy_class = loe
+        views[0].update_condition(0.0, 9.43, 4.0, 15.5, 90.0, loe, 2.0)
+        p.report(1, loe)
+        d = None
+        for k in range(200):
+            views[0].update_status(k * DT, 410.0, 0.0, 12.0, 100.0, 1.0, 20.0, 3.0)
+            d = p.decide(k * DT, views, _lengths(views))
+        assert d is not None and p.diagnosis is None
+        assert d.rate == pytest.approx(want)

@@ -119,7 +119,7 @@ class NodeConfig:
     retune_from : Literal["rest", "state"]
         The predictions of (27) start from rest over the replayed reference, or from
         the loops' current state over the next ``rho_s`` (docs/design.md §7.4).
-    eps_rate_per_s, eps_dead_band, eps_move_weight : float
+    eps_rate_per_s, eps_dead_band, eps_move_weight, eps_floor : float
         The receding retuning (``retune_from = "state"``) only: the search of (27) is
         confined to ``[eps / f, eps f]`` around the eps in use, ``f = exp(
         eps_rate_per_s dt)`` for the time ``dt`` since the last retuning (a rate limit
@@ -127,7 +127,8 @@ class NodeConfig:
         unless the optimum predicts a J of (27) lower by more than ``eps_dead_band`` of
         the J it predicts for the eps in use; ``eps_move_weight`` adds
         ``eps_move_weight J(eps in use) ln(eps / eps in use)^2`` to the J searched (move
-        suppression; docs/design.md §17).
+        suppression); ``eps_floor`` raises the lower end of the search to that fraction
+        of the nominal eps (a bound on the voltage noise; docs/design.md §17).
     cond_every, heartbeat_every : int
         A COND (HEARTBEAT) frame is sent every this many cycles.
     stale_cycles : int
@@ -210,6 +211,7 @@ class NodeConfig:
     eps_rate_per_s: float = 0.0
     eps_dead_band: float = 0.0
     eps_move_weight: float = 0.0
+    eps_floor: float = 0.0
     cond_every: int = 10
     heartbeat_every: int = 10
     stale_cycles: int = 5
@@ -280,6 +282,7 @@ class NodeConfig:
             ("res_min_current_a", "A"),
             ("eps_rate_per_s", "1/s"),
             ("eps_move_weight", ""),
+            ("eps_floor", ""),
         ):
             object.__setattr__(
                 self, name, require_nonnegative(name, getattr(self, name), unit, w)

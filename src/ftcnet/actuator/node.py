@@ -861,7 +861,7 @@ class SmartActuator:
         hi = iv.upper
         keep: float | None = None
         if c.retune_from == "state" and (c.eps_rate_per_s > 0.0 or c.eps_dead_band > 0.0
-                                         or c.eps_move_weight > 0.0):
+                                         or c.eps_move_weight > 0.0 or c.eps_floor > 0.0):
             # smooth gains (docs/design.md §17): the receding search is confined to a
             # trust region around the eps in use, ln eps moving at most eps_rate_per_s
             # per s, and a dead band keeps the eps in use on a nearly flat J
@@ -873,6 +873,13 @@ class SmartActuator:
                 lo = max(lo, self.eps_s / f)
                 hi = min(hi, self.eps_s * f)
             self._t_retune = t_now
+        if c.retune_from == "state" and c.eps_floor > 0.0:
+            # the voltage noise of the prefiltered IMC-PD loop is kp = 1 / (k eps) times
+            # the sensor's: eps >= eps_floor * nominal eps bounds it at 1/eps_floor x
+            lo = max(lo, c.eps_floor * self._eps_nominal)
+            if not lo < hi:
+                self.counters["reconfig_skipped"] += 1
+                return
             if lo <= self.eps_s <= hi:
                 keep = self.eps_s
             if not lo < hi:

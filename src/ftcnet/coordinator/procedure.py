@@ -306,8 +306,9 @@ class Procedure:
         self._run_n = config.cycles(config.runaway_s)
         self._peer_moving = config.peer_moving * config.stuck_speed_mm_s
         self._runaway_speed = config.runaway_speed_mm_s
-        # the reference governor (strategies that reconfigure: paper, combined)
-        self._governed = config.strategy in ("paper", "combined")
+        # the reference governor: every strategy that accommodates (paper, local,
+        # combined; "none" is the response without any reconfiguration)
+        self._governed = config.strategy != "none"
         self._per_segment = config.retune_every == "segment"
         self._segment = 0
         self._rate = 1.0
@@ -472,16 +473,24 @@ class Procedure:
 
     def _govern(self, t_s: float) -> None:
         """Synchronised to the slowest actuator: while a diagnosed faulty actuator
-        (loss of effectiveness) drives at its saturation, the reference advances
+        (loss of effectiveness), or one reporting a loss of effectiveness itself (its
+        EMCY and COND), drives at its saturation, the reference advances
         slower, down to a stop as the spread goes from ``governor_slow`` to
         ``governor_stop`` times delta; it returns to full speed (slew-limited) when the
         actuator is back inside its range for ``governor_hold_s``."""
         ep = self.episode
         target = 1.0
-        if ep.faults and not (self.phase is _HOLDING or self.phase is _STOPPED):
+        if not (self.phase is _HOLDING or self.phase is _STOPPED):
             views = self._views
             for n, iso in ep.faults.items():
                 if not iso.total_failure and abs(views[n - 1].voltage_v) >= self._sat_v:
+                    self._t_saturated = t_s
+            for v in views:
+                # a node's own loss-of-effectiveness report counts before (and without)
+                # a diagnosis: local and combined wait for the spread to diagnose, and
+                # a saturated drive drags the spread past delta meanwhile
+                if (v.health == _LOE_VALUE and v.emcy_class == _LOE_VALUE
+                        and abs(v.voltage_v) >= self._sat_v):
                     self._t_saturated = t_s
             if t_s - self._t_saturated <= self._gov_hold_s:
                 sp = self.monitor.deviation_mm

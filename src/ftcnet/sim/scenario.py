@@ -346,6 +346,7 @@ class CoordinatorSpec(_Strict):
     eps_rate_per_s: float = _node_default("eps_rate_per_s")
     eps_dead_band: float = _node_default("eps_dead_band")
     eps_move_weight: float = _node_default("eps_move_weight")
+    eps_floor: float = _node_default("eps_floor")
     confirm_cycles: int | None = None
     resync_s: float | None = None
     isolation_wait_s: float | None = None

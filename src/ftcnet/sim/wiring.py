@@ -49,7 +49,7 @@ _ACTUATOR_KEYS = (
 #: The ``[coordinator]`` keys that are NodeConfig fields of the same name.
 _NODE_COORDINATOR_KEYS = (
     "delta_mm", "w1", "w2", "rho_s", "max_iterations", "cond_every", "eps_rate_per_s",
-    "eps_dead_band", "eps_move_weight",
+    "eps_dead_band", "eps_move_weight", "eps_floor",
 )
 #: The ``[coordinator]`` keys that are CoordinatorConfig fields of the same name (set
 #: only when the scenario gives them: None leaves the config's default).
