@@ -197,7 +197,8 @@ def test_the_reference_slows_while_a_faulty_actuator_saturates() -> None:
     # at 0.5 delta: the rate goes (slew 1 per s) to (0.7 - 0.5) / (0.7 - 0.3) = 0.5;
     # at 0.8 delta to 0; the drive back inside its range for governor_hold_s = 0.5 s,
     # it returns to 1.
-    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding")
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding",
+                            governor_on_spread=False)
     p = Procedure(cfg, EventLog(), 3)
     views = _views([400.0, 400.0, 400.0])
     loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
@@ -241,3 +242,30 @@ def test_the_reference_slows_to_a_saturated_actuator_under_every_strategy(
             d = p.decide(k * DT, views, _lengths(views))
         assert d is not None and p.diagnosis is None
         assert d.rate == pytest.approx(want)
+
+
+def test_the_reference_waits_for_a_faulty_loop_it_cannot_match() -> None:
+    # Issue 14: a resistance fault of 2.4x (37.8 ohm on actuator 1, seed 33838) under
+    # paper: node 1 never saturates, the healthy eps cannot match it (J +418 %, spread
+    # above delta for 11.8 s). With a diagnosed loss of effectiveness the rate follows
+    # the spread alone: 0.5 delta -> (0.7 - 0.5) / (0.7 - 0.3) = 0.5 at 6 V, and back
+    # to 1 once the spread is below 0.3 delta.
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding")
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].emcy_class = loe
+    views[0].update_condition(0.0, 9.43, 9.0, 37.8, 90.0, loe, 2.0)
+    p.report(1, loe)
+
+    def run(k0: int, n: int, y1: float) -> float:
+        d = None
+        for k in range(k0, k0 + n):
+            views[0].update_status(k * DT, y1, 0.0, 6.0, 100.0, 1.0, 20.0, 3.0)
+            d = p.decide(k * DT, views, _lengths(views))
+        assert d is not None
+        return d.rate
+
+    assert run(0, 10, 400.0) == 1.0
+    assert run(10, 200, 410.0) == pytest.approx(0.5)
+    assert run(210, 200, 403.0) == pytest.approx(1.0)

@@ -109,6 +109,11 @@ class CoordinatorConfig:
         speed up to a spread of ``governor_slow`` delta and stopped from
         ``governor_stop`` delta; back to full speed ``governor_hold_s`` after the last
         saturated STATUS, the rate changing by at most 1 per ``governor_slew_s``.
+    governor_on_spread : bool
+        The governor acts on the spread whenever a loss-of-effectiveness fault is
+        diagnosed or reported, not only while the faulty drive saturates: a faulty loop
+        slower than any admissible eps of the healthy ones can match (a resistance
+        fault of 2x and more) is then also waited for (docs/design.md §17).
     length_filter_s : float
         Time constant of the coordinator's filter of each rope length (STATUS length
         corrected by its velocity), s; the synchronisation check (25) and every
@@ -150,6 +155,7 @@ class CoordinatorConfig:
     governor_stop: float = 0.7
     governor_hold_s: float = 0.5
     governor_slew_s: float = 1.0
+    governor_on_spread: bool = True
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"

@@ -318,6 +318,7 @@ class Procedure:
         self._gov_lo_mm = config.governor_slow * config.delta_mm
         self._gov_hi_mm = config.governor_stop * config.delta_mm
         self._gov_slew = config.period_s / config.governor_slew_s
+        self._gov_spread = config.governor_on_spread
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -474,10 +475,12 @@ class Procedure:
     def _govern(self, t_s: float) -> None:
         """Synchronised to the slowest actuator: while a diagnosed faulty actuator
         (loss of effectiveness), or one reporting a loss of effectiveness itself (its
-        EMCY and COND), drives at its saturation, the reference advances
-        slower, down to a stop as the spread goes from ``governor_slow`` to
-        ``governor_stop`` times delta; it returns to full speed (slew-limited) when the
-        actuator is back inside its range for ``governor_hold_s``."""
+        EMCY and COND), drives at its saturation, or (``governor_on_spread``) while
+        such an actuator is known at all, the reference advances slower, down to a
+        stop as the spread goes from ``governor_slow`` to ``governor_stop`` times
+        delta; it returns to full speed (slew-limited) when the spread is back below
+        ``governor_slow`` delta, or the actuator back inside its range for
+        ``governor_hold_s`` (saturation alone)."""
         ep = self.episode
         target = 1.0
         if not (self.phase is _HOLDING or self.phase is _STOPPED):
@@ -485,14 +488,18 @@ class Procedure:
             for n, iso in ep.faults.items():
                 if not iso.total_failure and abs(views[n - 1].voltage_v) >= self._sat_v:
                     self._t_saturated = t_s
+            known = False
+            for iso in ep.faults.values():
+                known = known or not iso.total_failure
             for v in views:
                 # a node's own loss-of-effectiveness report counts before (and without)
                 # a diagnosis: local and combined wait for the spread to diagnose, and
                 # a saturated drive drags the spread past delta meanwhile
-                if (v.health == _LOE_VALUE and v.emcy_class == _LOE_VALUE
-                        and abs(v.voltage_v) >= self._sat_v):
-                    self._t_saturated = t_s
-            if t_s - self._t_saturated <= self._gov_hold_s:
+                if v.health == _LOE_VALUE and v.emcy_class == _LOE_VALUE:
+                    known = True
+                    if abs(v.voltage_v) >= self._sat_v:
+                        self._t_saturated = t_s
+            if (known and self._gov_spread) or t_s - self._t_saturated <= self._gov_hold_s:
                 sp = self.monitor.deviation_mm
                 lo = self._gov_lo_mm
                 hi = self._gov_hi_mm
