@@ -197,8 +197,7 @@ def test_the_reference_slows_while_a_faulty_actuator_saturates() -> None:
     # at 0.5 delta: the rate goes (slew 1 per s) to (0.7 - 0.5) / (0.7 - 0.3) = 0.5;
     # at 0.8 delta to 0; the drive back inside its range for governor_hold_s = 0.5 s,
     # it returns to 1.
-    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding",
-                            governor_on_spread=False)
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding")
     p = Procedure(cfg, EventLog(), 3)
     views = _views([400.0, 400.0, 400.0])
     loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
@@ -245,12 +244,11 @@ def test_the_reference_slows_to_a_saturated_actuator_under_every_strategy(
 
 
 def test_the_reference_waits_for_a_faulty_loop_it_cannot_match() -> None:
-    # Issue 14: a resistance fault of 2.4x (37.8 ohm on actuator 1, seed 33838) under
-    # paper: node 1 never saturates, the healthy eps cannot match it (J +418 %, spread
-    # above delta for 11.8 s). With a diagnosed loss of effectiveness the rate follows
+    # governor_on_spread: with a diagnosed loss of effectiveness the rate follows
     # the spread alone: 0.5 delta -> (0.7 - 0.5) / (0.7 - 0.3) = 0.5 at 6 V, and back
     # to 1 once the spread is below 0.3 delta.
-    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding")
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, repeat="receding",
+                            governor_on_spread=True)
     p = Procedure(cfg, EventLog(), 3)
     views = _views([400.0, 400.0, 400.0])
     loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)

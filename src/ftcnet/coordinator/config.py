@@ -113,7 +113,8 @@ class CoordinatorConfig:
         The governor acts on the spread whenever a loss-of-effectiveness fault is
         diagnosed or reported, not only while the faulty drive saturates: a faulty loop
         slower than any admissible eps of the healthy ones can match (a resistance
-        fault of 2x and more) is then also waited for (docs/design.md §17).
+        fault of 2x and more) is then also waited for. Off by default: a faulty loop
+        that overshoots is not helped by a slower reference (docs/design.md §17).
     length_filter_s : float
         Time constant of the coordinator's filter of each rope length (STATUS length
         corrected by its velocity), s; the synchronisation check (25) and every
@@ -155,7 +156,7 @@ class CoordinatorConfig:
     governor_stop: float = 0.7
     governor_hold_s: float = 0.5
     governor_slew_s: float = 1.0
-    governor_on_spread: bool = True
+    governor_on_spread: bool = False
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"
