@@ -473,9 +473,9 @@ class Procedure:
         return self._direct()
 
     def _govern(self, t_s: float) -> None:
-        """Synchronised to the slowest actuator: while a diagnosed faulty actuator
-        (loss of effectiveness), or one reporting a loss of effectiveness itself (its
-        EMCY and COND), drives at its saturation, or (``governor_on_spread``) while
+        """Synchronised to the slowest actuator: while an actuator drives at its
+        saturation (diagnosed faulty or not: its STATUS voltage), or
+        (``governor_on_spread``) while
         such an actuator is known at all, the reference advances slower, down to a
         stop as the spread goes from ``governor_slow`` to ``governor_stop`` times
         delta; it returns to full speed (slew-limited) when the spread is back below
@@ -485,20 +485,19 @@ class Procedure:
         target = 1.0
         if not (self.phase is _HOLDING or self.phase is _STOPPED):
             views = self._views
-            for n, iso in ep.faults.items():
-                if not iso.total_failure and abs(views[n - 1].voltage_v) >= self._sat_v:
-                    self._t_saturated = t_s
             known = False
             for iso in ep.faults.values():
                 known = known or not iso.total_failure
             for v in views:
-                # a node's own loss-of-effectiveness report counts before (and without)
-                # a diagnosis: local and combined wait for the spread to diagnose, and
-                # a saturated drive drags the spread past delta meanwhile
+                # any saturated drive counts, diagnosed or not (its STATUS voltage):
+                # before any diagnosis, and local and combined diagnose only on the
+                # spread, which a saturated drive pushes past delta meanwhile; a
+                # healthy drive at its limit is a reference too fast for it as well
+                # (the rate follows the spread: ropes saturated together are not slowed)
+                if abs(v.voltage_v) >= self._sat_v:
+                    self._t_saturated = t_s
                 if v.health == _LOE_VALUE and v.emcy_class == _LOE_VALUE:
                     known = True
-                    if abs(v.voltage_v) >= self._sat_v:
-                        self._t_saturated = t_s
             if (known and self._gov_spread) or t_s - self._t_saturated <= self._gov_hold_s:
                 sp = self.monitor.deviation_mm
                 lo = self._gov_lo_mm

@@ -56,7 +56,7 @@ _NODE_COORDINATOR_KEYS = (
 _COORDINATOR_KEYS = (
     "delta_mm", "max_iterations", "repeat", "confirm_cycles", "resync_s",
     "isolation_wait_s", "evaluation_period_s", "local_grace_s", "model_tolerance",
-    "watchdog_cycles", "length_filter_s",
+    "watchdog_cycles", "length_filter_s", "governor_slew_s", "governor_on_spread",
 )
 
 
