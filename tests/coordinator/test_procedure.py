@@ -226,15 +226,18 @@ def test_the_reference_slows_to_a_saturated_actuator_under_every_strategy(
     # for 16.8 s under local, 2.1 s under combined, 0 under paper): node 1 reports a
     # loss of effectiveness itself (EMCY and COND) and drives at 12 V; the spread of
     # 0.5 delta is below delta, so nothing is diagnosed yet, and the rate still goes to
-    # (0.7 - 0.5) / (0.7 - 0.3) = 0.5. Strategy "none" never governs.
+    # (0.7 - 0.5) / (0.7 - 0.3) = 0.5; the same with no report at all (a saturated
+    # drive is seen in its STATUS voltage). Strategy "none" never governs.
     loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
-    for strat, want in ((strategy, 0.5), ("none", 1.0)):
+    for strat, want, reported in ((strategy, 0.5, True), (strategy, 0.5, False),
+                                  ("none", 1.0, True)):
         cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy=strat)
         p = Procedure(cfg, EventLog(), 3)
         views = _views([400.0, 400.0, 400.0])
-        views[0].emcy_class = loe
-        views[0].update_condition(0.0, 9.43, 4.0, 15.5, 90.0, loe, 2.0)
-        p.report(1, loe)
+        if reported:
+            views[0].emcy_class = loe
+            views[0].update_condition(0.0, 9.43, 4.0, 15.5, 90.0, loe, 2.0)
+            p.report(1, loe)
         d = None
         for k in range(200):
             views[0].update_status(k * DT, 410.0, 0.0, 12.0, 100.0, 1.0, 20.0, 3.0)
