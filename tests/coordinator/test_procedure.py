@@ -240,7 +240,8 @@ def test_the_reference_slows_to_a_saturated_actuator_under_every_strategy(
             p.report(1, loe)
         d = None
         for k in range(200):
-            views[0].update_status(k * DT, 410.0, 0.0, 12.0, 100.0, 1.0, 20.0, 3.0)
+            # moving (10 mm/s: not stuck), 10 mm (0.5 delta) from the others
+            views[0].update_status(k * DT, 410.0, 10.0, 12.0, 100.0, 1.0, 20.0, 3.0)
             d = p.decide(k * DT, views, _lengths(views))
         assert d is not None and p.diagnosis is None
         assert d.rate == pytest.approx(want)
