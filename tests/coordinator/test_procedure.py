@@ -219,18 +219,20 @@ def test_the_reference_slows_while_a_faulty_actuator_saturates() -> None:
     assert run(450, 200, 416.0, 6.0) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("strategy", ["local", "combined"])
-def test_the_reference_slows_to_a_saturated_actuator_under_every_strategy(
+@pytest.mark.parametrize("strategy", ["paper", "combined"])
+def test_the_reference_slows_to_a_saturated_actuator_it_has_not_diagnosed(
         strategy: str) -> None:
     # Issue 14 (gamma 0.48 on actuator 3 at 31.6 s, seed 42042: the spread above delta
     # for 16.8 s under local, 2.1 s under combined, 0 under paper): node 1 reports a
     # loss of effectiveness itself (EMCY and COND) and drives at 12 V; the spread of
-    # 0.5 delta is below delta, so nothing is diagnosed yet, and the rate still goes to
-    # (0.7 - 0.5) / (0.7 - 0.3) = 0.5; the same with no report at all (a saturated
-    # drive is seen in its STATUS voltage). Strategy "none" never governs.
+    # 0.5 delta is below delta, so nothing is diagnosed yet (repeat "resync"), and the
+    # rate still goes to
+    # (0.7 - 0.5) / (0.7 - 0.3) = 0.5; not without the report (a saturated drive
+    # alone: a healthy node at its limit on a ramp). Strategies "none" and "local" never
+    # govern.
     loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
-    for strat, want, reported in ((strategy, 0.5, True), (strategy, 0.5, False),
-                                  ("none", 1.0, True)):
+    for strat, want, reported in ((strategy, 0.5, True), (strategy, 1.0, False),
+                                  ("none", 1.0, True), ("local", 1.0, True)):
         cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy=strat)
         p = Procedure(cfg, EventLog(), 3)
         views = _views([400.0, 400.0, 400.0])

@@ -103,7 +103,7 @@ class CoordinatorConfig:
         default, 10 (the status timeout), does not trip on a bus that loses or delays
         12 % of the frames (p^10 ~ 6e-10 per cycle); 3 would (p^3 ~ 2e-3 per cycle).
     saturation_v, governor_slow, governor_stop, governor_hold_s, governor_slew_s : float
-        The reference governor (every strategy but ``none``): while a node diagnosed
+        The reference governor (strategies ``paper`` and ``combined``): while a node diagnosed
         with (or reporting) a loss of effectiveness reports a voltage of at least
         ``saturation_v`` (it cannot follow), the reference advances slower, at full
         speed up to a spread of ``governor_slow`` delta and stopped from

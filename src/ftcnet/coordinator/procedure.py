@@ -306,9 +306,10 @@ class Procedure:
         self._run_n = config.cycles(config.runaway_s)
         self._peer_moving = config.peer_moving * config.stuck_speed_mm_s
         self._runaway_speed = config.runaway_speed_mm_s
-        # the reference governor: every strategy that accommodates (paper, local,
-        # combined; "none" is the response without any reconfiguration)
-        self._governed = config.strategy != "none"
+        # the reference governor (strategies that reconfigure: paper, combined; under
+        # local it was tried and slows the ramps a node needs to diagnose an
+        # intermittent fault's re-onset, docs/design.md §17)
+        self._governed = config.strategy in ("paper", "combined")
         self._per_segment = config.retune_every == "segment"
         self._segment = 0
         self._rate = 1.0
@@ -473,8 +474,8 @@ class Procedure:
         return self._direct()
 
     def _govern(self, t_s: float) -> None:
-        """Synchronised to the slowest actuator: while an actuator drives at its
-        saturation (diagnosed faulty or not: its STATUS voltage), or
+        """Synchronised to the slowest actuator: while an actuator diagnosed with, or
+        reporting (EMCY and COND), a loss of effectiveness drives at its saturation, or
         (``governor_on_spread``) while
         such an actuator is known at all, the reference advances slower, down to a
         stop as the spread goes from ``governor_slow`` to ``governor_stop`` times
@@ -486,18 +487,22 @@ class Procedure:
         if not (self.phase is _HOLDING or self.phase is _STOPPED):
             views = self._views
             known = False
-            for iso in ep.faults.values():
-                known = known or not iso.total_failure
-            for v in views:
-                # any saturated drive counts, diagnosed or not (its STATUS voltage):
-                # before any diagnosis, and local and combined diagnose only on the
-                # spread, which a saturated drive pushes past delta meanwhile; a
-                # healthy drive at its limit is a reference too fast for it as well
-                # (the rate follows the spread: ropes saturated together are not slowed)
-                if abs(v.voltage_v) >= self._sat_v:
+            for iso_node, iso in ep.faults.items():
+                if iso.total_failure:
+                    continue
+                known = True
+                if abs(views[iso_node - 1].voltage_v) >= self._sat_v:
                     self._t_saturated = t_s
+            for v in views:
+                # a node's own loss-of-effectiveness report counts before (and without)
+                # a diagnosis: local and combined diagnose only on the spread, which a
+                # saturated drive pushes past delta meanwhile. (Any saturated drive,
+                # reported or not, was tried: it slows the ramps that let a node
+                # diagnose a fault's re-onset, docs/design.md §17.)
                 if v.health == _LOE_VALUE and v.emcy_class == _LOE_VALUE:
                     known = True
+                    if abs(v.voltage_v) >= self._sat_v:
+                        self._t_saturated = t_s
             if (known and self._gov_spread) or t_s - self._t_saturated <= self._gov_hold_s:
                 sp = self.monitor.deviation_mm
                 lo = self._gov_lo_mm
