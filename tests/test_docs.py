@@ -48,3 +48,94 @@ def test_nothing_cites_a_path_outside_the_repository() -> None:
         if bad.search(line)
     ]
     assert not hits, hits
+
+
+# --- numpydoc entries with types -------------------------------------------------------
+#: The packages and modules whose public docstrings are checked for typed numpydoc
+#: entries (``name : type`` under Parameters/Attributes, a type under Returns/Yields).
+#: The rest of ``src/ftcnet`` (actuator, coordinator, fieldbus, sim/engine.py,
+#: sim/scenario.py) is not listed yet.
+TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "checks.py",
+              "errors.py", "atomic.py", "rounding.py", "strategy.py", "workers.py",
+              "sim/__init__.py", "sim/figures.py", "sim/input_limits.py", "sim/result.py",
+              "sim/wiring.py")
+_NAMED_SECTIONS = ("Parameters", "Other Parameters", "Attributes")
+_TYPE_SECTIONS = ("Returns", "Yields")
+_ALL_SECTIONS = {*_NAMED_SECTIONS, *_TYPE_SECTIONS, "Raises", "Examples", "Notes",
+                 "See Also", "Warns", "References", "Methods"}
+
+
+def _doc_sections(doc: str) -> dict[str, list[str]]:
+    """Each numpydoc section of ``doc``: the lines at the section's own indentation."""
+    lines = doc.expandtabs().splitlines()
+    heads = [i for i in range(len(lines) - 1)
+             if lines[i].strip() in _ALL_SECTIONS
+             and set(lines[i + 1].strip()) == {"-"}]
+    out: dict[str, list[str]] = {}
+    for k, i in enumerate(heads):
+        end = heads[k + 1] if k + 1 < len(heads) else len(lines)
+        indent = len(lines[i]) - len(lines[i].lstrip())
+        out[lines[i].strip()] = [s.strip() for s in lines[i + 2:end]
+                                 if s.strip() and len(s) - len(s.lstrip()) == indent]
+    return out
+
+
+def _is_type(text: str) -> bool:
+    """Whether ``text`` reads as a type (``float``, ``dict[str, float] | None``), not prose."""
+    prev = None
+    while prev != text:  # bracketed parts, quoted literals and roles count as one word
+        prev = text
+        text = re.sub(r"\[[^\[\]]*\]|\([^()]*\)|\{[^{}]*\}|`[^`]*`|\"[^\"]*\"|'[^']*'",
+                      "X", text)
+    pieces = re.split(r" \| | or |, ", text)
+    return not text.endswith(".") and all(p and " " not in p for p in pieces)
+
+
+def _untyped_entries(path: Path) -> list[str]:
+    """The untyped numpydoc entries of the public functions, methods and classes of a file."""
+    import ast
+
+    found: list[str] = []
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if not isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                continue
+            if child.name.startswith("_"):
+                continue
+            name = prefix + child.name
+            for section, entries in _doc_sections(ast.get_docstring(child) or "").items():
+                for entry in entries:
+                    if section in _NAMED_SECTIONS and " : " not in entry:
+                        found.append(f"{name}: {section}: {entry!r}")
+                    elif section in _TYPE_SECTIONS and " : " not in entry and not _is_type(entry):
+                        found.append(f"{name}: {section}: {entry!r}")
+            if isinstance(child, ast.ClassDef):
+                visit(child, name + ".")
+
+    visit(ast.parse(path.read_text(encoding="utf-8")), "")
+    return found
+
+
+def test_the_type_check_finds_untyped_entries(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.py"
+    bad.write_text(
+        'def f(a, b):\n    """F.\n\n    Parameters\n    ----------\n    a : int\n        A.\n'
+        '    b:\n        B.\n\n    Returns\n    -------\n    The sum of both.\n    """\n'
+        'def _g(a):\n    """G.\n\n    Parameters\n    ----------\n    a\n        A.\n    """\n'
+        'def h():\n    """H.\n\n    Returns\n    -------\n    dict[str, float] | None\n'
+        '        What.\n    """\n',
+        encoding="utf-8",
+    )
+    assert _untyped_entries(bad) == ["f: Parameters: 'b:'", "f: Returns: 'The sum of both.'"]
+
+
+def test_public_docstrings_give_types() -> None:
+    src = ROOT / "src" / "ftcnet"
+    files = [f for name in TYPED_DOCS
+             for f in (sorted((src / name).rglob("*.py")) if (src / name).is_dir()
+                       else [src / name])
+             if not f.name.startswith("_generated")]
+    assert len(files) > 60
+    untyped = [f"{f.relative_to(src)}: {e}" for f in files for e in _untyped_entries(f)]
+    assert not untyped, untyped

@@ -98,7 +98,7 @@ def remove_stale_parts(path: str | os.PathLike[str]) -> list[Path]:
 
     Returns
     -------
-    list of Path
+    list[Path]
         The temporaries removed.
     """
     target = Path(path)

@@ -105,7 +105,7 @@ class SimulationError(FtcError, RuntimeError):
         Simulated time of the failure, in seconds, if known.
     node : int | None
         The node (1-based) involved, if any.
-    context:
+    **context : Any
         Further inputs worth reporting (they are appended to the message).
     """
 

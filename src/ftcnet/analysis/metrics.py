@@ -206,7 +206,9 @@ def time_at_bound_pct(
         Filter constants, shape (samples, nodes), s.
     lower_s, upper_s : array_like
         Each column's admissible interval, s (scalars or one value per column).
-    t_s, start_s, end_s :
+    t_s : ArrayLike | None
+        As :func:`gain_changes`.
+    start_s, end_s : float | None
         As :func:`gain_changes`.
     rel : float
         Relative tolerance of "at the bound".
@@ -478,7 +480,7 @@ def detection_scores(
 
     Returns
     -------
-    list of DetectionScore
+    list[DetectionScore]
         One per onset, in time order.
 
     Examples

@@ -31,7 +31,7 @@ class Outcome:
         The JSON object printed with ``--json``.
     exit_code : int
         0 unless the command found a failed check it must report (e.g. a deadline miss).
-    error:
+    error : str | None
         One line for stderr (``ftcnet CMD: error: ...``) with a non-zero ``exit_code``:
         a run that failed at run time, not on its input (a bus that went away).
     """

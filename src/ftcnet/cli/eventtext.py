@@ -115,7 +115,8 @@ def event_lines(events: Iterable[Any], *, indent: str = "  ") -> list[str]:
 
     Returns
     -------
-    list of str
+    list[str]
+        One line per event (or per group of events).
     """
     evs = list(events)
     lines: list[str] = []

@@ -78,7 +78,7 @@ class ParameterIntervals:
         always included).  Where the relative error is largest at an endpoint (the gain
         ``k`` and the lag time constants) the bound is exact; for a dead-time interval
         it is a sampled approximation.
-    **intervals:
+    **intervals : tuple[float, float]
         ``name=(low, high)`` for parameters of the model, in its units (s for time
         constants).  Names are checked against the model when the bound is computed.
 

@@ -164,7 +164,9 @@ def factorize(
         transfer function.
     allpass : bool
         ``True``: ``G+`` all-pass; ``False``: ``G+ = prod (1 - s/z)``.
-    delay, pade_order:
+    delay : str
+        See :func:`model_tf`.
+    pade_order : int
         See :func:`model_tf`.
 
     Raises
@@ -250,7 +252,11 @@ def imc_design(
     filter_type : int
         1: ``f = 1/(eps s + 1)^r`` (4); 2: ``f = (beta s + 1)/(eps s + 1)^r`` for
         integrating plants (needs ``r >= 2``).
-    allpass, delay, pade_order:
+    allpass : bool
+        See :func:`factorize`.
+    delay : str
+        See :func:`factorize`.
+    pade_order : int
         See :func:`factorize`.
 
     Returns

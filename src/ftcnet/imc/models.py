@@ -381,7 +381,7 @@ def make_model(name: str, **params: Any) -> ProcessModel:
     name : str
         One of :data:`MODEL_TYPES` (``"first-order"``, ``"integrating-lag"``,
         ``"fopdt"``, ``"sopdt"``, ``"integrator-delay"``).
-    **params:
+    **params : Any
         The model's parameters (see its class); ``None`` values count as missing.
 
     Returns

@@ -202,9 +202,9 @@ class Result:
         The validated scenario as a JSON-ready dict (for the summary).
     can_log : list[tuple[float, int, bytes]] | None
         The frames seen on the bus, as (timestamp_s, arbitration_id, data), if kept.
-    can_log_format:
+    can_log_format : str
         ``"asc"``, ``"blf"`` or ``"mf4"``: the format of the CAN log :meth:`write` writes.
-    started_unix_s:
+    started_unix_s : float | None
         Wall-clock time the run started (UNIX seconds), the absolute start written in
         the CAN log's header; None if unknown.
     """
