@@ -13,7 +13,7 @@ import pytest
 
 from ftcnet.cli import main
 from ftcnet.cli.eventtext import event_lines
-from ftcnet.cli.progress import ProgressDisplay
+from ftcnet.progress import ProgressDisplay
 from ftcnet.sim.result import EventRecord
 
 SHORT_NORMAL = ["--set", "duration_s=2.0"]

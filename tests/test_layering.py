@@ -27,6 +27,7 @@ LAYERS: dict[str, float] = {
     "strategy": 1,  # the strategies and the defaults nodes and coordinator share
     "checks": 1.5,  # argument checks raising ftcnet.errors
     "atomic": 1.5,  # atomic file and folder writes (docs/design.md §12)
+    "progress": 1,  # the progress displays of long commands (imports nothing of ftcnet)
     "workers": 1,  # process pools whose workers die with their parent (design.md §19)
     "imc": 2,
     "plant": 2,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 
-from ftcnet.campaign.progress import Progress
+from ftcnet.progress import CampaignProgress
 
 
 class _Terminal(io.StringIO):
@@ -14,7 +14,7 @@ class _Terminal(io.StringIO):
 
 def test_plain_lines_count_done_failed_and_simulated_seconds() -> None:
     out = io.StringIO()
-    p = Progress(3, stream=out, every_s=0.0)
+    p = CampaignProgress(3, stream=out, every_s=0.0)
     p.update(True, 10.0)
     p.update(False, None)
     p.update(True, 10.0)
@@ -29,14 +29,14 @@ def test_plain_lines_count_done_failed_and_simulated_seconds() -> None:
 
 def test_a_terminal_gets_the_rich_bar_and_a_disabled_report_writes_nothing() -> None:
     tty = _Terminal()
-    p = Progress(2, stream=tty)
+    p = CampaignProgress(2, stream=tty)
     assert p._rich is not None
     p.update(True, 5.0)
     p.update(True, 5.0)
     p.close()
     assert "2/2" in tty.getvalue() and "0 failed" in tty.getvalue()
     quiet = io.StringIO()
-    q = Progress(2, stream=quiet, enabled=False)
+    q = CampaignProgress(2, stream=quiet, enabled=False)
     q.update(True, 1.0)
     q.close()
     assert quiet.getvalue() == ""

@@ -34,10 +34,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ftcnet import __version__
-from ftcnet.campaign.progress import Progress
 from ftcnet.campaign.spec import CampaignError, CampaignSpec, PlannedRun
 from ftcnet.campaign.store import CampaignStore, stored_keys
 from ftcnet.campaign.worker import prepare, run_one, worker_info
+from ftcnet.progress import CampaignProgress
 
 __all__ = ["CampaignOutcome", "check_address", "run_campaign", "run_serial"]
 
@@ -313,7 +313,7 @@ def _run(
     threading.Thread(target=_completed, args=(futures, completed), daemon=True,
                      name="ftcnet-campaign-completed").start()
     batcher = _Batcher(store, batch_size, flush_s)
-    bar = Progress(len(todo), enabled=progress)
+    bar = CampaignProgress(len(todo), enabled=progress)
     lost: Counter[str] = Counter()
     try:
         while True:

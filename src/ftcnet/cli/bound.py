@@ -61,7 +61,7 @@ def _run(args: argparse.Namespace) -> Outcome:
     data: dict[str, Any] = {"scenario": sc.name, "faults": [m.to_dict() for m in matches]}
     if args.receding:
         from ftcnet.analysis.limits import paper_fault_receding
-        from ftcnet.cli.progress import ProgressDisplay, progress_enabled
+        from ftcnet.progress import ProgressDisplay, progress_enabled
 
         with ProgressDisplay("bound --receding", enabled=progress_enabled(args)) as display:
             tasks: dict[str, Any] = {}

@@ -46,8 +46,8 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.analysis.reproduce import CASES, _check_out, reproduce
-    from ftcnet.cli.progress import ProgressDisplay, progress_enabled
     from ftcnet.errors import InputError
+    from ftcnet.progress import ProgressDisplay, progress_enabled
     from ftcnet.sim.scenario import load_scenario
 
     try:  # before any work: a bad --out is exit 2 at once

@@ -49,7 +49,7 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.analysis.scoring import scored
-    from ftcnet.cli.progress import ProgressDisplay, progress_enabled
+    from ftcnet.progress import ProgressDisplay, progress_enabled
     from ftcnet.sim.engine import run
     from ftcnet.sim.result import is_results_folder
     from ftcnet.sim.scenario import load_scenario
