@@ -208,3 +208,39 @@ def test_runs_lost_with_the_scheduler_are_not_stored_and_resume_runs_them(
     again = run_campaign(spec, out, scheduler=dask_cluster, resume=True, progress=False)
     assert (again.skipped, again.ran, again.failed) == (len(before), 10 - len(before), 0)
     assert set(_rows(out)) == {p.key for p in spec.plan()}
+
+
+def test_an_unreachable_scheduler_leaves_no_folder_behind(tmp_path: Path) -> None:
+    from .conftest import free_port
+
+    spec = load_campaign(write_spec(tmp_path))
+    out = tmp_path / "o"
+    address = f"tcp://127.0.0.1:{free_port()}"  # nothing listens there
+    with pytest.raises(CampaignError, match="cannot connect"):
+        run_campaign(spec, out, scheduler=address, progress=False, connect_timeout_s=1.0)
+    assert not out.exists()
+    # nor does it write into an empty folder that was already there
+    out.mkdir()
+    with pytest.raises(CampaignError, match="cannot connect"):
+        run_campaign(spec, out, scheduler=address, progress=False, connect_timeout_s=1.0)
+    assert list(out.iterdir()) == []
+
+
+def _engine_imported() -> bool:
+    return "ftcnet.sim.engine" in sys.modules
+
+
+def test_a_worker_that_joins_late_is_prepared_as_the_others() -> None:
+    from distributed import Client, LocalCluster
+
+    from ftcnet.campaign.runner import _check_workers
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        client.wait_for_workers(1, timeout=120)
+        assert list(client.run(_engine_imported).values()) == [False]  # a fresh worker
+        _check_workers(client, None)
+        assert list(client.run(_engine_imported).values()) == [True]
+        cluster.scale(2)
+        client.wait_for_workers(2, timeout=120)
+        assert list(client.run(_engine_imported).values()) == [True, True]

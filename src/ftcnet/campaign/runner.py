@@ -33,13 +33,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from distributed import WorkerPlugin
+
 from ftcnet import __version__
 from ftcnet.campaign.spec import CampaignError, CampaignSpec, PlannedRun
 from ftcnet.campaign.store import CampaignStore, stored_keys
 from ftcnet.campaign.worker import prepare, run_one, worker_info
 from ftcnet.progress import CampaignProgress
 
-__all__ = ["CampaignOutcome", "check_address", "run_campaign", "run_serial"]
+__all__ = ["CampaignOutcome", "PrepareWorker", "check_address", "run_campaign", "run_serial"]
 
 
 @dataclass
@@ -161,13 +163,15 @@ def run_serial(runs: Sequence[PlannedRun]) -> list[dict[str, Any]]:
     return [run_one(r.payload()) for r in runs]
 
 
-def _client(workers: int | None, scheduler: str | None) -> tuple[Any, Any]:
+def _client(
+    workers: int | None, scheduler: str | None, connect_timeout_s: float = 20.0
+) -> tuple[Any, Any]:
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         check_address(scheduler)
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout=f"{connect_timeout_s}s")
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise CampaignError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         return client, None
@@ -210,14 +214,35 @@ def _check_workers(client: Any, scheduler: str | None) -> dict[str, Any]:
         where = f"--scheduler {scheduler}" if scheduler is not None else "local cluster"
         raise CampaignError(f"{where}: no worker connected in 30 s") from None
     info: dict[str, Any] = client.run(worker_info)
-    client.run(prepare)
     for addr, i in info.items():
         if i["ftcnet_version"] != __version__:
             raise CampaignError(
                 f"worker {addr} runs ftcnet {i['ftcnet_version']}, this is {__version__}: "
                 "install the same version on every worker"
             )
+    # the imports a run needs, on every worker: those there now and those that join
+    # the cluster later (a plugin's setup runs on each worker as it registers)
+    client.register_plugin(PrepareWorker(), name="ftcnet-prepare")
     return info
+
+
+class PrepareWorker(WorkerPlugin):
+    """A Dask worker plugin: :func:`ftcnet.campaign.worker.prepare` on every worker.
+
+    Registered once per session (:meth:`distributed.Client.register_plugin`), its
+    :meth:`setup` runs on the workers already there and on each worker that joins the
+    cluster later, so that no worker's first run carries the imports into its ``wall_s``.
+    """
+
+    def setup(self, worker: Any) -> None:
+        """Import what a run needs.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker the plugin is registered on.
+        """
+        prepare()
 
 
 def run_campaign(
@@ -231,6 +256,7 @@ def run_campaign(
     flush_s: float = 5.0,
     progress: bool = True,
     plan: Sequence[PlannedRun] | None = None,
+    connect_timeout_s: float = 20.0,
 ) -> CampaignOutcome:
     """Run (or resume) a campaign into the folder ``out``.
 
@@ -253,8 +279,10 @@ def run_campaign(
         ... or this many seconds after its first row finished, whatever happens next.
     progress : bool
         Report progress on stderr.
-    plan : sequence of PlannedRun, optional
+    plan : Sequence[PlannedRun] | None
         ``spec.plan()`` if already computed.
+    connect_timeout_s : float
+        How long to try to reach ``scheduler``, s.
 
     Raises
     ------
@@ -273,18 +301,30 @@ def run_campaign(
         check_address(scheduler)
     runs = list(plan) if plan is not None else spec.plan()
     store = CampaignStore(out)
-    store.open(spec.name, spec.text, [r.key for r in runs], resume=resume)
-    done = stored_keys(out) if resume else set()
+    # the folder is checked now and written only once the cluster is there: a cluster
+    # that cannot be reached leaves no folder behind
+    store.check(spec.name, spec.text, resume=resume)
+    done = stored_keys(out) if resume and store.runs.is_dir() else set()
     todo = [r for r in runs if r.key not in done]
     outcome = CampaignOutcome(planned=len(runs), skipped=len(runs) - len(todo))
+    keys = [r.key for r in runs]
     if not todo:
+        store.open(spec.name, spec.text, keys, resume=resume)
         return outcome
     with contextlib.ExitStack() as stack:
         if threading.current_thread() is threading.main_thread():
             # a plain `kill` (SIGTERM) ends the session like Ctrl-C: the batch is written
             old = signal.signal(signal.SIGTERM, _interrupt)
             stack.callback(signal.signal, signal.SIGTERM, old)
-        _run(store, todo, outcome, workers, scheduler, batch_size, flush_s, progress, stack)
+        start = time.perf_counter()
+        client, cluster = _client(workers, scheduler, connect_timeout_s)
+        if cluster is not None:
+            stack.callback(cluster.close)
+        stack.callback(client.close)
+        info = _check_workers(client, scheduler)
+        outcome.start_s = time.perf_counter() - start
+        store.open(spec.name, spec.text, keys, resume=resume)
+        _run(client, store, todo, outcome, info, batch_size, flush_s, progress, start)
     return outcome
 
 
@@ -293,17 +333,9 @@ def _interrupt(signum: int, frame: Any) -> None:
 
 
 def _run(
-    store: CampaignStore, todo: list[PlannedRun], outcome: CampaignOutcome,
-    workers: int | None, scheduler: str | None, batch_size: int, flush_s: float,
-    progress: bool, stack: contextlib.ExitStack,
+    client: Any, store: CampaignStore, todo: list[PlannedRun], outcome: CampaignOutcome,
+    info: dict[str, Any], batch_size: int, flush_s: float, progress: bool, start: float,
 ) -> None:
-    start = time.perf_counter()
-    client, cluster = _client(workers, scheduler)
-    if cluster is not None:
-        stack.callback(cluster.close)
-    stack.callback(client.close)
-    info = _check_workers(client, scheduler)
-    outcome.start_s = time.perf_counter() - start
     outcome.workers = len(info)
     outcome.scheduler = str(client.scheduler.address)
     token = uuid.uuid4().hex[:8]

@@ -136,26 +136,22 @@ class CampaignStore:
         self.folder = Path(folder)
         self.runs = self.folder / _RUNS
 
-    def open(self, name: str, spec_text: str, keys: Sequence[str], *, resume: bool) -> None:
-        """Create the folder, or check it for a resumed campaign; write spec and manifest.
+    def check(self, name: str, spec_text: str, *, resume: bool) -> None:
+        """Check that :meth:`open` would accept the folder, without writing anything.
 
         Parameters
         ----------
         name : str
             The campaign's name.
         spec_text : str
-            The spec file's text (kept as ``campaign.toml``; its SHA-256 in the manifest).
-        keys : sequence of str
-            The plan's run keys, in plan order (kept in the manifest).
+            The spec file's text.
         resume : bool
             Add to the results already in the folder.
 
         Raises
         ------
         InputError
-            The folder holds another campaign's results (a different name), results of
-            another ftcnet version or spec text, holds results and ``resume`` is False,
-            is not a folder, or is a non-empty folder of something else.
+            As :meth:`open`.
         """
         from ftcnet import __version__
 
@@ -192,6 +188,34 @@ class CampaignStore:
                     f"{str(old.get('spec_sha256'))[:12]}, this one {spec_sha[:12]}): resume "
                     "it with the spec it was run from, or use another folder"
                 )
+
+    def open(self, name: str, spec_text: str, keys: Sequence[str], *, resume: bool) -> None:
+        """Create the folder, or check it for a resumed campaign; write spec and manifest.
+
+        Parameters
+        ----------
+        name : str
+            The campaign's name.
+        spec_text : str
+            The spec file's text (kept as ``campaign.toml``; its SHA-256 in the manifest).
+        keys : sequence of str
+            The plan's run keys, in plan order (kept in the manifest).
+        resume : bool
+            Add to the results already in the folder.
+
+        Raises
+        ------
+        InputError
+            The folder holds another campaign's results (a different name), results of
+            another ftcnet version or spec text, holds results and ``resume`` is False,
+            is not a folder, or is a non-empty folder of something else.
+        """
+        from ftcnet import __version__
+
+        self.check(name, spec_text, resume=resume)
+        f = self.folder
+        manifest = f / "manifest.json"
+        spec_sha = hashlib.sha256(spec_text.encode()).hexdigest()
         self.runs.mkdir(parents=True, exist_ok=True)
         with atomic_write(f / "campaign.toml") as fh:
             fh.write(spec_text)

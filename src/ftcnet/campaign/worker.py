@@ -210,7 +210,8 @@ def worker_info() -> dict[str, Any]:
 def prepare() -> None:
     """Import what a run needs (python-control, scipy, the engine) once per process.
 
-    Run on every worker before the campaign starts, so that the first run of a worker
+    Run on every worker (:class:`ftcnet.campaign.runner.PrepareWorker`, also on a worker
+    that joins the cluster later), so that the first run of a worker
     does not carry seconds of imports into its ``wall_s``.
     """
     import ftcnet.analysis.scoring
