@@ -117,6 +117,33 @@ seed = { integers = [1, 1000] }
         }
 
 
+def test_the_plan_counts_the_duplicates_it_drops(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # seeds 1, 2, 1: one duplicate; the faulty case's two runs (seeds 1 and 2) have
+    # fault-free twins that are the fault-free case's runs: both already in the plan
+    text = HEAD.replace("seed = 3\n", "seed = 3\nbaselines = true\n") + """
+[[cases]]
+name = "free"
+[cases.axes]
+seed = [1, 2, 1]
+[[cases]]
+name = "f"
+[cases.axes]
+seed = [1, 2]
+[cases.set]
+faults = [{ kind = "float", actuator = 2, onset_s = 2.0 }]
+"""
+    spec = _spec(text, tmp_path)
+    runs, duplicates, twins = spec.plan_and_duplicates()
+    assert [r.case for r in runs] == ["free", "free", "f", "f"]
+    assert (duplicates, twins) == (1, 2)
+    assert spec.plan() == runs
+    assert main(["campaign", "plan", str(tmp_path / "small.toml")]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.endswith("1 duplicate run dropped, 2 fault-free twins already in the plan")
+
+
 def test_loguniform_and_weighted_choice_follow_their_distributions() -> None:
     # scipy.stats.loguniform is the independent reference of the log-uniform draw;
     # the weighted choice's frequencies are tested against its weights (chi-square)

@@ -428,6 +428,11 @@ class CampaignSpec:
     def plan(self) -> list[PlannedRun]:
         """Every run, validated, in a fixed order; duplicates (same key) once.
 
+        Returns
+        -------
+        list[PlannedRun]
+            The runs (:meth:`plan_and_duplicates` also counts the duplicates dropped).
+
         Raises
         ------
         CampaignError
@@ -435,6 +440,28 @@ class CampaignSpec:
             that no draw satisfies; the message names the case, the run's varied values
             and the scenario key.
         """
+        return self.plan_and_duplicates()[0]
+
+    def plan_and_duplicates(self) -> tuple[list[PlannedRun], int, int]:
+        """The plan of :meth:`plan`, and how many runs it dropped as duplicates.
+
+        Returns
+        -------
+        runs : list[PlannedRun]
+            As :meth:`plan`.
+        duplicates : int
+            Runs of the cases dropped because an earlier run of the plan has the same
+            key (the same resolved scenario: e.g. two axis values that resolve alike).
+        twins_in_plan : int
+            With ``baselines``, fault-free twins not added because they are already in
+            the plan (a fault-free run of a case, or the twin of another faulty run).
+
+        Raises
+        ------
+        CampaignError
+            As :meth:`plan`.
+        """
+        duplicates = twins_in_plan = 0
         runs: list[PlannedRun] = []
         seen: set[str] = set()
         twins: list[tuple[dict[str, Any], dict[str, Any]]] = []
@@ -456,17 +483,19 @@ class CampaignSpec:
                         if self.baselines:
                             twins.append((tsc, params))
                     if key in seen:
+                        duplicates += 1
                         continue
                     seen.add(key)
                     runs.append(PlannedRun(key, case.name, len(runs), point, rep, params, sc, bkey))
         for tsc, params in twins:
             key = run_key(tsc)
             if key in seen:
+                twins_in_plan += 1
                 continue
             seen.add(key)
             p = {k: v for k, v in params.items() if not k.startswith("faults")}
             runs.append(PlannedRun(key, "baseline", len(runs), 0, 0, p, tsc, None))
-        return runs
+        return runs, duplicates, twins_in_plan
 
     def _resolve(
         self, case: Case, point: int, values: tuple[tuple[Any, ...], ...], rep: int

@@ -70,11 +70,15 @@ def _plan(args: argparse.Namespace) -> Outcome:
     from ftcnet.campaign.spec import load_campaign, plan_summary
 
     spec = load_campaign(args.spec)
-    runs = spec.plan()
+    runs, duplicates, twins = spec.plan_and_duplicates()
     per_case = plan_summary(runs)
     data = {"campaign": spec.name, "runs": len(runs), "cases": per_case,
-            "base": str(spec.base)}
-    lines = [f"{spec.name}: {len(runs)} runs, all valid (base {spec.base.name})"]
+            "base": str(spec.base), "duplicates_dropped": duplicates,
+            "twins_already_planned": twins}
+    lines = [f"{spec.name}: {len(runs)} runs, all valid (base {spec.base.name}); "
+             f"{duplicates} duplicate run{'' if duplicates == 1 else 's'} dropped"
+             + (f", {twins} fault-free twin{'' if twins == 1 else 's'} already in the plan"
+                if spec.baselines else "")]
     lines += [f"  {c}: {n}" for c, n in per_case.items()]
     return Outcome(text="\n".join(lines), data=data)
 
