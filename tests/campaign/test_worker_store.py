@@ -61,6 +61,21 @@ def test_a_row_holds_the_runs_metrics(plan) -> None:  # type: ignore[no-untyped-
     assert (f["kind"], f["actuator"], f["onset_s"]) == ("resistance", fs["actuator"], fs["onset_s"])
     assert row["exposure_s"] == pytest.approx(fs["onset_s"])
     assert row["simulated_s"] == pytest.approx(4.0)
+    # the bus statistics, a column each, as the engine's summary of the same run
+    assert {k: row[f"bus_{k}"] for k in res.bus.to_dict()} == res.bus.to_dict()
+    assert row["bus_frames"] > 0 and row["bus_dropped"] == 0
+    assert 0.0 < row["bus_load_pct_mean"] <= row["bus_load_pct_max"] < 100.0
+
+
+def test_every_bus_statistic_has_its_column() -> None:
+    import dataclasses
+
+    from ftcnet.campaign.store import SCHEMA
+    from ftcnet.sim.result import BusSummary
+
+    for f in dataclasses.fields(BusSummary):
+        kind = SCHEMA.field(f"bus_{f.name}").type
+        assert str(kind) == ("int64" if f.type in (int, "int") else "double"), f.name
 
 
 def test_a_run_that_raises_is_a_row_with_its_error(plan) -> None:  # type: ignore[no-untyped-def]
@@ -84,6 +99,7 @@ def test_store_round_trip_keeps_one_row_per_key(tmp_path: Path, plan) -> None:  
     back = table.to_pylist()
     for a, b in zip(rows, back, strict=True):
         assert a["J_mm"] == b["J_mm"] and a["faults"] == b["faults"] and a["key"] == b["key"]
+        assert a.get("bus_frames") == b["bus_frames"]  # None in an error row
     assert all(pq.read_table(p).num_rows >= 1 for p in store.runs.glob("part-*.parquet"))
 
 

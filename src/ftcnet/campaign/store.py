@@ -115,6 +115,13 @@ SCHEMA = pa.schema([
     ("detections", pa.int64()),
     ("false_detections", pa.int64()),
     ("exposure_s", pa.float64()),
+    # the run's bus statistics (ftcnet.sim.result.BusSummary), one column each
+    ("bus_frames", pa.int64()),
+    ("bus_dropped", pa.int64()),
+    ("bus_crc_errors", pa.int64()),
+    ("bus_overruns", pa.int64()),
+    ("bus_load_pct_mean", pa.float64()),
+    ("bus_load_pct_max", pa.float64()),
     ("tracking_iae_mm_s", pa.list_(pa.float64())),
     ("windows", pa.list_(WINDOW_TYPE)),
     ("faults", pa.list_(FAULT_TYPE)),

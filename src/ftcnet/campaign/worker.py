@@ -11,6 +11,7 @@ the campaign goes on. Nothing here reads the wall clock but the row's ``wall_s``
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -21,7 +22,7 @@ import numpy as np
 
 from ftcnet import __version__
 
-__all__ = ["above_s", "error_row", "prepare", "run_one", "worker_info"]
+__all__ = ["above_s", "bus_columns", "error_row", "prepare", "run_one", "worker_info"]
 
 
 def _base_row(payload: Mapping[str, Any]) -> dict[str, Any]:
@@ -67,6 +68,25 @@ def error_row(
     row["error_message"] = " ".join(str(exc).split())[:2000]
     row["wall_s"] = wall_s
     return row
+
+
+def bus_columns(bus: Any) -> dict[str, Any]:
+    """A run's bus statistics as row columns: ``bus_<name>`` for each statistic.
+
+    Parameters
+    ----------
+    bus : ftcnet.sim.result.BusSummary | None
+        The run's bus statistics (``Result.bus``); None: none (no columns).
+
+    Returns
+    -------
+    dict[str, Any]
+        ``{"bus_frames": ..., "bus_dropped": ..., "bus_load_pct_mean": ..., ...}``: every
+        field of the summary (a column of :data:`ftcnet.campaign.store.SCHEMA`).
+    """
+    if bus is None:
+        return {}
+    return {f"bus_{f.name}": getattr(bus, f.name) for f in dataclasses.fields(bus)}
 
 
 def above_s(t_s: np.ndarray, spread_mm: np.ndarray, delta_mm: float, period_s: float,
@@ -187,6 +207,7 @@ def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
                 for w in metrics["windows"]
             ],
             "faults": _faults(scenario, result, metrics["faults"]),
+            **bus_columns(getattr(result, "bus", None)),
         })
     except Exception as exc:  # stored with the run: the campaign goes on
         return error_row(payload, exc, time.perf_counter() - start)
