@@ -24,6 +24,13 @@ workers against the runs' compute time in the workers (scheduling, transfer, sto
 and idle workers, whatever the machine's load); and each worker's resident and peak
 memory.
 
+The build is the one the interpreter imports, in this process and in the workers (they
+inherit the environment): the default install, or the compiled one (``FTCNET_COMPILE=1
+pip install .`` into another environment, or ``PYTHONPATH`` pointing at a source tree
+built with ``FTCNET_COMPILE=1 python setup.py build_ext --inplace``); the first line
+says which, and the Dask line which the workers ran. The peak resident memory of this
+process after the one-process pass is printed beside the workers'.
+
 Timings are figures to read, not assertions: nothing here fails on a slow machine.
 """
 
@@ -99,8 +106,13 @@ def main() -> None:
     plan = plan[: args.runs] if len(plan) > args.runs else plan
     n = len(plan)
     sim_s = sum(p.scenario["duration_s"] for p in plan)
+    import ftcnet.sim.engine
+
+    compiled = str(ftcnet.sim.engine.__file__).endswith((".so", ".pyd"))
     print(f"campaign: {n} runs of {args.duration:g} s ({sim_s / 3600:.2f} h simulated), "
-          f"{args.workers} workers, {os.cpu_count()} cores")
+          f"{args.workers} workers, {os.cpu_count()} cores, "
+          f"{'compiled' if compiled else 'pure'} build (load average "
+          f"{os.getloadavg()[0]:.1f})")
 
     serial_wall = None
     serial_compute = None
@@ -111,8 +123,12 @@ def main() -> None:
         serial_wall = time.perf_counter() - t0
         serial_compute = sum(r["wall_s"] for r in rows)
         failed = sum(not r["ok"] for r in rows)
+        import resource
+
+        peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB
         print(f"one process: {serial_wall:.1f} s wall, {n / serial_wall:.3f} runs/s, "
-              f"{sim_s / serial_wall:.0f} simulated s per s ({failed} failed)")
+              f"{sim_s / serial_wall:.0f} simulated s per s ({failed} failed), "
+              f"peak memory {peak_mib:.0f} MiB")
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench"
@@ -122,7 +138,9 @@ def main() -> None:
         stored = read_runs(out)
         compute = sum(stored.column("wall_s").to_pylist())
     run_wall = o.wall_s - o.start_s
-    print(f"dask ({o.workers} workers): {total:.1f} s wall in all, cluster start "
+    builds = sorted({"compiled" if c else "pure" for c in o.worker_compiled})
+    print(f"dask ({o.workers} workers, {'+'.join(builds)} build): {total:.1f} s wall in "
+          f"all, cluster start "
           f"{o.start_s:.1f} s, runs {run_wall:.1f} s: {n / total:.3f} runs/s "
           f"({n / run_wall:.3f} runs/s after the start), "
           f"{sim_s / run_wall:.0f} simulated s per s, {o.failed} failed, "
@@ -133,7 +151,6 @@ def main() -> None:
         print(f"dask overhead against one process: {over:+.1f} % (workers x wall, start-up "
               f"excluded; {over_start:+.1f} % with it; target <= 5 %)")
         extra = 100.0 * (compute / serial_compute - 1.0)
-        extra = 100.0 * (compute / serial_compute - 1.0)
         print(f"  the runs' own compute time: {compute:.1f} s in the workers, "
               f"{serial_compute:.1f} s in one process ({extra:+.1f} %)")
         print(f"  speed-up over one process: {serial_wall / run_wall:.2f}x on {o.workers} workers")
@@ -141,6 +158,7 @@ def main() -> None:
     print(f"dask's own share (workers x wall against the runs' compute in the workers): "
           f"{share:+.1f} %")
     mib = 1024.0 * 1024.0
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
     print("worker memory: " + ", ".join(
         f"{r / mib:.0f} MiB resident ({p / mib:.0f} MiB peak)"
         for r, p in zip(o.worker_rss_bytes, o.worker_peak_rss_bytes, strict=True)

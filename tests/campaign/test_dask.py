@@ -44,6 +44,11 @@ def test_two_workers_and_an_external_cluster_give_the_same_table(
     assert len(plan) == 8
     a = run_campaign(spec, tmp_path / "a", workers=2, progress=False, plan=plan)
     assert (a.workers, a.planned, a.ran, a.failed) == (2, 8, 8, 1)
+    import ftcnet.sim.engine
+
+    # the workers run the build this process imports (they inherit its environment)
+    here = str(ftcnet.sim.engine.__file__).endswith((".so", ".pyd"))
+    assert a.worker_compiled == [here, here]
     # the same spec on the external cluster (one worker), from the command line
     rc = main(["campaign", "run", str(spec_path), "--out", str(tmp_path / "b"),
                "--scheduler", dask_cluster, "--json"])
@@ -236,7 +241,7 @@ def test_a_worker_that_joins_late_is_prepared_as_the_others() -> None:
     from ftcnet.campaign.runner import _check_workers
 
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
         client.wait_for_workers(1, timeout=120)
         assert list(client.run(_engine_imported).values()) == [False]  # a fresh worker
         _check_workers(client, None)

@@ -70,6 +70,8 @@ class CampaignOutcome:
         Resident memory of each worker at the end.
     worker_peak_rss_bytes : list of int
         Peak resident memory of each worker process.
+    worker_compiled : list of bool
+        Whether each worker ran the compiled build's engine (``FTCNET_COMPILE=1``).
     start_s : float
         Of ``wall_s``, the time to start (or reach) the cluster and its workers.
     scheduler : str
@@ -86,6 +88,7 @@ class CampaignOutcome:
     batches: int = 0
     worker_rss_bytes: list[int] = field(default_factory=list)
     worker_peak_rss_bytes: list[int] = field(default_factory=list)
+    worker_compiled: list[bool] = field(default_factory=list)
     start_s: float = 0.0
     scheduler: str = ""
 
@@ -386,3 +389,4 @@ def _run(
     end_info = list(client.run(worker_info).values())
     outcome.worker_rss_bytes = [int(i["rss_bytes"]) for i in end_info]
     outcome.worker_peak_rss_bytes = [int(i["peak_rss_bytes"]) for i in end_info]
+    outcome.worker_compiled = [bool(i["compiled"]) for i in end_info]

@@ -216,15 +216,27 @@ def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def worker_info() -> dict[str, Any]:
-    """The ftcnet version, resident and peak resident memory of the process (per worker)."""
+    """What a worker process runs and holds (called on every worker).
+
+    Returns
+    -------
+    dict[str, Any]
+        ``ftcnet_version``; ``compiled``: whether its engine is the compiled build's
+        (an extension module, ``FTCNET_COMPILE=1``), None before the engine is
+        imported; ``rss_bytes`` and ``peak_rss_bytes``: its resident and peak resident
+        memory.
+    """
     import os
     import resource
+    import sys
 
     import psutil
 
     rss = psutil.Process(os.getpid()).memory_info().rss
     peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
-    return {"ftcnet_version": __version__, "rss_bytes": int(rss),
+    engine = sys.modules.get("ftcnet.sim.engine")
+    compiled = None if engine is None else str(engine.__file__).endswith((".so", ".pyd"))
+    return {"ftcnet_version": __version__, "compiled": compiled, "rss_bytes": int(rss),
             "peak_rss_bytes": int(peak_kib) * 1024}
 
 
