@@ -55,7 +55,7 @@ def test_nothing_cites_a_path_outside_the_repository() -> None:
 #: entries (``name : type`` under Parameters/Attributes, a type under Returns/Yields).
 #: The rest of ``src/ftcnet`` (actuator, coordinator, fieldbus, sim/engine.py,
 #: sim/scenario.py) is not listed yet.
-TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "checks.py",
+TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "checks.py", "progress.py",
               "errors.py", "atomic.py", "rounding.py", "strategy.py", "workers.py",
               "sim/__init__.py", "sim/figures.py", "sim/input_limits.py", "sim/result.py",
               "sim/wiring.py")
@@ -139,3 +139,39 @@ def test_public_docstrings_give_types() -> None:
     assert len(files) > 60
     untyped = [f"{f.relative_to(src)}: {e}" for f in files for e in _untyped_entries(f)]
     assert not untyped, untyped
+
+
+#: Of those, the modules where every public function and method that takes arguments
+#: also has a Parameters section (the others are not there yet).
+FULL_PARAMETERS = ("checks.py", "errors.py", "atomic.py", "rounding.py", "strategy.py",
+                   "workers.py", "progress.py")
+
+
+def _without_parameters(path: Path) -> list[str]:
+    """Public functions and methods of a file that take arguments but document none."""
+    import ast
+
+    found: list[str] = []
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.ClassDef) and not child.name.startswith("_"):
+                visit(child, prefix + child.name + ".")
+            if not isinstance(child, ast.FunctionDef) or child.name.startswith("_"):
+                continue
+            a = child.args
+            names = [x.arg for x in (*a.posonlyargs, *a.args, *a.kwonlyargs)
+                     if x.arg not in ("self", "cls")]
+            if (names or a.vararg or a.kwarg) and "Parameters" not in _doc_sections(
+                    ast.get_docstring(child) or ""):
+                found.append(prefix + child.name)
+
+    visit(ast.parse(path.read_text(encoding="utf-8")), "")
+    return found
+
+
+def test_functions_with_arguments_document_them() -> None:
+    src = ROOT / "src" / "ftcnet"
+    missing = [f"{name}: {fn}" for name in FULL_PARAMETERS
+               for fn in _without_parameters(src / name)]
+    assert not missing, missing

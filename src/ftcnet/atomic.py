@@ -158,6 +158,18 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str = "") -> Iterator[P
     or the process is interrupted, the temporary file is removed and ``path`` is left
     as it was. ``suffix`` is appended to the temporary name (for writers that pick
     the format by suffix, such as python-can's ``.blf``/``.asc``).
+
+    Parameters
+    ----------
+    path : str | os.PathLike[str]
+        The file to write.
+    suffix : str
+        Appended to the temporary name.
+
+    Yields
+    ------
+    Path
+        The temporary path to write.
     """
     target = Path(path)
     remove_stale_parts(target)
@@ -193,6 +205,20 @@ def atomic_write(
 
     ``mode`` is ``"w"`` (UTF-8 text) or ``"wb"``. If the body raises, the temporary
     file is removed and ``path`` is left as it was: never half-written.
+
+    Parameters
+    ----------
+    path : str | os.PathLike[str]
+        The file to write.
+    mode : str
+        ``"w"`` or ``"wb"``.
+    newline : str | None
+        As :func:`open`'s (text mode only).
+
+    Yields
+    ------
+    IO[Any]
+        The open temporary file.
     """
     if mode not in ("w", "wb"):
         raise ParameterError(f"mode must be 'w' or 'wb', got {mode!r}")
@@ -207,7 +233,15 @@ def atomic_write(
 
 
 def atomic_with(path: str | os.PathLike[str], writer: Callable[[Path], object]) -> None:
-    """Call ``writer(tmp_path)``, then rename ``tmp_path`` over ``path``."""
+    """Call ``writer(tmp_path)``, then rename ``tmp_path`` over ``path``.
+
+    Parameters
+    ----------
+    path : str | os.PathLike[str]
+        The file to write.
+    writer : Callable[[Path], object]
+        Writes the file at the path it is given (a library's own writer).
+    """
     with atomic_path(path) as tmp:
         writer(tmp)
 

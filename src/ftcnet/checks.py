@@ -30,7 +30,29 @@ def _suffix(unit: str, where: str | None) -> tuple[str, str]:
 
 
 def require_finite(name: str, value: object, unit: str = "", where: str | None = None) -> float:
-    """Return ``value`` as a float if it is a finite real number, else raise."""
+    """Return ``value`` as a float if it is a finite real number, else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value to check.
+    unit : str
+        Its unit, for the message (``""``: none).
+    where : str | None
+        What the parameter belongs to, for the message.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ParameterError
+        ``value`` is not such a number (a bool is not a number).
+    """
     if type(value) is float and math.isfinite(value):
         # the common case first: no ABC isinstance and no message built (the retuning's
         # golden section checks its gains some 20 000 times a run)
@@ -46,7 +68,29 @@ def require_finite(name: str, value: object, unit: str = "", where: str | None =
 
 
 def require_positive(name: str, value: object, unit: str = "", where: str | None = None) -> float:
-    """Return ``value`` as a float if it is finite and > 0, else raise."""
+    """Return ``value`` as a float if it is finite and > 0, else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value to check.
+    unit : str
+        Its unit, for the message (``""``: none).
+    where : str | None
+        What the parameter belongs to, for the message.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ParameterError
+        ``value`` is not such a number (a bool is not a number).
+    """
     v = require_finite(name, value, unit, where)
     if v <= 0.0:
         u, w = _suffix(unit, where)
@@ -57,7 +101,29 @@ def require_positive(name: str, value: object, unit: str = "", where: str | None
 def require_nonnegative(
     name: str, value: object, unit: str = "", where: str | None = None
 ) -> float:
-    """Return ``value`` as a float if it is finite and >= 0, else raise."""
+    """Return ``value`` as a float if it is finite and >= 0, else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value to check.
+    unit : str
+        Its unit, for the message (``""``: none).
+    where : str | None
+        What the parameter belongs to, for the message.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ParameterError
+        ``value`` is not such a number (a bool is not a number).
+    """
     v = require_finite(name, value, unit, where)
     if v < 0.0:
         u, w = _suffix(unit, where)
@@ -79,6 +145,31 @@ def require_in_range(
     """Return ``value`` as a float if it lies in the interval, else raise.
 
     The interval is closed unless ``low_open`` / ``high_open`` say otherwise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value to check.
+    low, high : float
+        The interval's ends.
+    unit : str
+        Its unit, for the message (``""``: none).
+    where : str | None
+        What the parameter belongs to, for the message.
+    low_open, high_open : bool
+        Exclude that end.
+
+    Returns
+    -------
+    float
+        ``value`` as a float.
+
+    Raises
+    ------
+    ParameterError
+        ``value`` is not a finite number in the interval.
     """
     v = require_finite(name, value, unit, where)
     lo_ok = v > low if low_open else v >= low
@@ -94,7 +185,29 @@ def require_in_range(
 def require_int_in_range(
     name: str, value: object, low: int, high: int, where: str | None = None
 ) -> int:
-    """Return ``value`` if it is an int in ``[low, high]``, else raise."""
+    """Return ``value`` if it is an int in ``[low, high]``, else raise.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, for the message.
+    value : object
+        The value to check.
+    low, high : int
+        The closed interval's ends.
+    where : str | None
+        What the parameter belongs to, for the message.
+
+    Returns
+    -------
+    int
+        ``value``.
+
+    Raises
+    ------
+    ParameterError
+        ``value`` is not an int (a bool is not), or outside the interval.
+    """
     w = f" ({where})" if where else ""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ParameterError(f"{name} must be an integer in [{low}, {high}], got {value!r}{w}")

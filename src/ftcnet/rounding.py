@@ -21,6 +21,16 @@ def round_half_even(x: float) -> int:
     raises (``int(x)``'s OverflowError and ValueError). Compiled, the argument is a
     float: an int argument is converted to float first (its value kept up to 2**53).
     The tests compare it with ``round``.
+
+    Parameters
+    ----------
+    x : float
+        The value to round.
+
+    Returns
+    -------
+    int
+        The nearest integer, ties to even.
     """
     n = int(x)
     d = x - n
