@@ -317,9 +317,6 @@ class Crane:
             )
         self._t = _time("t_s", t_s)
         n = self.n
-        #: the state x as Python floats, made by state_floats; None (to be made) once the
-        #: state may have changed: set so by reset, step and simulate before they change it
-        self._xl: tuple[float, ...] | None = None
         # z = [x (3n), applied voltages (n), 1]; x is a view that is never rebound
         self._z = np.zeros(4 * n + 1)
         self._z[-1] = 1.0
@@ -354,14 +351,12 @@ class Crane:
     def state_floats(self) -> tuple[float, ...]:
         """The state ``(i_1, omega_1, theta_1, i_2, ...)`` (A, rad/s, rad) as Python floats.
 
-        One tuple per step, shared by the callers until the state changes: the drivers
-        read three values of their winch every period, from a tuple instead of an array
-        (``ndarray.item``).
+        A new tuple per call, made from the state: the drivers read values of their
+        winch every period from a tuple instead of an array (``ndarray.item``).
         """
-        xl = self._xl
-        if xl is None:
-            xl = self._xl = tuple(self._x.tolist())
-        return xl
+        # no cache shared by a cycle's ten reads: it saved 6.4 % of the compiled
+        # engine's CPU time, under the 10 % a second path must gain (docs/design.md §10)
+        return tuple(self._x.tolist())
 
     def lengths_mm_into(self, out: list[float]) -> None:
         """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
@@ -540,7 +535,6 @@ class Crane:
                 self._x[3 * i + 1] = 0.0  # the brake stops the drum
             if now in floating and was not in floating:
                 self._x[3 * i] = 0.0  # the driver opens: no current
-        self._xl = None  # the onset effects above change the state (state_floats)
         self._cfg = new
         self._fast: tuple[float, tuple[int, ...], _Mats] | None = None
         self._mech = self._mechanisms()
@@ -645,7 +639,6 @@ class Crane:
         voltages_v : np.ndarray | Sequence[float]
             ``(n,)`` commanded voltages, V (finite).
         """
-        self._xl = None  # the state changes from here on (state_floats)
         # the engine calls this 15 000 times a run: plain floats, no small-array ufuncs
         if (
             not isinstance(t_s, float)  # float or numpy.float64
@@ -721,19 +714,15 @@ class Crane:
             z[xs] = self._mats(h, self._mech).g.dot(z)
         self._applied = list(u)
         lo, hi = self._theta_min, self._theta_max
-        # the new state as Python floats: the stop check reads its angles, and it is
-        # state_floats' until a stop clamps the state
+        # the new angles as Python floats for the stop check (no small-array ufuncs)
         xl = self._x.tolist()
         k = 2
         for i in range(n):
             th = xl[k]
             if th > hi[i] or th < lo[i]:
                 self._clamp_stops()
-                self._xl = None
                 break
             k += 3
-        else:
-            self._xl = tuple(xl)
 
     def _drive_torque(self) -> np.ndarray:
         """Torque on each drum at standstill (motor plus payload), N m at the motor."""
@@ -749,7 +738,6 @@ class Crane:
         self._stops_changed()
 
     def _clamp_stops(self) -> None:
-        self._xl = None  # the state changes (state_floats)
         th = self._x[2::3]
         for i in range(self.n):
             if th[i] > self._theta_max[i]:
@@ -826,7 +814,6 @@ class Crane:
         voltages_v : np.ndarray
             ``(steps, n)`` commands, V: row ``k`` is held over step ``k``.
         """
-        self._xl = None  # the state changes from here on (state_floats)
         volts = np.asarray(voltages_v, dtype=float)
         if volts.ndim != 2 or volts.shape[1] != self.n:
             raise ParameterError(
@@ -882,7 +869,6 @@ class Crane:
                 u = u[:seg]
             applied[k : k + seg] = u
             self._x[:] = block[-1]
-            self._xl = None  # the state changes (state_floats)
             self._applied = u[-1].tolist()
             k += seg
         self._t = t0 + steps * dt
