@@ -141,9 +141,9 @@ def test_public_docstrings_give_types() -> None:
     assert not untyped, untyped
 
 
-#: Of those, the modules where every public function and method that takes arguments
+#: Of those, the packages and modules where every public function and method that takes arguments
 #: also has a Parameters section (the others are not there yet).
-FULL_PARAMETERS = ("checks.py", "errors.py", "atomic.py", "rounding.py", "strategy.py",
+FULL_PARAMETERS = ("campaign", "checks.py", "errors.py", "atomic.py", "rounding.py", "strategy.py",
                    "workers.py", "progress.py")
 
 
@@ -172,6 +172,8 @@ def _without_parameters(path: Path) -> list[str]:
 
 def test_functions_with_arguments_document_them() -> None:
     src = ROOT / "src" / "ftcnet"
-    missing = [f"{name}: {fn}" for name in FULL_PARAMETERS
-               for fn in _without_parameters(src / name)]
+    files = [f for name in FULL_PARAMETERS
+             for f in (sorted((src / name).rglob("*.py")) if (src / name).is_dir()
+                       else [src / name])]
+    missing = [f"{f.relative_to(src)}: {fn}" for f in files for fn in _without_parameters(f)]
     assert not missing, missing

@@ -129,6 +129,18 @@ class Expression:
     def evaluate(self, table: Mapping[str, Any], variables: Mapping[str, Any]) -> Any:
         """The value of the expression (a deep copy, never an alias into ``table``).
 
+        Parameters
+        ----------
+        table : Mapping[str, Any]
+            The run's scenario table: a name that is not a variable is its top-level key.
+        variables : Mapping[str, Any]
+            The case's drawn variables, by name.
+
+        Returns
+        -------
+        Any
+            The value.
+
         Raises
         ------
         ExpressionError

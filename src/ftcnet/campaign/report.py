@@ -340,6 +340,16 @@ def _errors(runs: pd.DataFrame) -> pd.DataFrame:
 def build_report(folder: str | os.PathLike[str]) -> CampaignReport:
     """Read a campaign folder and compute its tables.
 
+    Parameters
+    ----------
+    folder : str | os.PathLike[str]
+        The campaign folder.
+
+    Returns
+    -------
+    CampaignReport
+        Its tables.
+
     Raises
     ------
     InputError
@@ -366,7 +376,18 @@ def _figure(w: float = 6.4, h: float = 4.4) -> Figure:
 
 
 def roc_figure(rep: CampaignReport) -> Figure:
-    """Detection rate against false-alarm rate, one point per delta, per strategy."""
+    """Detection rate against false-alarm rate, one point per delta, per strategy.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The ROC.
+    """
     fig = _figure()
     ax = fig.add_subplot()
     th = rep.threshold
@@ -390,7 +411,18 @@ def roc_figure(rep: CampaignReport) -> Figure:
 
 
 def delay_vs_delta_figure(rep: CampaignReport) -> Figure:
-    """Median and p95 detection delay against delta, per strategy."""
+    """Median and p95 detection delay against delta, per strategy.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The delays against delta.
+    """
     fig = _figure()
     ax = fig.add_subplot()
     th = rep.threshold
@@ -410,7 +442,18 @@ def delay_vs_delta_figure(rep: CampaignReport) -> Figure:
 
 
 def delay_histogram_figure(rep: CampaignReport) -> Figure:
-    """Histograms of the time to detect, per fault kind."""
+    """Histograms of the time to detect, per fault kind.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The histograms.
+    """
     fig = _figure()
     ax = fig.add_subplot()
     f = rep.faults
@@ -429,7 +472,18 @@ def delay_histogram_figure(rep: CampaignReport) -> Figure:
 
 
 def confusion_figure(rep: CampaignReport) -> Figure:
-    """The classification confusion matrix as an image with counts."""
+    """The classification confusion matrix as an image with counts.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The confusion matrix.
+    """
     cm = rep.confusion
     fig = _figure(7.0, 0.6 * max(len(cm), 1) + 2.0)
     ax = fig.add_subplot()
@@ -451,7 +505,18 @@ def confusion_figure(rep: CampaignReport) -> Figure:
 
 
 def j_box_figure(rep: CampaignReport) -> Figure:
-    """Box plots of the J change (%) against the fault-free twin, per fault and strategy."""
+    """Box plots of the J change (%) against the fault-free twin, per fault and strategy.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The box plots.
+    """
     fig = _figure(7.0, 4.6)
     ax = fig.add_subplot()
     jc = rep.j_change
@@ -496,7 +561,18 @@ def _fmt(v: Any) -> str:
 
 
 def markdown_table(df: pd.DataFrame) -> str:
-    """A DataFrame as a Markdown table (numbers to 3 significant digits)."""
+    """A DataFrame as a Markdown table (numbers to 3 significant digits).
+
+    Parameters
+    ----------
+    df : pd.DataFrame
+        The table.
+
+    Returns
+    -------
+    str
+        Its Markdown text.
+    """
     if df.empty:
         return "(none)\n"
     cols = [str(c) for c in df.columns]
@@ -507,7 +583,18 @@ def markdown_table(df: pd.DataFrame) -> str:
 
 
 def markdown(rep: CampaignReport) -> str:
-    """The Markdown report: counts, every table, the figures."""
+    """The Markdown report: counts, every table, the figures.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+
+    Returns
+    -------
+    str
+        The text of ``report.md``.
+    """
     s = rep.summary()
     parts = [
         f"# Campaign {rep.name}\n",
@@ -544,6 +631,18 @@ def write_report(rep: CampaignReport, out: str | os.PathLike[str]) -> list[str]:
 
     An earlier report folder at ``out`` (one holding ``report.md``) is replaced whole;
     any other non-empty folder is refused.
+
+    Parameters
+    ----------
+    rep : CampaignReport
+        The report (:func:`build_report`).
+    out : str | os.PathLike[str]
+        The report folder.
+
+    Returns
+    -------
+    list[str]
+        The names of the files written.
     """
     target = Path(out)
     target.parent.mkdir(parents=True, exist_ok=True)

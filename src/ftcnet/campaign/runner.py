@@ -162,7 +162,18 @@ def _lost(fut: Any) -> str | None:
 
 
 def run_serial(runs: Sequence[PlannedRun]) -> list[dict[str, Any]]:
-    """Run a plan in this process, one run after the other (the benchmark's reference)."""
+    """Run a plan in this process, one run after the other (the benchmark's reference).
+
+    Parameters
+    ----------
+    runs : Sequence[PlannedRun]
+        The runs.
+
+    Returns
+    -------
+    list[dict[str, Any]]
+        Their rows, in order (:func:`ftcnet.campaign.worker.run_one`).
+    """
     return [run_one(r.payload()) for r in runs]
 
 
@@ -193,6 +204,11 @@ def _client(
 
 def check_address(scheduler: str) -> None:
     """Check a scheduler address's form (``tcp://HOST:PORT``) without connecting.
+
+    Parameters
+    ----------
+    scheduler : str
+        The address given.
 
     Raises
     ------

@@ -111,6 +111,17 @@ def set_path(table: dict[str, Any], path: KeyPath, value: Any, where: str) -> No
 
     A list index may be one past the end (the item is appended); a missing table key
     is created.
+
+    Parameters
+    ----------
+    table : dict[str, Any]
+        The scenario table.
+    path : KeyPath
+        The keys and list indices to the value.
+    value : Any
+        The value to set.
+    where : str
+        Where the path comes from, for the message.
     """
     node: Any = table
     for depth, part in enumerate(path):
@@ -382,6 +393,18 @@ def run_key(scenario: Mapping[str, Any], version: str = __version__) -> str:
     ``name``, ``description`` and ``outputs`` do not change the trajectory (the
     engine's random streams come from ``seed`` alone) and are left out, so one run
     reached from two cases is run once.
+
+    Parameters
+    ----------
+    scenario : Mapping[str, Any]
+        The validated scenario (``model_dump(mode="json")``).
+    version : str
+        The ftcnet version.
+
+    Returns
+    -------
+    str
+        32 hex digits.
     """
     body = {k: v for k, v in scenario.items() if k not in ("name", "description", "outputs")}
     text = json.dumps({"ftcnet": version, "scenario": body}, sort_keys=True,
@@ -570,7 +593,18 @@ def shipped_campaigns() -> dict[str, Path]:
 
 
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
-    """A campaign spec file: an existing path, or the name of a shipped campaign."""
+    """A campaign spec file: an existing path, or the name of a shipped campaign.
+
+    Parameters
+    ----------
+    name_or_path : str | Path
+        A path, or a shipped campaign's name (``threshold``).
+
+    Returns
+    -------
+    Path
+        The spec file.
+    """
     return resolve_shipped(name_or_path, "campaigns", what="campaign", error=CampaignError)
 
 
@@ -653,7 +687,25 @@ def _parse_section(
 def parse_campaign(
     data: Mapping[str, Any], source: str, folder: Path | None = None, text: str = ""
 ) -> CampaignSpec:
-    """Validate a parsed spec table (see :func:`load_campaign`)."""
+    """Validate a parsed spec table (see :func:`load_campaign`).
+
+    Parameters
+    ----------
+    data : Mapping[str, Any]
+        The spec's parsed TOML table.
+    source : str
+        The file, for messages.
+    folder : Path | None
+        Where a relative base scenario path is looked for first (the spec's folder);
+        otherwise, and with None, it is a path or a shipped scenario's name.
+    text : str
+        The spec's text (kept with the results).
+
+    Returns
+    -------
+    CampaignSpec
+        The checked spec.
+    """
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise CampaignError(f"{source}: {unknown[0]}: unknown key")
@@ -744,6 +796,16 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
     The spec's tables are checked here; every run's scenario is validated by
     :meth:`CampaignSpec.plan`.
 
+    Parameters
+    ----------
+    name_or_path : str | Path
+        A spec file, or a shipped campaign's name.
+
+    Returns
+    -------
+    CampaignSpec
+        The checked spec.
+
     Raises
     ------
     CampaignError
@@ -768,7 +830,18 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
 
 
 def plan_summary(runs: Sequence[PlannedRun]) -> dict[str, int]:
-    """Runs per case."""
+    """Runs per case.
+
+    Parameters
+    ----------
+    runs : Sequence[PlannedRun]
+        A plan.
+
+    Returns
+    -------
+    dict[str, int]
+        Runs per case name, in the plan's order.
+    """
     out: dict[str, int] = {}
     for r in runs:
         out[r.case] = out.get(r.case, 0) + 1

@@ -232,7 +232,18 @@ class CampaignStore:
             fh.write("\n")
 
     def write_batch(self, rows: Iterable[Mapping[str, Any]]) -> Path | None:
-        """Write one batch of rows as a new Parquet file (atomically); None if empty."""
+        """Write one batch of rows as a new Parquet file (atomically); None if empty.
+
+        Parameters
+        ----------
+        rows : Iterable[Mapping[str, Any]]
+            Rows of :data:`SCHEMA`.
+
+        Returns
+        -------
+        Path | None
+            The file written.
+        """
         rows = list(rows)
         if not rows:
             return None
@@ -300,7 +311,18 @@ def read_runs(
 
 
 def stored_keys(folder: str | os.PathLike[str]) -> set[str]:
-    """The keys of the runs stored in a campaign folder (what ``--resume`` skips)."""
+    """The keys of the runs stored in a campaign folder (what ``--resume`` skips).
+
+    Parameters
+    ----------
+    folder : str | os.PathLike[str]
+        The campaign folder.
+
+    Returns
+    -------
+    set[str]
+        The stored keys.
+    """
     parts = _parts(Path(folder))
     out: set[str] = set()
     for p in parts:

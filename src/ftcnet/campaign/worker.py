@@ -62,7 +62,22 @@ def _base_row(payload: Mapping[str, Any]) -> dict[str, Any]:
 def error_row(
     payload: Mapping[str, Any], exc: BaseException, wall_s: float | None
 ) -> dict[str, Any]:
-    """The row of a run that raised (or whose worker was lost)."""
+    """The row of a run that raised (or whose worker was lost).
+
+    Parameters
+    ----------
+    payload : Mapping[str, Any]
+        The run's payload (:meth:`PlannedRun.payload`).
+    exc : BaseException
+        What it raised.
+    wall_s : float | None
+        Its wall time until then, s.
+
+    Returns
+    -------
+    dict[str, Any]
+        The row, ``ok`` False.
+    """
     row = _base_row(payload)
     row["error_class"] = type(exc).__name__
     row["error_message"] = " ".join(str(exc).split())[:2000]
@@ -91,7 +106,26 @@ def bus_columns(bus: Any) -> dict[str, Any]:
 
 def above_s(t_s: np.ndarray, spread_mm: np.ndarray, delta_mm: float, period_s: float,
             start_s: float | None = None, end_s: float | None = None) -> float:
-    """Time with the spread above ``delta_mm`` in ``[start_s, end_s)``, s (samples x period)."""
+    """Time with the spread above ``delta_mm`` in ``[start_s, end_s)``, s (samples x period).
+
+    Parameters
+    ----------
+    t_s : np.ndarray
+        Sample times, s.
+    spread_mm : np.ndarray
+        The spread of the rope lengths at each sample, mm.
+    delta_mm : float
+        The threshold, mm.
+    period_s : float
+        The sampling period, s.
+    start_s, end_s : float | None
+        The window; None leaves that side open.
+
+    Returns
+    -------
+    float
+        The time, s.
+    """
     mask = spread_mm > delta_mm
     if start_s is not None:
         mask &= t_s >= start_s
@@ -164,7 +198,18 @@ def _faults(
 
 
 def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
-    """Run one planned scenario and return its row (never raises for a run's failure)."""
+    """Run one planned scenario and return its row (never raises for a run's failure).
+
+    Parameters
+    ----------
+    payload : Mapping[str, Any]
+        A plan entry's payload (:meth:`PlannedRun.payload`).
+
+    Returns
+    -------
+    dict[str, Any]
+        Its row of :data:`ftcnet.campaign.store.SCHEMA`.
+    """
     start = time.perf_counter()
     try:
         from ftcnet.analysis import metrics as m
