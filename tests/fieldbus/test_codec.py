@@ -34,6 +34,9 @@ TABLE = {
                      "eps_s"}),
     "HEARTBEAT": (0x700, {"node_state"}),
 }
+# docs/interfaces.md: each message's SecOC cryptographic PDU, its id + 0x10
+TABLE.update({f"SEC{b}": (i + 0x10, {"freshness", "mac", "link"}) for b, (i, _s) in
+              list(TABLE.items())})
 # ranges the design asks for (prompt of issue 4): (low must be <=, high must be >=)
 REQUIRED_RANGES = {
     "length_mm": (0.0, 2000.0), "reference_mm": (0.0, 2000.0),

@@ -59,6 +59,8 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
                    help="release jitter of the nodes' frames after SYNC, in us (default 0)")
     a.add_argument("--deadline-ms", type=float, default=None,
                    help="deadline of every message in ms (default: one period)")
+    a.add_argument("--secoc", action="store_true",
+                   help="add the SecOC cryptographic PDU of every message (design.md §20)")
     a.set_defaults(func=_analyze)
 
 
@@ -91,6 +93,7 @@ def _analyze(args: argparse.Namespace) -> Outcome:
     sched = Schedule.default(
         n_nodes=n_nodes, period_s=period_s, cond_every=args.cond_every,
         heartbeat_every=args.heartbeat_every, heartbeat_offset=args.heartbeat_offset,
+        secoc=args.secoc,
     )
     bitrate = require_in_range("--bitrate", args.bitrate, 10_000.0, 1_000_000.0, "bit/s")
     report = sched.analyze(bitrate, node_jitter_s=jitter_s, deadline_s=deadline_s)

@@ -26,7 +26,7 @@ Decoder = Callable[[bytes, str], dict[str, Any]]
 Crc = Callable[[bytes, int], int]
 
 #: The DBC this file was generated from (the codec uses it only for that file).
-DBC_SHA256: Final = 'd72f141410540142e66cbec1287189b8a1879e0bec0d826bcfc16e01f9e9e84a'
+DBC_SHA256: Final = '52bc42640c8c9475a1c5746a4f3d3f63be6519f2c2e0fc0fee25e8b92f9cfec4'
 
 EMCY_E1: Final = frozenset(int(m) for m in FaultClass)
 EMCY_M1: Final = {int(m): m for m in FaultClass}
@@ -131,6 +131,64 @@ def EMCY_decode(d: bytes, m: str) -> dict[str, Any]:
         'fault_code': x0,
         'fault_class': x1,
         'node_state': x2,
+    }
+
+
+# --- SECSYNC: SECSYNC (0x090), SECEMCY_1 (0x091), SECEMCY_2 (0x092), SECEMCY_3 (0x093), SECCMD_1 (0x111), SECCMD_2 (0x112), SECCMD_3 (0x113), SECSTATUS_1 (0x191), SECSTATUS_2 (0x192), SECSTATUS_3 (0x193), SECCOND_1 (0x211), SECCOND_2 (0x212), SECCOND_3 (0x213), SECHEARTBEAT_1 (0x711), SECHEARTBEAT_2 (0x712), SECHEARTBEAT_3 (0x713)
+
+
+def SECSYNC_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    if len(s) != 3:
+        _keys(m, s)
+    acc = 0
+    try:
+        x0 = s['freshness']
+    except KeyError:
+        _keys(m, s)
+    if type(x0) is not int and type(x0) is not float:
+        x0 = _number(x0, 'freshness', m)
+    f0: float = x0
+    if not (-1e-06 <= f0 <= 255.000001):
+        raise _bad(m, 0, x0)
+    n0: int = _round(f0)
+    acc |= (n0 & 255) << 0
+    try:
+        x1 = s['mac']
+    except KeyError:
+        _keys(m, s)
+    if type(x1) is not int and type(x1) is not float:
+        x1 = _number(x1, 'mac', m)
+    f1: float = x1
+    if not (-1e-06 <= f1 <= 16777215.000001):
+        raise _bad(m, 1, x1)
+    n1: int = _round(f1)
+    acc |= (n1 & 16777215) << 8
+    try:
+        x2 = s['link']
+    except KeyError:
+        _keys(m, s)
+    if type(x2) is not int and type(x2) is not float:
+        x2 = _number(x2, 'link', m)
+    f2: float = x2
+    if not (-1e-06 <= f2 <= 255.000001):
+        raise _bad(m, 2, x2)
+    n2: int = _round(f2)
+    acc |= (n2 & 255) << 32
+    return acc
+
+
+def SECSYNC_decode(d: bytes, m: str) -> dict[str, Any]:
+    v = int.from_bytes(d, 'little')
+    r = (v >> 0) & 255
+    x0 = r
+    r = (v >> 8) & 16777215
+    x1 = r
+    r = (v >> 32) & 255
+    x2 = r
+    return {
+        'freshness': x0,
+        'mac': x1,
+        'link': x2,
     }
 
 
@@ -576,6 +634,22 @@ CODECS: Final[dict[str, tuple[Encoder, Decoder, Crc | None]]] = {
     'EMCY_1': (EMCY_encode, EMCY_decode, None),
     'EMCY_2': (EMCY_encode, EMCY_decode, None),
     'EMCY_3': (EMCY_encode, EMCY_decode, None),
+    'SECSYNC': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECEMCY_1': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECEMCY_2': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECEMCY_3': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECCMD_1': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECCMD_2': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECCMD_3': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECSTATUS_1': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECSTATUS_2': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECSTATUS_3': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECCOND_1': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECCOND_2': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECCOND_3': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECHEARTBEAT_1': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECHEARTBEAT_2': (SECSYNC_encode, SECSYNC_decode, None),
+    'SECHEARTBEAT_3': (SECSYNC_encode, SECSYNC_decode, None),
     'CMD_1': (CMD_encode, CMD_decode, CMD_crc),
     'CMD_2': (CMD_encode, CMD_decode, CMD_crc),
     'CMD_3': (CMD_encode, CMD_decode, CMD_crc),

@@ -124,6 +124,7 @@ class Schedule:
         cond_offset: int = 0,
         heartbeat_offset: int | None = None,
         dbc_path: str | Path | None = None,
+        secoc: bool = False,
     ) -> Schedule:
         """The schedule of docs/design.md §5 for ``n_nodes`` actuators.
 
@@ -140,6 +141,9 @@ class Schedule:
             Cycle offsets; heartbeats default to ``heartbeat_every // 2``.
         dbc_path : str | Path | None
             DBC for the payload lengths; the package's by default.
+        secoc : bool
+            Add each message's SecOC cryptographic PDU (``SEC<name>``, its id + 0x10,
+            sent right after it: docs/design.md §20).
         """
         n = require_int_in_range("n_nodes", n_nodes, 1, 127)
         require_positive("period_s", period_s, "s")
@@ -165,6 +169,13 @@ class Schedule:
                 ScheduledMessage(f"HEARTBEAT_{i}", "HEARTBEAT", i, BASE_IDS["HEARTBEAT"] + i,
                                  dlc["HEARTBEAT"], node, he, ho),
             ]
+        if secoc:
+            from ftcnet.fieldbus.secoc import SEC_DLC, SEC_ID_OFFSET
+
+            msgs += [ScheduledMessage(f"SEC{m.name}", f"SEC{m.base}", m.node,
+                                      m.arbitration_id + SEC_ID_OFFSET, SEC_DLC, m.sender,
+                                      m.every, m.offset) for m in msgs]
+            msgs.sort(key=lambda m: m.arbitration_id)
         return cls(tuple(msgs), period_s, n)
 
     # --- queries --------------------------------------------------------------------

@@ -156,6 +156,11 @@ class Engine:
             )
         # (node, its endpoint), for the cycle loop
         self._node_io = list(zip(self.nodes, self.node_eps, strict=True))
+        # SecOC endpoints and the attacker of [bus.secoc] / [[bus.attacks]] (§20)
+        from ftcnet.sim import attacks
+
+        self.attacker: attacks.Attacker | None = None
+        attacks.install(self)
 
     def _node_accept(self, node: int) -> list[int] | None:
         """The ids node ``node`` consumes (SmartActuator.handle), None without filters."""
@@ -163,12 +168,17 @@ class Engine:
             return None
         codec = self.codec
         peers = [m for m in codec.nodes if m != node]
-        return [
+        ids = [
             codec.arbitration_id("SYNC"),
             codec.arbitration_id("CMD", node),
             *(codec.arbitration_id("STATUS", m) for m in peers),
             *(codec.arbitration_id("COND", m) for m in peers),
         ]
+        if self.scenario.bus.secoc is not None:  # and their cryptographic PDUs
+            from ftcnet.fieldbus.secoc import SEC_ID_OFFSET
+
+            ids += [i + SEC_ID_OFFSET for i in ids]
+        return ids
 
     # -- running -------------------------------------------------------------------------
 
@@ -178,8 +188,13 @@ class Engine:
         bus = self.bus
         coord_ep = self.coord_ep
         coordinator = self.coordinator
+        attacker = self.attacker
+        if attacker is not None:
+            attacker.inject(t_s, 0)
         coord_ep.send_all(coordinator.start_cycle(t_s))
         bus.transmit_window(t_s)
+        if attacker is not None:
+            attacker.inject(t_s, 1)
         # a node's frames are only queued here (the bus sends them in the next window),
         # so sending each as it is returned is the same as sending them after the loop
         for node, ep in self._node_io:
@@ -271,8 +286,10 @@ class Engine:
 
     def _events(self) -> list[EventRecord]:
         from ftcnet.fieldbus.enums import FaultClass
+        from ftcnet.sim.attacks import security_events
 
         events = fault_onset_events(self.scenario)
+        events += security_events(self)
         for e in self.coordinator.events:
             fc = None if e.fault_class is None else FaultClass(int(e.fault_class))
             events.append(EventRecord(float(e.t_s), str(e.kind), int(e.node), fc, dict(e.data)))
@@ -280,6 +297,8 @@ class Engine:
         return events
 
     def _bus_summary(self) -> BusSummary:
+        from ftcnet.sim.attacks import security_counts
+
         st = self.bus.stats
         load = np.asarray(st.load_pct_per_cycle, dtype=float)
         return BusSummary(
@@ -289,6 +308,7 @@ class Engine:
             overruns=int(st.overruns),
             load_pct_mean=float(load.mean()) if load.size else 0.0,
             load_pct_max=float(load.max()) if load.size else 0.0,
+            security=security_counts(self),
         )
 
     def _result(self, cols: dict[str, np.ndarray]) -> Result:

@@ -135,10 +135,13 @@ class BusSummary:
     overruns: int
     load_pct_mean: float
     load_pct_max: float
+    #: SecOC: accepted and rejected frames by reason, summed over the receivers
+    #: (docs/design.md §20); None without ``[bus.secoc]``.
+    security: dict[str, int] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The statistics as a JSON-ready dict."""
-        return {
+        d: dict[str, Any] = {
             "load_pct_mean": float(self.load_pct_mean),
             "load_pct_max": float(self.load_pct_max),
             "frames": int(self.frames),
@@ -146,6 +149,9 @@ class BusSummary:
             "crc_errors": int(self.crc_errors),
             "overruns": int(self.overruns),
         }
+        if self.security is not None:
+            d["security"] = {str(k): int(v) for k, v in self.security.items()}
+        return d
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> BusSummary:
@@ -157,6 +163,8 @@ class BusSummary:
             overruns=int(d.get("overruns", 0)),
             load_pct_mean=float(d["load_pct_mean"]),
             load_pct_max=float(d["load_pct_max"]),
+            security=(None if d.get("security") is None
+                      else {str(k): int(v) for k, v in d["security"].items()}),
         )
 
 

@@ -353,6 +353,45 @@ class CoordinatorSpec(_Strict):
     length_filter_s: float | None = None
 
 
+class SecOCSpec(_Strict):
+    """Authenticated frames (docs/design.md §20): the rig's key file.
+
+    A relative ``key_file`` is relative to the scenario file's folder; the environment
+    variable ``FTCNET_SECOC_KEY_FILE`` overrides it.
+    """
+
+    key_file: Annotated[str, Field(min_length=1, max_length=4096)]
+
+
+class AttackSpec(_Strict):
+    """One attack on the bus (``[[bus.attacks]]``, :mod:`ftcnet.sim.attacks`).
+
+    ``kind``: ``forge`` (the last genuine frame of ``message`` with ``signals``
+    changed, alive counter + 1 and a valid E2E CRC), ``replay`` (the genuine frames of
+    ``message`` and their cryptographic PDUs as seen ``lag_s`` earlier), ``flood``
+    (``rate`` forged frames a cycle), ``counter-steal`` (the last genuine payload with
+    the E2E counter and the freshness ``skip`` values ahead, sent before the genuine
+    frame). ``mac``: ``random`` adds a cryptographic PDU with the expected truncated
+    freshness, a correct message link and a random MAC; ``none`` sends no PDU.
+    """
+
+    kind: Literal["forge", "replay", "flood", "counter-steal"]
+    message: Annotated[str, Field(min_length=1, max_length=40)]
+    start_s: Annotated[float, Field(ge=0.0)]
+    end_s: Annotated[float, Field(gt=0.0)]
+    signals: dict[str, float] = Field(default_factory=dict, max_length=16)
+    mac: Literal["random", "none"] = "random"
+    rate: Annotated[int, Field(ge=1, le=100)] = 1
+    lag_s: Annotated[float, Field(gt=0.0, le=3600.0)] = 1.0
+    skip: Annotated[int, Field(ge=1, le=14)] = 1
+
+    @model_validator(mode="after")
+    def _check(self) -> AttackSpec:
+        if self.end_s <= self.start_s:
+            raise ValueError(f"end_s must be > start_s ({self.start_s!r} s), got {self.end_s!r}")
+        return self
+
+
 class BusSpec(_Strict):
     """The CAN bus and its seeded fault injection."""
 
@@ -361,6 +400,9 @@ class BusSpec(_Strict):
     drop_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     corrupt_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     delay_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    # SecOC and attacks (docs/design.md §20; ftcnet.sim.attacks)
+    secoc: SecOCSpec | None = None
+    attacks: list[AttackSpec] = Field(default_factory=list, max_length=64)
 
 
 class OutputSpec(_Strict):
@@ -505,6 +547,9 @@ def _check_semantics(s: Scenario, source: str) -> None:
             f"got values from {lo!r} to {hi!r}"
         )
     _check_schedule(s, source)
+    from ftcnet.sim import attacks
+
+    attacks.check(s, source)
 
 
 def _check_schedule(s: Scenario, source: str) -> None:
@@ -515,7 +560,8 @@ def _check_schedule(s: Scenario, source: str) -> None:
     from ftcnet.fieldbus.schedule import Schedule
 
     sched = Schedule.default(
-        n_nodes=len(s.actuators), period_s=s.period_s, cond_every=s.coordinator.cond_every
+        n_nodes=len(s.actuators), period_s=s.period_s, cond_every=s.coordinator.cond_every,
+        secoc=s.bus.secoc is not None,
     )
     load = sched.load(float(s.bus.bitrate))
     if load.peak_pct > 100.0:
@@ -801,12 +847,22 @@ def load_scenario(
     # size, nesting and key depth limited before tomllib parses (sim.input_limits)
     data = loads_toml(read_scenario_text(path, src), src)
     data = apply_overrides(data, overrides)
+    _resolve_key_file(data, path)
     notes: list[str] = []
     if any(parse_override(o)[0] == ["duration_s"] for o in overrides):
         notes = _fit_to_duration(data)
     scenario = Scenario.from_mapping(data, src)
     scenario._notes = notes
     return scenario
+
+
+def _resolve_key_file(data: dict[str, Any], path: Path) -> None:
+    """Make a relative ``bus.secoc.key_file`` relative to the scenario file's folder."""
+    bus = data.get("bus")
+    sec = bus.get("secoc") if isinstance(bus, dict) else None
+    kf = sec.get("key_file") if isinstance(sec, dict) else None
+    if isinstance(kf, str) and kf and len(kf) <= 4096 and not Path(kf).is_absolute():
+        sec["key_file"] = str(Path(path).resolve().parent / kf)
 
 
 def _fit_to_duration(data: dict[str, Any]) -> list[str]:

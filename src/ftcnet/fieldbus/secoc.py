@@ -1,0 +1,410 @@
+"""Authenticated frames after AUTOSAR SecOC (docs/design.md §20).
+
+Every safety-relevant frame (SYNC, EMCY, CMD, STATUS, COND, HEARTBEAT) is followed on
+the bus by its *cryptographic PDU* (AUTOSAR SecOC's "secured PDU collection": the
+authentic PDU and the authenticator travel as two frames, because an 8-byte CMD or
+STATUS leaves no room for 32 bits of authentication data in classic CAN). The
+cryptographic PDU of the frame with id ``X`` has id ``X + 0x10`` (:data:`SEC_ID_OFFSET`)
+and 5 bytes (the ``SEC*`` messages of ``ftcnet.dbc``):
+
+=====  ==========================================================================
+byte   content
+=====  ==========================================================================
+0      freshness value, truncated to its 8 least significant bits
+1-3    MAC: the 24 most significant bits of CMAC-AES-128 (NIST SP 800-38B) over
+       id (2 bytes, big endian) || authentic payload || full freshness (4 bytes,
+       big endian), with the key of the frame's sender
+4      message link: CRC-8 SAE J1850 over id and authentic payload (pairs the two
+       frames without a MAC computation; it is no protection, the MAC is)
+=====  ==========================================================================
+
+This is SecOC profile 1's authentication (24-bit truncated MAC, 8-bit truncated
+freshness): the freshness value is a per-id message counter of the sender, starting
+at 1; the receiver reconstructs the full counter as the smallest value above the
+last *accepted* one whose low 8 bits match (then one and two epochs further:
+:attr:`SecOCReceiver.verify_attempts`, for long losses). A frame is accepted only if
+its MAC verifies with that counter; only then does the receiver store the counter
+and pass the authentic frame up (to E2E, to the node). A forged frame therefore never
+advances the receiver's state, and cannot lock the genuine sender out: the next
+genuine frame still verifies. A frame whose MAC verifies with a counter at or below
+the last accepted one is a replay.
+
+The CMAC comes from the ``cryptography`` package. :class:`SecOC` memoizes MACs by
+(id, payload, freshness) in a bounded table: in one process (the lockstep engine) a
+frame's receivers find the MAC its sender computed. It is the same deterministic
+function, so every bus gives the same trajectory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Final
+
+from cryptography.hazmat.primitives.ciphers import algorithms
+from cryptography.hazmat.primitives.cmac import CMAC
+
+from ftcnet.errors import ConfigurationError
+from ftcnet.fieldbus.crc import crc8_sae_j1850
+from ftcnet.fieldbus.database import MessageSpec, message_specs
+from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.frame import new_tuple as _new
+from ftcnet.fieldbus.keys import KeyRing
+
+if TYPE_CHECKING:
+    from ftcnet.fieldbus.bus import Endpoint
+
+__all__ = [
+    "MAC_BYTES",
+    "PROTECTED_MESSAGES",
+    "REJECT_REASONS",
+    "SEC_DLC",
+    "SEC_ID_OFFSET",
+    "SecOC",
+    "SecOCReceiver",
+    "SecOCTransmitter",
+    "SecureEndpoint",
+    "SecurityEvent",
+    "cmac_aes128",
+]
+
+#: Id of a frame's cryptographic PDU: the frame's id plus this.
+SEC_ID_OFFSET: Final = 0x10
+#: Payload bytes of a cryptographic PDU.
+SEC_DLC: Final = 5
+#: Bytes of the truncated MAC (24 bits, SecOC profile 1).
+MAC_BYTES: Final = 3
+#: Base names of the messages SecOC protects.
+PROTECTED_MESSAGES: frozenset[str] = frozenset(
+    {"SYNC", "EMCY", "CMD", "STATUS", "COND", "HEARTBEAT"})
+#: Why a receiver rejected a frame (the keys of :attr:`SecOCReceiver.counts`).
+REJECT_REASONS: tuple[str, ...] = (
+    "bad_mac",          # a cryptographic PDU whose MAC fits no authentic PDU
+    "replay",           # authentic, but its freshness is not newer than the last one
+    "unauthenticated",  # an authentic PDU no valid cryptographic PDU came for
+    "unpaired",         # a cryptographic PDU no authentic PDU came for
+    "malformed",        # a cryptographic PDU of the wrong length
+)
+_FV_MAX: Final = 0xFFFF_FFFF
+_CACHE_MAX: Final = 4096
+
+
+def cmac_aes128(key: bytes, message: bytes) -> bytes:
+    """The full 16-byte CMAC-AES-128 of ``message`` (NIST SP 800-38B, RFC 4493)."""
+    c = CMAC(algorithms.AES(key))
+    c.update(message)
+    return c.finalize()
+
+
+@dataclass(frozen=True)
+class SecurityEvent:
+    """One rejected frame.
+
+    Attributes
+    ----------
+    t_s : float
+        The frame's timestamp.
+    arbitration_id : int
+        The authentic frame's id (for a cryptographic PDU, its id minus 0x10).
+    reason : str
+        One of :data:`REJECT_REASONS`.
+    """
+
+    t_s: float
+    arbitration_id: int
+    reason: str
+
+
+class SecOC:
+    """Keys and MACs of the protected messages of a DBC (shared by senders and receivers).
+
+    Parameters
+    ----------
+    keyring : KeyRing
+        The rig's keys; every sender of a protected message needs one.
+    specs : Iterable[MessageSpec] | None
+        The DBC's messages (the package's by default).
+    """
+
+    def __init__(self, keyring: KeyRing, specs: Iterable[MessageSpec] | None = None) -> None:
+        self.keyring = keyring
+        specs = tuple(message_specs() if specs is None else specs)
+        by_id = {s.arbitration_id: s for s in specs}
+        self._alg: dict[int, algorithms.AES] = {}
+        for s in specs:
+            if s.base not in PROTECTED_MESSAGES:
+                continue
+            sec = by_id.get(s.arbitration_id + SEC_ID_OFFSET)
+            if sec is None or sec.dlc != SEC_DLC:
+                raise ConfigurationError(
+                    f"DBC: {s.name} must have a cryptographic PDU SEC{s.name} at id "
+                    f"0x{s.arbitration_id + SEC_ID_OFFSET:03X} with {SEC_DLC} bytes"
+                )
+            self._alg[s.arbitration_id] = algorithms.AES(keyring.key(s.sender))
+        #: Ids of the authentic PDUs SecOC protects.
+        self.protected_ids: frozenset[int] = frozenset(self._alg)
+        #: Ids of their cryptographic PDUs.
+        self.sec_ids: frozenset[int] = frozenset(a + SEC_ID_OFFSET for a in self._alg)
+        self._cache: dict[tuple[int, bytes, int], bytes] = {}
+
+    def mac(self, arbitration_id: int, payload: bytes, freshness: int) -> bytes:
+        """The truncated MAC (3 bytes) of one authentic PDU with its full freshness."""
+        key = (arbitration_id, payload, freshness)
+        m = self._cache.get(key)
+        if m is None:
+            c = CMAC(self._alg[arbitration_id])
+            c.update(arbitration_id.to_bytes(2, "big") + payload
+                     + freshness.to_bytes(4, "big"))
+            m = c.finalize()[:MAC_BYTES]
+            if len(self._cache) >= _CACHE_MAX:
+                self._cache.clear()
+            self._cache[key] = m
+        return m
+
+    @staticmethod
+    def link(arbitration_id: int, payload: bytes) -> int:
+        """The message link of an authentic PDU (CRC-8 SAE J1850 over id and payload)."""
+        return crc8_sae_j1850(arbitration_id.to_bytes(2, "little") + payload)
+
+
+class SecOCTransmitter:
+    """The sender side: numbers each protected frame and builds its cryptographic PDU.
+
+    Parameters
+    ----------
+    secoc : SecOC
+        Keys and MACs.
+    """
+
+    def __init__(self, secoc: SecOC) -> None:
+        self.secoc = secoc
+        self._fv: dict[int, int] = {}
+
+    def protect(self, frame: Frame) -> tuple[Frame, ...]:
+        """``(frame, its cryptographic PDU)``, or ``(frame,)`` for an unprotected id."""
+        aid, data, t = frame
+        s = self.secoc
+        if aid not in s.protected_ids:
+            return (frame,)
+        fv = self._fv.get(aid, 0) + 1
+        if fv > _FV_MAX:
+            raise ConfigurationError(
+                f"SecOC freshness of id 0x{aid:03X} must stay below 2^32: renew the keys")
+        self._fv[aid] = fv
+        data = bytes(data)
+        sec = bytes((fv & 0xFF,)) + s.mac(aid, data, fv) + bytes((s.link(aid, data),))
+        return (frame, _new(Frame, (aid + SEC_ID_OFFSET, sec, t)))
+
+
+class SecOCReceiver:
+    """The receiver side: pairs, verifies and passes on authentic frames.
+
+    Feed every received frame to :meth:`receive`; it returns the authentic frames that
+    verified (usually the one just completed by its cryptographic PDU) and passes
+    frames of other ids through. Rejections are counted per reason
+    (:attr:`counts`) and logged (:attr:`events`, the first ``max_events``).
+
+    Parameters
+    ----------
+    secoc : SecOC
+        Keys and MACs.
+    expire_s : float
+        A half of a pair waits this long (by frame timestamps) for its other half.
+    verify_attempts : int
+        Freshness epochs tried per cryptographic PDU (1: only the next 255 values).
+    max_pending : int
+        Halves kept per id; the oldest go first (a flood beyond a bus's capacity).
+    max_events : int
+        Security events kept (counts go on).
+    on_event : Callable[[SecurityEvent], None] | None
+        Called with every rejection.
+    """
+
+    def __init__(
+        self, secoc: SecOC, *, expire_s: float = 0.005, verify_attempts: int = 3,
+        max_pending: int = 128, max_events: int = 1000,
+        on_event: Callable[[SecurityEvent], None] | None = None,
+    ) -> None:
+        self.secoc = secoc
+        self.expire_s = float(expire_s)
+        self.verify_attempts = int(verify_attempts)
+        self.max_pending = int(max_pending)
+        self.max_events = int(max_events)
+        self.on_event = on_event
+        self._last: dict[int, int] = {}
+        self._auth: dict[int, list[Frame]] = {}
+        self._sec: dict[int, list[Frame]] = {}
+        #: Accepted frames, freshness values skipped (lost), and rejections by reason.
+        self.counts: dict[str, int] = {"accepted": 0, "lost": 0,
+                                       **dict.fromkeys(REJECT_REASONS, 0)}
+        #: The first ``max_events`` rejections.
+        self.events: list[SecurityEvent] = []
+
+    @property
+    def rejected(self) -> int:
+        """Frames rejected, every reason."""
+        c = self.counts
+        return sum(c[r] for r in REJECT_REASONS)
+
+    def _reject(self, t_s: float, aid: int, reason: str) -> None:
+        self.counts[reason] += 1
+        ev = SecurityEvent(float(t_s), aid, reason)
+        if len(self.events) < self.max_events:
+            self.events.append(ev)
+        if self.on_event is not None:
+            self.on_event(ev)
+
+    def _expire(self, now: float) -> None:
+        limit = now - self.expire_s
+        for table, reason in ((self._auth, "unauthenticated"), (self._sec, "unpaired")):
+            for aid, lst in table.items():
+                while lst and lst[0].timestamp < limit:
+                    self._reject(lst.pop(0).timestamp, aid, reason)
+
+    def flush(self) -> None:
+        """Count every half still waiting as rejected (the end of a run)."""
+        self._expire(float("inf"))
+
+    def receive(self, frame: Frame) -> list[Frame]:
+        """The authentic frames ``frame`` completes (or ``[frame]`` for other ids)."""
+        aid = frame.arbitration_id
+        s = self.secoc
+        if self._auth or self._sec:
+            self._expire(frame.timestamp)
+        if aid in s.protected_ids:
+            sec = self._sec.get(aid)
+            if sec:
+                for c in reversed(sec):
+                    if self._verify(aid, frame, c) == _ACCEPTED:
+                        sec.remove(c)
+                        return [frame]
+            self._push(self._auth, aid, frame, "unauthenticated")
+            return []
+        if aid in s.sec_ids:
+            base = aid - SEC_ID_OFFSET
+            if len(frame.data) != SEC_DLC:
+                self._reject(frame.timestamp, base, "malformed")
+                return []
+            pend = self._auth.get(base)
+            linked = False
+            if pend:
+                for p in reversed(pend):
+                    r = self._verify(base, p, frame)
+                    if r == _ACCEPTED:
+                        pend.remove(p)
+                        return [p]
+                    linked = linked or r == _FAILED
+            if linked:  # its authentic PDU is here, its MAC fits none: rejected now
+                self._classify(base, pend or [], frame)
+            else:       # its authentic PDU may still come (a delayed frame)
+                self._push(self._sec, base, frame, "unpaired")
+            return []
+        return [frame]
+
+    def _push(self, table: dict[int, list[Frame]], aid: int, frame: Frame,
+              reason: str) -> None:
+        lst = table.setdefault(aid, [])
+        lst.append(frame)
+        if len(lst) > self.max_pending:
+            self._reject(lst.pop(0).timestamp, aid, reason)
+
+    def _verify(self, aid: int, auth: Frame, sec: Frame) -> int:
+        """Accept the pair if its MAC verifies with a newer freshness value.
+
+        Returns ``_ACCEPTED``, ``_FAILED`` (linked, MAC wrong) or ``_UNLINKED``.
+        """
+        s = self.secoc
+        data = bytes(auth.data)
+        sd = sec.data
+        if s.link(aid, data) != sd[4]:
+            return _UNLINKED
+        mac = bytes(sd[1:4])
+        last = self._last.get(aid, 0)
+        fv = (last & ~0xFF) | sd[0]
+        if fv <= last:
+            fv += 0x100
+        for _ in range(self.verify_attempts):
+            if fv > _FV_MAX:
+                break
+            if s.mac(aid, data, fv) == mac:
+                if last:
+                    self.counts["lost"] += fv - last - 1
+                self._last[aid] = fv
+                self.counts["accepted"] += 1
+                return _ACCEPTED
+            fv += 0x100
+        return _FAILED
+
+    def _classify(self, aid: int, pending: list[Frame], sec: Frame) -> None:
+        """Count a rejected cryptographic PDU: a replay if its MAC verifies with an old
+        freshness value (the newest at or below the last accepted one with these low
+        bits) over a pending authentic PDU, else a bad MAC."""
+        s = self.secoc
+        sd = sec.data
+        mac = bytes(sd[1:4])
+        last = self._last.get(aid, 0)
+        old = last - ((last - sd[0]) & 0xFF)
+        replay = None
+        if old > 0:
+            for p in pending:
+                data = bytes(p.data)
+                if s.link(aid, data) == sd[4] and s.mac(aid, data, old) == mac:
+                    replay = p
+                    break
+        if replay is not None:
+            # the replayed authentic PDU is known now: rejected with its PDU
+            pending.remove(replay)
+            self._reject(sec.timestamp, aid, "replay")
+        else:
+            self._reject(sec.timestamp, aid, "bad_mac")
+
+
+_ACCEPTED: Final = 1
+_FAILED: Final = 2
+_UNLINKED: Final = 0
+
+
+class SecureEndpoint:
+    """An endpoint whose frames go through SecOC: what a participant's stack does.
+
+    :meth:`send` queues a protected frame and its cryptographic PDU; :meth:`drain`
+    returns the received authentic frames that verified (and frames of unprotected
+    ids). The wrapped endpoint's other attributes are reachable as before.
+
+    Parameters
+    ----------
+    endpoint : Endpoint
+        The bus endpoint (any backend).
+    secoc : SecOC
+        Keys and MACs.
+    expire_s : float
+        :class:`SecOCReceiver`'s pairing time.
+    """
+
+    def __init__(self, endpoint: Endpoint, secoc: SecOC, *, expire_s: float = 0.005) -> None:
+        self.endpoint = endpoint
+        self.name = endpoint.name
+        self.tx = SecOCTransmitter(secoc)
+        self.rx = SecOCReceiver(secoc, expire_s=expire_s)
+
+    def send(self, frame: Frame) -> None:
+        """Queue ``frame`` (and its cryptographic PDU when its id is protected)."""
+        send = self.endpoint.send
+        for f in self.tx.protect(frame):
+            send(f)
+
+    def send_all(self, frames: Iterable[Frame]) -> None:
+        """Queue several frames, in order."""
+        for f in frames:
+            self.send(f)
+
+    def drain(self) -> list[Frame]:
+        """The verified authentic frames among everything received, in order."""
+        out: list[Frame] = []
+        receive = self.rx.receive
+        for f in self.endpoint.drain():
+            out.extend(receive(f))
+        return out
+
+    def __repr__(self) -> str:
+        return f"SecureEndpoint({self.endpoint!r})"
