@@ -39,6 +39,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "reproduce",
     "bound",
     "bus",
+    "keys",
     "log",
     "campaign",
     "hil",

@@ -43,6 +43,9 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
                    help="print at most N frames (the counts still cover the whole log)")
     d.add_argument("--trace", default=None, metavar="OUT",
                    help="also write the decoded trace to OUT (.parquet or .csv)")
+    d.add_argument("--key-file", default=None, metavar="KEYS",
+                   help="SecOC key file: verify every MAC and freshness value (default: "
+                        "$FTCNET_SECOC_KEY_FILE; without keys the MACs are not checked)")
     d.add_argument("--strict", action="store_true",
                    help="exit with 2 if the log is damaged (unparsed lines, cut short, "
                         "rejected frames, E2E failures) instead of warning")
@@ -81,6 +84,7 @@ def _decode(args: argparse.Namespace) -> Outcome:
         )
     decoded, rejected = decode_frames(frames, codec)
     counter_faults = e2e_faults([f for f, _, _ in decoded], codec)
+    mac_faults, mac_checked = _secoc_faults(frames, codec, args.key_file)
     wanted = set(args.message)
     known = {s.base for s in codec.specs} | {s.name for s in codec.specs}
     unknown = sorted(wanted - known)
@@ -119,6 +123,10 @@ def _decode(args: argparse.Namespace) -> Outcome:
         lines.append(f"{f.timestamp:12.6f}  0x{f.arbitration_id:03X} rejected: {reason}")
     for f, reason in counter_faults:
         lines.append(f"{f.timestamp:12.6f}  0x{f.arbitration_id:03X} E2E: {reason}")
+    for ev in mac_faults:
+        lines.append(f"{ev.t_s:12.6f}  0x{ev.arbitration_id:03X} SecOC: {ev.reason}")
+    if not mac_checked and any(f.arbitration_id in _sec_ids() for f in frames):
+        lines.append("SecOC PDUs present, MACs not verified (no --key-file)")
     for number, why in damage.examples:
         lines.append(f"line {number}: unparsed: {why}")
     if damage.unparsed > len(damage.examples):
@@ -136,6 +144,8 @@ def _decode(args: argparse.Namespace) -> Outcome:
         problems.append(f"{len(rejected)} frame(s) rejected by the codec")
     if counter_faults:
         problems.append(f"{len(counter_faults)} frame(s) fail the E2E counter check")
+    if mac_faults:
+        problems.append(f"{len(mac_faults)} frame(s) fail the SecOC MAC/freshness check")
     damaged = bool(problems)
     n_rows = None
     if args.trace and not (damaged and args.strict):
@@ -160,6 +170,10 @@ def _decode(args: argparse.Namespace) -> Outcome:
             "e2e_failures": len(counter_faults),
             "e2e": [{"t_s": f.timestamp, "arbitration_id": f.arbitration_id,
                      "data": f.data.hex(), "reason": r} for f, r in counter_faults],
+            "secoc_checked": mac_checked,
+            "mac_failures": len(mac_faults),
+            "secoc": [{"t_s": e.t_s, "arbitration_id": e.arbitration_id, "reason": e.reason}
+                      for e in mac_faults],
         },
         "warnings": [] if not damaged else [f"{args.file}: damaged log: " + "; ".join(problems)],
     }
@@ -172,3 +186,24 @@ def _decode(args: argparse.Namespace) -> Outcome:
                          + "; ".join(problems) + "\n")
         exit_code = 2 if args.strict else 0
     return Outcome(text="\n".join([*lines, summary]), data=data, exit_code=exit_code)
+
+
+def _sec_ids() -> frozenset[int]:
+    from ftcnet.fieldbus.database import message_specs
+
+    return frozenset(s.arbitration_id for s in message_specs() if s.base.startswith("SEC"))
+
+
+def _secoc_faults(frames: list[Any], codec: Any, key_file: str | None) -> tuple[list[Any], bool]:
+    """The SecOC rejections of a log (docs/design.md §20), and whether keys were given."""
+    from ftcnet.fieldbus.keys import KeyRing
+    from ftcnet.fieldbus.secoc import SecOC, SecOCReceiver
+
+    ring = KeyRing.load(key_file) if key_file else KeyRing.resolve(None)
+    if ring is None:
+        return [], False
+    rx = SecOCReceiver(SecOC(ring, codec.specs), max_events=1 << 62)
+    for f in frames:
+        rx.receive(f)
+    rx.flush()
+    return list(rx.events), True

@@ -218,14 +218,25 @@ class SecOCReceiver:
         Security events kept (counts go on).
     on_event : Callable[[SecurityEvent], None] | None
         Called with every rejection.
+    consumes : Iterable[int] | None
+        The protected ids this participant consumes (its SecOC Rx configuration); the
+        frames of the other protected ids and their PDUs are dropped unverified (a
+        participant that never sees a sender's frames has no freshness to check them
+        against). None: every protected id.
     """
 
     def __init__(
         self, secoc: SecOC, *, expire_s: float = 0.005, verify_attempts: int = 3,
         max_pending: int = 128, max_events: int = 1000,
         on_event: Callable[[SecurityEvent], None] | None = None,
+        consumes: Iterable[int] | None = None,
     ) -> None:
         self.secoc = secoc
+        ids = secoc.protected_ids if consumes is None else (
+            frozenset(consumes) & secoc.protected_ids)
+        self._ids = ids
+        self._sec_ids = frozenset(i + SEC_ID_OFFSET for i in ids)
+        self._ignored = (secoc.protected_ids | secoc.sec_ids) - ids - self._sec_ids
         self.expire_s = float(expire_s)
         self.verify_attempts = int(verify_attempts)
         self.max_pending = int(max_pending)
@@ -268,10 +279,9 @@ class SecOCReceiver:
     def receive(self, frame: Frame) -> list[Frame]:
         """The authentic frames ``frame`` completes (or ``[frame]`` for other ids)."""
         aid = frame.arbitration_id
-        s = self.secoc
         if self._auth or self._sec:
             self._expire(frame.timestamp)
-        if aid in s.protected_ids:
+        if aid in self._ids:
             sec = self._sec.get(aid)
             if sec:
                 for c in reversed(sec):
@@ -280,7 +290,7 @@ class SecOCReceiver:
                         return [frame]
             self._push(self._auth, aid, frame, "unauthenticated")
             return []
-        if aid in s.sec_ids:
+        if aid in self._sec_ids:
             base = aid - SEC_ID_OFFSET
             if len(frame.data) != SEC_DLC:
                 self._reject(frame.timestamp, base, "malformed")
@@ -298,6 +308,8 @@ class SecOCReceiver:
                 self._classify(base, pend or [], frame)
             else:       # its authentic PDU may still come (a delayed frame)
                 self._push(self._sec, base, frame, "unpaired")
+            return []
+        if aid in self._ignored:
             return []
         return [frame]
 
@@ -345,12 +357,17 @@ class SecOCReceiver:
         last = self._last.get(aid, 0)
         old = last - ((last - sd[0]) & 0xFF)
         replay = None
-        if old > 0:
-            for p in pending:
-                data = bytes(p.data)
-                if s.link(aid, data) == sd[4] and s.mac(aid, data, old) == mac:
+        for p in pending:
+            data = bytes(p.data)
+            if s.link(aid, data) != sd[4]:
+                continue
+            for j in range(self.verify_attempts):
+                fv = old - 0x100 * j
+                if fv > 0 and s.mac(aid, data, fv) == mac:
                     replay = p
                     break
+            if replay is not None:
+                break
         if replay is not None:
             # the replayed authentic PDU is known now: rejected with its PDU
             pending.remove(replay)
@@ -379,13 +396,16 @@ class SecureEndpoint:
         Keys and MACs.
     expire_s : float
         :class:`SecOCReceiver`'s pairing time.
+    consumes : Iterable[int] | None
+        The protected ids the participant consumes (:class:`SecOCReceiver`).
     """
 
-    def __init__(self, endpoint: Endpoint, secoc: SecOC, *, expire_s: float = 0.005) -> None:
+    def __init__(self, endpoint: Endpoint, secoc: SecOC, *, expire_s: float = 0.005,
+                 consumes: Iterable[int] | None = None) -> None:
         self.endpoint = endpoint
         self.name = endpoint.name
         self.tx = SecOCTransmitter(secoc)
-        self.rx = SecOCReceiver(secoc, expire_s=expire_s)
+        self.rx = SecOCReceiver(secoc, expire_s=expire_s, consumes=consumes)
 
     def send(self, frame: Frame) -> None:
         """Queue ``frame`` (and its cryptographic PDU when its id is protected)."""

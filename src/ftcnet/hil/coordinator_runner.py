@@ -111,11 +111,24 @@ def run_coordinator(
     state = {"k": -1}
     inbox: list[Any] = []
 
+    from ftcnet.hil.secoc_io import protected, secoc_for
+
+    # SecOC (§20): the coordinator consumes every frame the nodes send
+    sec_tx, sec_rx = secoc_for(scenario, [s.arbitration_id for s in codec.specs
+                                          if s.sender != "COORD"])
+
     def take(msg: Any) -> None:
-        t_mono = time.monotonic()
         fr = frame_from_message(msg)
         if fr is None:
             return
+        if sec_rx is None:
+            take_frame(fr)
+            return
+        for v in sec_rx.receive(fr):  # only what verified goes on
+            take_frame(v)
+
+    def take_frame(fr: Any) -> None:
+        t_mono = time.monotonic()
         k = state["k"]
         # the cycle the frame answers (its timestamp, where the transport keeps it)
         c = round(fr.timestamp / T) if keep_ts else k
@@ -193,10 +206,11 @@ def run_coordinator(
             timing.released(k, time.monotonic(), deadline)
             for n in live:
                 timing.expect(k, n)
-            for f in frames:
-                _send(bus, f._replace(timestamp=t), spec)
-                timing.bus_bits[k] += stuffed_frame_bits(f.arbitration_id, f.data)
-                timing.frames[k] += 1
+            for f0 in frames:
+                for f in protected(sec_tx, f0._replace(timestamp=t)):
+                    _send(bus, f, spec)
+                    timing.bus_bits[k] += stuffed_frame_bits(f.arbitration_id, f.data)
+                    timing.frames[k] += 1
             out["cycles"] = k + 1
         else:
             # the last cycle's answers
@@ -217,6 +231,9 @@ def run_coordinator(
         out["lost_nodes"] = {str(n): t for n, t in lost.items()}
         out["events"] = [e.to_dict() for e in coord.events]
         out["frames_rejected"] = int(coord.frames_rejected)
+        if sec_rx is not None:
+            sec_rx.flush()
+            out["security"] = dict(sec_rx.counts)
         out["summary"] = coord.summary()
         if work is not None:
             w = Path(work)

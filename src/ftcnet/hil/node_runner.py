@@ -154,6 +154,13 @@ def run_node(
         if pending:
             record(*pending.pop())
 
+    from collections import deque
+
+    from ftcnet.hil.secoc_io import protected, secoc_for, with_sec_ids
+
+    sec_tx, sec_rx = secoc_for(scenario, accept)  # the scenario's key file (§20)
+    verified: deque[Any] = deque()
+    accept = with_sec_ids(accept, sec_rx is not None)
     bus = open_can_bus(spec)
     try:
         bus.set_filters([{"can_id": a, "can_mask": 0x7FF, "extended": False} for a in accept])
@@ -180,14 +187,20 @@ def run_node(
                 flush_pending()
                 res["ended"] = "sync_lost"
                 _hold(node, drv, dog_sync, last_cycle, T, speed, hold_s, stop, bus, spec,
-                      record)
+                      record, sec_tx)
                 break
-            msg = _recv(bus, min(limit - now, 0.1), spec)
-            if msg is None:
-                continue
-            fr = frame_from_message(msg)
-            if fr is None:
-                continue
+            if verified:
+                fr = verified.popleft()
+            else:
+                msg = _recv(bus, min(limit - now, 0.1), spec)
+                if msg is None:
+                    continue
+                fr = frame_from_message(msg)
+                if fr is None:
+                    continue
+                if sec_rx is not None:  # only what verified goes on
+                    verified.extend(sec_rx.receive(fr))
+                    continue
             if fr.arbitration_id != sync_id:
                 if fr.arbitration_id == cmd_id:
                     node.handle(fr, t_last)
@@ -220,7 +233,8 @@ def run_node(
             # STATUS last: the coordinator's latency and speed-0 release key on it
             outs.sort(key=lambda f: (f.arbitration_id == status_id, f.arbitration_id))
             for o in outs:
-                _send(bus, o._replace(timestamp=t_last), spec)
+                for g in protected(sec_tx, o._replace(timestamp=t_last)):
+                    _send(bus, g, spec)
             # (the true length stays the one sampled: the crane moves on the next SYNC)
             pending.append((cycle, time.monotonic() - t_rx))
             res["cycles"] += 1
@@ -237,6 +251,9 @@ def run_node(
         if close is not None:
             close()
         res["counters"] = dict(node.counters)
+        if sec_rx is not None:
+            sec_rx.flush()
+            res["security"] = dict(sec_rx.counts)
         res["mode"] = node.mode.name
         res["trace_fields"] = list(TRACE_FIELDS)
         if trace_fh is not None:
@@ -252,8 +269,10 @@ def run_node(
 
 def _hold(node: Any, drv: Any, dog_sync: Any, last_cycle: int, T: float, speed: float,
           hold_s: float, stop: threading.Event, bus: Any, spec: BusSpec,
-          record: Callable[[int, float], None]) -> None:
+          record: Callable[[int, float], None], sec_tx: Any = None) -> None:
     """The safe state: hold the length on the node's own clock for ``hold_s``."""
+    from ftcnet.hil.secoc_io import protected
+
     step_s = T / speed if speed > 0 else T
     t_end = time.monotonic() + hold_s
     nxt = time.monotonic()
@@ -267,7 +286,8 @@ def _hold(node: Any, drv: Any, dog_sync: Any, last_cycle: int, T: float, speed: 
         outs = node.hold_cycle(t)
         try:
             for o in outs:
-                _send(bus, o._replace(timestamp=t), spec)
+                for g in protected(sec_tx, o._replace(timestamp=t)):
+                    _send(bus, g, spec)
         except BusError:
             pass  # holding is what matters: the bus may be what failed
         record(cycle, time.monotonic() - t0)

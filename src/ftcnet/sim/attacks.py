@@ -42,10 +42,25 @@ if TYPE_CHECKING:
     from ftcnet.sim.result import EventRecord
     from ftcnet.sim.scenario import AttackSpec, Scenario
 
-__all__ = ["Attacker", "check", "install", "security_counts", "security_events"]
+__all__ = ["Attacker", "check", "install", "key_path", "security_counts", "security_events"]
 
 #: Security events kept in a result per receiver (the counts are complete).
 MAX_EVENTS_PER_RECEIVER = 200
+
+
+def key_path(key_file: str) -> str:
+    """Where a scenario's ``key_file`` is: as given if absolute or found from the current
+    folder, else in the package's ``scenarios/`` folder (the shipped scenarios name
+    ``keys/test_rig.keys``; :func:`~ftcnet.sim.load_scenario` already made a path
+    relative to the scenario file absolute)."""
+    from importlib import resources
+    from pathlib import Path
+
+    p = Path(key_file)
+    if p.is_absolute() or p.exists():
+        return key_file
+    shipped = Path(str(resources.files("ftcnet") / "scenarios")) / p
+    return str(shipped) if shipped.exists() else key_file
 
 
 def check(s: Scenario, source: str) -> None:
@@ -78,7 +93,7 @@ def check(s: Scenario, source: str) -> None:
         import os
 
         try:
-            ring = KeyRing.resolve(s.bus.secoc.key_file)
+            ring = KeyRing.resolve(key_path(s.bus.secoc.key_file))
             assert ring is not None
             SecOC(ring, codec.specs)
         except InputError as exc:
@@ -95,12 +110,20 @@ def install(engine: Engine) -> None:
         from ftcnet.fieldbus.keys import KeyRing
         from ftcnet.fieldbus.secoc import SecOC, SecureEndpoint
 
-        ring = KeyRing.resolve(sc.bus.secoc.key_file)
+        ring = KeyRing.resolve(key_path(sc.bus.secoc.key_file))
         assert ring is not None
         secoc = SecOC(ring, engine.codec.specs)
         expire = 0.5 * sc.period_s
-        engine.coord_ep = SecureEndpoint(engine.coord_ep, secoc, expire_s=expire)
-        engine.node_eps = [SecureEndpoint(e, secoc, expire_s=expire) for e in engine.node_eps]
+        codec = engine.codec
+        # what each consumes (the coordinator: the nodes' frames; a node: SYNC, its CMD,
+        # the peers' STATUS and COND), acceptance filters or not
+        coord_rx = [sp.arbitration_id for sp in codec.specs if sp.sender != "COORD"]
+        engine.coord_ep = SecureEndpoint(engine.coord_ep, secoc, expire_s=expire,
+                                         consumes=coord_rx)
+        engine.node_eps = [
+            SecureEndpoint(e, secoc, expire_s=expire, consumes=_node_consumes(codec, n))
+            for e, n in zip(engine.node_eps, sorted(a.node for a in sc.actuators),
+                            strict=True)]
         for e in (engine.coord_ep, *engine.node_eps):
             e.rx.max_events = MAX_EVENTS_PER_RECEIVER
         engine._node_io = list(zip(engine.nodes, engine.node_eps, strict=True))
@@ -110,6 +133,12 @@ def install(engine: Engine) -> None:
         seed = run_seeds(sc).bus ^ 0x5EC0C
         engine.attacker = Attacker(engine.bus.endpoint("attacker"), engine.codec,
                                    sc.bus.attacks, sc.period_s, seed)
+
+
+def _node_consumes(codec: Codec, node: int) -> list[int]:
+    peers = [m for m in codec.nodes if m != node]
+    return [codec.arbitration_id("SYNC"), codec.arbitration_id("CMD", node),
+            *(codec.arbitration_id(b, m) for b in ("STATUS", "COND") for m in peers)]
 
 
 def _receivers(engine: Engine) -> list[tuple[str, int, SecureEndpoint]]:

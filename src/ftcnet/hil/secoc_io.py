@@ -1,0 +1,46 @@
+"""SecOC in the HIL rig's processes (docs/design.md §20).
+
+Every process of the rig (the coordinator and each node) loads the scenario's key file
+(``[bus.secoc] key_file`` or ``FTCNET_SECOC_KEY_FILE``), protects what it sends and
+verifies what it consumes, exactly as the lockstep engine's endpoints do
+(:class:`~ftcnet.fieldbus.secoc.SecureEndpoint`); the MAC is deterministic, so the rig
+and the lockstep run see the same frames.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+from ftcnet.fieldbus.frame import Frame
+from ftcnet.fieldbus.secoc import SEC_ID_OFFSET, SecOCReceiver, SecOCTransmitter
+
+__all__ = ["secoc_for", "with_sec_ids"]
+
+
+def secoc_for(
+    scenario: Any, consumes: Iterable[int],
+) -> tuple[SecOCTransmitter | None, SecOCReceiver | None]:
+    """The participant's SecOC sides, or ``(None, None)`` without ``[bus.secoc]``."""
+    if scenario.bus.secoc is None:
+        return None, None
+    from ftcnet.fieldbus.keys import KeyRing
+    from ftcnet.fieldbus.secoc import SecOC
+    from ftcnet.sim.attacks import key_path
+
+    ring = KeyRing.resolve(key_path(scenario.bus.secoc.key_file))
+    assert ring is not None
+    secoc = SecOC(ring)
+    return SecOCTransmitter(secoc), SecOCReceiver(
+        secoc, consumes=consumes, expire_s=0.5 * float(scenario.period_s))
+
+
+def with_sec_ids(ids: Iterable[int], on: bool) -> list[int]:
+    """``ids`` and, when ``on``, the ids of their cryptographic PDUs."""
+    ids = list(ids)
+    return ids + [i + SEC_ID_OFFSET for i in ids] if on else ids
+
+
+def protected(tx: SecOCTransmitter | None, frame: Frame) -> tuple[Frame, ...]:
+    """What to send for ``frame``: itself, and its cryptographic PDU under SecOC."""
+    return (frame,) if tx is None else tx.protect(frame)
