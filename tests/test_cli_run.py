@@ -163,7 +163,8 @@ def test_run_human_summary(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert out.startswith("paper_normal: 8 s simulated in ")
     assert "window fault1 [4, 6) s: J = " in out
-    assert "bus: 6080 frames" in out  # 800 cycles x 7 + 80 x 6 (docs/design.md §5 schedule)
+    # 800 cycles x 7 + 80 x 6 (docs/design.md §5 schedule), each with its SecOC PDU (§20)
+    assert "bus: 12160 frames" in out
 
 
 def test_reproduce_json_rows(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -342,12 +343,13 @@ def test_run_human_summary_reports_overruns(capsys: pytest.CaptureFixture[str]) 
         # CAN 2.0 bitrates (finding 7)
         ("bus.bitrate=1", "bus.bitrate: must be >= 10000, got 1"),
         ("bus.bitrate=2000000", "bus.bitrate: must be <= 1000000, got 2000000"),
-        # the schedule must fit the period: 3 nodes, 10 ms, COND every 10 cycles needs
-        # 65.5 ms per cycle at 20 kbit/s by worst-case stuffing (= 1310 bits, the peak
-        # cycle of `ftcnet bus analyze --bitrate 20000`: 26.2 % at 500 kbit/s x 25)
-        ("bus.bitrate=20000", "the schedule must fit in one period: it needs 65.5 ms per "
+        # the schedule must fit the period: 3 nodes, 10 ms, COND every 10 cycles, with
+        # the SecOC PDUs of the shipped scenarios, needs 118 ms per cycle at 20 kbit/s
+        # by worst-case stuffing (= 2360 bits, the peak cycle of `ftcnet bus analyze
+        # --secoc --bitrate 20000`: 47.2 % at 500 kbit/s x 25)
+        ("bus.bitrate=20000", "the schedule must fit in one period: it needs 118 ms per "
          "10 ms cycle"),
-        ("period_s=0.0001", "it needs 2.62 ms per 0.1 ms cycle"),
+        ("period_s=0.0001", "it needs 4.72 ms per 0.1 ms cycle"),
     ],
 )
 def test_validate_rules_of_the_review(

@@ -33,7 +33,7 @@ import can
 import pytest
 
 from ftcnet.errors import BusTimeoutError, ParameterError
-from ftcnet.fieldbus import Frame, PythonCanBus
+from ftcnet.fieldbus import Codec, Frame, PythonCanBus
 from ftcnet.sim.engine import Engine
 from ftcnet.sim.result import Result
 from ftcnet.sim.scenario import Scenario, shipped_scenarios
@@ -133,8 +133,11 @@ def test_lockstep_run_exercises_the_closed_loop(
         assert ids.count(0x180 + n) == n_cycles
         assert ids.count(0x200 + n) == n_cycles // 10
         assert ids.count(0x700 + n) == n_cycles // 10
-    # the coordinator (no acceptance filter) receives every node frame
-    assert len(received) == sum(1 for i in ids if i > 0x080 and not 0x100 <= i < 0x180)
+    # the coordinator (no acceptance filter) receives every node frame: the data frames,
+    # each passed on once its SecOC PDU (id + 0x10, the DBC's SEC* messages) verified
+    sec_ids = {s.arbitration_id for s in Codec().specs if s.base.startswith("SEC")}
+    assert len(received) == sum(1 for i in ids if i > 0x080 and not 0x100 <= i < 0x180
+                                and i not in sec_ids)
 
 
 Lockstep = tuple[Result, list[tuple[float, int, bytes]]]

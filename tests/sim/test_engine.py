@@ -137,7 +137,8 @@ def test_bus_frames_and_load_match_the_schedule() -> None:
 
     res = run(load_scenario("paper_normal", ("duration_s=10.0", "windows=[]")))
     cycles = 1000
-    assert res.bus.frames == cycles * (1 + 3 + 3) + 2 * 3 * cycles // 10
+    # every frame is followed by its SecOC cryptographic PDU (docs/design.md §20)
+    assert res.bus.frames == 2 * (cycles * (1 + 3 + 3) + 2 * 3 * cycles // 10)
     assert (res.bus.dropped, res.bus.crc_errors, res.bus.overruns) == (0, 0, 0)
 
     dbc_path = Path(database.__file__).with_name("ftcnet.dbc")
@@ -149,6 +150,8 @@ def test_bus_frames_and_load_match_the_schedule() -> None:
 
     per_cycle = [dlc_of("SYNC")] + [dlc_of("CMD")] * 3 + [dlc_of("STATUS")] * 3
     every_tenth = [dlc_of("COND")] * 3 + [dlc_of("HEARTBEAT")] * 3
+    per_cycle += [dlc_of("SECSYNC")] + [dlc_of("SECCMD")] * 3 + [dlc_of("SECSTATUS")] * 3
+    every_tenth += [dlc_of("SECCOND")] * 3 + [dlc_of("SECHEARTBEAT")] * 3
     bit_s = 1.0 / 500_000
 
     def bits(d: int, stuffed: bool) -> int:
@@ -408,6 +411,12 @@ def test_node_diagnoses_both_faults_on_a_lossy_bus() -> None:
     from ftcnet.sim.engine import Engine
 
     sc = load_scenario("paper_fault_none", [*LOSSY_BUS, "duration_s=95.0", "windows=[]"])
+    # without SecOC: a frame and its cryptographic PDU are two frames, so a pair is lost
+    # with 1 - (1 - p)^2 and delayed likewise; this test pins the node's diagnosis at
+    # the stated loss of the data frames (docs/design.md §20 on what SecOC costs here)
+    d = sc.model_dump(mode="json")
+    d["bus"]["secoc"] = None
+    sc = Scenario.from_mapping(d)
     res = Engine(sc).run()
     scores = detection_scores(res.events)
     assert [s.onset_s for s in scores] == [30.0, 90.0]

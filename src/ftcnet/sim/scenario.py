@@ -862,7 +862,9 @@ def _resolve_key_file(data: dict[str, Any], path: Path) -> None:
     sec = bus.get("secoc") if isinstance(bus, dict) else None
     kf = sec.get("key_file") if isinstance(sec, dict) else None
     if isinstance(kf, str) and kf and len(kf) <= 4096 and not Path(kf).is_absolute():
-        sec["key_file"] = str(Path(path).resolve().parent / kf)
+        near = Path(path).resolve().parent / kf
+        if near.exists():  # else left as written (sim.attacks.key_path looks further)
+            sec["key_file"] = str(near)
 
 
 def _fit_to_duration(data: dict[str, Any]) -> list[str]:
