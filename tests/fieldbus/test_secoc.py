@@ -90,7 +90,7 @@ def test_replays_are_rejected_and_named():
         t = 0.5 + k * 0.01
         assert rx.receive(auth._replace(timestamp=t)) == []
         assert rx.receive(sec._replace(timestamp=t)) == []
-    assert rx.counts["replay"] == 5
+    assert rx.counts["replay"] == 10  # both frames of each of the 5 pairs
     for auth, sec in seen[10:]:  # the genuine sender goes on unhindered
         rx.receive(auth._replace(timestamp=1.0))
         assert rx.receive(sec._replace(timestamp=1.0)) == [auth._replace(timestamp=1.0)]
@@ -105,9 +105,34 @@ def test_long_loss_resynchronises_and_counts_the_lost():
     rx.receive(_pair(tx)[0]), rx.receive(_pair(tx)[1])
     for _ in range(300):  # lost on the bus: freshness 3..302
         _pair(tx)
-    auth, sec = _pair(tx, data=b"\x22" * 8)
+    # 300 frames in 1 s: too far for the counter to have run at 10 ms (2 a period)
+    auth, sec = _pair(tx, data=b"\x22" * 8, t=1.0)
+    assert rx.receive(auth) == [] and rx.receive(sec) == []
+    # 3 s after the last accepted frame: 302 more values are possible, it verifies
+    auth, sec = _pair(tx, data=b"\x33" * 8, t=3.0)
     assert rx.receive(auth) == [] and rx.receive(sec) == [auth]
-    assert rx.counts["accepted"] == 2 and rx.counts["lost"] == 300
+    assert rx.counts["accepted"] == 2 and rx.counts["lost"] == 301
+
+
+def test_a_mac_collision_cannot_push_the_counter_epochs_ahead():
+    """The 24-bit MAC of a replayed CMD_2 (freshness 3928) equals that of the same
+    payload at freshness 4696 (found in a 60 s replay run): accepted at 4696 it would
+    have locked the sender out for 468 frames. The time bound refuses the jump."""
+    secoc = SecOC(KeyRing.load(Path(__file__).resolve().parents[2]
+                               / "src/ftcnet/scenarios/keys/test_rig.keys"), CODEC.specs)
+    d = bytes.fromhex("2f0c744e01000000")
+    assert secoc.mac(CMD2, d, 3928) == secoc.mac(CMD2, d, 4696)
+    tx, rx = SecOCTransmitter(secoc), SecOCReceiver(secoc)
+    tx._fv[CMD2] = 4226  # sender and receiver 42.26 s into a run
+    rx._last[CMD2], rx._t[CMD2] = 4226, 42.25
+    for k in range(2):
+        auth, sec = _pair(tx, data=bytes([k]) * 8, t=42.26 + 0.01 * k)
+        rx.receive(auth), rx.receive(sec)
+    assert rx._last[CMD2] == 4228
+    old = Frame(CMD2 + 16, bytes((3928 & 0xFF,)) + secoc.mac(CMD2, d, 3928)
+                + bytes((SecOC.link(CMD2, d),)), 42.281)
+    assert rx.receive(Frame(CMD2, d, 42.281)) == [] and rx.receive(old) == []
+    assert rx.counts["replay"] == 2 and rx._last[CMD2] == 4228
 
 
 def test_a_bit_flip_is_never_accepted():

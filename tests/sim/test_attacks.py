@@ -106,8 +106,8 @@ def test_secoc_rejects_every_attack_frame_and_loses_no_genuine_one(clean, name):
 def test_replays_are_named_replays():
     _, res = _run([ATTACKS["replay_cmd2"]])
     sec = res.bus.security
-    # one node receives CMD_2: each replayed pair (authentic + PDU) is one replay
-    assert sec["replay"] == sec["attack_frames"] // 2
+    # one node consumes CMD_2: both frames of every replayed pair are named replays
+    assert sec["replay"] == sec["attack_frames"]
 
 
 def test_heartbeat_bit_flips_raise_no_alarm_with_secoc():

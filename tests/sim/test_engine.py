@@ -260,6 +260,11 @@ def test_acceptance_filters_deliver_what_nodes_consume_and_change_nothing() -> N
     # node receives exactly these ids, and the run through a fault (detection,
     # isolation, EMCY) is bit-identical to one that delivers every frame to every node.
     sc = _short("lock_in_place", after_s=4.0)
+    # without SecOC: its receivers verify only the ids a participant consumes and drop
+    # the others (docs/design.md §20.2), which would hide what the filters change
+    d = sc.model_dump(mode="json")
+    d["bus"]["secoc"] = None
+    sc = Scenario.from_mapping(d)
     runs = {}
     for filters in (True, False):
         eng = Engine(sc, acceptance_filters=filters)

@@ -218,6 +218,9 @@ class SecOCReceiver:
         Security events kept (counts go on).
     on_event : Callable[[SecurityEvent], None] | None
         Called with every rejection.
+    period_s : float
+        The control period: a sender's counter runs on by at most two values a period
+        (timestamps of the frames), which bounds the freshness values tried.
     consumes : Iterable[int] | None
         The protected ids this participant consumes (its SecOC Rx configuration); the
         frames of the other protected ids and their PDUs are dropped unverified (a
@@ -229,7 +232,7 @@ class SecOCReceiver:
         self, secoc: SecOC, *, expire_s: float = 0.005, verify_attempts: int = 3,
         max_pending: int = 128, max_events: int = 1000,
         on_event: Callable[[SecurityEvent], None] | None = None,
-        consumes: Iterable[int] | None = None,
+        consumes: Iterable[int] | None = None, period_s: float = 0.01,
     ) -> None:
         self.secoc = secoc
         ids = secoc.protected_ids if consumes is None else (
@@ -242,7 +245,9 @@ class SecOCReceiver:
         self.max_pending = int(max_pending)
         self.max_events = int(max_events)
         self.on_event = on_event
+        self.period_s = float(period_s)
         self._last: dict[int, int] = {}
+        self._t: dict[int, float] = {}
         self._auth: dict[int, list[Frame]] = {}
         self._sec: dict[int, list[Frame]] = {}
         #: Accepted frames, freshness values skipped (lost), and rejections by reason.
@@ -335,13 +340,20 @@ class SecOCReceiver:
         fv = (last & ~0xFF) | sd[0]
         if fv <= last:
             fv += 0x100
+        # the counter can have run on by at most what the time since the last accepted
+        # frame allows (two frames a period): a 24-bit MAC that fits by chance (2^-24)
+        # then moves it by a few values, never by epochs (a lock-out of the sender)
+        t = sec.timestamp
+        most = _FV_MAX if not last else (
+            last + 2 + int(2.0 * max(0.0, t - self._t.get(aid, t)) / self.period_s))
         for _ in range(self.verify_attempts):
-            if fv > _FV_MAX:
+            if fv > most:
                 break
             if s.mac(aid, data, fv) == mac:
                 if last:
                     self.counts["lost"] += fv - last - 1
                 self._last[aid] = fv
+                self._t[aid] = t
                 self.counts["accepted"] += 1
                 return _ACCEPTED
             fv += 0x100
@@ -371,6 +383,7 @@ class SecOCReceiver:
         if replay is not None:
             # the replayed authentic PDU is known now: rejected with its PDU
             pending.remove(replay)
+            self._reject(replay.timestamp, aid, "replay")  # both frames of the pair
             self._reject(sec.timestamp, aid, "replay")
         else:
             self._reject(sec.timestamp, aid, "bad_mac")
@@ -398,14 +411,17 @@ class SecureEndpoint:
         :class:`SecOCReceiver`'s pairing time.
     consumes : Iterable[int] | None
         The protected ids the participant consumes (:class:`SecOCReceiver`).
+    period_s : float
+        The control period (:class:`SecOCReceiver`).
     """
 
     def __init__(self, endpoint: Endpoint, secoc: SecOC, *, expire_s: float = 0.005,
-                 consumes: Iterable[int] | None = None) -> None:
+                 consumes: Iterable[int] | None = None, period_s: float = 0.01) -> None:
         self.endpoint = endpoint
         self.name = endpoint.name
         self.tx = SecOCTransmitter(secoc)
-        self.rx = SecOCReceiver(secoc, expire_s=expire_s, consumes=consumes)
+        self.rx = SecOCReceiver(secoc, expire_s=expire_s, consumes=consumes,
+                                period_s=period_s)
 
     def send(self, frame: Frame) -> None:
         """Queue ``frame`` (and its cryptographic PDU when its id is protected)."""

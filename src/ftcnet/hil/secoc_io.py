@@ -32,7 +32,10 @@ def secoc_for(
     assert ring is not None
     secoc = SecOC(ring)
     return SecOCTransmitter(secoc), SecOCReceiver(
-        secoc, consumes=consumes, expire_s=0.5 * float(scenario.period_s))
+        secoc, consumes=consumes, expire_s=0.5 * float(scenario.period_s),
+        # a transport may stamp frames with wall-clock receive times at any rig speed:
+        # no bound of the counter's run by time here (SecOCReceiver.period_s)
+        period_s=1e-9)
 
 
 def with_sec_ids(ids: Iterable[int], on: bool) -> list[int]:

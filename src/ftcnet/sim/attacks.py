@@ -119,9 +119,10 @@ def install(engine: Engine) -> None:
         # the peers' STATUS and COND), acceptance filters or not
         coord_rx = [sp.arbitration_id for sp in codec.specs if sp.sender != "COORD"]
         engine.coord_ep = SecureEndpoint(engine.coord_ep, secoc, expire_s=expire,
-                                         consumes=coord_rx)
+                                         consumes=coord_rx, period_s=sc.period_s)
         engine.node_eps = [
-            SecureEndpoint(e, secoc, expire_s=expire, consumes=_node_consumes(codec, n))
+            SecureEndpoint(e, secoc, expire_s=expire, consumes=_node_consumes(codec, n),
+                           period_s=sc.period_s)
             for e, n in zip(engine.node_eps, sorted(a.node for a in sc.actuators),
                             strict=True)]
         for e in (engine.coord_ep, *engine.node_eps):
