@@ -118,15 +118,18 @@ def install(engine: Engine) -> None:
         # what each consumes (the coordinator: the nodes' frames; a node: SYNC, its CMD,
         # the peers' STATUS and COND), acceptance filters or not
         coord_rx = [sp.arbitration_id for sp in codec.specs if sp.sender != "COORD"]
-        engine.coord_ep = SecureEndpoint(engine.coord_ep, secoc, expire_s=expire,
-                                         consumes=coord_rx, period_s=sc.period_s)
-        engine.node_eps = [
+        coord = SecureEndpoint(engine.coord_ep, secoc, expire_s=expire,
+                               consumes=coord_rx, period_s=sc.period_s)
+        nodes = [
             SecureEndpoint(e, secoc, expire_s=expire, consumes=_node_consumes(codec, n),
                            period_s=sc.period_s)
             for e, n in zip(engine.node_eps, sorted(a.node for a in sc.actuators),
                             strict=True)]
-        for e in (engine.coord_ep, *engine.node_eps):
+        for e in (coord, *nodes):
             e.rx.max_events = MAX_EVENTS_PER_RECEIVER
+        # the engine only sends and drains: a SecureEndpoint does both like an Endpoint
+        engine.coord_ep = coord  # type: ignore[assignment]
+        engine.node_eps = nodes  # type: ignore[assignment]
         engine._node_io = list(zip(engine.nodes, engine.node_eps, strict=True))
     if sc.bus.attacks:
         from ftcnet.sim.wiring import run_seeds
@@ -145,7 +148,7 @@ def _node_consumes(codec: Codec, node: int) -> list[int]:
 def _receivers(engine: Engine) -> list[tuple[str, int, SecureEndpoint]]:
     from ftcnet.fieldbus.secoc import SecureEndpoint
 
-    out = []
+    out: list[tuple[str, int, SecureEndpoint]] = []
     if isinstance(engine.coord_ep, SecureEndpoint):
         out.append(("coordinator", 0, engine.coord_ep))
     for node, ep in zip(engine.nodes, engine.node_eps, strict=True):
