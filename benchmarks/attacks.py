@@ -79,7 +79,7 @@ def main() -> None:
         iso = sum(1 for e in res.events if e.kind == "isolation")
         by = ", ".join(f"{r} {s[r]}" for r in REASONS if s[r])
         print(f"{name:<30} {s['attack_frames']:>6} {rej:>9} {by:<42} "
-              f"{s['accepted'] - sec0['accepted']:>+8} {str(same):>10} {iso:>5} "
+              f"{s['accepted'] - sec0['accepted']:>+8} {same!s:>10} {iso:>5} "
               f"{_spread(res):>6.1f}")
     res = run([f"bus.attacks=[{ATTACKS['forge CMD_2 ref 1500 mm']}]"], secoc=False)
     iso = [e.node for e in res.events if e.kind == "isolation"]
