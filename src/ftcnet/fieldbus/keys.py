@@ -81,11 +81,12 @@ class KeyRing:
         p = Path(path)
         src = str(p)
         try:
-            raw = p.read_bytes()[: _MAX_BYTES + 1]
-        except OSError as exc:
+            with p.open("rb") as fh:
+                raw = fh.read(_MAX_BYTES + 1)
+        except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the name
+            why = getattr(exc, "strerror", None) or str(exc)
             raise ConfigurationError(
-                f"key file {src}: must be a readable file, got {exc.strerror or exc}"
-            ) from None
+                f"key file {src[:200]}: must be a readable file, got {why}") from None
         if len(raw) > _MAX_BYTES:
             raise ConfigurationError(f"key file {src}: must be at most {_MAX_BYTES} bytes")
         try:

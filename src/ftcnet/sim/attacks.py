@@ -57,10 +57,13 @@ def key_path(key_file: str) -> str:
     from pathlib import Path
 
     p = Path(key_file)
-    if p.is_absolute() or p.exists():
+    try:  # a name too long or with a NUL byte: KeyRing.load says what is wrong
+        if p.is_absolute() or p.exists():
+            return key_file
+        shipped = Path(str(resources.files("ftcnet") / "scenarios")) / p
+        return str(shipped) if shipped.exists() else key_file
+    except (OSError, ValueError):
         return key_file
-    shipped = Path(str(resources.files("ftcnet") / "scenarios")) / p
-    return str(shipped) if shipped.exists() else key_file
 
 
 def check(s: Scenario, source: str) -> None:

@@ -863,7 +863,11 @@ def _resolve_key_file(data: dict[str, Any], path: Path) -> None:
     kf = sec.get("key_file") if isinstance(sec, dict) else None
     if isinstance(kf, str) and kf and len(kf) <= 4096 and not Path(kf).is_absolute():
         near = Path(path).resolve().parent / kf
-        if near.exists():  # else left as written (sim.attacks.key_path looks further)
+        try:
+            found = near.exists()
+        except (OSError, ValueError):  # too long, a NUL byte: validation reports it
+            found = False
+        if found:  # else left as written (sim.attacks.key_path looks further)
             sec["key_file"] = str(near)
 
 
