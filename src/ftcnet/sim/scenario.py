@@ -867,7 +867,7 @@ def _resolve_key_file(data: dict[str, Any], path: Path) -> None:
             found = near.exists()
         except (OSError, ValueError):  # too long, a NUL byte: validation reports it
             found = False
-        if found:  # else left as written (sim.attacks.key_path looks further)
+        if found and isinstance(sec, dict):  # else as written (attacks.key_path looks on)
             sec["key_file"] = str(near)
 
 
