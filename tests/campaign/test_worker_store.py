@@ -73,9 +73,9 @@ def test_every_bus_statistic_has_its_column() -> None:
     from ftcnet.campaign.store import SCHEMA
     from ftcnet.sim.result import BusSummary
 
+    kinds = {"int": "int64", "float": "double", "dict[str, int] | None": "map<string, int64>"}
     for f in dataclasses.fields(BusSummary):
-        kind = SCHEMA.field(f"bus_{f.name}").type
-        assert str(kind) == ("int64" if f.type in (int, "int") else "double"), f.name
+        assert str(SCHEMA.field(f"bus_{f.name}").type) == kinds[str(f.type)], f.name
 
 
 def test_a_run_that_raises_is_a_row_with_its_error(plan) -> None:  # type: ignore[no-untyped-def]

@@ -122,6 +122,8 @@ SCHEMA = pa.schema([
     ("bus_overruns", pa.int64()),
     ("bus_load_pct_mean", pa.float64()),
     ("bus_load_pct_max", pa.float64()),
+    # SecOC's accepted and rejected frames by reason (None without [bus.secoc])
+    ("bus_security", pa.map_(pa.string(), pa.int64())),
     ("tracking_iae_mm_s", pa.list_(pa.float64())),
     ("windows", pa.list_(WINDOW_TYPE)),
     ("faults", pa.list_(FAULT_TYPE)),
