@@ -32,6 +32,7 @@ from ftcnet.actuator.controller import (
     SyncLaw,
     imc_pd_gains,
     retune_gains,
+    two_dof_gains,
 )
 from ftcnet.actuator.diagnosis import (
     PerformanceIndex,
@@ -70,4 +71,5 @@ __all__ = [
     "predict_loop",
     "retune_gains",
     "solve_eps",
+    "two_dof_gains",
 ]

@@ -13,7 +13,7 @@ apply, or None; it never sees a frame and calls nothing of the node.
 from __future__ import annotations
 
 from ftcnet.actuator.config import NodeConfig
-from ftcnet.actuator.controller import retune_gains
+from ftcnet.actuator.controller import retune_gains, two_dof_gains
 from ftcnet.actuator.measurement import Measurement
 from ftcnet.actuator.reconfig import local_retune
 from ftcnet.fieldbus.enums import FaultClass
@@ -34,7 +34,9 @@ class LocalAccommodation:
     enabled : bool
         The strategy is ``"local"`` or ``"combined"``.
     gains : tuple of float or None
-        ``(kp, kd)`` of the local retuning in use, None for the nominal gains of eps.
+        ``(kp, kd, kd_ref)`` of the local retuning in use
+        (:func:`~ftcnet.actuator.controller.two_dof_gains` with the prefiltered law,
+        ``kd_ref = kd`` otherwise), None for the nominal gains of eps.
     model : tuple of float or None
         ``(k, tau)`` the last retuning was computed for (None before one, or after a
         plant change under retuned gains).
@@ -47,15 +49,19 @@ class LocalAccommodation:
     def __init__(self, config: NodeConfig) -> None:
         self.config = config
         self.enabled = config.strategy in ("local", "combined")
-        self.gains: tuple[float, float] | None = None
+        self.gains: tuple[float, float, float] | None = None
         self.model: tuple[float, float] | None = None
         self.authority = True
         self.retunes = 0
+        # cycles since the last retuning (the rate limit, retune_interval_s)
+        self._interval = round(config.retune_interval_s / config.period_s)
+        self._since = self._interval
 
     def reset(self) -> bool:
         """Back to the nominal gains (the plant changed again: retune once the new model
         is known). Returns True when retuned gains were in use (the node must apply the
         nominal ones)."""
+        self._since = self._interval  # a new plant: its first retuning is immediate
         if self.gains is None:
             return False
         self.gains = None
@@ -75,8 +81,12 @@ class LocalAccommodation:
         measurement: Measurement,
         has_current: bool,
         eps_s: float,
-    ) -> tuple[float, float] | None:
-        """One cycle's decision: new gains ``(kp, kd)`` to apply, or None (keep).
+    ) -> tuple[float, float, float] | None:
+        """One cycle's decision: new gains ``(kp, kd, kd_ref)`` to apply, or None (keep).
+
+        Called once per cycle. A retuning for a model that moved by 5 % or more since
+        the last comes at most every ``retune_interval_s`` (the first after a plant
+        change at once).
 
         Parameters
         ----------
@@ -91,6 +101,7 @@ class LocalAccommodation:
         """
         if not self.enabled:
             return None
+        self._since += 1
         if health != FaultClass.LOSS_OF_EFFECTIVENESS:
             return None  # a retuning is always a diagnosed (and reported) fault
         conf = measurement.confidence_pct()
@@ -100,9 +111,8 @@ class LocalAccommodation:
             return None
         k_hat, tau_hat = model
         last = self.model
-        if last is not None and abs(k_hat / last[0] - 1.0) < 0.05 and (
-            abs(tau_hat / last[1] - 1.0) < 0.05
-        ):
+        if last is not None and (self._since < self._interval or (
+                abs(k_hat / last[0] - 1.0) < 0.05 and abs(tau_hat / last[1] - 1.0) < 0.05)):
             return None
         c = self.config
         gains = local_retune(
@@ -119,6 +129,15 @@ class LocalAccommodation:
             # others must slow down to it: its achievable speed is reported)
             gains = retune_gains(k_hat, tau_hat, eps_s, derivative=c.derivative,
                                  nominal_tau_s=c.model_tau_s)
-        self.gains = gains
+        if c.derivative == "prefiltered":
+            # the same reference response (so the same voltage in the linear range:
+            # the authority check above holds), a slow plant's deviation decaying
+            # with the nominal tau
+            out = two_dof_gains(k_hat, tau_hat, eps_s, nominal_k=c.model_k_mm_s_v,
+                                nominal_tau_s=c.model_tau_s)
+        else:
+            out = (gains[0], gains[1], gains[1])
+        self.gains = out
         self.retunes += 1
-        return gains
+        self._since = 0
+        return out

@@ -94,6 +94,11 @@ class NodeConfig:
         Local strategy: while the identifier re-identifies after a plant change, retune
         from the resistance estimate, ``tau = model_tau_s R_hat / model_resistance_ohm``,
         ``k = model_k_mm_s_v`` (docs/design.md §7.1). Needs the current measurement.
+    retune_interval_s : float
+        Local strategy: the shortest time between two retunings for the same plant
+        change (the first after a change is immediate), s; a model that moves on while
+        its estimates converge is then followed in a few steps, not every cycle
+        (docs/design.md §18).
     sync_law, kf, delta_mm:
         Synchronisation term of eq. (28) (``"paper28"``, ``"cross"``, ``"none"``), its
         gain in V/mm and the synchronisation bound delta of eq. (25), mm.
@@ -195,6 +200,7 @@ class NodeConfig:
     rho_s: float = 5.0
     max_iterations: int = MAX_ITERATIONS
     probe_step_mm: float = 10.0
+    retune_interval_s: float = 1.0
     prediction_step_s: float = 0.05
     replay_s: float = 20.0
     retune_from: Literal["rest", "state"] = "rest"
@@ -266,6 +272,7 @@ class NodeConfig:
             ("ref_filter_s", "s"),
             ("rls_min_dv_mm_s", "mm/s"),
             ("res_min_current_a", "A"),
+            ("retune_interval_s", "s"),
         ):
             object.__setattr__(
                 self, name, require_nonnegative(name, getattr(self, name), unit, w)

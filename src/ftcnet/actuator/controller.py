@@ -45,6 +45,7 @@ __all__ = [
     "imc_pd_gains",
     "make_sync_law",
     "retune_gains",
+    "two_dof_gains",
 ]
 
 
@@ -79,6 +80,48 @@ def retune_gains(
     kp = tau_s / (k * eps_s * tn)
     kd = ((eps_s + tn) * tau_s / (eps_s * tn) - 1.0) / k
     return kp, kd
+
+
+def two_dof_gains(
+    k: float, tau_s: float, eps_s: float, *, nominal_k: float, nominal_tau_s: float,
+    kp_ratio_max: float = 3.0,
+) -> tuple[float, float, float]:
+    """Gains ``(kp, kd, kd_ref)`` of the two-degree-of-freedom retuning of a slower plant.
+
+    The law (``derivative="prefiltered"``) is ``u = kp (r_f - y) + kd_ref dr_f/dt -
+    kd v``. The reference response of ``k/(s(tau s+1))`` under it is
+    ``k (kp + kd_ref s) / (tau s^2 + (1 + k kd) s + k kp)``; with
+
+    - ``kp = tau / (k eps tau_d)`` and ``kd = ((eps + tau_d) tau / (eps tau_d) - 1) / k``
+      the characteristic polynomial is ``(tau / (eps tau_d)) (tau_d s + 1)(eps s + 1)``,
+    - ``kd_ref = tau / (k eps)`` its numerator is the same constant times
+      ``(tau_d s + 1)``,
+
+    so the reference response is the nominal ``1/(eps s + 1)`` and a deviation from it
+    (after the loop saturated, or a disturbance) decays with ``tau_d`` and ``eps``.
+    Where the plant is no slower than the nominal one (``tau <= tau_n``) this is
+    eq. (10) for the identified model (``kd_ref = kd``, the plant pole cancelled). For a
+    slower plant eq. (10) leaves a deviation decaying with the plant's own ``tau`` (8 s
+    after a 2x resistance fault, where the healthy loops decay with 4 s); here its pole
+    is moved to ``tau_d``: as fast as ``tau_n / 2``, as long as ``kp`` stays within
+    ``kp_ratio_max`` times the nominal ``1 / (k_n eps)`` (``kp`` carries the length
+    sensor's noise into the voltage), and never slower than ``tau_n``
+    (docs/design.md §18). For the nominal plant all three are the gains of eq. (10).
+    """
+    k = require_positive("k", k, "mm/s/V")
+    tau_s = require_positive("tau_s", tau_s, "s")
+    eps_s = require_positive("eps_s", eps_s, "s")
+    kn = require_positive("nominal_k", nominal_k, "mm/s/V")
+    tn = require_positive("nominal_tau_s", nominal_tau_s, "s")
+    ratio = require_positive("kp_ratio_max", kp_ratio_max)
+    kd_ref = tau_s / (k * eps_s)
+    if tau_s <= tn:
+        return 1.0 / (k * eps_s), kd_ref, kd_ref
+    # kp / kp_n = tau k_n / (k tau_d) <= ratio
+    td = min(tn, max(0.5 * tn, tau_s * kn / (k * ratio)))
+    kp = tau_s / (k * eps_s * td)
+    kd = ((eps_s + td) * tau_s / (eps_s * td) - 1.0) / k
+    return kp, kd, kd_ref
 
 
 class SyncLaw(Protocol):
@@ -209,6 +252,8 @@ class LocalController:
         self.sync: SyncLaw = sync if sync is not None else NoSync()
         self.r_f = 0.0
         self.feedforward_v = 0.0
+        #: kd_ref - kd (two_dof_gains): 0.0 for the gains of eq. (10)
+        self.kd_ref_extra = 0.0
         self._at_rest()
         self._started = False
 
@@ -220,6 +265,7 @@ class LocalController:
         self.u_v = 0.0
         self.u_unsat_v = 0.0
         self.saturated = False
+        self._drf = 0.0  # the last cycle's prefiltered reference rate, mm/s
 
     def reset(self, y_mm: float, r_mm: float | None = None) -> None:
         """Start from rest at output ``y_mm``: prefilter state at ``r_mm`` (default y)."""
@@ -228,17 +274,24 @@ class LocalController:
         self._at_rest()
         self._started = True
 
-    def set_gains(self, kp: float, kd: float) -> None:
+    def set_gains(self, kp: float, kd: float, kd_ref: float | None = None) -> None:
         """Change the gains without a step in the voltage (bumpless transfer).
 
-        The offset takes the jump ``(kp_old - kp) e + (kd_old - kd) de/dt`` of the last
-        cycle's error and decays with ``bumpless_s``.
+        The offset takes the jump ``(kp_old - kp) e + (kd_old - kd) de/dt`` (and of the
+        reference-rate term) of the last cycle and decays with ``bumpless_s``.
+        ``kd_ref``: the gain on the prefiltered reference rate (:func:`two_dof_gains`);
+        None is ``kd`` (the law of eq. (10)).
         """
         kp = require_nonnegative("kp", kp, "V/mm")
         kd = require_nonnegative("kd", kd, "V s/mm")
-        self.offset_v += (self.kp - kp) * self.e + (self.kd - kd) * self.de
+        extra = 0.0
+        if kd_ref is not None and self._prefilter:
+            extra = require_nonnegative("kd_ref", kd_ref, "V s/mm") - kd
+        self.offset_v += ((self.kp - kp) * self.e + (self.kd - kd) * self.de
+                          + (self.kd_ref_extra - extra) * self._drf)
         self.kp = kp
         self.kd = kd
+        self.kd_ref_extra = extra
 
     def step(self, r_mm: float, y_mm: float, v_mm_s: float, peers: Sequence[float]) -> float:
         """One control cycle: the voltage to apply, V (saturated).
@@ -258,7 +311,9 @@ class LocalController:
             rf = self.r_f
             dr = r_mm - rf
             e = rf - y_mm
-            de = dr * self._inv_tr - v_mm_s
+            drf = dr * self._inv_tr
+            self._drf = drf
+            de = drf - v_mm_s
             self.r_f = rf + self._alpha * dr
         else:
             e = r_mm - y_mm
@@ -267,6 +322,9 @@ class LocalController:
         self.de = de
         b = self.offset_v
         u_pd = self.kp * e + self.kd * de + b + self.feedforward_v
+        x = self.kd_ref_extra
+        if x:  # two_dof_gains of a slower plant: kd_ref on the reference rate
+            u_pd += x * self._drf
         if b:  # 0.0 (no gain change yet, or decayed to nothing) stays 0.0
             self.offset_v = b * self._decay
         u = self.sync(u_pd, y_mm, r_mm, peers)

@@ -301,8 +301,9 @@ class SmartActuator:
         return self.measurement.perf
 
     @property
-    def local_gains(self) -> tuple[float, float] | None:
-        """``(kp, kd)`` of the local retuning in use, None for the nominal gains."""
+    def local_gains(self) -> tuple[float, float, float] | None:
+        """``(kp, kd, kd_ref)`` of the local retuning in use, None for the nominal
+        gains (:attr:`LocalAccommodation.gains`)."""
         return self.accommodation.gains
 
     # ------------------------------------------------------------------ frames
