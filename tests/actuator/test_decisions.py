@@ -103,8 +103,12 @@ def test_local_accommodation_retunes_for_the_identified_model() -> None:
     plant.k = 0.6 * 9.43  # a loss of effectiveness (the gain)
     assert _drive(meas, plant, 20.0, rnd)
     gains = acc.decide(FaultClass.LOSS_OF_EFFECTIVENESS, meas, False, 1.0)
-    # eq. (10) for the identified model (the prefiltered law's retuning)
-    assert gains == pytest.approx(imc_pd_gains(meas.ident.k, meas.ident.tau_s, 1.0))
+    # eq. (10) for the identified model (the prefiltered law's retuning; tau is the
+    # nominal one within the identification's spread, where two_dof_gains is eq. (10)
+    # within that spread)
+    assert gains is not None
+    kp, kd = imc_pd_gains(meas.ident.k, meas.ident.tau_s, 1.0)
+    assert gains == pytest.approx((kp, kd, kd), rel=0.03)
     assert meas.ident.k == pytest.approx(plant.k, rel=0.03)
     assert acc.gains == gains and acc.retunes == 1
     # the same model again: no new retuning

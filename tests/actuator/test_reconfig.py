@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from ftcnet.actuator import NodeConfig
-from ftcnet.actuator.controller import imc_pd_gains
+from ftcnet.actuator.controller import imc_pd_gains, two_dof_gains
 from ftcnet.actuator.reconfig import (
     LoopModel,
     golden_section,
@@ -224,17 +224,27 @@ def test_local_strategy_follows_a_second_fault() -> None:
     rig.run(20.0, square_reference(400.0, 430.0, 3.0))
     node = rig.nodes[0]
     assert node.local_gains is not None
-    kd_first = node.local_gains[1]
+    kd_first = node.local_gains[2]
     rig.run(14.0, square_reference(400.0, 430.0, 3.0))
     true = rig.crane.winch(0).true_model(rig.t)
     assert true is not None
     assert node.ident.resets >= 1
     assert node.local_gains is not None
-    kp, kd = node.local_gains
     assert node.ident.tau_s == pytest.approx(true.tau, rel=0.05)
-    assert (kp, kd) == pytest.approx(imc_pd_gains(node.ident.k, node.ident.tau_s, 1.0),
-                                     rel=0.06)
-    assert kd > 2.0 * kd_first
+    # retuned for the identified model relative to the winch's own healthy one
+    # (Measurement.plant_model): tau_n tau_hat / tau_0, k_n k_hat / k_0
+    assert node.accommodation.model is not None
+    h = node.measurement.healthy_model
+    assert h is not None
+    k_m, tau_m = node.accommodation.model
+    assert (k_m, tau_m) == pytest.approx(
+        (cfg.model_k_mm_s_v * node.ident.k / h[0], cfg.model_tau_s * node.ident.tau_s / h[1]),
+        rel=0.06)
+    # the slower plant: the two-degree-of-freedom gains of that model
+    assert node.local_gains == pytest.approx(
+        two_dof_gains(k_m, tau_m, 1.0, nominal_k=cfg.model_k_mm_s_v,
+                      nominal_tau_s=cfg.model_tau_s), rel=1e-9)
+    assert node.local_gains[2] > 2.0 * kd_first
 
 
 def test_solve_eps_from_a_moving_state_matches_identical_loops() -> None:

@@ -103,10 +103,11 @@ def two_dof_gains(
     eq. (10) for the identified model (``kd_ref = kd``, the plant pole cancelled). For a
     slower plant eq. (10) leaves a deviation decaying with the plant's own ``tau`` (8 s
     after a 2x resistance fault, where the healthy loops decay with 4 s); here its pole
-    is moved to ``tau_d``: as fast as ``tau_n / 2``, as long as ``kp`` stays within
-    ``kp_ratio_max`` times the nominal ``1 / (k_n eps)`` (``kp`` carries the length
-    sensor's noise into the voltage), and never slower than ``tau_n``
-    (docs/design.md §18). For the nominal plant all three are the gains of eq. (10).
+    is moved to ``tau_d = tau_n^2 / tau`` (``tau_n`` at ``tau = tau_n``: the gains are
+    continuous in ``tau``; ``tau_n / 2`` for a plant twice as slow), not faster than
+    where ``kp`` reaches ``kp_ratio_max`` times the nominal ``1 / (k_n eps)`` (``kp``
+    carries the length sensor's noise into the voltage; docs/design.md §18). For the
+    nominal plant all three are the gains of eq. (10).
     """
     k = require_positive("k", k, "mm/s/V")
     tau_s = require_positive("tau_s", tau_s, "s")
@@ -118,7 +119,7 @@ def two_dof_gains(
     if tau_s <= tn:
         return 1.0 / (k * eps_s), kd_ref, kd_ref
     # kp / kp_n = tau k_n / (k tau_d) <= ratio
-    td = min(tn, max(0.5 * tn, tau_s * kn / (k * ratio)))
+    td = min(tau_s, max(tn * tn / tau_s, tau_s * kn / (k * ratio)))
     kp = tau_s / (k * eps_s * td)
     kd = ((eps_s + td) * tau_s / (eps_s * td) - 1.0) / k
     return kp, kd, kd_ref

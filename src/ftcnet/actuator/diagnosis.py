@@ -8,6 +8,10 @@
   (docs/design.md §7.8).
 - :class:`ResistanceEstimator`: the armature circuit resistance, by RLS of
   ``u = R i + Ke w`` with the measured current.
+- :class:`ElectricalResidual`: a CUSUM on the residual ``u - R0 i - Ke0 w`` of the
+  electrical equation against the node's own healthy estimates: a resistance or gain
+  fault is seen within a few samples, at speed, at rest with a holding current, while
+  the speed changes or not.
 - :class:`PerformanceIndex`: ``E_i`` of eq. (26), the integral of ``|r - y|`` over the
   last ``rho`` seconds (mm s), as a sliding window.
 """
@@ -20,7 +24,7 @@ import math
 from ftcnet.checks import require_in_range, require_nonnegative, require_positive
 from ftcnet.errors import ParameterError
 
-__all__ = ["PerformanceIndex", "ResistanceEstimator", "VelocityIdentifier"]
+__all__ = ["ElectricalResidual", "PerformanceIndex", "ResistanceEstimator", "VelocityIdentifier"]
 
 
 class VelocityIdentifier:
@@ -327,6 +331,146 @@ class ResistanceEstimator:
         P1[1] = p11
         self.updates += 1
         return True
+
+
+class ElectricalResidual:
+    """Change detection on the electrical equation's residual (docs/design.md §18).
+
+    The residual of a sample is ``e = u - R0 i - Ke0 w``: the commanded voltage of the
+    period just ended, the current now and the mean motor speed, with ``(R0, Ke0)`` the
+    resistance estimate's values of a healthy plant (the estimate as it was
+    ``delay_s`` ago, taken only while :attr:`tracking`; frozen by an alarm). Healthy,
+    ``e`` is the current sensor's noise times R (2 mA rms: 0.03 V) and zero mean: the
+    motor's electrical time constant L/R (0.14 ms) is far below the period. A
+    resistance fault adds ``dR i``, a loss of effectiveness ``(1 - gamma) u``, at any
+    speed, also at rest with a holding current; a friction fault adds nothing (it is
+    mechanical).
+
+    The detector is a CUSUM of the normalised squared residual,
+    ``g = max(0, g + e^2 / s^2 - drift)`` with ``s^2`` the healthy residual variance
+    (learnt, forgetting-weighted, while tracking) and an alarm at ``g >= threshold``.
+    Healthy, ``e^2 / s^2`` is chi-square with one degree of freedom (mean 1), and with
+    ``drift = 3`` the statistic drifts down by 2 per sample: the threshold 60 is crossed
+    only by a run of samples each several s^2 above the noise, never by the noise (a
+    single sample above 63 s^2 is a 8-sigma event). A residual of 2 s (a 5 % resistance
+    change at 0.2 A) alarms in about 60 samples, of 5 s (a 0.75x resistance fault at
+    0.2 A is 25 s) in 3.
+
+    The detector also sums ``e^2 / s^2`` per diagnosis window (:meth:`window_mean`): the
+    supervisor reads whether the plant still differs from the healthy reference (the
+    window mean well above 1) or is back at it (the mean near 1: a fault that cleared).
+
+    Parameters
+    ----------
+    period_s : float
+        Control period T, s.
+    delay_s : float
+        Age of the reference values, s (a fault's first samples never enter it).
+    drift, threshold : float
+        The CUSUM's drift and alarm threshold (in units of the residual variance).
+    warmup : int
+        Samples of residual before the variance is trusted (no alarm before).
+    """
+
+    def __init__(self, *, period_s: float, delay_s: float = 1.0, drift: float = 3.0,
+                 threshold: float = 60.0, warmup: int = 300) -> None:
+        T = require_positive("period_s", period_s, "s")
+        self._every = 10
+        n = max(1, round(require_positive("delay_s", delay_s, "s") / (self._every * T)))
+        self._ring: list[tuple[float, float, float, float, float] | None] = [None] * n
+        self._ri = 0
+        self._k = 0
+        self.drift = require_positive("drift", drift)
+        self.threshold = require_positive("threshold", threshold)
+        self.warmup = warmup
+        #: ``(R0, Ke0, P_RR, P_RK, P_KK)``: the reference and the estimate's covariance
+        self.ref: tuple[float, float, float, float, float] | None = None
+        self.sigma2 = 0.0
+        self._n = 0
+        self.g = 0.0
+        #: the alarm is raised (latched until :meth:`rearm`)
+        self.alarm = False
+        #: how many alarms were raised
+        self.alarms = 0
+        #: the reference follows the (delayed) estimate: the node says the plant is healthy
+        self.tracking = True
+        self._zsum = 0.0
+        self._zn = 0
+
+    def update(self, u_v: float, current_a: float, omega_rad_s: float,
+               r_hat_ohm: float, ke_hat: float, p: list[list[float]]) -> bool:
+        """Feed one sample, the resistance estimate's values now and its covariance
+        ``p`` (:attr:`ResistanceEstimator.P`). Returns True on the sample that raises
+        the alarm."""
+        k = self._k + 1
+        self._k = k
+        if self.tracking and not self.alarm and k % self._every == 0:
+            ref = self.ref
+            # after the warm-up an estimate more than 3 % off the healthy reference is
+            # not taken (one on its way back after a fault, or a fault the alarm has
+            # not yet seen): the reference moves only with a slow drift
+            if ref is None or self._n < self.warmup or (
+                    abs(r_hat_ohm / ref[0] - 1.0) <= 0.03
+                    and abs(ke_hat / ref[1] - 1.0) <= 0.03):
+                ring = self._ring
+                i = self._ri
+                old = ring[i]
+                ring[i] = (r_hat_ohm, ke_hat, p[0][0], p[0][1], p[1][1])
+                self._ri = (i + 1) % len(ring)
+                if old is not None:
+                    self.ref = old
+        ref = self.ref
+        if ref is None:
+            return False
+        i_a, w = current_a, omega_rad_s
+        e = u_v - ref[0] * i_a - ref[1] * w
+        e2 = e * e
+        # the a-priori error variance of the regression is s^2 (1 + phi' P phi) with
+        # phi = (i, w) and P the estimate's covariance when the reference was taken
+        # (large while the estimate still converges); a floor of 1 % of R0 and 0.3 % of
+        # Ke0 stands for what the static model leaves out
+        q = 1.0 + ref[2] * i_a * i_a + 2.0 * ref[3] * i_a * w + ref[4] * w * w
+        n = self._n
+        if n < self.warmup:
+            # the healthy variance: the plain mean over the warm-up
+            self.sigma2 = (n * self.sigma2 + e2 / q) / (n + 1)
+            self._n = n + 1
+            return False
+        fl_r = 0.01 * ref[0] * i_a
+        fl_k = 0.003 * ref[1] * w
+        var = self.sigma2 * q + fl_r * fl_r + fl_k * fl_k
+        z = e2 / var if var > 0.0 else 0.0
+        self._zsum += z
+        self._zn += 1
+        if self.alarm:
+            return False
+        g = self.g + z - self.drift
+        if g <= 0.0:
+            g = 0.0
+            if self.tracking and z < 9.0:  # a quiet sample: the variance may follow
+                self.sigma2 = 0.999 * self.sigma2 + 0.001 * e2 / q
+        self.g = g
+        if g >= self.threshold:
+            self.alarm = True
+            self.alarms += 1
+            return True
+        return False
+
+    def window_mean(self) -> float | None:
+        """The mean of ``e^2 / s^2`` since the last call (None: no sample), and start
+        the next window."""
+        n = self._zn
+        m = self._zsum / n if n else None
+        self._zsum = 0.0
+        self._zn = 0
+        return m
+
+    def rearm(self) -> None:
+        """The plant is healthy again (the node's class): clear the alarm. The
+        reference stays that of the healthy plant before the fault and follows the
+        estimate again once the estimate is back within 3 % of it (:meth:`update`)."""
+        self.alarm = False
+        self.g = 0.0
 
 
 class PerformanceIndex:

@@ -25,7 +25,12 @@ and calls nothing of the node.
 from __future__ import annotations
 
 from ftcnet.actuator.config import NodeConfig
-from ftcnet.actuator.diagnosis import PerformanceIndex, ResistanceEstimator, VelocityIdentifier
+from ftcnet.actuator.diagnosis import (
+    ElectricalResidual,
+    PerformanceIndex,
+    ResistanceEstimator,
+    VelocityIdentifier,
+)
 from ftcnet.checks import clip as _clip
 
 __all__ = ["LOE_KINDS", "Measurement"]
@@ -50,6 +55,8 @@ class Measurement:
         The armature resistance estimate (with ``Ke``).
     perf : PerformanceIndex
         ``E_i`` of eq. (26).
+    residual : ElectricalResidual
+        The change detection on the electrical equation's residual.
     r_settled : bool
         The resistance estimate moved by at most 2 % over the last 10 cycles.
     feedforward_v : float
@@ -95,6 +102,10 @@ class Measurement:
         self._r_n = c.model_resistance_ohm
         self._loe_enter = c.loe_enter
         self._resistance_model = c.resistance_model
+        self.residual = ElectricalResidual(period_s=c.period_s)
+        #: ``(k, tau)`` identified (confidently) while the node was healthy, the last
+        #: such (:meth:`note_healthy`); None before one
+        self.healthy_model: tuple[float, float] | None = None
 
     def identify(self, x_enc_mm: float | None, u_prev_v: float, dt_s: float) -> tuple[bool, bool]:
         """Feed one sample to the identification.
@@ -164,9 +175,21 @@ class Measurement:
         ``0 = R i + Ke w``, which fits ``(R, Ke)`` and ``(R, Ke) / gamma`` alike and
         lets the estimate drift along the scale a loss of effectiveness sets.
         """
+        res = self.resistance
+        r_th = res.theta
+        if self.residual.update(u_prev_v, current_a, omega_rad_s, r_th[0], r_th[1], res.P):
+            # the electrical plant changed: the estimate restarts from the healthy
+            # reference with a wide prior (R to 50 %, Ke to 20 %), so that the samples
+            # after the change decide it within tenths of a second, not the forgetting
+            # of the old ones (2 s)
+            ref = self.residual.ref
+            if ref is not None:
+                r_th[0], r_th[1] = ref[0], ref[1]
+                res.P = [[(0.5 * ref[0]) ** 2, 0.0], [0.0, (0.2 * ref[1]) ** 2]]
+                self.r_settled = False
         if -1.0 < u_prev_v < 1.0:
             return
-        if self.resistance.update(u_prev_v, current_a, omega_rad_s):
+        if res.update(u_prev_v, current_a, omega_rad_s):
             # the speed's mean square over the samples used, with the estimate's own
             # memory: Ke is only observable at speed
             lam = self._lam
@@ -268,6 +291,24 @@ class Measurement:
                     or abs(ident.k / self._k_n - 1.0) > enter)
         return False
 
+    def note_healthy(self) -> None:
+        """The node is healthy: keep the confident identification as the healthy
+        plant's (:attr:`healthy_model`)."""
+        ident = self.ident
+        if self.confidence_pct() >= self._min_conf:
+            self.healthy_model = (ident.k, ident.tau_s)
+
+    def _relative_electrical_model(self) -> tuple[float, float]:
+        """:meth:`electrical_model` against this winch's own healthy estimates
+        (the residual's reference ``(R0, Ke0)``) instead of the datasheet's: ``k = k_n
+        Ke0 / Ke'`` and ``tau = tau_n R / R0``."""
+        ref = self.residual.ref
+        if ref is None:
+            return self.electrical_model()
+        r, ke = self.resistance.theta
+        kk = ke / ref[1] if self._gain_factor() != 1.0 else 1.0
+        return self._k_n / kk, self._tau_n * max(r / (kk * ref[0]), 0.1)
+
     def plant_model(
         self, conf: float, has_current: bool, retuned: bool
     ) -> tuple[float, float] | None:
@@ -283,12 +324,19 @@ class Measurement:
         """
         ident = self.ident
         if conf >= self._min_conf:
-            # identified after the change: the plant itself (with its manufacturing
-            # spread, which the electrical model does not know)
-            return ident.k, ident.tau_s
+            # identified after the change. Relative to this winch's own healthy model
+            # where there is one: the retuning then restores the loop the node ran
+            # before the fault (the nominal gains on its own plant, which its peers
+            # run too), not the ideal nominal loop, which a winch with its
+            # manufacturing spread never ran (3 % of k is 5 mm of ramp lag at eps 3 s
+            # and 60 mm/s: docs/design.md §18)
+            h = self.healthy_model
+            if h is None:
+                return ident.k, ident.tau_s
+            return self._k_n * ident.k / h[0], self._tau_n * ident.tau_s / h[1]
         e = self.electrical(has_current) if self._resistance_model else None
         if e is not None and (e[0] >= self._r_enter or e[1] >= self._gain_enter):
-            return self.electrical_model()
+            return self._relative_electrical_model()
         if e is None or ident.resets == 0 or not retuned:
             return None
-        return self.electrical_model()
+        return self._relative_electrical_model()

@@ -592,10 +592,17 @@ class SmartActuator:
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
             # a model identified before the last change of class (no reset since)
             # is the plant before it: no evidence
+            resid = meas.residual
             if sup.close_window(th[1], th[0], meas.confidence_pct(),
                                 th[2] if ident.updates else 0.0, x_enc is None,
-                                meas.electrical(has_cur)):
+                                meas.electrical(has_cur),
+                                (resid.alarm, resid.window_mean()) if has_cur else None):
                 self.health = health = sup.state
+                # the residual's reference follows the estimate while healthy only;
+                # healthy again, its alarm is cleared (a re-onset is seen as the first)
+                resid.tracking = health == _HEALTHY
+                if health == _HEALTHY:
+                    resid.rearm()
                 if sup.electrical_evidence:
                     meas.mark_change()
                 self._emcy_seq = 0  # a new class: its base code
@@ -611,6 +618,8 @@ class SmartActuator:
                     self._set_safety(True, True, "hard_over")
                 elif health == _FLOAT:
                     self._set_safety(True, True, "float")
+            if sup.state == _HEALTHY:
+                meas.note_healthy()
         if self._repeat_pending and cyc >= self._repeat_from:
             if meas.off_nominal(has_cur):
                 self._repeat_pending = False

@@ -103,6 +103,7 @@ class Supervisor:
         self._count = 0
         self._reset_window()
         self._electrical: tuple[float, float] | None = None
+        self._residual: tuple[bool, float | None] | None = None
         #: the identified speed offset (mm/s) and whether the speed is an observer's
         #: (:meth:`close_window`), for the window being classified
         self.offset_mm_s = 0.0
@@ -220,6 +221,7 @@ class Supervisor:
         offset_mm_s: float = 0.0,
         noisy_speed: bool = False,
         electrical: tuple[float, float] | None = None,
+        residual: tuple[bool, float | None] | None = None,
     ) -> bool:
         """Classify the full window (:meth:`add_sample`), start the next.
 
@@ -240,6 +242,11 @@ class Supervisor:
             circuit resistance and of the effectiveness
             (:meth:`ftcnet.actuator.measurement.Measurement.electrical`), None where
             there are none.
+        residual : tuple or None
+            ``(alarm, mean)``: the electrical residual's alarm is raised, and the mean
+            normalised squared residual over the window (None: no sample)
+            (:class:`~ftcnet.actuator.diagnosis.ElectricalResidual`); None without a
+            current measurement.
 
         Returns
         -------
@@ -249,6 +256,7 @@ class Supervisor:
         self.offset_mm_s = offset_mm_s
         self.noisy_speed = noisy_speed
         self._electrical = electrical
+        self._residual = residual
         self.electrical_evidence = False
         ind = self._indicate(k_hat, tau_hat_s, confidence_pct)
         self._reset_window()
@@ -334,6 +342,22 @@ class Supervisor:
         # loss of effectiveness: the electrical evidence (fast, where there is a current
         # measurement) and the identified model (the mechanical evidence: friction)
         elec = self._electrical_indication()
+        res = self._residual
+        if res is not None and res[0] and res[1] is not None:
+            # the residual's alarm is raised: the window's residual against the healthy
+            # plant says whether the plant still differs from it (a mean of the
+            # normalised squared residual of 4 is an offset of 1.7 noise rms all
+            # through the window) or is back at it (a healthy window's mean is 1 +- 0.26)
+            um = self.u_max
+            ue = self._ue_sum / self._i_exp_n if self._i_exp_n else 0.0
+            rail = 0.7 * um <= abs(ue) <= 1.25 * um and (
+                u * ue < 0.0 or abs(ue) - abs(u) >= 0.35 * um)
+            if res[1] >= 4.0 and not rail:  # not a driver at a rail (a hard-over)
+                self.electrical_evidence = True
+                return FaultClass.LOSS_OF_EFFECTIVENESS
+            if res[1] < 2.0 and elec != FaultClass.LOSS_OF_EFFECTIVENESS:
+                self.electrical_evidence = True
+                return FaultClass.HEALTHY
         mech = self._mechanical_indication(k_hat, tau_hat, conf)
         # the settled electrical estimates first where there are any (the identified
         # model lags a change by its re-identification, five windows); the identified
