@@ -86,7 +86,7 @@ def two_dof_gains(
     k: float, tau_s: float, eps_s: float, *, nominal_k: float, nominal_tau_s: float,
     kp_ratio_max: float = 3.0,
 ) -> tuple[float, float, float]:
-    """Gains ``(kp, kd, kd_ref)`` of the two-degree-of-freedom retuning of a slower plant.
+    """Gains ``(kp, kd, kd_ref)`` of the two-degree-of-freedom local retuning.
 
     The law (``derivative="prefiltered"``) is ``u = kp (r_f - y) + kd_ref dr_f/dt -
     kd v``. The reference response of ``k/(s(tau s+1))`` under it is
@@ -97,17 +97,15 @@ def two_dof_gains(
     - ``kd_ref = tau / (k eps)`` its numerator is the same constant times
       ``(tau_d s + 1)``,
 
-    so the reference response is the nominal ``1/(eps s + 1)`` and a deviation from it
-    (after the loop saturated, or a disturbance) decays with ``tau_d`` and ``eps``.
-    Where the plant is no slower than the nominal one (``tau <= tau_n``) this is
-    eq. (10) for the identified model (``kd_ref = kd``, the plant pole cancelled). For a
-    slower plant eq. (10) leaves a deviation decaying with the plant's own ``tau`` (8 s
-    after a 2x resistance fault, where the healthy loops decay with 4 s); here its pole
-    is moved to ``tau_d = tau_n^2 / tau`` (``tau_n`` at ``tau = tau_n``: the gains are
-    continuous in ``tau``; ``tau_n / 2`` for a plant twice as slow), not faster than
-    where ``kp`` reaches ``kp_ratio_max`` times the nominal ``1 / (k_n eps)`` (``kp``
-    carries the length sensor's noise into the voltage; docs/design.md §18). For the
-    nominal plant all three are the gains of eq. (10).
+    so the reference response is the nominal ``1/(eps s + 1)`` whatever ``tau_d``, and a
+    deviation from it (the lag a fault built up before it was accommodated, or a
+    saturation) decays with ``tau_d`` and ``eps``. ``tau_d = tau`` is eq. (10) for the
+    identified model (``kd_ref = kd``, the plant pole cancelled): the deviation then
+    decays with the plant's own ``tau`` (8 s after a 2x resistance fault). Here
+    ``tau_d = tau_n / 2``, or ``tau`` where the plant is faster than that, and not
+    faster than where ``kp`` reaches ``kp_ratio_max`` times the nominal
+    ``1 / (k_n eps)`` (``kp`` carries the length sensor's noise into the voltage;
+    docs/design.md §18).
     """
     k = require_positive("k", k, "mm/s/V")
     tau_s = require_positive("tau_s", tau_s, "s")
@@ -116,10 +114,10 @@ def two_dof_gains(
     tn = require_positive("nominal_tau_s", nominal_tau_s, "s")
     ratio = require_positive("kp_ratio_max", kp_ratio_max)
     kd_ref = tau_s / (k * eps_s)
-    if tau_s <= tn:
-        return 1.0 / (k * eps_s), kd_ref, kd_ref
     # kp / kp_n = tau k_n / (k tau_d) <= ratio
-    td = min(tau_s, max(tn * tn / tau_s, tau_s * kn / (k * ratio)))
+    td = min(tau_s, max(0.5 * tn, tau_s * kn / (k * ratio)))
+    if td == tau_s:
+        return 1.0 / (k * eps_s), kd_ref, kd_ref
     kp = tau_s / (k * eps_s * td)
     kd = ((eps_s + td) * tau_s / (eps_s * td) - 1.0) / k
     return kp, kd, kd_ref
