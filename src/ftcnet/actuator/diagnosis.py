@@ -406,12 +406,15 @@ class ElectricalResidual:
         self._k = k
         if self.tracking and not self.alarm and k % self._every == 0:
             ref = self.ref
-            # after the warm-up an estimate more than 3 % off the healthy reference is
-            # not taken (one on its way back after a fault, or a fault the alarm has
-            # not yet seen): the reference moves only with a slow drift
+            # after the warm-up an estimate off the healthy reference by more than the
+            # variance floor (1 % of R, 0.3 % of Ke: one on its way back after a fault,
+            # or a fault the alarm has not yet seen) is taken only when it is much
+            # better known than the reference (a reference taken while the estimate
+            # still converged): the reference moves only with a slow drift
             if ref is None or self._n < self.warmup or (
-                    abs(r_hat_ohm / ref[0] - 1.0) <= 0.03
-                    and abs(ke_hat / ref[1] - 1.0) <= 0.03):
+                    abs(r_hat_ohm / ref[0] - 1.0) <= 0.01
+                    and abs(ke_hat / ref[1] - 1.0) <= 0.003) or (
+                    p[0][0] < 0.25 * ref[2] and p[1][1] < 0.25 * ref[4]):
                 ring = self._ring
                 i = self._ri
                 old = ring[i]
@@ -468,7 +471,7 @@ class ElectricalResidual:
     def rearm(self) -> None:
         """The plant is healthy again (the node's class): clear the alarm. The
         reference stays that of the healthy plant before the fault and follows the
-        estimate again once the estimate is back within 3 % of it (:meth:`update`)."""
+        estimate again once the estimate is back at it (:meth:`update`)."""
         self.alarm = False
         self.g = 0.0
 
