@@ -396,6 +396,7 @@ class ElectricalResidual:
         self.tracking = True
         self._zsum = 0.0
         self._zn = 0
+        self._p0 = [0.0, 0.0]
 
     def update(self, u_v: float, current_a: float, omega_rad_s: float,
                r_hat_ohm: float, ke_hat: float, p: list[list[float]]) -> bool:
@@ -418,7 +419,8 @@ class ElectricalResidual:
                 ring = self._ring
                 i = self._ri
                 old = ring[i]
-                ring[i] = (r_hat_ohm, ke_hat, p[0][0], p[0][1], p[1][1])
+                ring[i] = (r_hat_ohm, ke_hat, self._abs_var(0, p[0][0]), 0.0,
+                           self._abs_var(1, p[1][1]))
                 self._ri = (i + 1) % len(ring)
                 if old is not None:
                     self.ref = old
@@ -428,20 +430,22 @@ class ElectricalResidual:
         i_a, w = current_a, omega_rad_s
         e = u_v - ref[0] * i_a - ref[1] * w
         e2 = e * e
-        # the a-priori error variance of the regression is s^2 (1 + phi' P phi) with
-        # phi = (i, w) and P the estimate's covariance when the reference was taken
-        # (large while the estimate still converges); a floor of 1 % of R0 and 0.3 % of
-        # Ke0 stands for what the static model leaves out
-        q = 1.0 + ref[2] * i_a * i_a + 2.0 * ref[3] * i_a * w + ref[4] * w * w
+        # the variance of the residual is s^2 + phi' P phi, with phi = (i, w) and P the
+        # estimate's covariance when the reference was taken (its prior while the
+        # estimate has seen nothing: a rope at rest since the start); a floor of 1 % of
+        # R0 and 0.3 % of Ke0 stands for what the static model leaves out
+        q = ref[2] * i_a * i_a + 2.0 * ref[3] * i_a * w + ref[4] * w * w
         n = self._n
         if n < self.warmup:
-            # the healthy variance: the plain mean over the warm-up
-            self.sigma2 = (n * self.sigma2 + e2 / q) / (n + 1)
-            self._n = n + 1
+            # the healthy variance: the plain mean over the warm-up, of the samples the
+            # reference's uncertainty does not blur (1e-4 V^2: a tenth of the noise's)
+            if q <= 1e-4:
+                self.sigma2 = (n * self.sigma2 + e2) / (n + 1)
+                self._n = n + 1
             return False
         fl_r = 0.01 * ref[0] * i_a
         fl_k = 0.003 * ref[1] * w
-        var = self.sigma2 * q + fl_r * fl_r + fl_k * fl_k
+        var = self.sigma2 + q + fl_r * fl_r + fl_k * fl_k
         z = e2 / var if var > 0.0 else 0.0
         self._zsum += z
         self._zn += 1
@@ -450,14 +454,27 @@ class ElectricalResidual:
         g = self.g + z - self.drift
         if g <= 0.0:
             g = 0.0
-            if self.tracking and z < 9.0:  # a quiet sample: the variance may follow
-                self.sigma2 = 0.999 * self.sigma2 + 0.001 * e2 / q
+            if self.tracking and z < 9.0 and q <= 1e-4:
+                # a quiet sample: the variance may follow
+                self.sigma2 = 0.999 * self.sigma2 + 0.001 * e2
         self.g = g
         if g >= self.threshold:
             self.alarm = True
             self.alarms += 1
             return True
         return False
+
+    def _abs_var(self, j: int, p_jj: float) -> float:
+        """The variance of estimate ``j`` in V-consistent units: the estimator's P is
+        its prior where it has seen nothing and ``(prior^-1 + information)^-1`` after,
+        the information counted as if the noise were 1 V^2; the information is scaled
+        by the learnt noise variance here (the largest P seen is the prior)."""
+        p0 = self._p0[j]
+        if p_jj > p0:
+            self._p0[j] = p0 = p_jj
+        s2 = self.sigma2 if self.sigma2 > 0.0 else 1e-3
+        info = max(0.0, 1.0 / p_jj - 1.0 / p0) if p_jj > 0.0 else 0.0
+        return 1.0 / (1.0 / p0 + info / s2)
 
     def window_mean(self) -> float | None:
         """The mean of ``e^2 / s^2`` since the last call (None: no sample), and start
