@@ -14,7 +14,7 @@ import pytest
 
 from ftcnet.actuator import NodeConfig
 from ftcnet.actuator.accommodation import LocalAccommodation
-from ftcnet.actuator.controller import imc_pd_gains
+from ftcnet.actuator.controller import imc_pd_gains, two_dof_gains
 from ftcnet.actuator.measurement import Measurement
 from ftcnet.fieldbus.enums import FaultClass
 
@@ -103,12 +103,13 @@ def test_local_accommodation_retunes_for_the_identified_model() -> None:
     plant.k = 0.6 * 9.43  # a loss of effectiveness (the gain)
     assert _drive(meas, plant, 20.0, rnd)
     gains = acc.decide(FaultClass.LOSS_OF_EFFECTIVENESS, meas, False, 1.0)
-    # eq. (10) for the identified model (the prefiltered law's retuning; tau is the
-    # nominal one within the identification's spread, where two_dof_gains is eq. (10)
-    # within that spread)
+    # the two-degree-of-freedom gains of the identified model (the prefiltered law's
+    # retuning): the reference-rate gain is eq. (10)'s kd, tau / (k eps)
     assert gains is not None
-    kp, kd = imc_pd_gains(meas.ident.k, meas.ident.tau_s, 1.0)
-    assert gains == pytest.approx((kp, kd, kd), rel=0.03)
+    assert gains == pytest.approx(two_dof_gains(
+        meas.ident.k, meas.ident.tau_s, 1.0, nominal_k=cfg.model_k_mm_s_v,
+        nominal_tau_s=cfg.model_tau_s), rel=1e-12)
+    assert gains[2] == pytest.approx(imc_pd_gains(meas.ident.k, meas.ident.tau_s, 1.0)[1])
     assert meas.ident.k == pytest.approx(plant.k, rel=0.03)
     assert acc.gains == gains and acc.retunes == 1
     # the same model again: no new retuning

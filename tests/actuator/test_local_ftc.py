@@ -10,6 +10,8 @@ two-degree-of-freedom law, the friction-free DC motor's tau proportional to R).
 
 from __future__ import annotations
 
+import itertools
+
 import control
 import numpy as np
 import pytest
@@ -97,7 +99,7 @@ def test_a_gain_fault_at_steady_speed_is_detected_within_one_second() -> None:
     # gamma = 0.7 on actuator 3 at 34 s, mid-way up the 60 mm/s ramp: the residual is
     # (1 - gamma) u ~ 2 V at once (the speed change the identification needs comes
     # later); a loss of effectiveness within 1.0 s
-    eng, res = _run('[{kind="loss_of_effectiveness", actuator=3, onset_s=34.0, gamma=0.7}]',
+    _, res = _run('[{kind="loss_of_effectiveness", actuator=3, onset_s=34.0, gamma=0.7}]',
                     36.0)
     d = _diagnoses(res, 3)
     assert d and d[0][1] == FaultClass.LOSS_OF_EFFECTIVENESS
@@ -121,7 +123,7 @@ def test_intermittent_fault_end_and_re_onset() -> None:
     # 2x the circuit resistance on actuator 2 from 30 to 45 s, again from 55 s. The end
     # is reported within the issue's ~3 s, the node is back on its nominal gains by then,
     # and the re-onset is diagnosed as fast as the first onset (+0.3 s, one window)
-    eng, res = _run('[{kind="resistance", actuator=2, onset_s=30.0, end_s=45.0, '
+    _, res = _run('[{kind="resistance", actuator=2, onset_s=30.0, end_s=45.0, '
                     'resistance_ohm=31.0}, {kind="resistance", actuator=2, onset_s=55.0, '
                     'resistance_ohm=31.0}]', 57.0)
     d = _diagnoses(res, 2)
@@ -162,7 +164,7 @@ def test_local_retuning_of_a_slower_plant_is_two_dof_and_rate_limited(
     cfg: NodeConfig = node.config
     times = retuned.get(id(node.accommodation), [])
     assert times and all(b - a >= cfg.retune_interval_s - 0.011
-                         for a, b in zip(times, times[1:], strict=False))
+                         for a, b in itertools.pairwise(times))
     assert len(times) <= 4
     model = node.accommodation.model
     assert model is not None

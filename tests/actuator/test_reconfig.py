@@ -231,15 +231,13 @@ def test_local_strategy_follows_a_second_fault() -> None:
     assert node.ident.resets >= 1
     assert node.local_gains is not None
     assert node.ident.tau_s == pytest.approx(true.tau, rel=0.05)
-    # retuned for the identified model relative to the winch's own healthy one
-    # (Measurement.plant_model): tau_n tau_hat / tau_0, k_n k_hat / k_0
+    # the fault was there from the start: the node never identified a healthy plant
+    # of its own (Measurement.note_healthy), so it retunes for the identified model
+    # itself
+    assert node.measurement.healthy_model is None
     assert node.accommodation.model is not None
-    h = node.measurement.healthy_model
-    assert h is not None
     k_m, tau_m = node.accommodation.model
-    assert (k_m, tau_m) == pytest.approx(
-        (cfg.model_k_mm_s_v * node.ident.k / h[0], cfg.model_tau_s * node.ident.tau_s / h[1]),
-        rel=0.06)
+    assert (k_m, tau_m) == pytest.approx((node.ident.k, node.ident.tau_s), rel=0.06)
     # the slower plant: the two-degree-of-freedom gains of that model
     assert node.local_gains == pytest.approx(
         two_dof_gains(k_m, tau_m, 1.0, nominal_k=cfg.model_k_mm_s_v,

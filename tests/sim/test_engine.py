@@ -348,8 +348,9 @@ def test_a_fault_clearing_is_not_a_new_fault() -> None:
     eng = Engine(sc)
     res = eng.run()
     diag = [(e.t_s, int(e.fault_class)) for e in res.events if e.kind == "diagnosis"]
-    # (31.49 s: the electrical evidence, docs/design.md §18.2; 32.69 s before)
-    assert diag[0] == (pytest.approx(31.49), 1) and all(t < 90.0 or fc == 0 for t, fc in diag)
+    # (30.59 s: the electrical residual's CUSUM, docs/design.md §18.5; 31.49 s by the
+    # settled estimate, 32.69 s before that)
+    assert diag[0] == (pytest.approx(30.59), 1) and all(t < 90.0 or fc == 0 for t, fc in diag)
     assert any(t > 90.0 and fc == 0 for t, fc in diag)
     assert eng.nodes[0].counters["emcy_repeats"] == 0
     eng2 = Engine(load_scenario("paper_fault_local", ["duration_s=100.0", "windows=[]"]))

@@ -101,6 +101,7 @@ class Measurement:
         self._tau_n = c.model_tau_s
         self._r_n = c.model_resistance_ohm
         self._loe_enter = c.loe_enter
+        self._loe_exit = c.loe_exit
         self._resistance_model = c.resistance_model
         self.residual = ElectricalResidual(period_s=c.period_s)
         #: ``(k, tau)`` identified (confidently) while the node was healthy, the last
@@ -296,14 +297,23 @@ class Measurement:
         plant's (:attr:`healthy_model`)."""
         ident = self.ident
         if self.confidence_pct() >= self._min_conf:
-            self.healthy_model = (ident.k, ident.tau_s)
+            k, tau = ident.k, ident.tau_s
+            # only a model within the loss-of-effectiveness exit band of the nominal
+            # one is a healthy winch's: a fault present since the start (before any
+            # change the node could see) is not this winch's own plant
+            ex = self._loe_exit
+            if abs(k / self._k_n - 1.0) < ex and abs(tau / self._tau_n - 1.0) < ex:
+                self.healthy_model = (k, tau)
 
     def _relative_electrical_model(self) -> tuple[float, float]:
         """:meth:`electrical_model` against this winch's own healthy estimates
         (the residual's reference ``(R0, Ke0)``) instead of the datasheet's: ``k = k_n
         Ke0 / Ke'`` and ``tau = tau_n R / R0``."""
         ref = self.residual.ref
-        if ref is None:
+        # (a reference off the nominal by the electrical thresholds is not a healthy
+        # winch's: a fault since the start)
+        if ref is None or abs(ref[0] / self._r_n - 1.0) >= self._r_enter or (
+                abs(ref[1] / self._ke_n - 1.0) >= self._gain_enter):
             return self.electrical_model()
         r, ke = self.resistance.theta
         kk = ke / ref[1] if self._gain_factor() != 1.0 else 1.0
