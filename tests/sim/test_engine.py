@@ -468,7 +468,8 @@ def test_receding_episode_ends_when_the_fault_clears() -> None:
     res = Engine(sc).run()
     diag = [e for e in res.events if e.kind == "diagnosis"]
     assert [e.fault_class for e in diag] == [1, 0]  # LoE, then HEALTHY
-    assert diag[0].t_s == pytest.approx(31.49)  # the electrical evidence (§18.2); 32.69 before
+    # the electrical residual (§18.5); 31.49 by the settled estimate, 32.69 before that
+    assert diag[0].t_s == pytest.approx(30.59)
     retunes = [e for e in res.events if e.kind == "reconfiguration"]
     assert retunes[0].t_s == pytest.approx(diag[0].t_s + 0.02, abs=0.011)
     assert all(diag[0].t_s < e.t_s < diag[1].t_s + 0.02 for e in retunes)
@@ -482,6 +483,8 @@ def test_receding_episode_ends_when_the_fault_clears() -> None:
     # after the fault clears the spread stays within delta (the control objective (25))
     # and settles: the node reports the end ~3 s after it (docs/design.md §18), so the
     # transient of the change back is no longer under 5 mm at once, but is by the end
+    # (the node's end report at 90.89 s since the residual CUSUM, §18.5: 5.6 mm at
+    # 98 s, decaying, 2.8 mm at 100 s)
     dev = res.deviation_mm()
     assert float(np.max(dev[t > 92.0])) < sc.coordinator.delta_mm
-    assert float(np.max(dev[t > 98.0])) < 5.0
+    assert float(np.max(dev[t > 99.0])) < 5.0

@@ -397,6 +397,8 @@ class ElectricalResidual:
         self._zsum = 0.0
         self._zn = 0
         self._p0 = [0.0, 0.0]
+        #: the mean of the last window (:meth:`window_mean`), None before one
+        self.last_mean: float | None = None
 
     def update(self, u_v: float, current_a: float, omega_rad_s: float,
                r_hat_ohm: float, ke_hat: float, p: list[list[float]]) -> bool:
@@ -483,7 +485,15 @@ class ElectricalResidual:
         m = self._zsum / n if n else None
         self._zsum = 0.0
         self._zn = 0
+        self.last_mean = m
         return m
+
+    @property
+    def back_at_reference(self) -> bool:
+        """The alarm is raised and the last window's mean (:meth:`window_mean`) is that
+        of a healthy plant (below 2): the fault cleared, the plant is its healthy self."""
+        m = self.last_mean
+        return self.alarm and m is not None and m < 2.0
 
     def rearm(self) -> None:
         """The plant is healthy again (the node's class): clear the alarm. The

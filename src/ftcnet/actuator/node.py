@@ -239,6 +239,8 @@ class SmartActuator:
         # a repeated EMCY of the class (a new fault of it): pending after a plant change
         # under LoE, sent once the new plant is seen off nominal (_new_plant_faulty)
         self._repeat_pending = False
+        self._class_at = -(10**9)  # the cycle of the last change of class
+        self._same_change = round(3.0 / c.period_s)
         self._repeat_from = 0
         self._emcy_seq = 0
         self.last_reconfig: dict[str, Any] | None = None
@@ -566,10 +568,13 @@ class SmartActuator:
         if ff:
             self.controller.feedforward_v = meas.feedforward_v
         if changed:
-            if self.health == _LOSS_OF_EFFECTIVENESS:
+            if self.health == _LOSS_OF_EFFECTIVENESS and (
+                    cyc - self._class_at > self._same_change):
                 # the plant changed again under a diagnosed loss of effectiveness: a new
                 # fault of the class (fault type 2 after type 1), or the fault clearing;
-                # Measurement.off_nominal tells them apart from the new plant (below)
+                # Measurement.off_nominal tells them apart from the new plant (below).
+                # (An identifier reset within 3 s after the change of class is that
+                # change: the residual reports a fault before the identifier sees it.)
                 self._repeat_pending = True
                 self._repeat_from = cyc + 20  # two settling checks of R_hat after it
             if acc.reset():
@@ -606,6 +611,7 @@ class SmartActuator:
                 if sup.electrical_evidence:
                     meas.mark_change()
                 self._emcy_seq = 0  # a new class: its base code
+                self._class_at = cyc
                 self._repeat_pending = False
                 if health == _LOSS_OF_EFFECTIVENESS:
                     self._loe_kind = meas.fault_kind(has_cur)
@@ -621,7 +627,9 @@ class SmartActuator:
             if sup.state == _HEALTHY:
                 meas.note_healthy()
         if self._repeat_pending and cyc >= self._repeat_from:
-            if meas.off_nominal(has_cur):
+            # the residual back at the healthy reference: the plant change was the
+            # fault clearing (the estimate, still on its way back, is not a new fault)
+            if meas.off_nominal(has_cur) and not meas.residual.back_at_reference:
                 self._repeat_pending = False
                 self._loe_kind = meas.fault_kind(has_cur)
                 self._emcy_seq += 1
