@@ -240,6 +240,8 @@ class SmartActuator:
         # a repeated EMCY of the class (a new fault of it): pending after a plant change
         # under LoE, sent once the new plant is seen off nominal (_new_plant_faulty)
         self._repeat_pending = False
+        self._class_at = -(10**9)  # the cycle of the last change of class
+        self._same_change = round(3.0 / c.period_s)
         self._repeat_from = 0
         self._emcy_seq = 0
         self.last_reconfig: dict[str, Any] | None = None
@@ -302,8 +304,9 @@ class SmartActuator:
         return self.measurement.perf
 
     @property
-    def local_gains(self) -> tuple[float, float] | None:
-        """``(kp, kd)`` of the local retuning in use, None for the nominal gains."""
+    def local_gains(self) -> tuple[float, float, float] | None:
+        """``(kp, kd, kd_ref)`` of the local retuning in use, None for the nominal
+        gains (:attr:`LocalAccommodation.gains`)."""
         return self.accommodation.gains
 
     # ------------------------------------------------------------------ frames
@@ -566,10 +569,13 @@ class SmartActuator:
         if ff:
             self.controller.feedforward_v = meas.feedforward_v
         if changed:
-            if self.health == _LOSS_OF_EFFECTIVENESS:
+            if self.health == _LOSS_OF_EFFECTIVENESS and (
+                    cyc - self._class_at > self._same_change):
                 # the plant changed again under a diagnosed loss of effectiveness: a new
                 # fault of the class (fault type 2 after type 1), or the fault clearing;
-                # Measurement.off_nominal tells them apart from the new plant (below)
+                # Measurement.off_nominal tells them apart from the new plant (below).
+                # (An identifier reset within 3 s after the change of class is that
+                # change: the residual reports a fault before the identifier sees it.)
                 self._repeat_pending = True
                 self._repeat_from = cyc + 20  # two settling checks of R_hat after it
             if acc.reset():
@@ -592,13 +598,21 @@ class SmartActuator:
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
             # a model identified before the last change of class (no reset since)
             # is the plant before it: no evidence
+            resid = meas.residual
             if sup.close_window(th[1], th[0], meas.confidence_pct(),
                                 th[2] if ident.updates else 0.0, x_enc is None,
-                                meas.electrical(has_cur)):
+                                meas.electrical(has_cur),
+                                (resid.alarm, resid.window_mean()) if has_cur else None):
                 self.health = health = sup.state
+                # the residual's reference follows the estimate while healthy only;
+                # healthy again, its alarm is cleared (a re-onset is seen as the first)
+                resid.tracking = health == _HEALTHY
+                if health == _HEALTHY:
+                    resid.rearm()
                 if sup.electrical_evidence:
                     meas.mark_change()
                 self._emcy_seq = 0  # a new class: its base code
+                self._class_at = cyc
                 self._repeat_pending = False
                 if health == _LOSS_OF_EFFECTIVENESS:
                     self._loe_kind = meas.fault_kind(has_cur)
@@ -611,8 +625,12 @@ class SmartActuator:
                     self._set_safety(True, True, "hard_over")
                 elif health == _FLOAT:
                     self._set_safety(True, True, "float")
+            if sup.state == _HEALTHY:
+                meas.note_healthy()
         if self._repeat_pending and cyc >= self._repeat_from:
-            if meas.off_nominal(has_cur):
+            # the residual back at the healthy reference: the plant change was the
+            # fault clearing (the estimate, still on its way back, is not a new fault)
+            if meas.off_nominal(has_cur) and not meas.residual.back_at_reference:
                 self._repeat_pending = False
                 self._loe_kind = meas.fault_kind(has_cur)
                 self._emcy_seq += 1

@@ -111,6 +111,17 @@ def set_path(table: dict[str, Any], path: KeyPath, value: Any, where: str) -> No
 
     A list index may be one past the end (the item is appended); a missing table key
     is created.
+
+    Parameters
+    ----------
+    table : dict[str, Any]
+        The scenario table.
+    path : KeyPath
+        The keys and list indices to the value.
+    value : Any
+        The value to set.
+    where : str
+        Where the path comes from, for the message.
     """
     node: Any = table
     for depth, part in enumerate(path):
@@ -382,6 +393,18 @@ def run_key(scenario: Mapping[str, Any], version: str = __version__) -> str:
     ``name``, ``description`` and ``outputs`` do not change the trajectory (the
     engine's random streams come from ``seed`` alone) and are left out, so one run
     reached from two cases is run once.
+
+    Parameters
+    ----------
+    scenario : Mapping[str, Any]
+        The validated scenario (``model_dump(mode="json")``).
+    version : str
+        The ftcnet version.
+
+    Returns
+    -------
+    str
+        32 hex digits.
     """
     body = {k: v for k, v in scenario.items() if k not in ("name", "description", "outputs")}
     text = json.dumps({"ftcnet": version, "scenario": body}, sort_keys=True,
@@ -428,6 +451,11 @@ class CampaignSpec:
     def plan(self) -> list[PlannedRun]:
         """Every run, validated, in a fixed order; duplicates (same key) once.
 
+        Returns
+        -------
+        list[PlannedRun]
+            The runs (:meth:`plan_and_duplicates` also counts the duplicates dropped).
+
         Raises
         ------
         CampaignError
@@ -435,6 +463,28 @@ class CampaignSpec:
             that no draw satisfies; the message names the case, the run's varied values
             and the scenario key.
         """
+        return self.plan_and_duplicates()[0]
+
+    def plan_and_duplicates(self) -> tuple[list[PlannedRun], int, int]:
+        """The plan of :meth:`plan`, and how many runs it dropped as duplicates.
+
+        Returns
+        -------
+        runs : list[PlannedRun]
+            As :meth:`plan`.
+        duplicates : int
+            Runs of the cases dropped because an earlier run of the plan has the same
+            key (the same resolved scenario: e.g. two axis values that resolve alike).
+        twins_in_plan : int
+            With ``baselines``, fault-free twins not added because they are already in
+            the plan (a fault-free run of a case, or the twin of another faulty run).
+
+        Raises
+        ------
+        CampaignError
+            As :meth:`plan`.
+        """
+        duplicates = twins_in_plan = 0
         runs: list[PlannedRun] = []
         seen: set[str] = set()
         twins: list[tuple[dict[str, Any], dict[str, Any]]] = []
@@ -456,17 +506,19 @@ class CampaignSpec:
                         if self.baselines:
                             twins.append((tsc, params))
                     if key in seen:
+                        duplicates += 1
                         continue
                     seen.add(key)
                     runs.append(PlannedRun(key, case.name, len(runs), point, rep, params, sc, bkey))
         for tsc, params in twins:
             key = run_key(tsc)
             if key in seen:
+                twins_in_plan += 1
                 continue
             seen.add(key)
             p = {k: v for k, v in params.items() if not k.startswith("faults")}
             runs.append(PlannedRun(key, "baseline", len(runs), 0, 0, p, tsc, None))
-        return runs
+        return runs, duplicates, twins_in_plan
 
     def _resolve(
         self, case: Case, point: int, values: tuple[tuple[Any, ...], ...], rep: int
@@ -541,7 +593,18 @@ def shipped_campaigns() -> dict[str, Path]:
 
 
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
-    """A campaign spec file: an existing path, or the name of a shipped campaign."""
+    """A campaign spec file: an existing path, or the name of a shipped campaign.
+
+    Parameters
+    ----------
+    name_or_path : str | Path
+        A path, or a shipped campaign's name (``threshold``).
+
+    Returns
+    -------
+    Path
+        The spec file.
+    """
     return resolve_shipped(name_or_path, "campaigns", what="campaign", error=CampaignError)
 
 
@@ -624,7 +687,25 @@ def _parse_section(
 def parse_campaign(
     data: Mapping[str, Any], source: str, folder: Path | None = None, text: str = ""
 ) -> CampaignSpec:
-    """Validate a parsed spec table (see :func:`load_campaign`)."""
+    """Validate a parsed spec table (see :func:`load_campaign`).
+
+    Parameters
+    ----------
+    data : Mapping[str, Any]
+        The spec's parsed TOML table.
+    source : str
+        The file, for messages.
+    folder : Path | None
+        Where a relative base scenario path is looked for first (the spec's folder);
+        otherwise, and with None, it is a path or a shipped scenario's name.
+    text : str
+        The spec's text (kept with the results).
+
+    Returns
+    -------
+    CampaignSpec
+        The checked spec.
+    """
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise CampaignError(f"{source}: {unknown[0]}: unknown key")
@@ -715,6 +796,16 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
     The spec's tables are checked here; every run's scenario is validated by
     :meth:`CampaignSpec.plan`.
 
+    Parameters
+    ----------
+    name_or_path : str | Path
+        A spec file, or a shipped campaign's name.
+
+    Returns
+    -------
+    CampaignSpec
+        The checked spec.
+
     Raises
     ------
     CampaignError
@@ -739,7 +830,18 @@ def load_campaign(name_or_path: str | Path) -> CampaignSpec:
 
 
 def plan_summary(runs: Sequence[PlannedRun]) -> dict[str, int]:
-    """Runs per case."""
+    """Runs per case.
+
+    Parameters
+    ----------
+    runs : Sequence[PlannedRun]
+        A plan.
+
+    Returns
+    -------
+    dict[str, int]
+        Runs per case name, in the plan's order.
+    """
     out: dict[str, int] = {}
     for r in runs:
         out[r.case] = out.get(r.case, 0) + 1

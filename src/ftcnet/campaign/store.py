@@ -115,6 +115,15 @@ SCHEMA = pa.schema([
     ("detections", pa.int64()),
     ("false_detections", pa.int64()),
     ("exposure_s", pa.float64()),
+    # the run's bus statistics (ftcnet.sim.result.BusSummary), one column each
+    ("bus_frames", pa.int64()),
+    ("bus_dropped", pa.int64()),
+    ("bus_crc_errors", pa.int64()),
+    ("bus_overruns", pa.int64()),
+    ("bus_load_pct_mean", pa.float64()),
+    ("bus_load_pct_max", pa.float64()),
+    # SecOC's accepted and rejected frames by reason (None without [bus.secoc])
+    ("bus_security", pa.map_(pa.string(), pa.int64())),
     ("tracking_iae_mm_s", pa.list_(pa.float64())),
     ("windows", pa.list_(WINDOW_TYPE)),
     ("faults", pa.list_(FAULT_TYPE)),
@@ -136,26 +145,22 @@ class CampaignStore:
         self.folder = Path(folder)
         self.runs = self.folder / _RUNS
 
-    def open(self, name: str, spec_text: str, keys: Sequence[str], *, resume: bool) -> None:
-        """Create the folder, or check it for a resumed campaign; write spec and manifest.
+    def check(self, name: str, spec_text: str, *, resume: bool) -> None:
+        """Check that :meth:`open` would accept the folder, without writing anything.
 
         Parameters
         ----------
         name : str
             The campaign's name.
         spec_text : str
-            The spec file's text (kept as ``campaign.toml``; its SHA-256 in the manifest).
-        keys : sequence of str
-            The plan's run keys, in plan order (kept in the manifest).
+            The spec file's text.
         resume : bool
             Add to the results already in the folder.
 
         Raises
         ------
         InputError
-            The folder holds another campaign's results (a different name), results of
-            another ftcnet version or spec text, holds results and ``resume`` is False,
-            is not a folder, or is a non-empty folder of something else.
+            As :meth:`open`.
         """
         from ftcnet import __version__
 
@@ -192,6 +197,34 @@ class CampaignStore:
                     f"{str(old.get('spec_sha256'))[:12]}, this one {spec_sha[:12]}): resume "
                     "it with the spec it was run from, or use another folder"
                 )
+
+    def open(self, name: str, spec_text: str, keys: Sequence[str], *, resume: bool) -> None:
+        """Create the folder, or check it for a resumed campaign; write spec and manifest.
+
+        Parameters
+        ----------
+        name : str
+            The campaign's name.
+        spec_text : str
+            The spec file's text (kept as ``campaign.toml``; its SHA-256 in the manifest).
+        keys : sequence of str
+            The plan's run keys, in plan order (kept in the manifest).
+        resume : bool
+            Add to the results already in the folder.
+
+        Raises
+        ------
+        InputError
+            The folder holds another campaign's results (a different name), results of
+            another ftcnet version or spec text, holds results and ``resume`` is False,
+            is not a folder, or is a non-empty folder of something else.
+        """
+        from ftcnet import __version__
+
+        self.check(name, spec_text, resume=resume)
+        f = self.folder
+        manifest = f / "manifest.json"
+        spec_sha = hashlib.sha256(spec_text.encode()).hexdigest()
         self.runs.mkdir(parents=True, exist_ok=True)
         with atomic_write(f / "campaign.toml") as fh:
             fh.write(spec_text)
@@ -201,7 +234,18 @@ class CampaignStore:
             fh.write("\n")
 
     def write_batch(self, rows: Iterable[Mapping[str, Any]]) -> Path | None:
-        """Write one batch of rows as a new Parquet file (atomically); None if empty."""
+        """Write one batch of rows as a new Parquet file (atomically); None if empty.
+
+        Parameters
+        ----------
+        rows : Iterable[Mapping[str, Any]]
+            Rows of :data:`SCHEMA`.
+
+        Returns
+        -------
+        Path | None
+            The file written.
+        """
         rows = list(rows)
         if not rows:
             return None
@@ -269,7 +313,18 @@ def read_runs(
 
 
 def stored_keys(folder: str | os.PathLike[str]) -> set[str]:
-    """The keys of the runs stored in a campaign folder (what ``--resume`` skips)."""
+    """The keys of the runs stored in a campaign folder (what ``--resume`` skips).
+
+    Parameters
+    ----------
+    folder : str | os.PathLike[str]
+        The campaign folder.
+
+    Returns
+    -------
+    set[str]
+        The stored keys.
+    """
     parts = _parts(Path(folder))
     out: set[str] = set()
     for p in parts:

@@ -11,6 +11,7 @@ the campaign goes on. Nothing here reads the wall clock but the row's ``wall_s``
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -21,7 +22,7 @@ import numpy as np
 
 from ftcnet import __version__
 
-__all__ = ["above_s", "error_row", "prepare", "run_one", "worker_info"]
+__all__ = ["above_s", "bus_columns", "error_row", "prepare", "run_one", "worker_info"]
 
 
 def _base_row(payload: Mapping[str, Any]) -> dict[str, Any]:
@@ -61,7 +62,22 @@ def _base_row(payload: Mapping[str, Any]) -> dict[str, Any]:
 def error_row(
     payload: Mapping[str, Any], exc: BaseException, wall_s: float | None
 ) -> dict[str, Any]:
-    """The row of a run that raised (or whose worker was lost)."""
+    """The row of a run that raised (or whose worker was lost).
+
+    Parameters
+    ----------
+    payload : Mapping[str, Any]
+        The run's payload (:meth:`PlannedRun.payload`).
+    exc : BaseException
+        What it raised.
+    wall_s : float | None
+        Its wall time until then, s.
+
+    Returns
+    -------
+    dict[str, Any]
+        The row, ``ok`` False.
+    """
     row = _base_row(payload)
     row["error_class"] = type(exc).__name__
     row["error_message"] = " ".join(str(exc).split())[:2000]
@@ -69,9 +85,47 @@ def error_row(
     return row
 
 
+def bus_columns(bus: Any) -> dict[str, Any]:
+    """A run's bus statistics as row columns: ``bus_<name>`` for each statistic.
+
+    Parameters
+    ----------
+    bus : ftcnet.sim.result.BusSummary | None
+        The run's bus statistics (``Result.bus``); None: none (no columns).
+
+    Returns
+    -------
+    dict[str, Any]
+        ``{"bus_frames": ..., "bus_dropped": ..., "bus_load_pct_mean": ..., ...}``: every
+        field of the summary (a column of :data:`ftcnet.campaign.store.SCHEMA`).
+    """
+    if bus is None:
+        return {}
+    return {f"bus_{f.name}": getattr(bus, f.name) for f in dataclasses.fields(bus)}
+
+
 def above_s(t_s: np.ndarray, spread_mm: np.ndarray, delta_mm: float, period_s: float,
             start_s: float | None = None, end_s: float | None = None) -> float:
-    """Time with the spread above ``delta_mm`` in ``[start_s, end_s)``, s (samples x period)."""
+    """Time with the spread above ``delta_mm`` in ``[start_s, end_s)``, s (samples x period).
+
+    Parameters
+    ----------
+    t_s : np.ndarray
+        Sample times, s.
+    spread_mm : np.ndarray
+        The spread of the rope lengths at each sample, mm.
+    delta_mm : float
+        The threshold, mm.
+    period_s : float
+        The sampling period, s.
+    start_s, end_s : float | None
+        The window; None leaves that side open.
+
+    Returns
+    -------
+    float
+        The time, s.
+    """
     mask = spread_mm > delta_mm
     if start_s is not None:
         mask &= t_s >= start_s
@@ -144,7 +198,18 @@ def _faults(
 
 
 def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
-    """Run one planned scenario and return its row (never raises for a run's failure)."""
+    """Run one planned scenario and return its row (never raises for a run's failure).
+
+    Parameters
+    ----------
+    payload : Mapping[str, Any]
+        A plan entry's payload (:meth:`PlannedRun.payload`).
+
+    Returns
+    -------
+    dict[str, Any]
+        Its row of :data:`ftcnet.campaign.store.SCHEMA`.
+    """
     start = time.perf_counter()
     try:
         from ftcnet.analysis import metrics as m
@@ -187,6 +252,7 @@ def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
                 for w in metrics["windows"]
             ],
             "faults": _faults(scenario, result, metrics["faults"]),
+            **bus_columns(getattr(result, "bus", None)),
         })
     except Exception as exc:  # stored with the run: the campaign goes on
         return error_row(payload, exc, time.perf_counter() - start)
@@ -195,22 +261,35 @@ def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def worker_info() -> dict[str, Any]:
-    """The ftcnet version, resident and peak resident memory of the process (per worker)."""
+    """What a worker process runs and holds (called on every worker).
+
+    Returns
+    -------
+    dict[str, Any]
+        ``ftcnet_version``; ``compiled``: whether its engine is the compiled build's
+        (an extension module, ``FTCNET_COMPILE=1``), None before the engine is
+        imported; ``rss_bytes`` and ``peak_rss_bytes``: its resident and peak resident
+        memory.
+    """
     import os
     import resource
+    import sys
 
     import psutil
 
     rss = psutil.Process(os.getpid()).memory_info().rss
     peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
-    return {"ftcnet_version": __version__, "rss_bytes": int(rss),
+    engine = sys.modules.get("ftcnet.sim.engine")
+    compiled = None if engine is None else str(engine.__file__).endswith((".so", ".pyd"))
+    return {"ftcnet_version": __version__, "compiled": compiled, "rss_bytes": int(rss),
             "peak_rss_bytes": int(peak_kib) * 1024}
 
 
 def prepare() -> None:
     """Import what a run needs (python-control, scipy, the engine) once per process.
 
-    Run on every worker before the campaign starts, so that the first run of a worker
+    Run on every worker (:class:`ftcnet.campaign.runner.PrepareWorker`, also on a worker
+    that joins the cluster later), so that the first run of a worker
     does not carry seconds of imports into its ``wall_s``.
     """
     import ftcnet.analysis.scoring
