@@ -48,20 +48,26 @@ def test_window_starts_when_the_bus_is_free_and_load_is_counted_per_cycle():
 
 
 def test_overrun_when_a_window_runs_into_the_next_cycle():
+    # the bus saturates: the frames that cannot start before 10 ms wait for the next
+    # window; the last one that starts before 10 ms ends after it (an overrun)
     bus = LockstepBus(period_s=0.01)
-    a, _ = bus.endpoint("a"), bus.endpoint("b")
+    a, b = bus.endpoint("a"), bus.endpoint("b")
     frames = [Frame(0x100 + i, b"\xaa" * 8) for i in range(50)]
-    bits = sum(stuffed_frame_bits(f.arbitration_id, f.data) for f in frames)
+    lengths = [stuffed_frame_bits(f.arbitration_id, f.data) for f in frames]
+    bits = sum(lengths)
     assert bits * BIT > 0.01  # 50 frames of >= 111 bits (11.1 ms) do not fit in 10 ms
+    starts = [sum(lengths[:k]) * BIT for k in range(50)]
+    fit = sum(1 for t in starts if t < 0.01)
     a.send_all(frames)
     end = bus.transmit_window(0.0)
-    assert end == pytest.approx(bits * BIT)
-    assert bus.stats.overruns == 1
-    assert bus.stats.load_pct_per_cycle[0] == pytest.approx(100 * bits * BIT / 0.01)
-    # the next cycle's window starts late, when the bus is free
-    a.send(frames[0])
-    assert bus.transmit_window(0.01) == pytest.approx(
-        end + stuffed_frame_bits(frames[0].arbitration_id, frames[0].data) * BIT)
+    assert end == pytest.approx(sum(lengths[:fit]) * BIT) and end > 0.01
+    assert len(b.drain()) == fit and bus.queued() == 50 - fit
+    assert bus.stats.overruns == 1 and bus.stats.waited == 50 - fit
+    assert bus.stats.load_pct_per_cycle[0] == pytest.approx(100 * end / 0.01)
+    # the next cycle's window starts late, when the bus is free, with the rest
+    end2 = bus.transmit_window(0.01)
+    assert end2 == pytest.approx(bits * BIT)
+    assert [f.arbitration_id for f in b.drain()] == [0x100 + i for i in range(fit, 50)]
 
 
 def test_worst_case_stuffing_option():
@@ -124,13 +130,21 @@ def test_silence_and_babble():
     coord = got["coord"]
     assert max(f.timestamp for f in coord if f.arbitration_id == 0x182) < 0.1
     babble = [f for f in coord if f.arbitration_id == 0x000]
-    assert len(babble) == 45 and all(0.05 < f.timestamp < 0.07 for f in babble)
-    # during the babble the normal frames of cycle 5 come after the 45 babble frames,
-    # which alone take >= 45 * 111 bits = 9.99 ms: the window overruns the cycle
+    # the bus saturates: of the 45 babble frames (>= 45 * 111 bits = 9.99 ms, more with
+    # their stuff bits) those that start before the next cycle (50 ms + 10 ms) go out;
+    # the others are overwritten by the babbler, and the normal frames of cycle 5,
+    # starved (id 0x000 wins every arbitration), wait for the window of cycle 6
+    lengths = [stuffed_frame_bits(0, f.data) for f in babble]
+    starts = [0.05 + sum(lengths[:k]) * BIT for k in range(len(babble))]
+    assert all(t < 0.06 for t in starts) and starts[-1] + lengths[-1] * BIT >= 0.06 - 111 * BIT
+    assert 40 <= len(babble) < 45 and all(0.05 < f.timestamp < 0.0605 for f in babble)
     cycle5 = [f for f in coord if 0.05 <= f.timestamp < 0.07]
-    assert [f.arbitration_id for f in cycle5[:45]] == [0] * 45
+    assert [f.arbitration_id for f in cycle5[:len(babble)]] == [0] * len(babble)
+    assert min(f.timestamp for f in cycle5 if f.arbitration_id) > 0.06
     st = bus.stats
-    assert st.silenced == 10 and st.babbled == 45
+    # the three normal frames of cycle 5 waited, and their successors of cycle 6
+    # (same sender and id) overwrote them
+    assert st.silenced == 10 and st.babbled == 45 and st.waited == 3 and st.overwritten == 3
     assert st.load_pct_per_cycle[5] > 100.0 and st.overruns == 1
 
 

@@ -13,11 +13,19 @@ identifier first, FIFO for equal identifiers, each frame taking its bit time (ex
 stuffed length by default) at the bitrate, back to back from ``t_start_s`` or from the
 end of the previous window if the bus is still busy. Receivers get each frame stamped
 with the end of its end-of-frame field (before the 3-bit interframe space).
+
+The bus saturates as a real one: a frame that cannot start before the next control
+cycle begins (``period_s`` after the start of the window's cycle) waits for the next
+window and arbitrates there with what is queued then, lower id first, so a flood of a
+low id starves the higher ones. A waiting frame is overwritten by a newer frame of
+the same sender and id (one transmit buffer per message, as a CANopen stack keeps one
+per PDO), which bounds the queue by the number of messages.
 ``endpoint.recv()`` returns the next received frame or None, never blocking.
 """
 
 from __future__ import annotations
 
+import math
 import random
 from abc import ABC, abstractmethod
 from collections import deque
@@ -45,6 +53,8 @@ __all__ = ["BusStats", "Endpoint", "FieldBus", "FrameListener"]
 FrameListener = Callable[[Frame, str], None]
 
 _IFS_BITS: Final = 3
+#: The shortest frame (no data, no stuff bits): 47 bits.
+_MIN_FRAME_BITS: Final = 47
 #: Frame as a final name: compiled (mypyc), a static where the imported name is looked
 #: up in the module's globals on every use (the per-frame paths build frames with it)
 _FRAME: Final = Frame
@@ -76,6 +86,10 @@ class BusStats:
         injected by a babbler.
     windows : int
         Calls of ``transmit_window``.
+    waited, overwritten : int
+        Frames that did not fit in their cycle and waited for the next window (each
+        time it waits), and waiting frames overwritten by a newer one of the same
+        sender and id (saturation; 0 on a bus that never saturates).
     """
 
     frames: int
@@ -87,6 +101,8 @@ class BusStats:
     silenced: int = 0
     babbled: int = 0
     windows: int = 0
+    waited: int = 0
+    overwritten: int = 0
 
     @property
     def load_pct_mean(self) -> float:
@@ -213,6 +229,8 @@ class FieldBus(ABC):
         self._names: list[str] = []
         self._pending: list[_Entry] = []
         self._held: list[_Entry] = []
+        self._waiting: list[_Entry] = []  # frames that did not fit in their cycle
+        self._babble_due: dict[int, int] = {}  # rate babble: frames queued per rule
         self._seq = 0
         self._listeners: list[FrameListener] = []
         self._last_start = -float("inf")
@@ -226,6 +244,8 @@ class FieldBus(ABC):
         self._babbled = 0
         self._overruns = 0
         self._windows = 0
+        self._waited = 0
+        self._overwritten = 0
 
     def enqueue(self, arbitration_id: int, source: int, frame: Frame) -> None:
         """Queue a checked ``frame`` of endpoint ``source`` for the next transmit window.
@@ -320,12 +340,16 @@ class FieldBus(ABC):
         if self._held:
             pending.extend(self._held)
             self._held = []
+        if self._waiting:
+            self._merge_waiting(pending)
         self._pending = []
         rules = [r for r in self.faults if r.active(t0)] if self.faults else None
         if rules:
-            self._babble(rules, pending)
+            self._babble(rules, pending, t0)
         pending.sort()
         start = t0 if t0 >= self._busy_until else self._busy_until
+        # saturation: a frame must start before the next cycle begins, else it waits
+        room_s = (cycle + 1) * period - start
         bit_s = self._bit_s
         exact = self.stuffing == "exact"
         worst = _WORST_BITS
@@ -335,7 +359,11 @@ class FieldBus(ABC):
         if not rules:
             # no fault injection active: every frame goes out and is delivered
             counters = _COUNTERS
+            sent = 0
             for aid, _seq, src, frame, _was_delayed in pending:
+                if nbits * bit_s >= room_s:
+                    break  # the rest wait for the next window (_wait below)
+                sent += 1
                 data = frame.data
                 # the counter of its DLC is stuffed_frame_bits (send allows <= 8 bytes);
                 # the DLCs of STATUS / COND (8) and CMD (6) called by name: compiled
@@ -356,9 +384,14 @@ class FieldBus(ABC):
                 if listeners:
                     for fn in listeners:
                         fn(out, names[src])
-            self._frames += len(pending)
+            self._frames += sent
+            if sent < len(pending):
+                self._wait(pending, sent)
             pending = []
-        for entry in pending:
+        for i, entry in enumerate(pending):
+            if nbits * bit_s >= room_s:
+                self._wait(pending, i)
+                break
             aid, _seq, src, frame, was_delayed = entry
             data = frame.data
             deliver_it = True
@@ -400,6 +433,25 @@ class FieldBus(ABC):
         self._window_done()
         return end
 
+    def _wait(self, pending: list[_Entry], first: int) -> None:
+        """``pending[first:]`` did not fit in the cycle: they wait (babble frames are
+        overwritten by the babbler's next ones)."""
+        keep = [e for e in pending[first:] if e[1] >= 0]  # babble: negative sequence
+        self._waited += len(keep)
+        self._waiting = keep
+
+    def _merge_waiting(self, pending: list[_Entry]) -> None:
+        """Add the frames waiting from the last window to ``pending``; a newer frame of
+        the same sender and id overwrites a waiting one."""
+        waiting = self._waiting
+        self._waiting = []
+        if pending:
+            newer = {(e[2], e[0]) for e in pending}
+            kept = [e for e in waiting if (e[2], e[0]) not in newer]
+            self._overwritten += len(waiting) - len(kept)
+            waiting = kept
+        pending.extend(waiting)
+
     def _effect(self, rules: list[BusFault], sender: str, aid: int, was_delayed: bool) -> str:
         rng = self._rng
         for r in rules:
@@ -411,11 +463,23 @@ class FieldBus(ABC):
                 return r.kind
         return ""
 
-    def _babble(self, rules: list[BusFault], pending: list[_Entry]) -> None:
+    def _babble(self, rules: list[BusFault], pending: list[_Entry], t0: float) -> None:
         rng = self._rng
         for r in rules:
             if r.kind != "babble":
                 continue
+            count = r.count
+            if r.rate_hz is not None:
+                # the frames the rate asks for since start_s, at most a period's worth
+                # of the shortest frame (a transmit buffer refilled as it empties)
+                key = self.faults.index(r)
+                due = math.floor((t0 - r.start_s) * r.rate_hz + 1e-9) + 1
+                done = self._babble_due.get(key, 0)
+                cap = math.ceil(self.period_s * self.bitrate / _MIN_FRAME_BITS)
+                count = min(due - done, cap)
+                self._babble_due[key] = due
+                if count <= 0:
+                    continue
             if r.sender not in self._names:
                 raise ConfigurationError(
                     f"babble sender must be an endpoint of this bus, got {r.sender!r}"
@@ -423,7 +487,7 @@ class FieldBus(ABC):
             if r.probability < 1.0 and rng.random() >= r.probability:
                 continue
             src = self._names.index(r.sender)
-            for _ in range(r.count):
+            for _ in range(count):
                 self._seq += 1
                 pending.append(
                     (r.babble_id, -self._seq, src, Frame(r.babble_id, rng.randbytes(8)), True)
@@ -445,9 +509,11 @@ class FieldBus(ABC):
             silenced=self._silenced,
             babbled=self._babbled,
             windows=self._windows,
+            waited=self._waited,
+            overwritten=self._overwritten,
         )
 
     def queued(self) -> int:
         """Frames waiting for the next window."""
-        return len(self._pending) + len(self._held)
+        return len(self._pending) + len(self._held) + len(self._waiting)
 

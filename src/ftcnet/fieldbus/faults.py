@@ -17,9 +17,13 @@ Effects, per matching frame:
 ``silence``
     The sender's transmitter is off: its frames never reach the bus.
 ``babble``
-    Per window the rule is active, the sender (a babbling idiot) puts ``count``
-    frames with id ``babble_id`` and random 8-byte payloads on the bus before
-    anything else; with a low id they win every arbitration and delay all traffic.
+    The sender (a babbling idiot) floods id ``babble_id`` with random 8-byte
+    payloads: ``count`` frames per window, or with ``rate_hz`` set, as many as that
+    rate asks for since ``start_s`` (at most one per frame time; a babble frame the
+    bus cannot send before the next cycle is overwritten by the next, as in a
+    controller's transmit buffer). They arbitrate with everything else: a low id
+    wins every arbitration and starves the higher ids (the bus saturates,
+    :meth:`~ftcnet.fieldbus.bus.FieldBus.transmit_window`).
 """
 
 from __future__ import annotations
@@ -31,10 +35,13 @@ from typing import Literal
 from ftcnet.checks import require_in_range, require_int_in_range, require_nonnegative
 from ftcnet.errors import ParameterError
 
-__all__ = ["FAULT_KINDS", "BusFault", "FaultKind"]
+__all__ = ["FAULT_KINDS", "MAX_BABBLE_RATE_HZ", "BusFault", "FaultKind"]
 
 FaultKind = Literal["drop", "corrupt", "delay", "silence", "babble"]
 FAULT_KINDS: tuple[str, ...] = ("drop", "corrupt", "delay", "silence", "babble")
+#: Most frames per second a CAN 2.0A bus carries: 1 Mbit/s over the shortest frame
+#: (47 bits, no data, no stuff bits).
+MAX_BABBLE_RATE_HZ: float = 1_000_000 / 47
 
 
 @dataclass(frozen=True)
@@ -56,6 +63,10 @@ class BusFault:
         Active for windows starting in [start_s, end_s).
     babble_id, count : int
         The babbler's identifier and frames per window.
+    rate_hz : float | None
+        The babbler's frame rate, frames per second (instead of ``count``); at most
+        what the fastest bus carries (1 Mbit/s over the 47-bit shortest frame, about
+        21,277 frames/s).
     """
 
     kind: FaultKind
@@ -66,6 +77,7 @@ class BusFault:
     end_s: float = math.inf
     babble_id: int = 0x000
     count: int = 1
+    rate_hz: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in FAULT_KINDS:
@@ -78,6 +90,8 @@ class BusFault:
             )
         require_int_in_range("babble_id", self.babble_id, 0, 0x7FF)
         require_int_in_range("count", self.count, 1, 10_000)
+        if self.rate_hz is not None:
+            require_in_range("rate_hz", self.rate_hz, 1e-6, MAX_BABBLE_RATE_HZ)
         if self.kind == "babble" and self.sender is None:
             raise ParameterError("sender must name the babbling endpoint, got None")
         if self.arbitration_ids is not None:
