@@ -134,10 +134,11 @@ def test_a_float_is_held_by_the_brake() -> None:
 
 
 def test_the_watchdog_holds_a_node_that_misses_its_cmds() -> None:
-    # The coordinator stops sending CMD: after cmd_timeout_cycles = 3 cycles without
-    # one (the cycle after the last CMD still has it: the 4th step) the node engages
-    # its brake, applies 0 V, reports EMCY 0x8130 (CiA 301: life guard) with node
-    # state STOPPED; a CMD again resumes it.
+    # The coordinator stops sending CMD but its SYNCs arrive (alive, this node's
+    # command stale): after cmd_stale_cycles = 10 cycles without one (the cycle after
+    # the last CMD still has it: the 11th step) the node engages its brake, applies
+    # 0 V, reports EMCY 0x8130 (CiA 301: life guard) with node state STOPPED; a CMD
+    # again resumes it.
     rig = Rig(configs=NodeConfig(strategy="none"), seed=4)
     rig.keep_frames = True
     rig.run(12.0, ramped_square(400.0, 700.0, 20.0, 60.0, 2.0))
@@ -146,7 +147,8 @@ def test_the_watchdog_holds_a_node_that_misses_its_cmds() -> None:
     rig.cmd_every = 10**9  # the reference is held: no CMD is sent any more
     rig._last_cmd = (500.0, rig.mode, rig.faulty_node, rig.fault_class, rig.iteration)
     n_sent = len(rig.sent[0])
-    for _ in range(3):
+    assert node.config.cmd_stale_cycles == 10
+    for _ in range(10):
         rig.step(500.0)
     assert node.safe_state == (False, False, "")
     rig.step(500.0)
@@ -165,15 +167,19 @@ def test_the_watchdog_holds_a_node_that_misses_its_cmds() -> None:
 
 
 def test_the_sync_timeout_trips_the_watchdog() -> None:
-    # No SYNC at all (a silent coordinator): the node's own timer (tick) trips after
-    # 3 periods, once.
+    # No SYNC at all (a silent coordinator): the node's own timer (tick) sends a
+    # HEARTBEAT (its sign of life) in a period without SYNC, and trips in the
+    # cmd_timeout_cycles = 3rd period without SYNC or CMD, once.
     rig = Rig(configs=NodeConfig(strategy="none"), seed=5)
     rig.run(3.0, lambda t: 400.0)
     node = rig.nodes[1]
-    t0 = rig.t
-    assert node.tick(t0) == []
-    assert node.tick(t0 + 0.01) == []
-    frames = node.tick(t0 + 0.03)
+    t0 = rig.t  # the next period: the last SYNC came at t0 - T
+    for t in (t0, t0 + 0.01):  # the 1st and 2nd period without SYNC
+        (hb,) = node.tick(t)
+        assert rig.codec.decode(hb).name == "HEARTBEAT"
+    assert node.safe_state == (False, False, "")
+    frames = node.tick(t0 + 0.02)  # the 3rd
     assert len(frames) == 1 and rig.codec.decode(frames[0]).signals["fault_code"] == WATCHDOG_CODE
     assert node.safe_state == (False, True, "watchdog")
+    assert node.tick(t0 + 0.03) == []
     assert node.tick(t0 + 0.04) == []  # reported once

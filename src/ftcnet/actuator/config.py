@@ -154,8 +154,14 @@ class NodeConfig:
         How long a hard-over or float indication must persist before the class
         changes (the node then cuts the drive: safe torque off and the brake).
     cmd_timeout_cycles : int
-        The watchdog: a node that has accepted no CMD for this many cycles goes to its
-        safe state (holds its length on the brake, 0 V) and reports it.
+        The watchdog, a CiA 301 consumer of the coordinator's frames: a node that has
+        received neither a SYNC nor an accepted CMD for this many cycles goes to its
+        safe state (holds its length on the brake, 0 V) and reports it (EMCY 0x8130).
+    cmd_stale_cycles : int
+        A node whose SYNCs arrive but whose CMD has not for this many cycles (its
+        command stale, the coordinator alive) goes to the same safe state. Longer than
+        ``cmd_timeout_cycles``: at 10 % frame loss three lost CMDs in a row come once
+        in 1,000 cycles (p^3), ten once in 10^10.
     min_confidence_pct : float
         Identification confidence needed before the supervisor uses the estimates.
     persistence_s, recovery_s : float
@@ -219,6 +225,7 @@ class NodeConfig:
     electrical_recovery_s: float = 0.6
     hard_over_persistence_s: float = 0.3
     cmd_timeout_cycles: int = 3
+    cmd_stale_cycles: int = 10
     min_confidence_pct: float = 50.0
     persistence_s: float = 1.0
     recovery_s: float = 3.0
@@ -293,6 +300,7 @@ class NodeConfig:
             ("heartbeat_every", 1, 10_000),
             ("stale_cycles", 1, 10_000),
             ("cmd_timeout_cycles", 1, 10_000),
+            ("cmd_stale_cycles", 1, 10_000),
             ("n_nodes", 1, 15),
         ):
             require_int_in_range(name, getattr(self, name), lo, hi, w)

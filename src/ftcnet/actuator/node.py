@@ -247,6 +247,8 @@ class SmartActuator:
         self._safe_reason = ""
         self._has_safety = isinstance(driver, SafetyOutputs)
         self._cmd_age = -1  # cycles since the last accepted CMD (-1: none yet)
+        # the last time the coordinator was heard (a SYNC or an accepted CMD), s
+        self._t_alive: float | None = None
         self._loe_kind = "mechanical"
         self._pred_dec = c.prediction_cycles
         self._ref_hist: deque[float] = deque(
@@ -325,6 +327,7 @@ class SmartActuator:
         """
         aid = frame.arbitration_id
         if aid == self._sync_id:
+            self._t_alive = t_s
             t_last = self._t_last
             if t_last is not None and t_s - t_last < 0.5 * self._T:
                 # a second SYNC for the same instant (one the bus held back, then the
@@ -334,7 +337,8 @@ class SmartActuator:
                 return []
             return self._cycle(t_s)
         if aid == self._cmd_id:
-            self._on_cmd(frame)
+            if self._on_cmd(frame):
+                self._t_alive = t_s
             return []
         p = self._status_rows.get(aid)
         if p is not None:
@@ -361,17 +365,18 @@ class SmartActuator:
             self.mode = _SAFE_STOP
         return self._cycle(t_s)
 
-    def _on_cmd(self, frame: Frame) -> None:
+    def _on_cmd(self, frame: Frame) -> bool:
+        """Take a CMD; True when it was accepted."""
         d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
         if d is None:
             self.counters["cmd_rejected"] += 1
-            return
+            return False
         s = d.signals
         fn = s["faulty_node"]
         if fn > self._n_nodes:
             self.counters["cmd_unknown_node"] += 1
             self.counters["cmd_rejected"] += 1
-            return
+            return False
         self.counters["cmd_accepted"] += 1
         self._cmd_age = 0
         ref = s["reference_mm"]
@@ -416,6 +421,7 @@ class SmartActuator:
                 and 1 <= it <= self.config.max_iterations
             ):
                 self._reconfigure(fn, it)
+        return True
 
     def _on_status(self, p: PeerData, frame: Frame) -> None:
         d = self._rx.receive_shared(frame)  # the codec's payload: read, never changed
@@ -741,9 +747,11 @@ class SmartActuator:
         self._apply(0.0)
 
     def _watchdog_cycle(self, t_s: float) -> Frame | None:
-        """Count the cycles without an accepted CMD; at ``cmd_timeout_cycles`` go to the
+        """Count the cycles without an accepted CMD; at ``cmd_stale_cycles`` (the SYNCs
+        arrive: the coordinator is alive, its command to this node stale) go to the
         safe state (the brake holds the length, 0 V) and report it (EMCY 0x8130, node
-        state STOPPED); a CMD again resumes."""
+        state STOPPED); a CMD again resumes. The coordinator unheard (neither SYNC nor
+        CMD) for ``cmd_timeout_cycles``: :meth:`tick`."""
         age = self._cmd_age
         if age < 0:
             return None  # no CMD yet: the node holds where it is (reference_mm)
@@ -753,7 +761,8 @@ class SmartActuator:
             self.controller.reset(self.y_mm, self.y_mm)
             return self._emcy(t_s)
         self._cmd_age = age + 1
-        if age == self.config.cmd_timeout_cycles and self._safety == (False, False):
+        limit = max(self.config.cmd_timeout_cycles, self.config.cmd_stale_cycles)
+        if age == limit and self._safety == (False, False):
             return self._trip(t_s)
         return None
 
@@ -764,13 +773,30 @@ class SmartActuator:
         return self._emcy(t_s, WATCHDOG_CODE)
 
     def tick(self, t_s: float) -> list[Frame]:
-        """The node's own timer, once a period whatever the bus brings: without a SYNC
-        for ``cmd_timeout_cycles`` periods the node goes to its safe state (the brake
-        holds the length, 0 V) and reports it (the frames to send: one EMCY)."""
-        t_last = self._t_last
-        if (t_last is None or self._safety != (False, False)
-                or t_s - t_last < (self.config.cmd_timeout_cycles - 0.5) * self._T):
+        """The node's own timer, once a period after the frames of the period were
+        handled, whatever the bus brought (a CiA 301 consumer of the coordinator's
+        frames, and a heartbeat producer on its own clock).
+
+        - The coordinator heard in this period (its SYNC ran the cycle): nothing.
+        - No SYNC in this period but the coordinator heard less than
+          ``cmd_timeout_cycles`` periods ago (a SYNC or an accepted CMD): the node
+          sends a HEARTBEAT on its own clock, a sign of life for the coordinator's
+          watchdog in a period without its STATUS.
+        - Neither SYNC nor CMD for ``cmd_timeout_cycles`` periods: the safe state (the
+          brake holds the length, 0 V), reported by one EMCY 0x8130 (node state
+          STOPPED); a CMD again resumes (:meth:`_watchdog_cycle`).
+
+        Returns
+        -------
+        list of Frame
+            The frames to send (none, a HEARTBEAT or the EMCY).
+        """
+        t_alive = self._t_alive
+        if t_alive is None or self._t_last == t_s or self._safety != (False, False):
             return []
+        if t_s - t_alive < (self.config.cmd_timeout_cycles - 0.5) * self._T:
+            return [self.codec.encode("HEARTBEAT", self.node_id, {"node_state": self.state},
+                                      timestamp=t_s)]
         return [self._trip(t_s)]
 
     # ------------------------------------------------------------------ strategies

@@ -98,10 +98,24 @@ class CoordinatorConfig:
         as a fault, isolated on the performance index or the position, only beyond this
         many times ``delta_mm``.
     watchdog_cycles : int
-        A node whose STATUS has not arrived for this many cycles (after its first) is
-        failed: the others are held at its last length (CiA 301 heartbeat consumer). The
-        default, 10 (the status timeout), does not trip on a bus that loses or delays
-        12 % of the frames (p^10 ~ 6e-10 per cycle); 3 would (p^3 ~ 2e-3 per cycle).
+        A node from which no frame at all has arrived for this many cycles (after its
+        first STATUS) is treated as failed at once: the reference stops, so the others
+        hold near its last length (a CiA 301 heartbeat consumer whose consumer time is
+        this many periods). Every frame of the node counts as a sign of life (STATUS,
+        COND, EMCY, HEARTBEAT, and one that fails its E2E check: its transmitter
+        works; a node that misses a SYNC sends a HEARTBEAT on its own clock). Still
+        silent at the status timeout (``status_timeout_s``, 10 cycles), it is failed
+        for good (isolated, the others in a safe stop at its last length); heard
+        before, the hold is released. A bus that loses 10 % of the frames silences a
+        node for 3 cycles about once in 1,200 cycles (p^3 with about 1.1 frames a
+        cycle), for 10 once in 10^9 (docs/design.md §20).
+    babble_frames : int
+        The babbling-idiot test: more frames than this in one cycle for
+        ``watchdog_cycles`` cycles in a row, with an id of no message of the database
+        (unexpected ids) or with a node's id but failing its E2E check (that node's
+        ids), is a babbling participant: an alarm and a safe stop (a node babbling on
+        its own ids is failed, as a silent one). A node sends at most 4 frames a cycle
+        (STATUS, COND, HEARTBEAT, EMCY).
     saturation_v, governor_slow, governor_stop, governor_hold_s, governor_slew_s : float
         The reference governor (strategies ``paper`` and ``combined``): while a node
         diagnosed with a loss of effectiveness reports a voltage of at least
@@ -142,7 +156,8 @@ class CoordinatorConfig:
     node_models: tuple[tuple[float, float], ...] | None = None
     length_filter_s: float = 0.2
     weak_evidence_factor: float = 2.0
-    watchdog_cycles: int = 10
+    watchdog_cycles: int = 3
+    babble_frames: int = 4
     peer_moving: float = 10.0
     track_limit_mm: float = 60.0
     saturation_v: float = 11.4
@@ -188,6 +203,7 @@ class CoordinatorConfig:
         require_int_in_range("confirm_cycles", self.confirm_cycles, 1, 10_000, w)
         require_int_in_range("max_iterations", self.max_iterations, 1, 15, w)
         require_int_in_range("watchdog_cycles", self.watchdog_cycles, 1, 10_000, w)
+        require_int_in_range("babble_frames", self.babble_frames, 1, 100_000, w)
         object.__setattr__(self, "track_limit_mm", require_nonnegative(
             "track_limit_mm", self.track_limit_mm, "mm", w))
         object.__setattr__(self, "peer_moving", require_in_range(

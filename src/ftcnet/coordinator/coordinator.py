@@ -21,7 +21,7 @@ from ftcnet.coordinator.monitor import SyncMonitor
 from ftcnet.coordinator.procedure import Episode, Phase, Procedure
 from ftcnet.coordinator.reference import ReferenceProfile
 from ftcnet.coordinator.view import NodeView
-from ftcnet.errors import ConfigurationError, ParameterError
+from ftcnet.errors import CodecError, ConfigurationError, ParameterError
 from ftcnet.fieldbus.codec import Codec
 from ftcnet.fieldbus.e2e import E2EReceiver, E2ESender
 from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
@@ -172,7 +172,23 @@ class Coordinator:
         self.frames_rejected = 0
         self._y = [math.nan] * self.n_nodes
         self._timeout_cycles = config.cycles(config.status_timeout_s)
+        # the frames of each node, valid or not: its signs of life (the watchdog)
+        self._life: dict[int, NodeView] = {}
+        # frames with an id of no message of the database, this cycle; and cycles in a
+        # row with more than babble_frames of them (the babbling-idiot test)
+        self._known_ids: frozenset[int] = frozenset()
+        self._foreign = 0
+        self._foreign_cycles = 0
+        self._foreign_min_id = 0x800  # the highest-priority unexpected id of the cycle
+        self._last_id = 0x7FF  # the lowest-priority id of the database
+        self._suspects = 0  # nodes silent for watchdog_cycles, not heard since
+        #: Holds the watchdog started on a silent node (each released or latched).
+        self.watchdog_holds = 0
+        # silent this many cycles: failed for good (the status timeout, at least
+        # watchdog_cycles)
         self._watchdog_cycles = config.watchdog_cycles
+        self._latch_cycles = max(self._watchdog_cycles, self._timeout_cycles)
+        self._babble_frames = config.babble_frames
         self._reported = False
         self._ref_lag_s = 0.0
         self._t_last = -math.inf
@@ -204,6 +220,14 @@ class Coordinator:
         self._cmd_ids = [s.arbitration_id for s in specs]
         # the frames the coordinator sends, not consumed when they come back
         self._sent_ids = frozenset({self._sync_id, *self._cmd_ids})
+        for name in ("STATUS", "COND", "EMCY", "HEARTBEAT"):
+            for i in range(self.n_nodes):
+                try:
+                    self._life[codec.arbitration_id(name, i + 1)] = self.views[i]
+                except CodecError:  # a database without the message: no sign of it
+                    pass
+        self._known_ids = frozenset(s.arbitration_id for s in codec.specs)
+        self._last_id = max(self._known_ids)
         # the CMD reference's range (ftcnet.dbc): references are clipped to it
         ref = specs[0].signal("reference_mm")
         self._ref_lo, self._ref_hi = float(ref.minimum), float(ref.maximum)
@@ -299,12 +323,22 @@ class Coordinator:
         aid = frame.arbitration_id
         if aid in self._sent_ids:
             return
+        life = self._life.get(aid)
+        if life is not None:
+            life.heard = True  # a sign of life, whether or not the frame is valid
+        elif aid not in self._known_ids:
+            self._foreign += 1  # an unexpected id (a babbler's, a foreign device's)
+            if aid < self._foreign_min_id:
+                self._foreign_min_id = aid
+            return
         rx = self._e2e_receiver
         if rx is None:
             raise ParameterError("handle needs a codec; use observe_status() without frames")
         decoded = rx.receive_shared(frame)  # the codec's payload: read, never changed
         if decoded is None:
             self.frames_rejected += 1
+            if life is not None:
+                life.rejected += 1
             return
         name = decoded.name
         node = decoded.node
@@ -431,6 +465,8 @@ class Coordinator:
                 c.set(r, mode, faulty, fclass, 0, mask, (sto >> i) & 1, (brake >> i) & 1)
             return
         rate = d.rate
+        if self._suspects:
+            rate = 0.0  # a node silent for watchdog_cycles: the reference stops
         if rate != 1.0:
             # the reference governor: the profile advances at ``rate``; it keeps the
             # time it has lost (the profile resumes from where it slowed)
@@ -445,14 +481,39 @@ class Coordinator:
 
     def _check_silence(self, t_s: float) -> None:
         limit = self._timeout_cycles
+        self._check_babble(t_s)
         for v in self.views:
+            if v.heard or v.fresh:
+                v.heard = False
+                if v.suspect:
+                    v.suspect = False
+                    self._suspects -= 1
+                    self.events.record(
+                        t_s, EventKind.ALARM, v.node, None,
+                        reason=f"node heard again after {v.silent_cycles} silent cycles: "
+                               "the hold released",
+                    )
+                v.silent_cycles = 0
+            elif v.t_status_s > -math.inf:
+                v.silent_cycles += 1
+                if v.silent_cycles == self._watchdog_cycles:
+                    # treated as failed at once: the reference stops (step), the
+                    # others hold near its last length; its data are not judged
+                    v.suspect = True
+                    self._suspects += 1
+                    self.watchdog_holds += 1
+                    self.events.record(
+                        t_s, EventKind.ALARM, v.node, FaultClass.UNKNOWN,
+                        reason=f"node silent for {v.silent_cycles} cycles: the others held",
+                        last_status_s=v.t_status_s,
+                    )
+                if v.silent_cycles == self._latch_cycles:
+                    self.procedure.lost(v.node)
             if v.fresh:
                 v.fresh = False
                 v.missed_cycles = 0
                 continue
             v.missed_cycles += 1
-            if v.missed_cycles == self._watchdog_cycles and v.t_status_s > -math.inf:
-                self.procedure.lost(v.node)
             if not v.silent and v.missed_cycles >= limit:
                 v.silent = True
                 self.events.record(
@@ -460,6 +521,64 @@ class Coordinator:
                     reason="status timeout",
                     last_status_s=v.t_status_s if v.t_status_s > -math.inf else None,
                 )
+
+    def _check_babble(self, t_s: float) -> None:
+        """The babbling-idiot test of the last cycle's frames (``babble_frames``)."""
+        n = self._watchdog_cycles
+        most = self._babble_frames
+        count = self._foreign
+        top = self._foreign_min_id
+        self._foreign = 0
+        self._foreign_min_id = 0x800
+        self._foreign_cycles = self._foreign_cycles + 1 if count > most else 0
+        if self._foreign_cycles == n:
+            self.bus_babbling(t_s, count, top)
+        for v in self.views:
+            bad = v.rejected
+            v.rejected = 0
+            v.babble_cycles = v.babble_cycles + 1 if bad > most else 0
+            if v.babble_cycles == n:
+                # a node flooding its own ids: failed as a silent one (its frames
+                # meaningless), the others held at its last length
+                self.events.record(
+                    t_s, EventKind.ALARM, v.node, FaultClass.UNKNOWN,
+                    reason=f"node babbling: {bad} invalid frames with its ids in a cycle, "
+                           f"{n} cycles in a row",
+                )
+                self.procedure.lost(v.node)
+
+    def bus_babbling(self, t_s: float, frames: int, top_id: int = 0) -> None:
+        """A participant floods the bus with ids of no message (``frames`` in the last
+        cycle, for ``watchdog_cycles`` cycles; ``top_id`` the highest-priority of them);
+        the sender is unknown (CAN frames carry none). An alarm always. With an id of
+        higher priority than a message of the schedule, the bus's timing is no longer
+        the schedule's (the flood preempts it): a safe stop of every node at its last
+        length, the procedure ends in ``STOPPED``. With ids below the whole schedule,
+        the flood only blocks each scheduled frame by at most one frame (the blocking
+        term of the response-time analysis, which already counts it): the alarm alone.
+        """
+        preempts = top_id < self._last_id
+        self.events.record(
+            t_s, EventKind.ALARM, 0, FaultClass.UNKNOWN,
+            reason=f"bus babbling: {frames} frames with unexpected ids in a cycle, "
+                   f"{self._watchdog_cycles} cycles in a row, the highest-priority "
+                   f"0x{top_id:03X} ({'above' if preempts else 'below'} the schedule)",
+        )
+        proc = self.procedure
+        if not preempts:
+            return
+        if proc.phase is Phase.STOPPED:
+            return
+        hold = [w.length_mm for w in self.views]
+        proc.hold_mm = hold
+        proc.phase = Phase.STOPPED
+        self.events.record(
+            t_s, EventKind.SAFE_STOP, 0, FaultClass.UNKNOWN,
+            stopped=[w.node for w in self.views], length_mm=list(hold),
+            reason="bus babbling",
+        )
+        for c, r in zip(self.commands, hold, strict=True):
+            c.set(r, int(Mode.SAFE_STOP), 0, int(FaultClass.UNKNOWN), 0)
 
     # ------------------------------------------------------------------ queries
     @property

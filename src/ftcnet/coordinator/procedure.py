@@ -671,7 +671,7 @@ class Procedure:
         ep.lost.clear()
         for node in nodes:
             v = self._views[node - 1]
-            iso = Isolation(node, FaultClass.UNKNOWN, "watchdog", float(v.missed_cycles))
+            iso = Isolation(node, FaultClass.UNKNOWN, "watchdog", float(v.silent_cycles))
             if not ep.detected:
                 self._detect(t_s)
             ep.diagnose(iso)
@@ -692,7 +692,7 @@ class Procedure:
             )
             self.events.record(
                 t_s, EventKind.ALARM, node, iso.fault_class,
-                reason=f"node silent for {v.missed_cycles} cycles: failed; the others "
+                reason=f"node silent for {v.silent_cycles} cycles: failed; the others "
                 "held at its last length",
             )
             self._set_phase(Phase.HOLDING, t_s)

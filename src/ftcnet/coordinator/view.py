@@ -45,15 +45,28 @@ class NodeView:
     fresh, missed_cycles:
         Whether a STATUS arrived since the coordinator's last cycle, and how many
         cycles in a row passed without one.
+    rejected, babble_cycles:
+        Frames with the node's ids that failed their checks since the coordinator's
+        last cycle, and cycles in a row with more than ``babble_frames`` of them.
+    heard, silent_cycles:
+        Whether any frame of the node (STATUS, COND, EMCY, HEARTBEAT; one that failed
+        its E2E check too: the node's transmitter works) arrived since the
+        coordinator's last cycle, and how many cycles in a row passed without one
+        (the watchdog's count, a CiA 301 heartbeat consumer's).
+    suspect:
+        Whether the node has been silent for ``watchdog_cycles`` (the others held)
+        and not heard since.
     """
 
     __slots__ = (
+        "babble_cycles",
         "confidence_pct",
         "emcy_class",
         "emcy_code",
         "eps_s",
         "fresh",
         "health",
+        "heard",
         "k_mm_s_v",
         "length_f_mm",
         "length_mm",
@@ -62,11 +75,14 @@ class NodeView:
         "node_state",
         "outrun_cycles",
         "perf_index_mm_s",
+        "rejected",
         "resistance_ohm",
         "runaway_cycles",
         "silent",
+        "silent_cycles",
         "still_cycles",
         "stuck_cycles",
+        "suspect",
         "t_cond_s",
         "t_status_s",
         "tau_s",
@@ -99,6 +115,11 @@ class NodeView:
         self.silent = False
         self.fresh = False
         self.missed_cycles = 0
+        self.heard = False
+        self.silent_cycles = 0
+        self.suspect = False
+        self.rejected = 0
+        self.babble_cycles = 0
 
     def update_status(
         self,

@@ -11,10 +11,11 @@ measures the node's latency, and at ``--speed 0`` releases the next cycle, on it
 
 Watchdog: SYNC missing for 3 cycles (``watchdog_cycles``: ``3 T / speed`` of wall time; at
 ``--speed 0``,
-which has no period, ``sync_timeout_s``) puts the node in its safe state: it holds its
-length (:meth:`~ftcnet.actuator.SmartActuator.hold_cycle`, run on its own clock every
-period) for ``hold_s`` and exits cleanly. A bus that fails (its server gone) ends the
-node at once with a :class:`~ftcnet.errors.BusError` naming the bus.
+which has no period, ``sync_timeout_s``) puts the node in its safe state as the
+lockstep engine does (:meth:`~ftcnet.actuator.SmartActuator.tick`: the brake, 0 V, EMCY
+0x8130); it holds its length (:meth:`~ftcnet.actuator.SmartActuator.hold_cycle`, run on
+its own clock every period) for ``hold_s`` and exits cleanly. A bus that fails (its
+server gone) ends the node at once with a :class:`~ftcnet.errors.BusError` naming the bus.
 
 Per cycle the node appends one row of float64 to ``node{N}.trace`` in the work
 folder (cycle, true rope length, compute time, the node's trace fields), flushed every
@@ -253,11 +254,22 @@ def run_node(
 def _hold(node: Any, drv: Any, dog_sync: Any, last_cycle: int, T: float, speed: float,
           hold_s: float, stop: threading.Event, bus: Any, spec: BusSpec,
           record: Callable[[int, float], None]) -> None:
-    """The safe state: hold the length on the node's own clock for ``hold_s``."""
+    """The safe state: hold the length on the node's own clock for ``hold_s``.
+
+    First the node's own timer at the cycle the watchdog expired
+    (:meth:`~ftcnet.actuator.SmartActuator.tick`, as the lockstep engine calls it: the
+    brake, 0 V, EMCY 0x8130), then the hold cycles.
+    """
     step_s = T / speed if speed > 0 else T
     t_end = time.monotonic() + hold_s
     nxt = time.monotonic()
     cycle = last_cycle
+    t_trip = (last_cycle + node.config.cmd_timeout_cycles) * T
+    try:
+        for o in node.tick(t_trip):
+            _send(bus, o._replace(timestamp=t_trip), spec)
+    except BusError:
+        pass  # the safe state is applied; the bus may be what failed
     while not stop.is_set() and nxt < t_end:
         cycle += 1
         t = cycle * T

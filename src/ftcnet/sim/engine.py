@@ -7,7 +7,9 @@ winch, three :class:`ftcnet.actuator.SmartActuator` nodes, the
 control period (docs/interfaces.md, "One control cycle"):
 
 1. the coordinator's frames (SYNC, CMD_1..3) are queued and the bus transmits them in
-   arbitration order with CAN bit timing; each node handles what it received;
+   arbitration order with CAN bit timing; each node handles what it received, then
+   runs its own timer (:meth:`ftcnet.actuator.SmartActuator.tick`: its watchdog of the
+   coordinator, and a HEARTBEAT in a period without SYNC);
 2. the nodes' frames (STATUS, COND, EMCY, HEARTBEAT) are transmitted and handed to
    the coordinator and to the peers (who use them in the next cycle);
 3. the crane advances one period under the voltages the drivers applied.
@@ -186,6 +188,9 @@ class Engine:
             for rx in ep.drain():
                 for o in node.handle(rx, t_s):
                     ep.send(o)
+            # the node's own timer: its watchdog of the coordinator (SYNC / CMD)
+            for o in node.tick(t_s):
+                ep.send(o)
         bus.transmit_window(t_s)
         for rx in coord_ep.drain():
             coordinator.handle(rx, t_s)

@@ -52,6 +52,8 @@ from ftcnet.strategy import PERIOD_S, Strategy
 
 __all__ = [
     "ActuatorSpec",
+    "BusFaultSpec",
+    "BusSender",
     "BusSpec",
     "CoordinatorSpec",
     "FaultSpec",
@@ -353,14 +355,83 @@ class CoordinatorSpec(_Strict):
     length_filter_s: float | None = None
 
 
+#: The bus endpoints a ``[[bus.faults]]`` rule may name.
+BusSender = Literal["coordinator", "node1", "node2", "node3"]
+
+
+class BusFaultSpec(_Strict):
+    """One ``[[bus.faults]]`` rule: a participant's failure on the bus from ``start_s``.
+
+    ``silence``: ``sender`` stops transmitting (a node: its process, board or cable; the
+    coordinator: every SYNC and CMD). ``babble``: ``sender`` floods ``babble_id`` at
+    ``rate_hz`` frames per second (random payloads; a low id starves the others, the
+    bus saturates). ``drop``, ``corrupt``, ``delay``: the frames of ``sender`` (every
+    sender if omitted), of ``ids`` if given, with ``probability``
+    (:class:`ftcnet.fieldbus.BusFault`).
+
+    Attributes
+    ----------
+    kind : Literal["silence", "babble", "drop", "corrupt", "delay"]
+        What happens.
+    sender : BusSender | None
+        ``"coordinator"`` or ``"node1"`` .. ``"node3"``; required for silence and babble.
+    start_s : float
+        From this simulated time, s (before the run's end).
+    end_s : float | None
+        Until this time, s (None: to the end).
+    probability : float
+        Chance per matching frame (per window for a babble), in [0, 1].
+    ids : list[int] | None
+        Only frames with these 11-bit identifiers (None: all).
+    babble_id : int
+        The babbler's identifier, 0..0x7FF (0: wins every arbitration).
+    rate_hz : float
+        The babbler's rate, frames/s, up to what a 1 Mbit/s bus carries (about
+        21,277/s: 47-bit frames).
+    """
+
+    kind: Literal["silence", "babble", "drop", "corrupt", "delay"]
+    sender: BusSender | None = None
+    start_s: Annotated[float, Field(ge=0.0, le=86_400.0)] = 0.0
+    end_s: Annotated[float, Field(gt=0.0, le=86_400.0)] | None = None
+    probability: Annotated[float, Field(ge=0.0, le=1.0)] = 1.0
+    ids: list[Annotated[int, Field(ge=0, le=0x7FF)]] | None = None
+    babble_id: Annotated[int, Field(ge=0, le=0x7FF)] = 0
+    rate_hz: Annotated[float, Field(gt=0.0, le=1_000_000 / 47)] = 1000.0
+
+    @model_validator(mode="after")
+    def _check(self) -> BusFaultSpec:
+        if self.kind in ("silence", "babble") and self.sender is None:
+            raise ValueError(f"sender must name the {self.kind} endpoint "
+                             "(coordinator, node1, node2 or node3), got none")
+        if self.end_s is not None and self.end_s <= self.start_s:
+            raise ValueError(f"end_s must be > start_s ({self.start_s!r} s), "
+                             f"got {self.end_s!r}")
+        return self
+
+    def to_fault(self) -> Any:
+        """The :class:`ftcnet.fieldbus.BusFault` of this rule."""
+        from ftcnet.fieldbus.faults import BusFault
+
+        return BusFault(
+            self.kind, probability=self.probability, sender=self.sender,
+            arbitration_ids=None if self.ids is None else frozenset(self.ids),
+            start_s=self.start_s, end_s=math.inf if self.end_s is None else self.end_s,
+            babble_id=self.babble_id,
+            rate_hz=self.rate_hz if self.kind == "babble" else None,
+        )
+
+
 class BusSpec(_Strict):
-    """The CAN bus and its seeded fault injection."""
+    """The CAN bus and its seeded fault injection (``faults``: ``[[bus.faults]]``
+    rules, :class:`BusFaultSpec`)."""
 
     # CAN 2.0 (ISO 11898): 10 kbit/s .. 1 Mbit/s
     bitrate: Annotated[int, Field(ge=10_000, le=1_000_000)] = 500_000
     drop_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     corrupt_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
     delay_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    faults: Annotated[list[BusFaultSpec], Field(max_length=64)] = Field(default_factory=list)
 
 
 class OutputSpec(_Strict):
@@ -484,6 +555,12 @@ def _check_semantics(s: Scenario, source: str) -> None:
             raise ScenarioError(
                 f"{source}: windows[{i}].end_s: must be <= duration_s ({s.duration_s!r} s), "
                 f"got {w.end_s!r}"
+            )
+    for i, bf in enumerate(s.bus.faults):
+        if bf.start_s >= s.duration_s:
+            raise ScenarioError(
+                f"{source}: bus.faults[{i}].start_s: must be < duration_s "
+                f"({s.duration_s!r} s): a bus fault must act in the run, got {bf.start_s!r}"
             )
     names = [w.name for w in s.windows]
     if len(set(names)) != len(names):

@@ -269,11 +269,16 @@ def driver_for(scenario: Scenario, node: int, crane: Crane, seeds: RunSeeds) -> 
 def bus_options(scenario: Scenario, seeds: RunSeeds) -> dict[str, Any]:
     """The keywords of a bus of the scenario (``[bus]``, the period, the bus seed).
 
-    ``bitrate``, ``seed``, ``drop_prob``, ``corrupt_prob``, ``delay_prob`` and
-    ``period_s``: what :class:`ftcnet.fieldbus.LockstepBus` takes.
+    ``bitrate``, ``seed``, ``drop_prob``, ``corrupt_prob``, ``delay_prob``,
+    ``period_s`` and, with ``[[bus.faults]]`` rules, ``faults``: what
+    :class:`ftcnet.fieldbus.LockstepBus` takes.
     """
     b = scenario.bus
+    extra: dict[str, Any] = {}
+    if b.faults:  # (only then: a bus factory without the keyword still works)
+        extra["faults"] = [f.to_fault() for f in b.faults]
     return {
+        **extra,
         "bitrate": b.bitrate,
         "seed": seeds.bus,
         "drop_prob": b.drop_prob,
