@@ -99,6 +99,9 @@ def test_coordinator_killed(rig_proc, tmp_path):
         end = json.loads((rig.work / f"node{n}.json").read_text())
         assert end["ended"] == "sync_lost"
         assert end["watchdog_s"] == pytest.approx(3 * T)  # 3 cycles at speed 1
+        # the node's own timer tripped once, as in lockstep (SmartActuator.tick): the
+        # brake, 0 V, EMCY 0x8130
+        assert end["counters"]["watchdog_trips"] == 1
         # the hold: cycles run on the node's own clock after the last SYNC, in
         # SAFE_STOP at the length measured then. From the speed v0 it had, a loop of
         # time constants eps (the IMC design) and tau (the winch) travels less than

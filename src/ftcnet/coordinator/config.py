@@ -99,14 +99,15 @@ class CoordinatorConfig:
         many times ``delta_mm``.
     watchdog_cycles : int
         A node from which no frame at all has arrived for this many cycles (after its
-        first STATUS) is treated as failed at once: the reference stops, so the others
-        hold near its last length (a CiA 301 heartbeat consumer whose consumer time is
-        this many periods). Every frame of the node counts as a sign of life (STATUS,
+        first STATUS) is treated as failed at once: the reference stops, the ropes come
+        to rest near its last length (a CiA 301 heartbeat consumer whose consumer time
+        is this many periods). Every frame of the node counts as a sign of life (STATUS,
         COND, EMCY, HEARTBEAT, and one that fails its E2E check: its transmitter
         works; a node that misses a SYNC sends a HEARTBEAT on its own clock). Still
         silent at the status timeout (``status_timeout_s``, 10 cycles), it is failed
-        for good (isolated, the others in a safe stop at its last length); heard
-        before, the hold is released. A bus that loses 10 % of the frames silences a
+        for good: isolated, every rope in a safe stop (SAFE_STOP, on its brake) with
+        the failed rope's last length as the reference; heard before, the reference
+        is released. A bus that loses 10 % of the frames silences a
         node for 3 cycles about once in 1,200 cycles (p^3 with about 1.1 frames a
         cycle), for 10 once in 10^9 (docs/design.md §20).
     babble_frames : int

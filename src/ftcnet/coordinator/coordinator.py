@@ -182,6 +182,7 @@ class Coordinator:
         self._foreign_min_id = 0x800  # the highest-priority unexpected id of the cycle
         self._last_id = 0x7FF  # the lowest-priority id of the database
         self._suspects = 0  # nodes silent for watchdog_cycles, not heard since
+        self._silent_failed = False  # a node silent for the status timeout (latched)
         #: Holds the watchdog started on a silent node (each released or latched).
         self.watchdog_holds = 0
         # silent this many cycles: failed for good (the status timeout, at least
@@ -456,6 +457,11 @@ class Coordinator:
         faulty = d.faulty_node
         fclass = d.fault_class
         mode = d.mode
+        if self._silent_failed:
+            # a node silent for the status timeout: failed for good, every rope in a
+            # safe stop (SAFE_STOP: on its brake, the procedure's hold at the failed
+            # rope's last length as the reference)
+            mode = int(Mode.SAFE_STOP)
         hold = d.hold_mm
         mask = d.faulty_mask
         sto = d.sto_mask
@@ -491,24 +497,27 @@ class Coordinator:
                     self.events.record(
                         t_s, EventKind.ALARM, v.node, None,
                         reason=f"node heard again after {v.silent_cycles} silent cycles: "
-                               "the hold released",
+                               "the reference released",
                     )
                 v.silent_cycles = 0
             elif v.t_status_s > -math.inf:
                 v.silent_cycles += 1
                 if v.silent_cycles == self._watchdog_cycles:
-                    # treated as failed at once: the reference stops (step), the
-                    # others hold near its last length; its data are not judged
+                    # treated as failed at once: the reference stops (step), the ropes
+                    # come to rest near its last length; released when it is heard
+                    # again (a frame lost three times in a row on a lossy bus)
                     v.suspect = True
                     self._suspects += 1
                     self.watchdog_holds += 1
                     self.events.record(
                         t_s, EventKind.ALARM, v.node, FaultClass.UNKNOWN,
-                        reason=f"node silent for {v.silent_cycles} cycles: the others held",
+                        reason=f"node silent for {v.silent_cycles} cycles: the reference "
+                               "stopped",
                         last_status_s=v.t_status_s,
                     )
                 if v.silent_cycles == self._latch_cycles:
                     self.procedure.lost(v.node)
+                    self._silent_failed = True
             if v.fresh:
                 v.fresh = False
                 v.missed_cycles = 0

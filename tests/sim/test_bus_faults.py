@@ -1,0 +1,149 @@
+"""Bus faults of the scenario (``[[bus.faults]]``) and the watchdogs that handle them.
+
+The numbers come from the rules: a node is silent for ``watchdog_cycles`` = 3 cycles
+(its frames of cycles k, k+1, k+2 missing) when the coordinator opens cycle k+3; it is
+failed for good at the status timeout, ``status_timeout_s`` / T = 10 cycles; a node
+hears no SYNC or CMD in its ``cmd_timeout_cycles`` = 3rd period without them (cycles
+k, k+1, k+2: it trips at k+2, docs/design.md §20). The spread after a stop is against
+``delta_mm``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ftcnet.errors import ScenarioError
+from ftcnet.sim import load_scenario
+from ftcnet.sim.engine import Engine
+
+T = 0.01
+ONSET = 5.0
+SHORT = ("duration_s=7",)
+
+
+def _run(*faults: str, extra: tuple[str, ...] = (), keep_can_log: bool = False):
+    sc = load_scenario("paper_normal", (*SHORT, *extra, f"bus.faults=[{','.join(faults)}]"))
+    eng = Engine(sc, keep_can_log=keep_can_log)
+    return sc, eng, eng.run()
+
+
+def _lengths(res) -> np.ndarray:
+    return np.vstack([res.traces[f"y{k}_mm"] for k in (1, 2, 3)])
+
+
+def _cycle(t_s: float) -> int:
+    return round(t_s / T)
+
+
+def test_a_silent_node_is_held_in_3_cycles_and_failed_at_the_status_timeout():
+    sc, _, res = _run(f'{{kind="silence",sender="node2",start_s={ONSET}}}')
+    k = _cycle(ONSET)
+    held = [e for e in res.events if e.kind == "alarm" and e.node == 2
+            and "silent for 3 cycles: the reference stopped" in e.data.get("reason", "")]
+    assert [_cycle(e.t_s) for e in held] == [k + 3]
+    iso = [e for e in res.events if e.kind == "isolation"]
+    # failed (class UNKNOWN, evidence watchdog), never a loss of effectiveness
+    assert [(e.node, e.data["evidence"], _cycle(e.t_s)) for e in iso] == [(2, "watchdog", k + 10)]
+    assert all(e.kind != "classification" or e.fault_class.name == "UNKNOWN"
+               for e in res.events)
+    # the others stop near the silent rope's last length: within delta of it
+    y = _lengths(res)
+    t = res.traces["t_s"]
+    last2 = y[1, t < ONSET][-1]
+    after = t >= ONSET + 0.5
+    assert np.max(np.abs(y[[0, 2]][:, after] - last2)) < sc.coordinator.delta_mm
+    assert np.ptp(y[[0, 2]][:, t >= ONSET + 1.0], axis=1).max() < 1.0  # they stand
+
+
+def test_a_silent_coordinator_puts_every_node_in_its_safe_state_in_3_cycles():
+    sc, eng, res = _run(f'{{kind="silence",sender="coordinator",start_s={ONSET}}}')
+    k = _cycle(ONSET)
+    t = res.traces["t_s"]
+    for n, node in enumerate(eng.nodes, 1):
+        assert node.counters["watchdog_trips"] == 1
+        assert node.safe_state == (False, True, "watchdog")
+        u = res.traces[f"u{n}_v"]
+        # the trace row of cycle k+1 is the last with the drive on: 0 V from k+2
+        assert np.all(u[t >= (k + 2) * T - 1e-9] == 0.0) and u[k + 1] != 0.0
+    y = _lengths(res)
+    after = y[:, t >= (k + 3) * T - 1e-9]
+    assert np.all(np.ptp(after, axis=1) == 0.0)  # the brakes hold
+    assert np.max(after.max(0) - after.min(0)) <= sc.coordinator.delta_mm
+
+
+def test_a_high_priority_babbler_starves_the_schedule_and_is_stopped():
+    sc, eng, res = _run(f'{{kind="babble",sender="node1",start_s={ONSET},babble_id=0,'
+                        f'rate_hz=21000.0}}', keep_can_log=True)
+    k = _cycle(ONSET)
+    log = res.can_log
+    assert log is not None
+    # from the first full cycle of the flood (k+1) no SYNC (0x080) reaches the bus
+    sync_t = [t for t, aid, _ in log if aid == 0x080]
+    assert max(sync_t) < (k + 1) * T
+    assert all(n.counters["watchdog_trips"] == 1 for n in eng.nodes)
+    # the flood's first full cycle is k+1; 3 cycles of it are seen at k+4
+    alarm = [e for e in res.events
+             if e.kind == "alarm" and "bus babbling" in e.data.get("reason", "")]
+    assert [_cycle(e.t_s) for e in alarm] == [k + 4] and "above" in alarm[0].data["reason"]
+    stop = [e for e in res.events if e.kind == "safe_stop"]
+    assert stop and _cycle(stop[0].t_s) == k + 4
+    y = _lengths(res)
+    t = res.traces["t_s"]
+    assert np.max(np.ptp(y[:, t >= ONSET + 0.1], axis=0)) <= sc.coordinator.delta_mm
+    assert eng.bus.stats.waited > 0 and eng.bus.stats.load_pct_max > 99.0
+
+
+def test_a_low_priority_babbler_is_an_alarm_and_the_schedule_runs_on():
+    _, eng, res = _run(f'{{kind="babble",sender="node1",start_s={ONSET},babble_id=2047,'
+                        f'rate_hz=21000.0}}')
+    alarm = [e for e in res.events
+             if e.kind == "alarm" and "bus babbling" in e.data.get("reason", "")]
+    assert len(alarm) == 1 and "below" in alarm[0].data["reason"]
+    assert not [e for e in res.events if e.kind in ("safe_stop", "isolation")]
+    assert all(n.counters["watchdog_trips"] == 0 for n in eng.nodes)
+    assert eng.coordinator.watchdog_holds == 0
+    # every STATUS of the schedule still arrives (the flood, below it, only blocks a
+    # frame by one frame): no status timeout, no cycle of a node without its STATUS
+    assert not [e for e in res.events if e.data.get("reason") == "status timeout"]
+    assert all(v.missed_cycles == 0 for v in eng.coordinator.views)
+    assert eng.bus.stats.babbled > 100 * 100
+
+
+def test_a_babbling_run_is_deterministic():
+    spec = f'{{kind="babble",sender="node3",start_s={ONSET},babble_id=0x100,rate_hz=5000.0}}'
+    a = _run(spec)[2]
+    b = _run(spec)[2]
+    for name, col in a.traces.items():
+        assert np.array_equal(col, b.traces[name], equal_nan=True), name
+    assert a.bus == b.bus and [e.t_s for e in a.events] == [e.t_s for e in b.events]
+
+
+def test_corruption_at_10_percent_trips_no_watchdog():
+    # a corrupted frame fails its E2E check but shows the node's transmitter works:
+    # a sign of life (AUTOSAR E2E: ERROR, not NO NEW DATA); no watchdog may trip
+    sc = load_scenario("paper_normal", ("duration_s=20", "bus.corrupt_prob=0.1", "seed=3"))
+    eng = Engine(sc)
+    res = eng.run()
+    assert res.bus.crc_errors > 0.09 * res.bus.frames
+    assert eng.coordinator.watchdog_holds == 0
+    assert all(n.counters["watchdog_trips"] == 0 for n in eng.nodes)
+    assert not [e for e in res.events if "silent" in e.data.get("reason", "")]
+    # (a corrupted EMCY or HEARTBEAT, unprotected in this database, can still raise a
+    # false diagnosis: the authentication of every frame is issue 17's item 1)
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ('bus.faults=[{kind="silence"}]', "sender must name the silence endpoint"),
+    ('bus.faults=[{kind="babble",sender="node1",rate_hz=1e6}]', "rate_hz"),
+    ('bus.faults=[{kind="silence",sender="node4"}]', "sender"),
+    ('bus.faults=[{kind="silence",sender="node1",start_s="3"}]', "start_s"),
+    ('bus.faults=[{kind="drop",probability=true}]', "probability"),
+    ('bus.faults=[{kind="drop",ids=[2048]}]', "ids"),
+    ('bus.faults=[{kind="silence",sender="node1",start_s=7.0}]', "must be < duration_s"),
+    ('bus.faults=[{kind="silence",sender="node1",start_s=3.0,end_s=2.0}]', "end_s"),
+    ('bus.faults=[{kind="explode",sender="node1"}]', "kind"),
+])
+def test_bus_fault_rules_are_checked(override, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario("paper_normal", (*SHORT, override))
