@@ -4,7 +4,7 @@ The numbers come from the rules: a node is silent for ``watchdog_cycles`` = 3 cy
 (its frames of cycles k, k+1, k+2 missing) when the coordinator opens cycle k+3; it is
 failed for good at the status timeout, ``status_timeout_s`` / T = 10 cycles; a node
 hears no SYNC or CMD in its ``cmd_timeout_cycles`` = 3rd period without them (cycles
-k, k+1, k+2: it trips at k+2, docs/design.md §20). The spread after a stop is against
+k, k+1, k+2: it trips at k+2, docs/design.md §19.5). The spread after a stop is against
 ``delta_mm``.
 """
 

@@ -109,7 +109,7 @@ class CoordinatorConfig:
         the failed rope's last length as the reference; heard before, the reference
         is released. A bus that loses 10 % of the frames silences a
         node for 3 cycles about once in 1,200 cycles (p^3 with about 1.1 frames a
-        cycle), for 10 once in 10^9 (docs/design.md §20).
+        cycle), for 10 once in 10^9 (docs/design.md §19.5).
     babble_frames : int
         The babbling-idiot test: more frames than this in one cycle for
         ``watchdog_cycles`` cycles in a row, with an id of no message of the database
