@@ -529,11 +529,12 @@ def test_combined_local_retuning_that_works_needs_no_iteration() -> None:
 
 def test_silent_node_is_failed_by_the_watchdog_and_the_others_hold_at_its_length() -> None:
     # Node 3 (at 430 mm, the others at 400 mm) goes silent after k = 29. The watchdog
-    # (watchdog_cycles = 3, a CiA 301 heartbeat consumer) fails it at the 3rd cycle
-    # without a STATUS, k = 32: never a loss of effectiveness judged on its frozen last
-    # STATUS; every node is held at its last length, 430 mm. The status-timeout alarm
-    # still fires at the 10th cycle (0.39 s) and clears with the status at k = 60; the
-    # hold is a safe state and stays.
+    # (watchdog_cycles = 3, a CiA 301 heartbeat consumer) treats it as failed at the
+    # 3rd cycle without a frame, k = 32: the reference stops, never a loss of
+    # effectiveness judged on its frozen last STATUS. Still silent at the status
+    # timeout (10 cycles, k = 39) it is failed for good: isolated, every node in
+    # SAFE_STOP (on its brake) with its last length, 430 mm, as the reference. Its
+    # STATUS again at k = 60 clears the alarms; the safe state stays.
     c = _coordinator(status_timeout_s=0.1, watchdog_cycles=3)
     for k in range(100):
         t = k * DT
@@ -541,16 +542,42 @@ def test_silent_node_is_failed_by_the_watchdog_and_the_others_hold_at_its_length
             c.observe_status(i, t, 430.0 if i == 3 else 400.0, 0.0, 0.0, 0.0)
         c.step(t)
     alarms = c.events.of_kind("alarm")
-    assert [(a.node, a.data["reason"][:15]) for a in alarms] == [
-        (3, "node silent for"), (3, "status timeout"), (3, "status resumed")]
-    assert [a.t_s for a in alarms] == pytest.approx([0.32, 0.39, 0.60], abs=1e-9)
+    assert [(a.node, a.data["reason"][:22]) for a in alarms] == [
+        (3, "node silent for 3 cycl"), (3, "status timeout"),
+        (3, "node silent for 10 cyc"), (3, "status resumed"), (3, "node heard again after")]
+    assert [a.t_s for a in alarms] == pytest.approx([0.32, 0.39, 0.39, 0.60, 0.60], abs=1e-9)
+    assert c.watchdog_holds == 1
     iso = c.events.first("isolation")
     assert iso is not None and iso.node == 3 and iso.data["evidence"] == "watchdog"
+    assert iso.t_s == pytest.approx(0.39, abs=1e-9)
     assert iso.fault_class == FaultClass.UNKNOWN
     assert c.phase is Phase.HOLDING
-    assert [cmd.mode for cmd in c.commands] == [Mode.HOLD] * 3
+    assert [cmd.mode for cmd in c.commands] == [Mode.SAFE_STOP] * 3
     assert [cmd.reference_mm for cmd in c.commands] == [430.0] * 3
     assert c.commands[0].faulty_mask == 0b100
+
+
+def test_a_node_silent_for_3_cycles_stops_the_reference_until_it_is_heard() -> None:
+    # Node 2 silent from k = 20 (lost frames on a lossy bus), heard again at k = 25:
+    # its 3rd cycle without a frame is k = 22. From there the reference's rate falls by
+    # T / governor_slew_s = 0.01 a cycle (0.99, 0.98, 0.97 of the ramp's 1 mm a cycle at
+    # k = 22, 23, 24) and climbs back by as much once the node is heard (0.98, 0.99,
+    # 1 at k = 25, 26, 27); nothing is isolated
+    cfg = CoordinatorConfig(status_timeout_s=0.1)
+    assert cfg.governor_slew_s == 1.0
+    ref = ReferenceProfile.ramp(400.0, 600.0, 0.0, 2.0)  # 100 mm/s: 1 mm a cycle
+    c = Coordinator(cfg, ref, n_nodes=3)
+    refs = []
+    for k in range(40):
+        t = k * DT
+        for i in (1, 3) if 20 <= k < 25 else (1, 2, 3):
+            c.observe_status(i, t, 400.0, 0.0, 0.0, 0.0)
+        c.step(t)
+        refs.append(c.commands[0].reference_mm)
+    assert c.watchdog_holds == 1 and c.events.first("isolation") is None
+    steps = [refs[k] - refs[k - 1] for k in range(20, 29)]
+    assert steps == pytest.approx([1.0, 1.0, 0.99, 0.98, 0.97, 0.98, 0.99, 1.0, 1.0],
+                                  abs=1e-9)
 
 
 def test_config_validation_names_parameter() -> None:

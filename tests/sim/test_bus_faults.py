@@ -40,7 +40,7 @@ def test_a_silent_node_is_held_in_3_cycles_and_failed_at_the_status_timeout():
     sc, _, res = _run(f'{{kind="silence",sender="node2",start_s={ONSET}}}')
     k = _cycle(ONSET)
     held = [e for e in res.events if e.kind == "alarm" and e.node == 2
-            and "silent for 3 cycles: the reference stopped" in e.data.get("reason", "")]
+            and "silent for 3 cycles: the reference stopping" in e.data.get("reason", "")]
     assert [_cycle(e.t_s) for e in held] == [k + 3]
     iso = [e for e in res.events if e.kind == "isolation"]
     # failed (class UNKNOWN, evidence watchdog), never a loss of effectiveness

@@ -99,8 +99,9 @@ class CoordinatorConfig:
         many times ``delta_mm``.
     watchdog_cycles : int
         A node from which no frame at all has arrived for this many cycles (after its
-        first STATUS) is treated as failed at once: the reference stops, the ropes come
-        to rest near its last length (a CiA 301 heartbeat consumer whose consumer time
+        first STATUS) is treated as failed at once: its data are not judged, the
+        reference slows to a stop (its rate down by 1 per ``governor_slew_s``), the
+        ropes come to rest near its last length (a CiA 301 heartbeat consumer whose consumer time
         is this many periods). Every frame of the node counts as a sign of life (STATUS,
         COND, EMCY, HEARTBEAT, and one that fails its E2E check: its transmitter
         works; a node that misses a SYNC sends a HEARTBEAT on its own clock). Still

@@ -183,6 +183,11 @@ class Coordinator:
         self._last_id = 0x7FF  # the lowest-priority id of the database
         self._suspects = 0  # nodes silent for watchdog_cycles, not heard since
         self._silent_failed = False  # a node silent for the status timeout (latched)
+        # the reference's rate while a node is silent: down to 0 and back to 1 by at
+        # most period / governor_slew_s a cycle (a sudden stop of the reference looks
+        # like a runaway to the nodes' own diagnosis: the rope moves against the drive)
+        self._silence_rate = 1.0
+        self._silence_slew = config.period_s / config.governor_slew_s
         #: Holds the watchdog started on a silent node (each released or latched).
         self.watchdog_holds = 0
         # silent this many cycles: failed for good (the status timeout, at least
@@ -324,6 +329,9 @@ class Coordinator:
         aid = frame.arbitration_id
         if aid in self._sent_ids:
             return
+        rx = self._e2e_receiver
+        if rx is None:
+            raise ParameterError("handle needs a codec; use observe_status() without frames")
         life = self._life.get(aid)
         if life is not None:
             life.heard = True  # a sign of life, whether or not the frame is valid
@@ -332,9 +340,6 @@ class Coordinator:
             if aid < self._foreign_min_id:
                 self._foreign_min_id = aid
             return
-        rx = self._e2e_receiver
-        if rx is None:
-            raise ParameterError("handle needs a codec; use observe_status() without frames")
         decoded = rx.receive_shared(frame)  # the codec's payload: read, never changed
         if decoded is None:
             self.frames_rejected += 1
@@ -471,8 +476,15 @@ class Coordinator:
                 c.set(r, mode, faulty, fclass, 0, mask, (sto >> i) & 1, (brake >> i) & 1)
             return
         rate = d.rate
+        w = self._silence_rate
         if self._suspects:
-            rate = 0.0  # a node silent for watchdog_cycles: the reference stops
+            # a node silent for watchdog_cycles: the reference slows to a stop
+            w = max(0.0, w - self._silence_slew)
+        elif w < 1.0:
+            w = min(1.0, w + self._silence_slew)
+        self._silence_rate = w
+        if w < rate:
+            rate = w
         if rate != 1.0:
             # the reference governor: the profile advances at ``rate``; it keeps the
             # time it has lost (the profile resumes from where it slowed)
@@ -503,16 +515,16 @@ class Coordinator:
             elif v.t_status_s > -math.inf:
                 v.silent_cycles += 1
                 if v.silent_cycles == self._watchdog_cycles:
-                    # treated as failed at once: the reference stops (step), the ropes
-                    # come to rest near its last length; released when it is heard
-                    # again (a frame lost three times in a row on a lossy bus)
+                    # treated as failed at once: the reference slows to a stop (step),
+                    # the ropes come to rest near its last length; released when it
+                    # is heard again (frames lost three times in a row on a lossy bus)
                     v.suspect = True
                     self._suspects += 1
                     self.watchdog_holds += 1
                     self.events.record(
                         t_s, EventKind.ALARM, v.node, FaultClass.UNKNOWN,
                         reason=f"node silent for {v.silent_cycles} cycles: the reference "
-                               "stopped",
+                               "stopping",
                         last_status_s=v.t_status_s,
                     )
                 if v.silent_cycles == self._latch_cycles:
