@@ -767,6 +767,10 @@ class SmartActuator:
         return None
 
     def _trip(self, t_s: float) -> Frame:
+        if self._cmd_age == 0:
+            # the last CMD came before the trip (after its SYNC): only a CMD after it
+            # releases the safe state (_watchdog_cycle), not the next cycle
+            self._cmd_age = 1
         self.counters["watchdog_trips"] += 1
         self._set_safety(False, True, "watchdog")
         self.state = NodeState.STOPPED
