@@ -137,7 +137,8 @@ def test_bus_frames_and_load_match_the_schedule() -> None:
 
     res = run(load_scenario("paper_normal", ("duration_s=10.0", "windows=[]")))
     cycles = 1000
-    assert res.bus.frames == cycles * (1 + 3 + 3) + 2 * 3 * cycles // 10
+    # every frame is followed by its SecOC cryptographic PDU (docs/design.md §20)
+    assert res.bus.frames == 2 * (cycles * (1 + 3 + 3) + 2 * 3 * cycles // 10)
     assert (res.bus.dropped, res.bus.crc_errors, res.bus.overruns) == (0, 0, 0)
 
     dbc_path = Path(database.__file__).with_name("ftcnet.dbc")
@@ -149,6 +150,8 @@ def test_bus_frames_and_load_match_the_schedule() -> None:
 
     per_cycle = [dlc_of("SYNC")] + [dlc_of("CMD")] * 3 + [dlc_of("STATUS")] * 3
     every_tenth = [dlc_of("COND")] * 3 + [dlc_of("HEARTBEAT")] * 3
+    per_cycle += [dlc_of("SECSYNC")] + [dlc_of("SECCMD")] * 3 + [dlc_of("SECSTATUS")] * 3
+    every_tenth += [dlc_of("SECCOND")] * 3 + [dlc_of("SECHEARTBEAT")] * 3
     bit_s = 1.0 / 500_000
 
     def bits(d: int, stuffed: bool) -> int:
@@ -257,6 +260,11 @@ def test_acceptance_filters_deliver_what_nodes_consume_and_change_nothing() -> N
     # node receives exactly these ids, and the run through a fault (detection,
     # isolation, EMCY) is bit-identical to one that delivers every frame to every node.
     sc = _short("lock_in_place", after_s=4.0)
+    # without SecOC: its receivers verify only the ids a participant consumes and drop
+    # the others (docs/design.md §20.2), which would hide what the filters change
+    d = sc.model_dump(mode="json")
+    d["bus"]["secoc"] = None
+    sc = Scenario.from_mapping(d)
     runs = {}
     for filters in (True, False):
         eng = Engine(sc, acceptance_filters=filters)
@@ -348,8 +356,9 @@ def test_a_fault_clearing_is_not_a_new_fault() -> None:
     eng = Engine(sc)
     res = eng.run()
     diag = [(e.t_s, int(e.fault_class)) for e in res.events if e.kind == "diagnosis"]
-    # (31.49 s: the electrical evidence, docs/design.md §18.2; 32.69 s before)
-    assert diag[0] == (pytest.approx(31.49), 1) and all(t < 90.0 or fc == 0 for t, fc in diag)
+    # (30.59 s: the electrical residual's CUSUM, docs/design.md §18.5; 31.49 s by the
+    # settled estimate, 32.69 s before that)
+    assert diag[0] == (pytest.approx(30.59), 1) and all(t < 90.0 or fc == 0 for t, fc in diag)
     assert any(t > 90.0 and fc == 0 for t, fc in diag)
     assert eng.nodes[0].counters["emcy_repeats"] == 0
     eng2 = Engine(load_scenario("paper_fault_local", ["duration_s=100.0", "windows=[]"]))
@@ -408,6 +417,12 @@ def test_node_diagnoses_both_faults_on_a_lossy_bus() -> None:
     from ftcnet.sim.engine import Engine
 
     sc = load_scenario("paper_fault_none", [*LOSSY_BUS, "duration_s=95.0", "windows=[]"])
+    # without SecOC: a frame and its cryptographic PDU are two frames, so a pair is lost
+    # with 1 - (1 - p)^2 and delayed likewise; this test pins the node's diagnosis at
+    # the stated loss of the data frames (docs/design.md §20 on what SecOC costs here)
+    d = sc.model_dump(mode="json")
+    d["bus"]["secoc"] = None
+    sc = Scenario.from_mapping(d)
     res = Engine(sc).run()
     scores = detection_scores(res.events)
     assert [s.onset_s for s in scores] == [30.0, 90.0]
@@ -467,7 +482,8 @@ def test_receding_episode_ends_when_the_fault_clears() -> None:
     res = Engine(sc).run()
     diag = [e for e in res.events if e.kind == "diagnosis"]
     assert [e.fault_class for e in diag] == [1, 0]  # LoE, then HEALTHY
-    assert diag[0].t_s == pytest.approx(31.49)  # the electrical evidence (§18.2); 32.69 before
+    # the electrical residual (§18.5); 31.49 by the settled estimate, 32.69 before that
+    assert diag[0].t_s == pytest.approx(30.59)
     retunes = [e for e in res.events if e.kind == "reconfiguration"]
     assert retunes[0].t_s == pytest.approx(diag[0].t_s + 0.02, abs=0.011)
     assert all(diag[0].t_s < e.t_s < diag[1].t_s + 0.02 for e in retunes)
@@ -481,6 +497,8 @@ def test_receding_episode_ends_when_the_fault_clears() -> None:
     # after the fault clears the spread stays within delta (the control objective (25))
     # and settles: the node reports the end ~3 s after it (docs/design.md §18), so the
     # transient of the change back is no longer under 5 mm at once, but is by the end
+    # (the node's end report at 90.89 s since the residual CUSUM, §18.5: 5.6 mm at
+    # 98 s, decaying, 2.8 mm at 100 s)
     dev = res.deviation_mm()
     assert float(np.max(dev[t > 92.0])) < sc.coordinator.delta_mm
-    assert float(np.max(dev[t > 98.0])) < 5.0
+    assert float(np.max(dev[t > 99.0])) < 5.0

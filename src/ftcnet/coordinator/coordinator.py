@@ -174,6 +174,9 @@ class Coordinator:
         self._timeout_cycles = config.cycles(config.status_timeout_s)
         # the frames of each node, valid or not: its signs of life (the watchdog)
         self._life: dict[int, NodeView] = {}
+        #: the raw frames reach :meth:`observe` (a SecOC stack in front): :meth:`handle`
+        #: then leaves the signs of life and the foreign ids to it
+        self.observes_raw = False
         # frames with an id of no message of the database, this cycle; and cycles in a
         # row with more than babble_frames of them (the babbling-idiot test)
         self._known_ids: frozenset[int] = frozenset()
@@ -226,7 +229,9 @@ class Coordinator:
         self._cmd_ids = [s.arbitration_id for s in specs]
         # the frames the coordinator sends, not consumed when they come back
         self._sent_ids = frozenset({self._sync_id, *self._cmd_ids})
-        for name in ("STATUS", "COND", "EMCY", "HEARTBEAT"):
+        # a node's frames and, with SecOC, their cryptographic PDUs (SEC<message>)
+        for name in ("STATUS", "COND", "EMCY", "HEARTBEAT", "SECSTATUS", "SECCOND",
+                     "SECEMCY", "SECHEARTBEAT"):
             for i in range(self.n_nodes):
                 try:
                     self._life[codec.arbitration_id(name, i + 1)] = self.views[i]
@@ -319,6 +324,34 @@ class Coordinator:
         self.cycle += 1
         return out
 
+    def observe(self, frame: Frame) -> None:
+        """See a frame as it is on the bus, before any authentication (SecOC).
+
+        Behind a SecOC stack (:class:`ftcnet.fieldbus.secoc.SecureEndpoint`) the
+        coordinator receives only verified frames, so a corrupted frame would look like
+        silence and a babbler's foreign ids would never arrive: the stack shows every
+        raw frame here first (its ``observer``), and :meth:`handle` no longer counts
+        them (``observes_raw``). A frame with one of a node's ids, or of their
+        cryptographic PDUs, is a sign of life (a CiA 301 heartbeat consumer does not
+        authenticate either: docs/design.md §19.5 says what a forger can do with it);
+        an id of no message in the database is a foreign one for the babble check.
+
+        Parameters
+        ----------
+        frame : Frame
+            A frame received from the bus, as it is.
+        """
+        aid = frame.arbitration_id
+        if aid in self._sent_ids:
+            return
+        life = self._life.get(aid)
+        if life is not None:
+            life.heard = True
+        elif aid not in self._known_ids:
+            self._foreign += 1
+            if aid < self._foreign_min_id:
+                self._foreign_min_id = aid
+
     def handle(self, frame: Frame, t_s: float) -> None:
         """Consume a frame from a node: STATUS, COND, EMCY or HEARTBEAT.
 
@@ -333,12 +366,15 @@ class Coordinator:
         if rx is None:
             raise ParameterError("handle needs a codec; use observe_status() without frames")
         life = self._life.get(aid)
-        if life is not None:
-            life.heard = True  # a sign of life, whether or not the frame is valid
-        elif aid not in self._known_ids:
-            self._foreign += 1  # an unexpected id (a babbler's, a foreign device's)
-            if aid < self._foreign_min_id:
-                self._foreign_min_id = aid
+        if not self.observes_raw:
+            if life is not None:
+                life.heard = True  # a sign of life, whether or not the frame is valid
+            elif aid not in self._known_ids:
+                self._foreign += 1  # an unexpected id (a babbler's, a foreign device's)
+                if aid < self._foreign_min_id:
+                    self._foreign_min_id = aid
+                return
+        elif life is None and aid not in self._known_ids:
             return
         decoded = rx.receive_shared(frame)  # the codec's payload: read, never changed
         if decoded is None:
