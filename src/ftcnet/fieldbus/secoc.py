@@ -422,6 +422,10 @@ class SecureEndpoint:
         self.tx = SecOCTransmitter(secoc)
         self.rx = SecOCReceiver(secoc, expire_s=expire_s, consumes=consumes,
                                 period_s=period_s)
+        #: called with every raw frame received, before verification (None: not
+        #: called): a participant's own check of what is on the bus, e.g. the
+        #: coordinator's signs of life (:meth:`ftcnet.coordinator.Coordinator.observe`)
+        self.observer: Callable[[Frame], object] | None = None
 
     def send(self, frame: Frame) -> None:
         """Queue ``frame`` (and its cryptographic PDU when its id is protected)."""
@@ -438,7 +442,10 @@ class SecureEndpoint:
         """The verified authentic frames among everything received, in order."""
         out: list[Frame] = []
         receive = self.rx.receive
+        observer = self.observer
         for f in self.endpoint.drain():
+            if observer is not None:
+                observer(f)
             out.extend(receive(f))
         return out
 

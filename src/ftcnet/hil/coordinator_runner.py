@@ -110,12 +110,14 @@ def run_coordinator(
     keep_ts = spec.preserves_timestamps
     state = {"k": -1}
     inbox: list[Any] = []
+    raw: list[Any] = []  # with SecOC: every frame as received (Coordinator.observe)
 
     from ftcnet.hil.secoc_io import protected, secoc_for
 
     # SecOC (§20): the coordinator consumes every frame the nodes send
     sec_tx, sec_rx = secoc_for(scenario, [s.arbitration_id for s in codec.specs
                                           if s.sender != "COORD"])
+    coord.observes_raw = sec_rx is not None
 
     def take(msg: Any) -> None:
         fr = frame_from_message(msg)
@@ -124,6 +126,7 @@ def run_coordinator(
         if sec_rx is None:
             take_frame(fr)
             return
+        raw.append(fr)  # signs of life and foreign ids, before verification
         for v in sec_rx.receive(fr):  # only what verified goes on
             take_frame(v)
 
@@ -145,6 +148,9 @@ def run_coordinator(
 
     def deliver(t: float) -> None:
         """The frames received since the last release, in arbitration order."""
+        for fr in raw:
+            coord.observe(fr)
+        raw.clear()
         inbox.sort(key=lambda f: f.arbitration_id)  # stable: a node's frames in order
         for fr in inbox:
             coord.handle(fr, t)

@@ -130,6 +130,9 @@ def install(engine: Engine) -> None:
                             strict=True)]
         for e in (coord, *nodes):
             e.rx.max_events = MAX_EVENTS_PER_RECEIVER
+        # the coordinator's signs of life and foreign ids come from the raw frames
+        coord.observer = engine.coordinator.observe
+        engine.coordinator.observes_raw = True
         # the engine only sends and drains: a SecureEndpoint does both like an Endpoint
         engine.coord_ep = coord  # type: ignore[assignment]
         engine.node_eps = nodes  # type: ignore[assignment]
