@@ -37,7 +37,7 @@ HOT_PATH = [
     "fieldbus/bus.py", "fieldbus/lockstep.py", "fieldbus/codec.py",
     "fieldbus/e2e.py", "fieldbus/crc.py", "fieldbus/timing.py", "fieldbus/frame.py",
     "fieldbus/_generated_codec.py", "fieldbus/_generated_stuffing.py",
-    "fieldbus/bitstuffing.py",
+    "fieldbus/bitstuffing.py", "fieldbus/secoc.py",
     "actuator/node.py", "actuator/driver.py", "actuator/controller.py",
     "actuator/diagnosis.py", "actuator/supervisor.py", "actuator/reconfig.py",
     "actuator/measurement.py", "actuator/accommodation.py",

@@ -1,0 +1,175 @@
+"""The fault-envelope targets of a campaign, from its report's CSV tables.
+
+``ftcnet campaign report DIR`` writes the diagnostic-competition tables (per fault class
+and strategy). The fault-envelope work states its targets in other terms: a fault is
+*severe* when its J change without accommodation (strategy ``none``, the same draw) is
+at least +25 %, and every severe fault must be detected; a loss-of-effectiveness-class
+fault is *accommodated* when its J change is at most +25 % or at most +1 mm (whichever
+is larger); where the faulty drive cannot follow the reference at all (gamma below
+``--follow-gamma``) the target is the spread instead (time above delta). This script
+reads ``DIR/report/faults.csv``, ``j_change.csv`` and ``false_alarms.csv`` and prints
+those figures per class and strategy, so that the README's envelope table is made by a
+command::
+
+    ftcnet campaign run envelope --out results/envelope
+    ftcnet campaign report results/envelope
+    python benchmarks/envelope_targets.py results/envelope            # Markdown tables
+    python benchmarks/envelope_targets.py results/envelope --json
+
+The draws of one case are matched across strategies by (case, seed, delta, fault
+kinds, first onset): the envelope's spec runs each draw under every strategy with the same
+seed. Nothing here is timed; it only reads the tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+LOE_KINDS = ("resistance", "loss_of_effectiveness", "friction")
+TOTAL_KINDS = ("lock_in_place", "float", "hard_over")
+
+
+def _draw_key(df: pd.DataFrame) -> pd.Series:
+    return (df["case"].astype(str) + "|" + df["seed"].astype(str) + "|"
+            + df["delta_mm"].astype(str) + "|" + df["fault_kinds"].astype(str) + "|"
+            + df["start_s"].round(6).astype(str))
+
+
+def _pct(x: float) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.1f} %"
+
+
+def _s(x: float) -> str:
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.2f} s"
+
+
+def targets(folder: Path, follow_gamma: float) -> dict:
+    """The envelope figures of the campaign in ``folder`` (its ``report`` tables).
+
+    Parameters
+    ----------
+    folder : Path
+        The campaign folder (``ftcnet campaign run --out``), reported already.
+    follow_gamma : float
+        The smallest gamma at which the faulty drive still follows the shipped ramps
+        within its supply; below it the spread target applies instead of J.
+
+    Returns
+    -------
+    dict
+        ``detection``, ``accommodation``, ``cannot_follow``, ``false_alarms`` tables
+        as lists of row dictionaries.
+    """
+    rep = folder / "report"
+    faults = pd.read_csv(rep / "faults.csv")
+    jc = pd.read_csv(rep / "j_change.csv")
+    fa = pd.read_csv(rep / "false_alarms.csv")
+    # one J row per (run, window): the first fault's window is "after_onset"/"fault"
+    jc = jc[jc["case"] != "fault_free"].copy()
+    first = jc.sort_values("start_s").groupby("key", as_index=False).first()
+    first["draw"] = _draw_key(first)
+    first["ok_j"] = (first["change_pct"] <= 25.0) | (first["change_mm"] <= 1.0)
+    none = first[first["strategy"] == "none"].set_index("draw")
+    none = none[~none.index.duplicated()]
+    first["severe"] = first["draw"].map(none["change_pct"] >= 25.0)
+    f0 = faults[faults["fault_index"] == 0].merge(
+        first[["key", "severe", "ok_j", "change_pct", "change_mm", "above_delta_s"]],
+        on="key", how="left")
+    out: dict = {"detection": [], "accommodation": [], "cannot_follow": [],
+                 "false_alarms": []}
+    allf = faults.merge(first[["key", "severe"]], on="key", how="left")
+    for (kind, strat), g in allf.groupby(["kind", "strategy"]):
+        sev = g[g["severe"].fillna(False).astype(bool)]
+        det = g[g["detected"].astype(bool)]
+        out["detection"].append({
+            "kind": kind, "strategy": strat, "faults": len(g),
+            "severe": len(sev), "severe_missed": int((~sev["detected"].astype(bool)).sum()),
+            "detected": len(det),
+            "delay_median_s": float(det["delay_s"].median()) if len(det) else math.nan,
+            "delay_p95_s": float(det["delay_s"].quantile(0.95)) if len(det) else math.nan,
+            "isolation_right": float(det["isolation_correct"].astype(bool).mean())
+            if len(det) else math.nan,
+            "class_right": float(det["classification_correct"].astype(bool).mean())
+            if len(det) else math.nan,
+        })
+    single = f0[f0["n_faults"] == 1]
+    loe = single[single["kind"].isin(LOE_KINDS)]
+    can = loe[(loe["kind"] != "loss_of_effectiveness") | (loe["gamma"] >= follow_gamma)]
+    cannot = loe[(loe["kind"] == "loss_of_effectiveness") & (loe["gamma"] < follow_gamma)]
+    for strat, g in can.groupby("strategy"):
+        out["accommodation"].append({
+            "strategy": strat, "runs": len(g),
+            "ok_fraction": float(g["ok_j"].mean()),
+            "above_delta_le_1s": float((g["above_delta_s"] <= 1.0).mean()),
+            "change_pct_median": float(g["change_pct"].median()),
+            "change_pct_p95": float(g["change_pct"].quantile(0.95)),
+        })
+    for strat, g in cannot.groupby("strategy"):
+        out["cannot_follow"].append({
+            "strategy": strat, "runs": len(g),
+            "spread_le_delta": float((g["above_delta_s"] <= 0.0).mean()),
+            "above_delta_max_s": float(g["above_delta_s"].max()),
+        })
+    for _, r in fa.iterrows():
+        out["false_alarms"].append({
+            "strategy": r["strategy"], "delta_mm": r["delta_mm"],
+            "runs": int(r["fault_free_runs"]), "false_alarms": int(r["false_alarms"]),
+            "max_spread_mm": float(r["max_spread_fault_free_mm"]),
+        })
+    return out
+
+
+def _markdown(t: dict) -> str:
+    lines = ["| kind | strategy | faults | severe (J none >= +25 %) | severe missed | "
+             "detected | delay median | delay p95 | isolation right | class right |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in t["detection"]:
+        lines.append(f"| {r['kind']} | {r['strategy']} | {r['faults']} | {r['severe']} | "
+                     f"{r['severe_missed']} | {r['detected']} | {_s(r['delay_median_s'])} | "
+                     f"{_s(r['delay_p95_s'])} | {_pct(r['isolation_right'])} | "
+                     f"{_pct(r['class_right'])} |")
+    lines += ["", "| strategy | LoE-class runs (can follow) | J <= +25 % or <= +1 mm | "
+              "above delta <= 1 s | J change median | J change p95 |",
+              "|---|---:|---:|---:|---:|---:|"]
+    for r in t["accommodation"]:
+        lines.append(f"| {r['strategy']} | {r['runs']} | {_pct(r['ok_fraction'])} | "
+                     f"{_pct(r['above_delta_le_1s'])} | {r['change_pct_median']:+.1f} % | "
+                     f"{r['change_pct_p95']:+.1f} % |")
+    lines += ["", "| strategy | cannot follow (gamma below the limit) | spread <= delta "
+              "throughout | time above delta, max |", "|---|---:|---:|---:|"]
+    for r in t["cannot_follow"]:
+        lines.append(f"| {r['strategy']} | {r['runs']} | {_pct(r['spread_le_delta'])} | "
+                     f"{_s(r['above_delta_max_s'])} |")
+    lines += ["", "| strategy | delta | fault-free runs | false alarms | largest spread |",
+              "|---|---:|---:|---:|---:|"]
+    for r in t["false_alarms"]:
+        lines.append(f"| {r['strategy']} | {r['delta_mm']:g} mm | {r['runs']} | "
+                     f"{r['false_alarms']} | {r['max_spread_mm']:.1f} mm |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path, help="the campaign folder, already reported")
+    ap.add_argument("--follow-gamma", type=float, default=0.55,
+                    help="smallest gamma at which the faulty drive follows the 60 mm/s "
+                         "ramps within 12 V (default 0.55: gamma 0.5 needs about 13 V)")
+    ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    a = ap.parse_args(argv)
+    if not (a.folder / "report" / "faults.csv").is_file():
+        print(f"envelope_targets: {a.folder}/report/faults.csv not found: run "
+              f"`ftcnet campaign report {a.folder}` first", file=sys.stderr)
+        return 2
+    t = targets(a.folder, a.follow_gamma)
+    print(json.dumps(t, indent=1) if a.json else _markdown(t))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
