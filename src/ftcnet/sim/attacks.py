@@ -110,6 +110,7 @@ def install(engine: Engine) -> None:
     sc = engine.scenario
     engine.attacker = None
     if sc.bus.secoc is not None:
+        from ftcnet.fieldbus.bus import Endpoint
         from ftcnet.fieldbus.keys import KeyRing
         from ftcnet.fieldbus.secoc import SecOC, SecureEndpoint
 
@@ -121,12 +122,17 @@ def install(engine: Engine) -> None:
         # what each consumes (the coordinator: the nodes' frames; a node: SYNC, its CMD,
         # the peers' STATUS and COND), acceptance filters or not
         coord_rx = [sp.arbitration_id for sp in codec.specs if sp.sender != "COORD"]
-        coord = SecureEndpoint(engine.coord_ep, secoc, expire_s=expire,
+        # the engine's own endpoints, not wrapped yet (install runs once, from _build)
+        plain = [engine.coord_ep, *engine.node_eps]
+        if not all(isinstance(e, Endpoint) for e in plain):
+            raise TypeError("install: the engine's endpoints are wrapped already")
+        coord_ep, *node_eps = (e for e in plain if isinstance(e, Endpoint))
+        coord = SecureEndpoint(coord_ep, secoc, expire_s=expire,
                                consumes=coord_rx, period_s=sc.period_s)
         nodes = [
             SecureEndpoint(e, secoc, expire_s=expire, consumes=_node_consumes(codec, n),
                            period_s=sc.period_s)
-            for e, n in zip(engine.node_eps, sorted(a.node for a in sc.actuators),
+            for e, n in zip(node_eps, sorted(a.node for a in sc.actuators),
                             strict=True)]
         for e in (coord, *nodes):
             e.rx.max_events = MAX_EVENTS_PER_RECEIVER
@@ -134,8 +140,8 @@ def install(engine: Engine) -> None:
         coord.observer = engine.coordinator.observe
         engine.coordinator.observes_raw = True
         # the engine only sends and drains: a SecureEndpoint does both like an Endpoint
-        engine.coord_ep = coord  # type: ignore[assignment]
-        engine.node_eps = nodes  # type: ignore[assignment]
+        engine.coord_ep = coord
+        engine.node_eps = list(nodes)
         engine._node_io = list(zip(engine.nodes, engine.node_eps, strict=True))
     if sc.bus.attacks:
         from ftcnet.sim.wiring import run_seeds

@@ -35,6 +35,7 @@ from ftcnet.sim.scenario import Scenario
 if TYPE_CHECKING:
     from ftcnet.actuator import SimulatedDriver, SmartActuator
     from ftcnet.fieldbus import Endpoint, FieldBus
+    from ftcnet.fieldbus.secoc import SecureEndpoint
 
 __all__ = ["TRACE_NODE_FIELDS", "Engine", "fault_onset_events", "run"]
 
@@ -134,7 +135,9 @@ class Engine:
                 log.append((float(frame.timestamp), int(frame.arbitration_id), bytes(frame.data)))
 
             self.bus.add_listener(_record)
-        self.coord_ep = self.bus.endpoint("coordinator")
+        # (an Endpoint, or the SecureEndpoint wrapping it: ftcnet.sim.attacks.install;
+        # typed as either, so that the compiled build accepts both)
+        self.coord_ep: Endpoint | SecureEndpoint = self.bus.endpoint("coordinator")
         reference = sc.reference.to_profile(sc.duration_s)
         self.reference = reference
         self.coordinator = Coordinator(
@@ -143,7 +146,7 @@ class Engine:
 
         self.drivers: list[SimulatedDriver] = []
         self.nodes: list[SmartActuator] = []
-        self.node_eps: list[Endpoint] = []
+        self.node_eps: list[Endpoint | SecureEndpoint] = []
         for node in sorted(a.node for a in sc.actuators):
             driver = wiring.driver_for(sc, node, self.crane, seeds)
             self.drivers.append(driver)
@@ -157,7 +160,8 @@ class Engine:
                 self.bus.endpoint(f"node{node}", accept=self._node_accept(node))
             )
         # (node, its endpoint), for the cycle loop
-        self._node_io = list(zip(self.nodes, self.node_eps, strict=True))
+        self._node_io: list[tuple[SmartActuator, Endpoint | SecureEndpoint]] = list(
+            zip(self.nodes, self.node_eps, strict=True))
         # SecOC endpoints and the attacker of [bus.secoc] / [[bus.attacks]] (§20)
         from ftcnet.sim import attacks
 
