@@ -292,3 +292,30 @@ def test_a_huge_integer_power_is_refused_not_computed() -> None:
     assert Expression("2 ** 10", "x").evaluate({}, {}) == 1024  # 2^10 (small: computed)
     with pytest.raises(ExpressionError, match="more than 4096 bits"):
         Expression("2 ** 10 ** 9", "derive.x").evaluate({}, {})
+
+
+def test_the_envelope_sample_stays_inside_the_envelope() -> None:
+    # the README's envelope tables come from envelope_sample: the envelope's cases,
+    # every draw inside the ranges the fault-envelope issue names (R_fault / R_circuit
+    # 0.5-3 of the 15.5 ohm circuit, gamma 0.3-0.9, viscous x2-x5, actuator 1-3, onset
+    # 20-100 s, seeds never used in development), the four strategies
+    full, sample = load_campaign("envelope"), load_campaign("envelope_sample")
+    runs = sample.plan()
+    assert len(runs) == 600 and len(full.plan()) == 2992
+    cases = {r.case for r in runs}
+    assert cases == {r.case for r in full.plan()}
+    strategies = {r.scenario["coordinator"]["strategy"] for r in runs}
+    assert strategies == {"none", "paper", "local", "combined"}
+    for r in runs:
+        sc = r.scenario
+        for f in sc.get("faults", []):
+            assert 1 <= f["actuator"] <= 3
+            assert 20.0 <= f["onset_s"] <= 100.0 or f.get("label") == "intermittent, again"
+            if f["kind"] == "resistance":
+                assert 0.5 * 15.5 <= f["resistance_ohm"] <= 3.0 * 15.5
+            if f["kind"] == "loss_of_effectiveness":
+                assert 0.3 <= f["gamma"] <= 0.9
+            if f["kind"] == "friction":
+                assert 2.0 <= f["viscous_factor"] <= 5.0
+        if r.case != "fault_free":
+            assert 10001 <= sc["seed"] <= 19999
