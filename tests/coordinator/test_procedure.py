@@ -9,6 +9,8 @@ length, the iteration 0 that announces an episode, the iteration bound.
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from ftcnet.coordinator import CoordinatorConfig, EventLog, NodeView
@@ -273,3 +275,22 @@ def test_the_reference_waits_for_a_faulty_loop_it_cannot_match() -> None:
     assert run(0, 10, 400.0) == 1.0
     assert run(10, 200, 410.0) == pytest.approx(0.5)
     assert run(210, 200, 403.0) == pytest.approx(1.0)
+
+
+def test_the_governor_keeps_its_rate_while_a_length_is_not_known() -> None:
+    # A rig where node 1's length is not known yet (NaN): the spread is
+    # NaN. Node 1 reports a loss of effectiveness at 12 V, so the governor is active;
+    # a NaN spread must leave the rate where it was (1.0 here), never NaN (a NaN rate
+    # made the CMD reference NaN: the real-time rig's coordinator exited 1 with
+    # "CMD_1.reference_mm must be in [0, 2000] mm, got nan").
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy="combined")
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].emcy_class = loe
+    views[0].update_condition(0.0, 9.43, 4.0, 15.5, 90.0, loe, 2.0)
+    p.report(1, loe)
+    for k in range(50):
+        views[0].update_status(k * DT, 410.0, 10.0, 12.0, 100.0, 1.0, 20.0, 3.0)
+        d = p.decide(k * DT, views, [math.nan, 400.0, 400.0])
+        assert math.isfinite(d.rate) and d.rate == 1.0

@@ -70,15 +70,26 @@ def test_node_killed(rig_proc, tmp_path):
     events = [json.loads(x) for x in (out / "events.jsonl").read_text().splitlines()]
     stop = next(e for e in events if e["kind"] == "safe_stop")
     assert stop["data"]["stopped"] == [1, 3] and stop["fault_class"] == "UNKNOWN"
-    # the others hold: over the last second their ropes stay put while the reference
-    # they followed before moved (paper_normal ramps at 60 mm/s)
     tr = pq.read_table(out / "traces.parquet").to_pandas()
-    last = tr["t_s"] >= 14.0
+    # node 2's columns end where its process did
+    assert np.isnan(tr["y2_mm"].to_numpy()[-1])
+    # the others hold: from 4 s after the stop (the hold reference is approached with
+    # the loop's eps, about 3 s) to the end, their ropes stay put while the reference
+    # they followed before moved (paper_normal ramps at 60 mm/s). The kill lands when
+    # the test process gets to it: on a loaded machine the rig (speed 0) may be near
+    # its end by then, and there is no settled second left to look at.
+    settled = max(14.0, t_lost + 4.0)
+    if settled > 14.5:
+        pytest.skip(f"node 2 lost at {t_lost:.2f} s of 15 s (the kill landed late): "
+                    "no settled hold to check")
+    last = tr["t_s"] >= settled
+    y2 = tr["y2_mm"].to_numpy()
+    y2_last = float(y2[np.isfinite(y2)][-1])
     for n in (1, 3):
         y = tr.loc[last, f"y{n}_mm"].to_numpy()
         assert np.ptp(y) < 2.0, n
-    # node 2's columns end where its process did
-    assert np.isnan(tr["y2_mm"].to_numpy()[-1])
+        # a safe stop near the lost rope's last length (issue 17: within delta, 25 mm)
+        assert abs(y[-1] - y2_last) < 25.0, n
 
 
 def test_coordinator_killed(rig_proc, tmp_path):

@@ -387,8 +387,11 @@ class SmartActuator:
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
-            if self._safety == (False, False):
-                self._set_safety(False, True, "safe_stop")  # the rope on its brake
+            if self._safety == (False, False) and self._has_safety:
+                # the rope on its brake; a driver without a brake output (no
+                # SafetyOutputs) keeps its loop on: it holds the length by control,
+                # never at 0 V, where the payload would lower the rope
+                self._set_safety(False, True, "safe_stop")
         elif mode != _SAFE_STOP and self._safe_reason == "safe_stop":
             self._set_safety(False, False, "")  # released: the control holds it again
         # every node the coordinator diagnosed faulty (CMD faulty_mask): a faulty node

@@ -507,7 +507,14 @@ class Procedure:
                 sp = self.monitor.deviation_mm
                 lo = self._gov_lo_mm
                 hi = self._gov_hi_mm
-                target = 1.0 if sp <= lo else (0.0 if sp >= hi else (hi - sp) / (hi - lo))
+                if not math.isfinite(sp):
+                    # a spread not known yet (a rope without a STATUS so far, as on a
+                    # rig whose nodes start late): the rate stays where it is (a NaN
+                    # rate would make the CMD reference NaN)
+                    target = self._rate
+                else:
+                    target = 1.0 if sp <= lo else (0.0 if sp >= hi
+                                                   else (hi - sp) / (hi - lo))
         r = self._rate
         step = self._gov_slew
         if target > r + step:

@@ -89,6 +89,20 @@ class SimulatedWinch:
         """The sensor's compensated rope length, mm."""
         return self.driver.read_length_mm()
 
+    def set_safety(self, *, safe_torque_off: bool, brake: bool) -> None:
+        """The winch's safe-torque-off contactor and holding brake (the
+        :class:`~ftcnet.actuator.SafetyOutputs` protocol), honoured by this process's
+        crane from its next step, as the lockstep engine's crane honours them.
+
+        Parameters
+        ----------
+        safe_torque_off : bool
+            Open the contactor between the driver and the motor.
+        brake : bool
+            Engage the holding brake.
+        """
+        self.driver.set_safety(safe_torque_off=safe_torque_off, brake=brake)
+
     def read_current_a(self) -> float | None:
         """The armature current, A, or None."""
         return self.driver.read_current_a()
