@@ -2,8 +2,8 @@
 
 ``ftcnet campaign report DIR`` writes the diagnostic-competition tables (per fault class
 and strategy). The fault-envelope work states its targets in other terms: a fault is
-*severe* when its J change without accommodation (strategy ``none``, the same draw) is
-at least +25 %, and every severe fault must be detected; a loss-of-effectiveness-class
+*severe* when its J change without accommodation (strategy ``none``, the same draw, in
+the 30 s after its own onset) is at least +25 %, and every severe fault must be detected; a loss-of-effectiveness-class
 fault is *accommodated* when its J change is at most +25 % or at most +1 mm (whichever
 is larger); where the faulty drive cannot follow the reference at all (gamma below
 ``--follow-gamma``) the target is the spread instead (time above delta). This script
@@ -70,20 +70,22 @@ def targets(folder: Path, follow_gamma: float) -> dict:
     faults = pd.read_csv(rep / "faults.csv")
     jc = pd.read_csv(rep / "j_change.csv")
     fa = pd.read_csv(rep / "false_alarms.csv")
-    # one J row per (run, window): the first fault's window is "after_onset"/"fault"
+    # one J row per (run, window); the k-th window of a run (by its start) is the
+    # 30 s after its k-th fault's onset (the envelope spec's "fault", "fault2")
     jc = jc[jc["case"] != "fault_free"].copy()
-    first = jc.sort_values("start_s").groupby("key", as_index=False).first()
-    first["draw"] = _draw_key(first)
-    first["ok_j"] = (first["change_pct"] <= 25.0) | (first["change_mm"] <= 1.0)
-    none = first[first["strategy"] == "none"].set_index("draw")
+    jc = jc.sort_values(["key", "start_s"])
+    jc["fault_index"] = jc.groupby("key").cumcount()
+    jc["draw"] = _draw_key(jc) + "|" + jc["fault_index"].astype(str)
+    jc["ok_j"] = (jc["change_pct"] <= 25.0) | (jc["change_mm"] <= 1.0)
+    none = jc[jc["strategy"] == "none"].set_index("draw")
     none = none[~none.index.duplicated()]
-    first["severe"] = first["draw"].map(none["change_pct"] >= 25.0)
-    f0 = faults[faults["fault_index"] == 0].merge(
-        first[["key", "severe", "ok_j", "change_pct", "change_mm", "above_delta_s"]],
-        on="key", how="left")
+    jc["severe"] = jc["draw"].map(none["change_pct"] >= 25.0)
+    cols = ["key", "fault_index", "severe", "ok_j", "change_pct", "change_mm",
+            "above_delta_s"]
+    allf = faults.merge(jc[cols], on=["key", "fault_index"], how="left")
+    f0 = allf[allf["fault_index"] == 0]
     out: dict = {"detection": [], "accommodation": [], "cannot_follow": [],
                  "false_alarms": []}
-    allf = faults.merge(first[["key", "severe"]], on="key", how="left")
     for (kind, strat), g in allf.groupby(["kind", "strategy"]):
         sev = g[g["severe"].fillna(False).astype(bool)]
         det = g[g["detected"].astype(bool)]
