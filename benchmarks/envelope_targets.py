@@ -3,13 +3,13 @@
 ``ftcnet campaign report DIR`` writes the diagnostic-competition tables (per fault class
 and strategy). The fault-envelope work states its targets in other terms: a fault is
 *severe* when its J change without accommodation (strategy ``none``, the same draw, in
-the 30 s after its own onset) is at least +25 %, and every severe fault must be detected; a loss-of-effectiveness-class
-fault is *accommodated* when its J change is at most +25 % or at most +1 mm (whichever
-is larger); where the faulty drive cannot follow the reference at all (gamma below
-``--follow-gamma``) the target is the spread instead (time above delta). This script
-reads ``DIR/report/faults.csv``, ``j_change.csv`` and ``false_alarms.csv`` and prints
-those figures per class and strategy, so that the README's envelope table is made by a
-command::
+the 30 s after its own onset) is at least +25 %, and every severe fault must be
+detected; a loss-of-effectiveness-class fault is *accommodated* when its J change is at
+most +25 % or at most +1 mm (whichever is larger); where the faulty drive cannot follow
+the reference at all (gamma below ``--follow-gamma``) the target is the spread instead
+(time above delta). This script reads ``DIR/report/faults.csv``, ``j_change.csv`` and
+``false_alarms.csv`` and prints those figures per class and strategy, so that the
+README's envelope table is made by a command::
 
     ftcnet campaign run envelope --out results/envelope
     ftcnet campaign report results/envelope
