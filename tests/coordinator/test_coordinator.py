@@ -639,3 +639,21 @@ def test_total_failure_of_the_node_under_accommodation_is_answered(repeat: str) 
     assert hold and hold[0].node == 1
     assert c.command(2)[1] == Mode.HOLD
     assert c.command(2)[0] == pytest.approx(plant.y[0], abs=0.01)
+
+
+def test_a_node_lost_before_it_reported_never_gives_a_nan_reference() -> None:
+    # A rig's coordinator declares node 2 lost before every node has sent a STATUS
+    # (its length still NaN): the safe stop's hold, and every later command, must be
+    # lengths (a NaN CMD reference made the real-time rig's coordinator exit 1 with
+    # "CMD_1.reference_mm must be in [0, 2000] mm, got nan"); the unknown rope's
+    # hold is the last reference sent, which the profile gave at the last step.
+    c = _coordinator()
+    c.step(0.0)
+    sent = c.commands[0].reference_mm
+    assert math.isfinite(sent)
+    c.node_lost(2, 0.01, 3)
+    for k in range(1, 20):
+        c.step(0.01 * k)
+        for cmd in c.commands:
+            assert math.isfinite(cmd.reference_mm)
+    assert all(cmd.reference_mm == pytest.approx(sent) for cmd in c.commands)

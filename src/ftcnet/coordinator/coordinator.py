@@ -509,9 +509,13 @@ class Coordinator:
         brake = d.brake_mask
         if hold is not None:
             for i, (c, r) in enumerate(zip(self.commands, hold, strict=True)):
+                if not math.isfinite(r):
+                    r = self._fallback_reference(t_s)
                 c.set(r, mode, faulty, fclass, 0, mask, (sto >> i) & 1, (brake >> i) & 1)
             return
         rate = d.rate
+        if not 0.0 <= rate <= 1.0:
+            rate = 1.0  # (a NaN rate: never a NaN reference)
         w = self._silence_rate
         if self._suspects:
             # a node silent for watchdog_cycles: the reference slows to a stop
@@ -527,7 +531,11 @@ class Coordinator:
             self._ref_lag_s += (1.0 - rate) * (t_s - self._t_last if self._t_last > -math.inf
                                                else 0.0)
         self._t_last = t_s
+        if not math.isfinite(self._ref_lag_s):
+            self._ref_lag_s = 0.0
         r = self.reference.value_mm(t_s - self._ref_lag_s)
+        if not math.isfinite(r):
+            r = self._fallback_reference(t_s)
         self._r_last = r
         it = d.iteration
         for i, c in enumerate(self.commands):
@@ -626,7 +634,9 @@ class Coordinator:
             return
         if proc.phase is Phase.STOPPED:
             return
-        hold = [w.length_mm for w in self.views]
+        # each rope's last length (a rope not heard of yet: the last reference sent)
+        hold = [w.length_mm if math.isfinite(w.length_mm) else self._fallback_reference(t_s)
+                for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
         self.events.record(
@@ -684,6 +694,16 @@ class Coordinator:
             "frames_rejected": self.frames_rejected,
         }
 
+    def _fallback_reference(self, t_s: float) -> float:
+        """A CMD reference is a length, never NaN: the last reference sent, else the
+        profile's value now (a rig whose nodes have not all reported yet gives the
+        procedure lengths it does not know)."""
+        r = self._r_last
+        if math.isfinite(r):
+            return r
+        r = self.reference.value_mm(t_s)
+        return r if math.isfinite(r) else self._ref_lo
+
     def node_lost(self, node: int, t_s: float, cycles: int) -> None:
         """Node ``node`` is gone (no STATUS for ``cycles`` cycles: its process, board
         or cable): a failed actuator whose rope position is unknown.
@@ -704,7 +724,9 @@ class Coordinator:
         if proc.phase is Phase.STOPPED:
             return
         proc.episode.diagnose(Isolation(node, FaultClass.UNKNOWN, "status", float(cycles)))
-        hold = [w.length_mm for w in self.views]
+        # each rope's last length (a rope not heard of yet: the last reference sent)
+        hold = [w.length_mm if math.isfinite(w.length_mm) else self._fallback_reference(t_s)
+                for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
         self.events.record(
