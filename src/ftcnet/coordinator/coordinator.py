@@ -367,15 +367,10 @@ class Coordinator:
             raise ParameterError("handle needs a codec; use observe_status() without frames")
         life = self._life.get(aid)
         if not self.observes_raw:
-            if life is not None:
-                life.heard = True  # a sign of life, whether or not the frame is valid
-            elif aid not in self._known_ids:
-                self._foreign += 1  # an unexpected id (a babbler's, a foreign device's)
-                if aid < self._foreign_min_id:
-                    self._foreign_min_id = aid
-                return
-        elif life is None and aid not in self._known_ids:
-            return
+            # a sign of life, whether or not the frame is valid; a foreign id counted
+            self.observe(frame)
+        if life is None and aid not in self._known_ids:
+            return  # an unexpected id (a babbler's, a foreign device's)
         decoded = rx.receive_shared(frame)  # the codec's payload: read, never changed
         if decoded is None:
             self.frames_rejected += 1
