@@ -50,12 +50,14 @@ class Command:
 
     Attributes
     ----------
-    reference_mm, mode, faulty_node, fault_class, iteration, faulty_mask, sto, brake:
-        The CMD signals (docs/interfaces.md); ``mode`` and ``fault_class`` are the
+    reference_mm : float
+        The reference rope length, mm.
+    mode, faulty_node, fault_class, iteration, faulty_mask, sto, brake : int
+        The other CMD signals (docs/interfaces.md); ``mode`` and ``fault_class`` are the
         plain int values of :class:`~ftcnet.fieldbus.enums.Mode` and
         :class:`~ftcnet.fieldbus.enums.FaultClass` (equal to the members; plain ints
         take the codec's fast path).
-    changed:
+    changed : bool
         Whether the signals changed since the last CMD frame was encoded (an unchanged
         frame is only re-protected: new alive counter and CRC).
     """
@@ -102,32 +104,32 @@ class Coordinator:
 
     Parameters
     ----------
-    config:
+    config : CoordinatorConfig
         Thresholds, strategy and timings (:class:`CoordinatorConfig`), fixed for the
         coordinator's life (it keeps values of it as attributes).
-    reference:
+    reference : ReferenceProfile
         The reference rope length r(t) for every node.
-    codec:
+    codec : Codec or None
         The fieldbus codec (``ftcnet.fieldbus.Codec``) used to encode SYNC/CMD and
         decode the nodes' frames; ``None`` runs the logic without frames
         (:meth:`step`, :meth:`observe_status`, :meth:`observe_condition`).
-    n_nodes:
+    n_nodes : int
         Number of nodes, 1..15 (node numbers 1..n_nodes).
 
     Attributes
     ----------
-    events:
+    events : EventLog
         The time-stamped :class:`~ftcnet.coordinator.events.EventLog`.
-    views:
+    views : list[NodeView]
         One :class:`NodeView` per node, in node order.
-    commands:
+    commands : list[Command]
         One :class:`Command` per node: the content of the last CMD frames.
-    procedure:
+    procedure : Procedure
         The decisions of Fig. 7 (:class:`~ftcnet.coordinator.procedure.Procedure`);
         ``monitor``, ``phase``, ``episode``, ``diagnosis`` and ``iteration`` are its.
-    cycle:
+    cycle : int
         Number of SYNC frames sent (the SYNC ``cycle`` signal, mod 2**32).
-    frames_rejected:
+    frames_rejected : int
         Frames from the nodes dropped by decoding or E2E protection.
     """
 

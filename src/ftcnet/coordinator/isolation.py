@@ -103,9 +103,9 @@ def isolate(
     allow_fallback : bool
         Whether rule 5 (position outlier, class UNKNOWN) may decide when no stronger
         evidence exists.
-    allow_weak:
+    allow_weak : bool
         Whether rule 4 (performance index) may decide.
-    exclude:
+    exclude : Collection[int]
         Nodes not to consider (already diagnosed with another fault, or lost).
 
     Returns

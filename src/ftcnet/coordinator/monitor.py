@@ -45,15 +45,15 @@ class SyncMonitor:
 
     Attributes
     ----------
-    deviation_mm:
+    deviation_mm : float
         The spread of the last update, mm.
-    i_max, i_min:
+    i_max, i_min : int
         0-based indices of the largest and smallest output of the last update.
-    synchronised:
+    synchronised : bool
         The debounced state.
-    cycles_over, cycles_within:
+    cycles_over, cycles_within : int
         Current run lengths above and within delta.
-    peak_mm:
+    peak_mm : float
         Largest spread of the current excursion above delta (or, while no excursion
         has started, since the last one).
     """

@@ -81,48 +81,48 @@ class Episode:
 
     Attributes
     ----------
-    faults:
+    faults : dict[int, Isolation]
         The diagnosed faulty actuators: node (1-based) -> its latest
         :class:`~ftcnet.coordinator.isolation.Isolation`. Latched after an episode
         ends, until a fault clears.
-    primary:
+    primary : int
         The node under accommodation (the latest isolation), 0 when none.
-    t_detect_s:
+    t_detect_s : float
         Time of the latest detection (``-inf`` before the first).
-    t_start_s:
+    t_start_s : float
         Time the current RECONFIGURE episode started (its first iteration).
-    iteration:
+    iteration : int
         The current RECONFIGURE iteration (0 outside an iteration).
-    receding:
+    receding : bool
         The episode repeats as a receding horizon: its diagnosis rests on the faulty
         node's own report (supervisor evidence) and the configured repeat is
         ``"receding"``.
-    announce:
+    announce : bool
         The next CMD opens a RECONFIGURE episode: it carries iteration 0.
-    awaiting_class:
+    awaiting_class : bool
         Isolated on the position alone (class UNKNOWN): the response waits for
         conclusive evidence or the deadline.
-    node_report:
+    node_report : bool
         A node's own loss-of-effectiveness report (EMCY) asks for the procedure to start
         without waiting for the spread (consumed by the next cycle).
-    escalation:
+    escalation : bool
         The node under accommodation reported a total failure (consumed by the next
         cycle).
-    new_reports:
+    new_reports : set[int]
         Nodes outside :attr:`faults` that reported a fault of their own while another
         is diagnosed (a second fault; consumed by the next cycle).
-    lost:
+    lost : set[int]
         Nodes the watchdog found silent (consumed by the next cycle; a lost node stays
         in :attr:`faults` with evidence ``"watchdog"``).
-    detected:
+    detected : bool
         Whether the current excursion above delta has been confirmed as a fault (a
         ``detection`` logged): an excursion that no condition data explain is the
         control objective missed, not a fault.
-    t_desync_s:
+    t_desync_s : float
         Start of the current excursion of the spread above delta.
-    track:
+    track : int
         The node whose rope the hold of a total failure follows (0: a fixed hold).
-    segment:
+    segment : int
         The piece of the reference profile of the latest iteration.
     """
 
@@ -214,20 +214,20 @@ class Directive:
 
     Attributes
     ----------
-    mode:
+    mode : int
         CMD mode (plain int of :class:`~ftcnet.fieldbus.enums.Mode`).
-    hold_mm:
+    hold_mm : list[float] or None
         Per-node references of a hold or safe stop, mm; ``None`` while the nodes follow
         the reference profile.
-    faulty_node, fault_class, iteration:
+    faulty_node, fault_class, iteration : int
         The CMD signals of the same names (plain ints): the node under accommodation.
-    faulty_mask:
+    faulty_mask : int
         Every diagnosed faulty node, bit n-1 for node n (CMD ``faulty_mask``): a node
         in it is never retuned as a healthy one.
-    sto_mask, brake_mask:
+    sto_mask, brake_mask : int
         The nodes whose drive is cut (CMD ``sto``) and whose winch brake is engaged
         (CMD ``brake``), bit n-1 for node n.
-    rate:
+    rate : float
         How fast the reference profile advances, in s of profile per s (1: as
         planned; below 1 while a faulty actuator cannot follow: the others slow to
         it).

@@ -19,41 +19,47 @@ class NodeView:
 
     Attributes
     ----------
-    length_mm, velocity_mm_s, voltage_v, perf_index_mm_s:
+    length_mm, velocity_mm_s, voltage_v, perf_index_mm_s : float
         Last STATUS: rope length, its rate, applied voltage, and E_i of (26).
-    length_f_mm:
+    length_f_mm : float
         The filtered rope length: the last estimate moved on by the STATUS velocity,
         then corrected towards the measured length with the filter's time constant
         (a complementary filter; ``length_mm`` before the second STATUS).
-    t_status_s:
+    t_status_s : float
         Time of the last STATUS (``-inf`` before the first).
-    k_mm_s_v, tau_s, resistance_ohm, confidence_pct, health, eps_s:
-        Last COND (``nan`` / ``None`` before the first).
-    t_cond_s:
+    k_mm_s_v, tau_s, resistance_ohm, confidence_pct, eps_s : float
+        Last COND: identified k (mm/s per V), tau (s), R (ohm), confidence (%) and the
+        eps in use (s); ``nan`` (confidence 0) before the first.
+    health : int or None
+        Health class of the last COND (``None`` before the first).
+    t_cond_s : float
         Time of the last COND.
-    emcy_class, emcy_code:
+    emcy_class, emcy_code : int or None
         Fault class and code of the last EMCY (``None`` before any).
-    node_state:
+    node_state : int or None
         Last HEARTBEAT (or EMCY) node state, ``None`` before any.
-    stuck_cycles, runaway_cycles:
+    stuck_cycles, runaway_cycles : int
         Consecutive STATUS frames that met the lock-in-place and the runaway test.
-    still_cycles, outrun_cycles:
+    still_cycles, outrun_cycles : int
         Consecutive cycles the rope stood still while its peers moved, and moved faster
         than its peers (the peer tests, counted by the procedure).
-    silent:
+    silent : bool
         Whether a status-timeout alarm is pending for this node.
-    fresh, missed_cycles:
-        Whether a STATUS arrived since the coordinator's last cycle, and how many
-        cycles in a row passed without one.
-    rejected, babble_cycles:
+    fresh : bool
+        Whether a STATUS arrived since the coordinator's last cycle.
+    missed_cycles : int
+        Cycles in a row that passed without a STATUS.
+    rejected, babble_cycles : int
         Frames with the node's ids that failed their checks since the coordinator's
         last cycle, and cycles in a row with more than ``babble_frames`` of them.
-    heard, silent_cycles:
+    heard : bool
         Whether any frame of the node (STATUS, COND, EMCY, HEARTBEAT; one that failed
         its E2E check too: the node's transmitter works) arrived since the
-        coordinator's last cycle, and how many cycles in a row passed without one
-        (the watchdog's count, a CiA 301 heartbeat consumer's).
-    suspect:
+        coordinator's last cycle.
+    silent_cycles : int
+        Cycles in a row that passed without any frame of the node (the watchdog's
+        count, a CiA 301 heartbeat consumer's).
+    suspect : bool
         Whether the node has been silent for ``watchdog_cycles`` (the others held)
         and not heard since.
     """
