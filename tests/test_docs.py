@@ -53,9 +53,10 @@ def test_nothing_cites_a_path_outside_the_repository() -> None:
 # --- numpydoc entries with types -------------------------------------------------------
 #: The packages and modules whose public docstrings are checked for typed numpydoc
 #: entries (``name : type`` under Parameters/Attributes, a type under Returns/Yields).
-#: The rest of ``src/ftcnet`` (actuator, fieldbus, sim/engine.py, sim/scenario.py) is
+#: The rest of ``src/ftcnet`` (fieldbus, sim/engine.py, sim/scenario.py) is
 #: not listed yet.
-TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "coordinator", "checks.py",
+TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "coordinator", "actuator",
+              "checks.py",
               "progress.py",
               "errors.py", "atomic.py", "rounding.py", "strategy.py", "workers.py",
               "sim/__init__.py", "sim/figures.py", "sim/input_limits.py", "sim/result.py",

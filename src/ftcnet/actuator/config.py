@@ -99,9 +99,11 @@ class NodeConfig:
         change (the first after a change is immediate), s; a model that moves on while
         its estimates converge is then followed in a few steps, not every cycle
         (docs/design.md §18).
-    sync_law, kf, delta_mm:
-        Synchronisation term of eq. (28) (``"paper28"``, ``"cross"``, ``"none"``), its
-        gain in V/mm and the synchronisation bound delta of eq. (25), mm.
+    sync_law : Literal["paper28", "cross", "none"]
+        Synchronisation term of eq. (28).
+    kf, delta_mm : float
+        The synchronisation gain of eq. (28), V/mm, and the synchronisation bound
+        delta of eq. (25), mm.
     strategy : Literal["none", "paper", "local", "combined"]
         ``"none"``, ``"paper"`` (retune for the faulty peer on RECONFIGURE commands),
         ``"local"`` (retune itself from its own identified model when degraded) or

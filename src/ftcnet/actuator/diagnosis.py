@@ -129,7 +129,10 @@ class VelocityIdentifier:
             The time since the last sample, s; None is one period. A sample after a
             lost SYNC spans 2T or 3T: it is used with its length (class docstring).
 
-        Returns True when a window closed and the estimate was updated.
+        Returns
+        -------
+        bool
+            True when a window closed and the estimate was updated.
         """
         if x_mm is None:
             self.reset_window()

@@ -123,7 +123,7 @@ class Measurement:
 
         Returns
         -------
-        tuple of bool
+        tuple[bool, bool]
             ``(feedforward_changed, plant_changed)``: a window closed on a confident
             identification and :attr:`feedforward_v` was updated; the identifier reset
             its covariance (the plant changed: a fault, or a fault clearing).

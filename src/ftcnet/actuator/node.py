@@ -145,14 +145,14 @@ class SmartActuator:
 
     Parameters
     ----------
-    node_id:
+    node_id : int
         Node number, 1..``config.n_nodes``.
-    driver:
+    driver : ActuatorDriver
         The hardware (:class:`~ftcnet.actuator.driver.ActuatorDriver`).
-    config:
+    config : NodeConfig
         The node's configuration, fixed for the node's life (it keeps values of it as
         attributes: make a new node for another configuration).
-    codec:
+    codec : Codec
         The message codec (:class:`ftcnet.fieldbus.Codec`).
     """
 
@@ -317,15 +317,15 @@ class SmartActuator:
 
         Parameters
         ----------
-        frame:
+        frame : Frame
             A frame from the bus (any id: frames not meant for this node are ignored,
             ids outside the database counted as malformed).
-        t_s:
+        t_s : float
             Simulated (or real) time of the cycle, s; stamped on the frames sent.
 
         Returns
         -------
-        list of Frame
+        list[Frame]
             On SYNC: STATUS, and COND / HEARTBEAT when due, EMCY on a health change
             or a new fault of the class (EMCY first). Otherwise empty.
         """
@@ -814,7 +814,7 @@ class SmartActuator:
 
         Returns
         -------
-        list of Frame
+        list[Frame]
             The frames to send (none, a HEARTBEAT or the EMCY).
         """
         t_alive = self._t_alive

@@ -64,7 +64,7 @@ class Supervisor:
 
     Parameters
     ----------
-    config:
+    config : NodeConfig
         The node's configuration (thresholds, windows, nominal model).
     """
 
@@ -149,6 +149,12 @@ class Supervisor:
     ) -> bool:
         """Add one cycle to the window.
 
+        A cycle after a lost SYNC spans 2T or 3T under the voltage held all through it,
+        with ``v_mm_s`` the mean speed over it: it weighs in the window's mean voltage
+        and displacement with its length, and the window closes once it spans
+        ``window_cycles`` periods (then W in the prediction of the change of speed is
+        that time), however many cycles that took.
+
         Parameters
         ----------
         u_prev_v : float
@@ -164,13 +170,6 @@ class Supervisor:
         r_hat_ohm, ke_hat_v_s_rad : float or None
             The node's estimates of R and Ke, for the current the electrical equation
             expects (None: the nominal values).
-
-        A cycle after a
-        lost SYNC spans 2T or 3T under the voltage held all through it, with
-        ``v_mm_s`` the mean speed over it: it weighs in the window's mean voltage and
-        displacement with its length, and the window closes once it spans
-        ``window_cycles`` periods (then W in the prediction of the change of speed is
-        that time), however many cycles that took.
 
         Returns
         -------
