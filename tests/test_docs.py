@@ -53,14 +53,11 @@ def test_nothing_cites_a_path_outside_the_repository() -> None:
 # --- numpydoc entries with types -------------------------------------------------------
 #: The packages and modules whose public docstrings are checked for typed numpydoc
 #: entries (``name : type`` under Parameters/Attributes, a type under Returns/Yields).
-#: The rest of ``src/ftcnet`` (fieldbus, sim/engine.py, sim/scenario.py) is
-#: not listed yet.
+#: The rest of ``src/ftcnet`` (sim/engine.py, sim/scenario.py) is not listed yet.
 TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "coordinator", "actuator",
-              "checks.py",
-              "progress.py",
-              "errors.py", "atomic.py", "rounding.py", "strategy.py", "workers.py",
-              "sim/__init__.py", "sim/figures.py", "sim/input_limits.py", "sim/result.py",
-              "sim/wiring.py")
+              "fieldbus", "checks.py", "progress.py", "errors.py", "atomic.py", "rounding.py",
+              "strategy.py", "workers.py", "sim/__init__.py", "sim/attacks.py",
+              "sim/figures.py", "sim/input_limits.py", "sim/result.py", "sim/wiring.py")
 _NAMED_SECTIONS = ("Parameters", "Other Parameters", "Attributes")
 _TYPE_SECTIONS = ("Returns", "Yields")
 _ALL_SECTIONS = {*_NAMED_SECTIONS, *_TYPE_SECTIONS, "Raises", "Examples", "Notes",

@@ -227,14 +227,14 @@ class LogDamage:
 
     Attributes
     ----------
-    unparsed:
+    unparsed : int
         Lines (ASC) the reader could not parse, counted; they are skipped.
-    examples:
+    examples : tuple[tuple[int, str], ...]
         The first :data:`MAX_QUOTED` of them: (1-based line number, why).
-    truncated:
+    truncated : str or None
         Why the file ends mid-record (no final newline, no ``End TriggerBlock``),
         or None.
-    out_of_order:
+    out_of_order : int
         Frames stamped earlier than the frame before them (a log is written in wire
         order, so a time that goes back is a damaged time stamp).
     """

@@ -78,8 +78,10 @@ class DecodedPayload:
     ----------
     data : bytes
         The payload.
-    name, node:
-        Base message name and node, as in :class:`Decoded`.
+    name : str
+        Base message name, as in :class:`Decoded`.
+    node : int | None
+        The node, as in :class:`Decoded`.
     signals : dict[str, Any]
         Physical values by signal name (the codec's dict: not to be changed).
     crc_ok : bool | None

@@ -69,7 +69,7 @@ def layout_source(layout: str, spec: MessageSpec) -> tuple[str, dict[str, type[I
 
     Returns
     -------
-    tuple of (str, dict)
+    tuple[str, dict[str, type[IntEnum]]]
         The source of ``{layout}_encode(s, alive, m) -> int``,
         ``{layout}_decode(d, m) -> dict`` and ``{layout}_crc(d, c0) -> int`` (``m`` the
         DBC name of the message, ``STATUS_1``, for the errors; ``c0`` the CRC register

@@ -229,7 +229,7 @@ class PythonCanBus(FieldBus):
     clock : Callable[[], float]
         The time source of those timeouts, a callable returning seconds
         (default :func:`time.monotonic`); a HIL pacer passes its own.
-    **bus_options:
+    **bus_options : dict[str, Any]
         ``bitrate``, ``period_s``, ``seed``, ``faults``, ``drop_prob``,
         ``corrupt_prob``, ``delay_prob``, ``stuffing``, as for the lockstep bus.
     """

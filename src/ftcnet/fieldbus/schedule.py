@@ -47,8 +47,10 @@ class ScheduledMessage:
     ----------
     name : str
         DBC-style name (``STATUS_2``).
-    base, node:
-        Base name and node (None for SYNC).
+    base : str
+        Base name (``STATUS``).
+    node : int or None
+        The node (None for SYNC).
     arbitration_id, dlc : int
         Identifier and payload bytes.
     sender : str
@@ -137,8 +139,10 @@ class Schedule:
             Control period; SYNC, CMD and STATUS go every cycle.
         cond_every, heartbeat_every : int
             Cycles between COND frames and between HEARTBEAT frames (10 = 100 ms).
-        cond_offset, heartbeat_offset:
-            Cycle offsets; heartbeats default to ``heartbeat_every // 2``.
+        cond_offset : int
+            Cycle offset of the COND frames.
+        heartbeat_offset : int or None
+            Cycle offset of the HEARTBEAT frames; None: ``heartbeat_every // 2``.
         dbc_path : str | Path | None
             DBC for the payload lengths; the package's by default.
         secoc : bool
