@@ -53,11 +53,11 @@ def test_nothing_cites_a_path_outside_the_repository() -> None:
 # --- numpydoc entries with types -------------------------------------------------------
 #: The packages and modules whose public docstrings are checked for typed numpydoc
 #: entries (``name : type`` under Parameters/Attributes, a type under Returns/Yields).
-#: The rest of ``src/ftcnet`` (sim/engine.py, sim/scenario.py) is not listed yet.
-TYPED_DOCS = ("imc", "plant", "analysis", "campaign", "cli", "hil", "coordinator", "actuator",
-              "fieldbus", "checks.py", "progress.py", "errors.py", "atomic.py", "rounding.py",
-              "strategy.py", "workers.py", "sim/__init__.py", "sim/attacks.py",
-              "sim/figures.py", "sim/input_limits.py", "sim/result.py", "sim/wiring.py")
+#: Every package and module of ``src/ftcnet`` is listed (test_every_module_is_typed_checked).
+TYPED_DOCS = ("actuator", "analysis", "campaign", "cli", "coordinator", "fieldbus", "hil", "imc",
+              "plant", "sim", "__init__.py", "__main__.py", "_mypyc.py", "atomic.py",
+              "checks.py", "errors.py", "progress.py", "rounding.py", "strategy.py",
+              "workers.py")
 _NAMED_SECTIONS = ("Parameters", "Other Parameters", "Attributes")
 _TYPE_SECTIONS = ("Returns", "Yields")
 _ALL_SECTIONS = {*_NAMED_SECTIONS, *_TYPE_SECTIONS, "Raises", "Examples", "Notes",
@@ -138,6 +138,15 @@ def test_public_docstrings_give_types() -> None:
     assert len(files) > 60
     untyped = [f"{f.relative_to(src)}: {e}" for f in files for e in _untyped_entries(f)]
     assert not untyped, untyped
+
+
+def test_every_module_is_typed_checked() -> None:
+    src = ROOT / "src" / "ftcnet"
+    listed = {f for name in TYPED_DOCS
+              for f in (set((src / name).rglob("*.py")) if (src / name).is_dir()
+                        else {src / name})}
+    missing = sorted(str(f.relative_to(src)) for f in src.rglob("*.py") if f not in listed)
+    assert not missing, missing
 
 
 #: Of those, the packages and modules where every public function and method that takes arguments

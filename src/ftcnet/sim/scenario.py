@@ -192,10 +192,12 @@ class ActuatorSpec(_Strict):
     sync_law : Literal["paper28", "cross", "none"]
         ``"paper28"`` (the reconstruction of eq. 28), ``"cross"`` (cross-coupled term
         only) or ``"none"``.
-    derivative, ref_filter_s:
+    derivative : Literal["prefiltered", "measurement"]
         Where the D term of eq. (9) acts (``ftcnet.actuator.controller``):
-        ``"prefiltered"`` (on the error to a first-order prefiltered reference with time
-        constant ``ref_filter_s``) or ``"measurement"`` (on the measured speed only).
+        ``"prefiltered"`` (on the error to a first-order prefiltered reference) or
+        ``"measurement"`` (on the measured speed only).
+    ref_filter_s : float
+        Time constant of that first-order reference prefilter, s.
     """
 
     node: Annotated[int, Field(ge=1, le=N_ACTUATORS)]
@@ -835,7 +837,7 @@ def shipped(subfolder: str = "") -> dict[str, Path]:
 
     Returns
     -------
-    dict of str to Path
+    dict[str, Path]
         The files by name (file stem), sorted.
     """
     root = resources.files("ftcnet") / "scenarios"
