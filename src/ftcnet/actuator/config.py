@@ -96,9 +96,7 @@ class NodeConfig:
         ``k = model_k_mm_s_v`` (docs/design.md §7.1). Needs the current measurement.
     retune_interval_s : float
         Local strategy: the shortest time between two retunings for the same plant
-        change (the first after a change is immediate), s; a model that moves on while
-        its estimates converge is then followed in a few steps, not every cycle
-        (docs/design.md §18).
+        change (the first after a change is immediate), s (docs/design.md §18.6).
     sync_law : Literal["paper28", "cross", "none"]
         Synchronisation term of eq. (28).
     kf, delta_mm : float
@@ -126,16 +124,20 @@ class NodeConfig:
     retune_from : Literal["rest", "state"]
         The predictions of (27) start from rest over the replayed reference, or from
         the loops' current state over the next ``rho_s`` (docs/design.md §7.4).
-    eps_rate_per_s, eps_dead_band, eps_move_weight, eps_floor : float
-        The receding retuning (``retune_from = "state"``) only: the search of (27) is
-        confined to ``[eps / f, eps f]`` around the eps in use, ``f = exp(
-        eps_rate_per_s dt)`` for the time ``dt`` since the last retuning (a rate limit
-        on ln eps, 1/s; 0: the whole admissible interval), and the eps in use is kept
-        unless the optimum predicts a J of (27) lower by more than ``eps_dead_band`` of
-        the J it predicts for the eps in use; ``eps_move_weight`` adds
-        ``eps_move_weight J(eps in use) ln(eps / eps in use)^2`` to the J searched (move
-        suppression); ``eps_floor`` raises the lower end of the search to that fraction
-        of the nominal eps (a bound on the voltage noise; docs/design.md §17).
+    eps_rate_per_s : float
+        Receding retuning (``retune_from = "state"``) only: the search of (27) is
+        confined to ``[eps / f, eps f]`` around the eps in use, ``f = exp(eps_rate_per_s
+        dt)``, ``dt`` the time since the last retuning, 1/s (0: the whole admissible
+        interval; docs/design.md §17).
+    eps_dead_band : float
+        Receding retuning only: the eps in use is kept unless the optimum's predicted J
+        of (27) is lower than the eps in use's by more than this fraction of it, [0, 1).
+    eps_move_weight : float
+        Receding retuning only: weight ``w`` of the move penalty
+        ``w J(eps in use) ln(eps / eps in use)^2`` added to the J searched.
+    eps_floor : float
+        Receding retuning only: the lower end of the search as a fraction of the
+        nominal eps (0: none).
     cond_every, heartbeat_every : int
         A COND (HEARTBEAT) frame is sent every this many cycles.
     stale_cycles : int
@@ -160,25 +162,22 @@ class NodeConfig:
         Supervisor, electrical evidence (with a current measurement): the relative
         deviation of the circuit resistance estimate from ``model_resistance_ohm``, and
         of the effectiveness ``gamma = ke_v_s_rad / Ke_hat`` from 1, at which loss of
-        effectiveness is declared and below which it is cleared. Above the
-        manufacturing spread a healthy winch shows (R within 1.5 %, Ke within 3 % at
-        the default 3 % spread; docs/design.md §18).
+        effectiveness is declared and below which it is cleared (docs/design.md §18.2).
     electrical_persistence_s, electrical_recovery_s : float
         How long the electrical indication of a loss of effectiveness (of its end)
-        must persist before the class changes: the estimates are filtered (RLS) and
-        settled, so a shorter persistence than the identification's is enough.
+        must persist before the class changes, s (docs/design.md §18.2).
     hard_over_persistence_s : float
         How long a hard-over or float indication must persist before the class
-        changes (the node then cuts the drive: safe torque off and the brake).
+        changes (the node then cuts the drive: safe torque off and the brake), s
+        (docs/design.md §18.3).
     cmd_timeout_cycles : int
-        The watchdog, a CiA 301 consumer of the coordinator's frames: a node that has
-        received neither a SYNC nor an accepted CMD for this many cycles goes to its
-        safe state (holds its length on the brake, 0 V) and reports it (EMCY 0x8130).
+        The watchdog: cycles without a SYNC or an accepted CMD after which the node
+        goes to its safe state (brake, 0 V) and reports it (EMCY 0x8130;
+        docs/design.md §18.4).
     cmd_stale_cycles : int
-        A node whose SYNCs arrive but whose CMD has not for this many cycles (its
-        command stale, the coordinator alive) goes to the same safe state. Longer than
-        ``cmd_timeout_cycles``: at 10 % frame loss three lost CMDs in a row come once
-        in 1,000 cycles (p^3), ten once in 10^10.
+        Cycles without an accepted CMD while SYNCs arrive (the command stale, the
+        coordinator alive) after which the node goes to the same safe state
+        (docs/design.md §19.5).
     min_confidence_pct : float
         Identification confidence needed before the supervisor uses the estimates.
     persistence_s, recovery_s : float
