@@ -98,26 +98,19 @@ class CoordinatorConfig:
         as a fault, isolated on the performance index or the position, only beyond this
         many times ``delta_mm``.
     watchdog_cycles : int
-        A node from which no frame at all has arrived for this many cycles (after its
-        first STATUS) is treated as failed at once: its data are not judged, the
-        reference slows to a stop (its rate down by 1 per ``governor_slew_s``), the
-        ropes come to rest near its last length (a CiA 301 heartbeat consumer whose consumer time
-        is this many periods). Every frame of the node counts as a sign of life (STATUS,
-        COND, EMCY, HEARTBEAT, and one that fails its E2E check: its transmitter
-        works; a node that misses a SYNC sends a HEARTBEAT on its own clock). Still
-        silent at the status timeout (``status_timeout_s``, 10 cycles), it is failed
-        for good: isolated, every rope in a safe stop (SAFE_STOP, on its brake) with
-        the failed rope's last length as the reference; heard before, the reference
-        is released. A bus that loses 10 % of the frames silences a
-        node for 3 cycles about once in 1,200 cycles (p^3 with about 1.1 frames a
-        cycle), for 10 once in 10^9 (docs/design.md §19.5).
+        The watchdog (a CiA 301 heartbeat consumer): a node from which no frame at all
+        (any of its ids, one failing its E2E check too) has arrived for this many
+        cycles after its first STATUS is treated as failed, and the reference slows to
+        a stop (its rate down by 1 per ``governor_slew_s``); still silent at
+        ``status_timeout_s`` it is failed for good: isolated, every rope in SAFE_STOP
+        (docs/design.md §19.5).
     babble_frames : int
         The babbling-idiot test: more frames than this in one cycle for
         ``watchdog_cycles`` cycles in a row, with an id of no message of the database
         (unexpected ids) or with a node's id but failing its E2E check (that node's
-        ids), is a babbling participant: an alarm and a safe stop (a node babbling on
-        its own ids is failed, as a silent one). A node sends at most 4 frames a cycle
-        (STATUS, COND, HEARTBEAT, EMCY).
+        ids), is a babbling participant: an alarm, and a safe stop where its ids
+        preempt the schedule (a node babbling on its own ids is failed, as a silent
+        one; docs/design.md §19.5).
     saturation_v, governor_slow, governor_stop, governor_hold_s, governor_slew_s : float
         The reference governor (strategies ``paper`` and ``combined``): while a node diagnosed
         with (or reporting) a loss of effectiveness reports a voltage of at least
@@ -127,10 +120,8 @@ class CoordinatorConfig:
         saturated STATUS, the rate changing by at most 1 per ``governor_slew_s``.
     governor_on_spread : bool
         The governor acts on the spread whenever a loss-of-effectiveness fault is
-        diagnosed or reported, not only while the faulty drive saturates: a faulty loop
-        slower than any admissible eps of the healthy ones can match (a resistance
-        fault of 2x and more) is then also waited for. Off by default: a faulty loop
-        that overshoots is not helped by a slower reference (docs/design.md §17).
+        diagnosed or reported, not only while the faulty drive saturates
+        (docs/design.md §17).
     length_filter_s : float
         Time constant of the coordinator's filter of each rope length (STATUS length
         corrected by its velocity), s; the synchronisation check (25) and every
