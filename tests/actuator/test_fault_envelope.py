@@ -125,7 +125,8 @@ def test_a_float_is_held_by_the_brake() -> None:
     # equation asks for one; the node engages the brake and the rope stays put.
     eng, res = _run('[{kind="float", actuator=3, onset_s=32.0}]', 40.0)
     d = _diagnoses(res, 3)
-    assert d and d[0][1] == FaultClass.FLOAT and d[0][0] - 32.0 <= 0.5
+    # found sample by sample: fast_total_s (0.15 s) and the cycle of the EMCY
+    assert d and d[0][1] == FaultClass.FLOAT and d[0][0] - 32.0 <= 0.17
     t = res.traces["t_s"]
     y = res.traces["y3_mm"]
     after = y[t >= d[0][0] + 0.05]

@@ -217,3 +217,69 @@ def test_no_misclassification_with_lost_syncs(seed: int) -> None:
     assert rig.syncs_lost > 0.1 * rig.cycle
     assert all(n.supervisor.changes == 0 for n in rig.nodes)
     assert all(n.ident.confidence_pct() > 50.0 for n in rig.nodes)
+
+
+# --- the sample-by-sample float and hard-over tests (docs/design.md §18.8) -------------
+# NodeConfig's nominal motor: R_n = model_resistance_ohm, Ke_n = ke_v_s_rad; the
+# electrical equation u = R i + Ke w gives the current a healthy motor draws.
+
+
+def _feed(sup: Supervisor, samples: list[tuple[float, float, float]]) -> int | None:
+    """Feed (u, i, w) samples; the 1-based index of the sample after which the class
+    changed (the window closing at once), or None."""
+    for n, (u, i, w) in enumerate(samples, 1):
+        if sup.add_sample(u, 0.0, i, w) and sup.close_window(9.43, 4.0, 90.0):
+            return n
+    return None
+
+
+def test_an_open_circuit_is_a_float_after_fast_total_s() -> None:
+    cfg = NodeConfig()
+    n = round(cfg.fast_total_s / cfg.period_s)  # 15 samples of 0.01 s
+    # a 4 V command at rest: the equation expects 4 / R_n = 0.26 A, the sensor reads 0
+    sup = Supervisor(cfg)
+    assert _feed(sup, [(4.0, 0.0, 0.0)] * 40) == n and sup.state == FaultClass.FLOAT
+    # one sample with a current (noise) takes three back: 5 + 1 + (15 - 2) samples
+    sup = Supervisor(cfg)
+    seq = [(4.0, 0.0, 0.0)] * 5 + [(4.0, 0.01, 0.0)] + [(4.0, 0.0, 0.0)] * 40
+    assert _feed(sup, seq) == 5 + 1 + (n - 2)
+
+
+def test_a_rail_against_the_command_is_a_hard_over_after_fast_total_s() -> None:
+    cfg = NodeConfig()
+    n = round(cfg.fast_total_s / cfg.period_s)
+    r_n, ke = cfg.model_resistance_ohm, cfg.ke_v_s_rad
+    # the command -2 V, the driver stuck at +12 V: at 100 rad/s the current is
+    # (12 - Ke w) / R_n, and u_eff = R_n i + Ke w = 12 V
+    w = 100.0
+    i = (12.0 - ke * w) / r_n
+    sup = Supervisor(cfg)
+    assert _feed(sup, [(-2.0, i, w)] * 40) == n and sup.state == FaultClass.HARD_OVER
+    # the same 12 V under a 1 V command (below stall_voltage_v, 3 V): a hard-over too
+    sup = Supervisor(cfg)
+    assert _feed(sup, [(1.0, i, w)] * 40) == n and sup.state == FaultClass.HARD_OVER
+
+
+def test_a_half_resistance_fault_accelerating_is_no_fast_hard_over() -> None:
+    # R = R_n / 2 under a 6 V command while the motor speeds up: u_eff = R_n i + Ke w
+    # reads (R_n - R) i above the command, 35 % of the supply and more (the window
+    # test's "above the command" case), but along the command: the sample-by-sample
+    # test leaves it to the window (the shipped paper_fault_none raised a false
+    # hard-over sample by sample with it)
+    cfg = NodeConfig()
+    r_n, ke = cfg.model_resistance_ohm, cfg.ke_v_s_rad
+    r = r_n / 2
+    samples = []
+    for k in range(60):
+        w = 2.0 * k  # rad/s, accelerating
+        i = (6.0 - ke * w) / r
+        ue = r_n * i + ke * w
+        samples.append((6.0, i, w))
+        if k < 30:
+            assert 0.7 * 12.0 <= ue <= 1.25 * 12.0 and ue - 6.0 >= 0.35 * 12.0
+    sup = Supervisor(cfg)
+    for u, i, w in samples:
+        if sup.add_sample(u, 0.0, i, w):
+            sup.close_window(9.43, 4.0, 90.0)
+        assert sup._fast is None
+    assert sup.state != FaultClass.HARD_OVER

@@ -170,6 +170,10 @@ class NodeConfig:
         How long a hard-over or float indication must persist before the class
         changes (the node then cuts the drive: safe torque off and the brake), s
         (docs/design.md §18.3).
+    fast_total_s : float
+        The sample-by-sample float and hard-over tests: their indication must hold
+        for this long, s (a leaky count), and the class changes without waiting for
+        the window to close (docs/design.md §18.8).
     cmd_timeout_cycles : int
         The watchdog: cycles without a SYNC or an accepted CMD after which the node
         goes to its safe state (brake, 0 V) and reports it (EMCY 0x8130;
@@ -245,6 +249,7 @@ class NodeConfig:
     electrical_persistence_s: float = 0.6
     electrical_recovery_s: float = 0.6
     hard_over_persistence_s: float = 0.3
+    fast_total_s: float = 0.15
     cmd_timeout_cycles: int = 3
     cmd_stale_cycles: int = 10
     min_confidence_pct: float = 50.0
@@ -281,6 +286,7 @@ class NodeConfig:
             ("electrical_persistence_s", "s"),
             ("electrical_recovery_s", "s"),
             ("hard_over_persistence_s", "s"),
+            ("fast_total_s", "s"),
             ("stall_voltage_v", "V"),
             ("stall_speed_mm_s", "mm/s"),
             ("float_current_a", "A"),

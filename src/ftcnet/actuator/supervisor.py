@@ -96,6 +96,15 @@ class Supervisor:
         #: the last window's hard-over indication came from the electrical equation
         self.fast_total = False
         self.float_current_a = c.float_current_a
+        # the sample-by-sample float and hard-over tests (fast_total_s): leaky counts
+        # of the samples that show them, and the class they found (docs/design.md
+        # §18.8)
+        self.fast_total_n = max(1, round(c.fast_total_s / c.period_s))
+        self._run_open = 0
+        self._run_rail = 0
+        self._rail_lo = math.inf
+        self._rail_hi = -math.inf
+        self._fast: FaultClass | None = None
         self.state = FaultClass.HEALTHY
         self.indication: FaultClass | None = None
         self.changes = 0
@@ -116,6 +125,8 @@ class Supervisor:
         long for one sample to stand for it; a lost SYNC or two are samples of 2T or
         3T, see :meth:`add_sample`)."""
         self._reset_window()
+        self._run_open = self._run_rail = 0
+        self._fast = None
 
     def _reset_window(self) -> None:
         self._periods = 0.0  # the window's length in periods (sum of dt / T)
@@ -199,7 +210,8 @@ class Supervisor:
                 # the current the electrical equation expects: (u - Ke w) / R
                 r_hat = self._r_n if r_hat_ohm is None else r_hat_ohm
                 ke_hat = self._ke_n if ke_hat_v_s_rad is None else ke_hat_v_s_rad
-                self._i_exp_sum += (u_prev_v - ke_hat * omega_rad_s) / r_hat
+                i_exp = (u_prev_v - ke_hat * omega_rad_s) / r_hat
+                self._i_exp_sum += i_exp
                 self._i_exp_n += 1
                 # with the nominal R and Ke: the estimates absorb a hard-over within a
                 # few samples (R's prior is wide)
@@ -209,8 +221,54 @@ class Supervisor:
                     self._ue_min = ue
                 if ue > self._ue_max:
                     self._ue_max = ue
+                if self._fast_sample(u_prev_v, current_a, i_exp, ue):
+                    return True  # a total failure: the window closes now
         # half a period below the window, so that round-off in the sum does not count
         return periods > self.window - 0.5
+
+    def _fast_sample(self, u: float, i: float, i_exp: float, ue: float) -> bool:
+        """One sample of the sample-by-sample total-failure tests; True when one of
+        them has held for ``fast_total_s`` (the class is then in ``_fast``).
+
+        Float: no current (below ``float_current_a``) where the electrical equation
+        expects five times that. Hard-over: the voltage the motor gets by the
+        electrical equation (nominal R and Ke) within 0.7-1.25 of the supply, against
+        the command or under a command below ``stall_voltage_v``, and steady (within
+        0.2 of the supply over the run): the window tests of :meth:`_indicate`, per
+        sample. A hard-over in the direction of a larger command is left to the
+        window: with the nominal R, a resistance fault of half the circuit reads 0.35
+        of the supply above a command of 6 V while it accelerates (below
+        ``stall_voltage_v`` it cannot: ``ue <= u + (R_n - R) u / R``, under 6 V). A
+        sample without the indication takes three back (the current's noise, 2 mA,
+        reads above 5 mA once in about 80 samples of an open circuit)."""
+        if self.state in TOTAL_FAILURES:
+            return False
+        fa = self.float_current_a
+        if abs(i) < fa and abs(i_exp) >= 5.0 * fa:
+            self._run_open += 1
+        elif self._run_open:
+            self._run_open = max(0, self._run_open - 3)
+        um = self.u_max
+        aue = abs(ue)
+        if 0.7 * um <= aue <= 1.25 * um and (u * ue < 0.0 or abs(u) < self.stall_v):
+            if self._run_rail == 0:
+                self._rail_lo = self._rail_hi = ue
+            else:
+                self._rail_lo = min(self._rail_lo, ue)
+                self._rail_hi = max(self._rail_hi, ue)
+            self._run_rail += 1
+            if self._rail_hi - self._rail_lo > 0.2 * um:
+                self._run_rail = 0  # not steady: a driver at a rail is
+        elif self._run_rail:
+            self._run_rail = max(0, self._run_rail - 3)
+        n = self.fast_total_n
+        if self._run_open >= n:
+            self._fast = FaultClass.FLOAT
+        elif self._run_rail >= n:
+            self._fast = FaultClass.HARD_OVER
+        else:
+            return False
+        return True
 
     def close_window(
         self,
@@ -257,6 +315,21 @@ class Supervisor:
         self._electrical = electrical
         self._residual = residual
         self.electrical_evidence = False
+        fast = self._fast
+        if fast is not None:
+            # a sample-by-sample total failure (_fast_sample): the class changes now
+            self._fast = None
+            self._run_open = self._run_rail = 0
+            self._reset_window()
+            self.indication = fast
+            self.fast_total = True
+            self._cand = None
+            self._count = 0
+            if fast == self.state:
+                return False
+            self.state = fast
+            self.changes += 1
+            return True
         ind = self._indicate(k_hat, tau_hat_s, confidence_pct)
         self._reset_window()
         self.indication = ind
