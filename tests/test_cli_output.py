@@ -89,6 +89,20 @@ def test_repeated_retunings_are_one_line_with_count_span_and_eps_ranges() -> Non
     )
 
 
+def test_a_reconfiguration_with_an_eps_not_known_yet_prints_a_dash() -> None:
+    # On the real-time rig a node may not have sent a COND when the first retuning is
+    # logged: its eps is NaN, None once written as JSON (ftcnet hil exited 1 with a
+    # TypeError on it, at --speed 4 on a loaded machine).
+    for unknown in (None, float("nan")):
+        events = [EventRecord(1.0, "reconfiguration", 1, 1,
+                              {"action": "retune", "eps_s": [3.0, unknown, 2.5]})]
+        assert event_lines(events)[0].endswith("retune, eps 3, -, 2.5 s")
+        # and in a group of retunings
+        events += [EventRecord(1.25, "reconfiguration", 1, 1,
+                               {"action": "retune", "eps_s": [3.0, unknown, 2.5]})]
+        assert event_lines(events)[0].endswith("eps 3, -, 2.5 s")
+
+
 def test_run_paper_strategy_groups_its_retunings(capsys: pytest.CaptureFixture[str]) -> None:
     argv = ["run", "paper_fault_paper", "--set", "duration_s=36.0"]
     assert main(argv) == 0

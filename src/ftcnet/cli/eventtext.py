@@ -74,12 +74,20 @@ def _eps_ranges(group: Sequence[Any]) -> str:
         return ""
     parts = []
     for i in range(len(rows[0])):
-        vals = [float(r[i]) for r in rows if r[i] is not None]
+        vals = [float(r[i]) for r in rows if r[i] is not None and r[i] == r[i]]
         if vals and max(vals) > min(vals):
             parts.append(f"eps{i + 1} {min(vals):.1f}-{max(vals):.1f} s")
     if not parts:
-        return "eps " + ", ".join(f"{float(v):g}" for v in rows[0]) + " s"
+        return "eps " + ", ".join(_eps(v) for v in rows[0]) + " s"
     return ", ".join(parts)
+
+
+def _eps(v: Any) -> str:
+    """One eps of a reconfiguration event: ``"-"`` where not known (None, NaN)."""
+    if v is None:
+        return "-"
+    x = float(v)
+    return f"{x:.3g}" if x == x else "-"
 
 
 def _detail(e: Any) -> str:
@@ -95,7 +103,8 @@ def _detail(e: Any) -> str:
     if kind in ("reconfiguration",) and d.get("action"):
         out.append(str(d["action"]))
         if isinstance(d.get("eps_s"), list | tuple):
-            out.append("eps " + ", ".join(f"{float(v):.3g}" for v in d["eps_s"]) + " s")
+            # a node whose eps is not known yet (no COND so far: NaN, None in JSON)
+            out.append("eps " + ", ".join(_eps(v) for v in d["eps_s"]) + " s")
     if kind == "alarm" and d.get("reason"):
         out.append(str(d["reason"]))
     if kind == "isolation" and d.get("evidence"):
