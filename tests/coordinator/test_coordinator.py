@@ -497,7 +497,9 @@ def test_strategy_none_and_local_only_log() -> None:
 
 
 def test_combined_waits_for_local_retuning_then_iterates() -> None:
-    c = _coordinator("combined", local_grace_s=3.0, isolation_wait_s=0.5)
+    # (the follow band off: it holds the healthy lags to the faulty one, and the spread
+    # then returns under delta before the grace ends; tested in test_procedure.py)
+    c = _coordinator("combined", local_grace_s=3.0, isolation_wait_s=0.5, follow_band=0.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
     plant.run(10.0)
     plant.T[0] = 5.0
@@ -512,7 +514,9 @@ def test_combined_waits_for_local_retuning_then_iterates() -> None:
 def test_combined_local_retuning_that_works_needs_no_iteration() -> None:
     # The faulty node restores its own loop (T back to 1 s) two seconds after the
     # classification: the spread returns under delta within the grace period.
-    c = _coordinator("combined", local_grace_s=8.0, isolation_wait_s=0.5, resync_s=1.0)
+    # (the follow band off, as above)
+    c = _coordinator("combined", local_grace_s=8.0, isolation_wait_s=0.5, resync_s=1.0,
+                     follow_band=0.0)
     plant = LagPlant(c, [1.0, 1.0, 1.0])
     plant.run(10.0)
     plant.T[0] = 5.0

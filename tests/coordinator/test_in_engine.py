@@ -14,7 +14,9 @@ import tomllib
 import numpy as np
 import pytest
 
-from ftcnet.sim.engine import run
+from ftcnet.fieldbus.enums import FaultClass
+from ftcnet.sim import load_scenario
+from ftcnet.sim.engine import Engine, run
 from ftcnet.sim.scenario import Scenario, shipped_scenarios
 
 
@@ -147,3 +149,59 @@ def test_total_failure_never_drags_the_healthy_ropes(kind: str, actuator: int,
     assert float(np.abs(y[-1] - y[-1, j]).max()) <= sc.coordinator.delta_mm
     (stop,) = res.events_of("safe_stop")
     assert stop.node == actuator and stop.data["safe_torque_off"] is True
+
+
+# --- synchronised to the slowest at the reference level (docs/design.md §17.6) --------
+
+
+def _window_j(faults: str, strategy: str, onset: float) -> tuple[float, float, float]:
+    """J of eq. (29) in the 30 s after ``onset`` (paper_normal, seed 7): with the
+    fault, without it (the same seed), and the largest spread with the fault."""
+    from ftcnet.analysis.metrics import deviation_mm, sync_index_mm
+
+    out = []
+    for f in (faults, "[]"):
+        eng = Engine(load_scenario("paper_normal", (
+            f"duration_s={onset + 30.0}", "seed=7", "windows=[]", f"faults={f}",
+            f'coordinator.strategy="{strategy}"', "coordinator.w1=0.0",
+        )))
+        res = eng.run()
+        t = res.traces["t_s"]
+        y = np.column_stack([res.traces[f"y{n}_mm"] for n in (1, 2, 3)])
+        m = (t >= onset) & (t < onset + 30.0)
+        out.append((sync_index_mm(y[m]), float(np.max(deviation_mm(y[m])))))
+    return out[0][0], out[1][0], out[0][1]
+
+
+def test_combined_holds_the_healthy_ropes_to_a_drive_that_lost_effectiveness() -> None:
+    # The issue's case: a pure loss of effectiveness defeats the node's own retuning
+    # (the drive saturates at the ramps: gamma 0.62 needs 10 V of the 12 for 60 mm/s,
+    # and the retuning needs 2-3 s to tell a gain fault from a resistance fault). Under
+    # combined the coordinator holds the healthy nodes' references back to it (the
+    # follow band): J within the issue's target, +25 % or +1 mm of the fault-free run,
+    # where local alone misses it.
+    fault = '[{kind="loss_of_effectiveness", actuator=3, onset_s=35.0, gamma=0.62}]'
+    j, j0, spread = _window_j(fault, "combined", 35.0)
+    assert j <= max(1.25 * j0, j0 + 1.0), (j, j0)
+    assert spread < 25.0
+    j_local, j0_local, _ = _window_j(fault, "local", 35.0)
+    assert j_local > max(1.25 * j0_local, j0_local + 1.0), (j_local, j0_local)
+
+
+@pytest.mark.parametrize("onset", [35.0, 52.0])
+def test_a_gain_fault_coasting_at_zero_current_is_not_a_float(onset: float) -> None:
+    # gamma 0.62 on a ramp up (35 s) and down (52 s): the motor coasts at zero current
+    # (gamma u = Ke w) for a window or two after the loss of effectiveness is
+    # diagnosed, which reads as an open circuit; both were classified FLOAT (0.3 s and
+    # 1.8 s after the diagnosis) and the crane stopped. From a loss of effectiveness an
+    # open circuit must persist for persistence_s (1 s): never a float here.
+    eng = Engine(load_scenario("paper_normal", (
+        f"duration_s={onset + 8.0}", "seed=7", "windows=[]",
+        f'faults=[{{kind="loss_of_effectiveness", actuator=3, onset_s={onset}, '
+        'gamma=0.62}]', 'coordinator.strategy="combined"',
+    )))
+    res = eng.run()
+    classes = [int(e.fault_class or 0) for e in res.events
+               if e.kind == "diagnosis" and e.node == 3]
+    assert classes and classes[0] == int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    assert int(FaultClass.FLOAT) not in classes

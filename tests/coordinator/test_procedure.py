@@ -294,3 +294,49 @@ def test_the_governor_keeps_its_rate_while_a_length_is_not_known() -> None:
         views[0].update_status(k * DT, 410.0, 10.0, 12.0, 100.0, 1.0, 20.0, 3.0)
         d = p.decide(k * DT, views, [math.nan, 400.0, 400.0])
         assert math.isfinite(d.rate) and d.rate == 1.0
+
+
+# --- the follow band (strategy combined, docs/design.md §17.6) ------------------------
+
+
+def _follow_case(strategy: str, lengths: list[float], r_mm: float) -> list[float]:
+    """Node 1 reports a loss of effectiveness; the shifts of the references after one
+    decision at profile reference ``r_mm`` with the ropes at ``lengths``."""
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy=strategy)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views(lengths)
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].emcy_class = loe
+    views[0].update_condition(0.0, 5.7, 4.0, 15.5, 90.0, loe, 3.0)
+    p.report(1, loe)
+    d = p.decide(0.0, views, lengths, reference_mm=r_mm)
+    return list(d.follow_mm) if d.follow_mask else [0.0, 0.0, 0.0]
+
+
+def test_the_follow_band_shifts_a_healthy_reference_back_by_gain_times_the_excess() -> None:
+    # The faulty rope at 700 mm: node 2 is 12 mm from it, node 3 0.5 mm. The band is
+    # follow_band delta = 0.05 x 20 = 1 mm, the gain 15: node 2's reference goes
+    # towards it by 15 x (12 - 1) = 165 mm, capped at follow_max delta = 4 x 20 = 80
+    # mm; node 3 is inside the band, the faulty node 1 keeps the profile.
+    cfg = CoordinatorConfig()
+    assert (cfg.follow_band, cfg.follow_gain, cfg.follow_max) == (0.05, 15.0, 4.0)
+    assert _follow_case("combined", [700.0, 712.0, 700.5], 900.0) == [0.0, -80.0, 0.0]
+    # 4 mm above it: 15 x (4 - 1) = 45 mm down, below the cap; 4 mm below: 45 mm up,
+    # whichever way the profile goes
+    for r in (900.0, 300.0):
+        assert _follow_case("combined", [700.0, 704.0, 700.5], r) == [0.0, -45.0, 0.0]
+        assert _follow_case("combined", [700.0, 696.0, 700.5], r) == [0.0, 45.0, 0.0]
+    # both healthy ropes out of the band, on either side
+    assert _follow_case("combined", [700.0, 690.0, 703.0], 900.0) == [0.0, 80.0, -30.0]
+
+
+@pytest.mark.parametrize("strategy", ["none", "paper", "local"])
+def test_the_follow_band_is_the_combined_strategy_only(strategy: str) -> None:
+    assert _follow_case(strategy, [700.0, 712.0, 700.5], 900.0) == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(("key", "value"), [("follow_band", 1.5), ("follow_band", -0.1),
+                                            ("follow_gain", -1.0), ("follow_max", 11.0)])
+def test_a_follow_setting_out_of_its_range_is_refused_by_name(key: str, value: float) -> None:
+    with pytest.raises(ValueError, match=key):
+        CoordinatorConfig(**{key: value})

@@ -240,8 +240,11 @@ class Supervisor:
         of the supply above a command of 6 V while it accelerates (below
         ``stall_voltage_v`` it cannot: ``ue <= u + (R_n - R) u / R``, under 6 V). A
         sample without the indication takes three back (the current's noise, 2 mA,
-        reads above 5 mA once in about 80 samples of an open circuit)."""
-        if self.state in TOTAL_FAILURES:
+        reads above 5 mA once in about 80 samples of an open circuit). Only from
+        HEALTHY: after a diagnosed loss of effectiveness the window tests decide (a
+        gain fault's motor can coast at zero current, ``gamma u = Ke w``, for seconds,
+        which reads as an open circuit sample by sample)."""
+        if self.state != FaultClass.HEALTHY:
             return False
         fa = self.float_current_a
         if abs(i) < fa and abs(i_exp) >= 5.0 * fa:
@@ -492,6 +495,11 @@ class Supervisor:
             need = self.recover_elec if self.electrical_evidence else self.recover_evals
         elif ind == FaultClass.LOSS_OF_EFFECTIVENESS:
             need = self.persist_elec if self.electrical_evidence else self.persist_evals
+        elif ind == FaultClass.FLOAT and self.state == FaultClass.LOSS_OF_EFFECTIVENESS:
+            # after a loss of effectiveness an open circuit must persist for the full
+            # mechanical persistence: a gain fault's motor coasts at zero current
+            # (gamma u = Ke w) for a window or two (docs/design.md §18.8)
+            need = self.persist_evals
         elif ind == FaultClass.FLOAT or (ind == FaultClass.HARD_OVER and self.fast_total):
             need = self.persist_total
         else:

@@ -122,6 +122,13 @@ class CoordinatorConfig:
         The governor acts on the spread whenever a loss-of-effectiveness fault is
         diagnosed or reported, not only while the faulty drive saturates
         (docs/design.md §17).
+    follow_band, follow_gain, follow_max : float
+        Strategy ``combined``: a healthy node further than ``follow_band`` times
+        ``delta_mm`` from an actuator diagnosed with, or reporting, a loss of
+        effectiveness has its reference shifted towards it by ``follow_gain`` times
+        the excess, at most ``follow_max`` times ``delta_mm``: synchronised to the
+        slowest actuator at the reference level (docs/design.md §17.6).
+        ``follow_band = 0``: off.
     length_filter_s : float
         Time constant of the coordinator's filter of each rope length (STATUS length
         corrected by its velocity), s; the synchronisation check (25) and every
@@ -165,6 +172,9 @@ class CoordinatorConfig:
     governor_hold_s: float = 0.5
     governor_slew_s: float = 1.0
     governor_on_spread: bool = False
+    follow_band: float = 0.05
+    follow_gain: float = 15.0
+    follow_max: float = 4.0
 
     def __post_init__(self) -> None:
         w = "CoordinatorConfig"
@@ -211,6 +221,12 @@ class CoordinatorConfig:
         for name in ("saturation_v", "governor_hold_s", "governor_slew_s"):
             object.__setattr__(self, name, require_positive(name, getattr(self, name),
                                                             "V" if name[0] == "s" else "s", w))
+        object.__setattr__(self, "follow_band", require_in_range(
+            "follow_band", self.follow_band, 0.0, 1.0, "", w))
+        object.__setattr__(self, "follow_gain", require_in_range(
+            "follow_gain", self.follow_gain, 0.0, 100.0, "", w))
+        object.__setattr__(self, "follow_max", require_in_range(
+            "follow_max", self.follow_max, 0.0, 10.0, "", w))
         object.__setattr__(self, "governor_slow", require_in_range(
             "governor_slow", self.governor_slow, 0.0, 1.0, "", w))
         object.__setattr__(self, "governor_stop", require_in_range(

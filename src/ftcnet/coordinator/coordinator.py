@@ -535,8 +535,12 @@ class Coordinator:
             r = self._fallback_reference(t_s)
         self._r_last = r
         it = d.iteration
+        fmask = d.follow_mask
+        shift = d.follow_mm
         for i, c in enumerate(self.commands):
-            c.set(r, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)
+            # the others slow to the slowest (follow_band, Procedure._follow)
+            ri = r + shift[i] if fmask and (fmask >> i) & 1 else r
+            c.set(ri, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)
 
     def _check_silence(self, t_s: float) -> None:
         limit = self._timeout_cycles

@@ -231,10 +231,17 @@ class Directive:
         How fast the reference profile advances, in s of profile per s (1: as
         planned; below 1 while a faulty actuator cannot follow: the others slow to
         it).
+    follow_mm : list[float]
+        Per node, the shift of its reference that holds a healthy node to an actuator
+        that lost effectiveness (``follow_band``, ``follow_gain``, ``follow_max``;
+        :meth:`Procedure._follow`), mm; 0.0 for the others.
+    follow_mask : int
+        The nodes whose reference is shifted (bit n-1 for node n).
     """
 
-    __slots__ = ("brake_mask", "fault_class", "faulty_mask", "faulty_node", "hold_mm",
-                 "iteration", "mode", "rate", "sto_mask")
+    __slots__ = ("brake_mask", "fault_class", "faulty_mask", "faulty_node",
+                 "follow_mask", "follow_mm", "hold_mm", "iteration", "mode", "rate",
+                 "sto_mask")
 
     def __init__(self) -> None:
         self.mode: int = _RUN
@@ -246,6 +253,8 @@ class Directive:
         self.sto_mask = 0
         self.brake_mask = 0
         self.rate = 1.0
+        self.follow_mm: list[float] = []
+        self.follow_mask = 0
 
 
 class Procedure:
@@ -320,6 +329,11 @@ class Procedure:
         self._gov_hi_mm = config.governor_stop * config.delta_mm
         self._gov_slew = config.period_s / config.governor_slew_s
         self._gov_spread = config.governor_on_spread
+        # the follow band (strategy combined): half its width, mm
+        self._follow_mm = (config.follow_band * config.delta_mm
+                           if config.strategy == "combined" else 0.0)
+        self._follow_gain = config.follow_gain
+        self._follow_cap = config.follow_max * config.delta_mm
 
     # ------------------------------------------------------------------ inputs
     @property
@@ -471,7 +485,65 @@ class Procedure:
                 )
         if self._governed:
             self._govern(t_s)
+        if self._follow_mm > 0.0:
+            self._follow()
         return self._direct()
+
+    def _follow(self) -> None:
+        """The follow band (strategy ``combined``): synchronised to the slowest at the
+        reference level.
+
+        For every actuator ``f`` diagnosed with, or reporting, a loss of effectiveness,
+        a healthy node ``i`` further than the band ``b = follow_band delta`` from it,
+        ``lead = |y_i - y_f| - b > 0`` (filtered lengths), has its reference shifted
+        towards it by ``follow_gain lead``, at most ``follow_max delta`` (the largest
+        over the faulty actuators): a proportional outer loop around the node's closed
+        loop ``1/((eps s + 1)(T_r s + 1))`` (docs/design.md §17.6).
+        """
+        d = self.directive
+        n = self.n_nodes
+        sh = d.follow_mm
+        if len(sh) != n:
+            sh = d.follow_mm = [0.0] * n
+        if not (self.phase is _HOLDING or self.phase is _STOPPED):
+            views = self._views
+            ep = self.episode
+            b = self._follow_mm
+            g = self._follow_gain
+            cap = self._follow_cap
+            mask = 0
+            slow: list[float] = []
+            for v in views:
+                iso = ep.faults.get(v.node)
+                if iso is not None:
+                    if iso.total_failure:
+                        continue
+                elif not (v.health == _LOE_VALUE and v.emcy_class == _LOE_VALUE):
+                    continue
+                y = v.length_f_mm
+                if y == y:
+                    slow.append(y)
+                    mask |= 1 << (v.node - 1)
+            if slow:
+                shifted = 0
+                for i, v in enumerate(views):
+                    s_i = 0.0
+                    y = v.length_f_mm
+                    if not (mask >> i) & 1 and y == y:
+                        for y_f in slow:
+                            gap = y - y_f
+                            lead = (gap if gap > 0.0 else -gap) - b
+                            if lead > 0.0 and g * lead > abs(s_i):
+                                step = g * lead if g * lead < cap else cap
+                                s_i = -step if gap > 0.0 else step
+                    sh[i] = s_i
+                    if s_i != 0.0:
+                        shifted |= 1 << i
+                d.follow_mask = shifted
+                return
+        for i in range(n):
+            sh[i] = 0.0
+        d.follow_mask = 0
 
     def _govern(self, t_s: float) -> None:
         """Synchronised to the slowest actuator: while an actuator diagnosed with, or

@@ -332,7 +332,7 @@ class CoordinatorSpec(_Strict):
     ``delta_mm``, ``strategy``, ``max_iterations``, ``repeat`` and the optional timings
     (``confirm_cycles``, ``resync_s``, ``isolation_wait_s``, ``evaluation_period_s``,
     ``local_grace_s``, ``model_tolerance``, ``watchdog_cycles``, ``length_filter_s``,
-    ``governor_slew_s``, ``governor_on_spread``;
+    ``governor_slew_s``, ``governor_on_spread``, ``follow_band``, ``follow_gain``, ``follow_max``;
     omitted: the defaults of ``ftcnet.coordinator.CoordinatorConfig``) configure the
     coordinator; ``delta_mm``, ``strategy``, ``w1``, ``w2``, ``rho_s`` (eq. 26-27),
     ``max_iterations``, ``cond_every`` and ``repeat`` (``"receding"``: ``retune_from =
@@ -360,6 +360,9 @@ class CoordinatorSpec(_Strict):
     model_tolerance: float | None = None
     watchdog_cycles: int | None = None
     length_filter_s: float | None = None
+    follow_band: float | None = None
+    follow_gain: float | None = None
+    follow_max: float | None = None
     governor_slew_s: float | None = None
     governor_on_spread: bool | None = None
 

@@ -57,6 +57,7 @@ _COORDINATOR_KEYS = (
     "delta_mm", "max_iterations", "repeat", "confirm_cycles", "resync_s",
     "isolation_wait_s", "evaluation_period_s", "local_grace_s", "model_tolerance",
     "watchdog_cycles", "length_filter_s", "governor_slew_s", "governor_on_spread",
+    "follow_band", "follow_gain", "follow_max",
 )
 
 
