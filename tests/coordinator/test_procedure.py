@@ -277,19 +277,27 @@ def test_the_reference_waits_for_a_faulty_loop_it_cannot_match() -> None:
     assert run(210, 200, 403.0) == pytest.approx(1.0)
 
 
+def _loe_reported(strategy: str, lengths: list[float], k_mm_s_v: float,
+                  eps_s: float) -> tuple[Procedure, list[NodeView]]:
+    """A procedure (delta 20 mm, no length filter) whose node 1 reports a loss of
+    effectiveness (EMCY and COND with ``k_mm_s_v``, ``eps_s``)."""
+    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy=strategy)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views(lengths)
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    views[0].emcy_class = loe
+    views[0].update_condition(0.0, k_mm_s_v, 4.0, 15.5, 90.0, loe, eps_s)
+    p.report(1, loe)
+    return p, views
+
+
 def test_the_governor_keeps_its_rate_while_a_length_is_not_known() -> None:
     # A rig where node 1's length is not known yet (NaN): the spread is
     # NaN. Node 1 reports a loss of effectiveness at 12 V, so the governor is active;
     # a NaN spread must leave the rate where it was (1.0 here), never NaN (a NaN rate
     # made the CMD reference NaN: the real-time rig's coordinator exited 1 with
     # "CMD_1.reference_mm must be in [0, 2000] mm, got nan").
-    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy="combined")
-    p = Procedure(cfg, EventLog(), 3)
-    views = _views([400.0, 400.0, 400.0])
-    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
-    views[0].emcy_class = loe
-    views[0].update_condition(0.0, 9.43, 4.0, 15.5, 90.0, loe, 2.0)
-    p.report(1, loe)
+    p, views = _loe_reported("combined", [400.0, 400.0, 400.0], 9.43, 2.0)
     for k in range(50):
         views[0].update_status(k * DT, 410.0, 10.0, 12.0, 100.0, 1.0, 20.0, 3.0)
         d = p.decide(k * DT, views, [math.nan, 400.0, 400.0])
@@ -302,13 +310,7 @@ def test_the_governor_keeps_its_rate_while_a_length_is_not_known() -> None:
 def _follow_case(strategy: str, lengths: list[float], r_mm: float) -> list[float]:
     """Node 1 reports a loss of effectiveness; the shifts of the references after one
     decision at profile reference ``r_mm`` with the ropes at ``lengths``."""
-    cfg = CoordinatorConfig(delta_mm=20.0, length_filter_s=0.0, strategy=strategy)
-    p = Procedure(cfg, EventLog(), 3)
-    views = _views(lengths)
-    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
-    views[0].emcy_class = loe
-    views[0].update_condition(0.0, 5.7, 4.0, 15.5, 90.0, loe, 3.0)
-    p.report(1, loe)
+    p, views = _loe_reported(strategy, lengths, 5.7, 3.0)
     d = p.decide(0.0, views, lengths, reference_mm=r_mm)
     return list(d.follow_mm) if d.follow_mask else [0.0, 0.0, 0.0]
 

@@ -58,6 +58,22 @@ __all__ = ["TOTAL_FAILURES", "Supervisor"]
 #: The total-failure classes (:attr:`Supervisor.is_total_failure`).
 TOTAL_FAILURES = (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OVER)
 
+#: A driver at a rail (the hard-over tests, window and sample by sample): the voltage
+#: the electrical equation says the motor gets within these fractions of the supply,
+#: and steady within ``_RAIL_STEADY`` of it.
+_RAIL_LO = 0.7
+_RAIL_HI = 1.25
+_RAIL_STEADY = 0.2
+#: An open circuit (the float tests): no current where the electrical equation expects
+#: this many times ``float_current_a``.
+_FLOAT_EXPECT = 5.0
+
+
+def _at_rail(ue: float, um: float) -> bool:
+    """``ue`` (the motor's voltage by the electrical equation) at a rail of supply
+    ``um``."""
+    return _RAIL_LO * um <= abs(ue) <= _RAIL_HI * um
+
 
 class Supervisor:
     """Classifies the node's health with persistence and hysteresis.
@@ -247,20 +263,19 @@ class Supervisor:
         if self.state != FaultClass.HEALTHY:
             return False
         fa = self.float_current_a
-        if abs(i) < fa and abs(i_exp) >= 5.0 * fa:
+        if abs(i) < fa and abs(i_exp) >= _FLOAT_EXPECT * fa:
             self._run_open += 1
         elif self._run_open:
             self._run_open = max(0, self._run_open - 3)
         um = self.u_max
-        aue = abs(ue)
-        if 0.7 * um <= aue <= 1.25 * um and (u * ue < 0.0 or abs(u) < self.stall_v):
+        if _at_rail(ue, um) and (u * ue < 0.0 or abs(u) < self.stall_v):
             if self._run_rail == 0:
                 self._rail_lo = self._rail_hi = ue
             else:
                 self._rail_lo = min(self._rail_lo, ue)
                 self._rail_hi = max(self._rail_hi, ue)
             self._run_rail += 1
-            if self._rail_hi - self._rail_lo > 0.2 * um:
+            if self._rail_hi - self._rail_lo > _RAIL_STEADY * um:
                 self._run_rail = 0  # not steady: a driver at a rail is
         elif self._run_rail:
             self._run_rail = max(0, self._run_rail - 3)
@@ -326,12 +341,7 @@ class Supervisor:
             self._reset_window()
             self.indication = fast
             self.fast_total = True
-            self._cand = None
-            self._count = 0
-            if fast == self.state:
-                return False
-            self.state = fast
-            self.changes += 1
+            self._change_to(fast)  # (found from HEALTHY only: always a change)
             return True
         ind = self._indicate(k_hat, tau_hat_s, confidence_pct)
         self._reset_window()
@@ -354,7 +364,7 @@ class Supervisor:
         open_circuit = (
             i_mean is not None
             and i_mean < self.float_current_a
-            and (i_exp is None or i_exp >= 5.0 * self.float_current_a)
+            and (i_exp is None or i_exp >= _FLOAT_EXPECT * self.float_current_a)
         )
         still = self._v_absmax < self.still
         # the change of speed the nominal model predicts for this window's voltage and
@@ -379,8 +389,8 @@ class Supervisor:
             ue = self._ue_sum / self._i_exp_n
             um = self.u_max
             ue_hard_over = (
-                0.7 * um <= abs(ue) <= 1.25 * um
-                and self._ue_max - self._ue_min <= 0.2 * um
+                _at_rail(ue, um)
+                and self._ue_max - self._ue_min <= _RAIL_STEADY * um
                 and (u * ue < 0.0 or abs(ue) - abs(u) >= 0.35 * um)
             )
         self.fast_total = ue_hard_over
@@ -425,7 +435,7 @@ class Supervisor:
             # through the window) or is back at it (a healthy window's mean is 1 +- 0.26)
             um = self.u_max
             ue = self._ue_sum / self._i_exp_n if self._i_exp_n else 0.0
-            rail = 0.7 * um <= abs(ue) <= 1.25 * um and (
+            rail = _at_rail(ue, um) and (
                 u * ue < 0.0 or abs(ue) - abs(u) >= 0.35 * um)
             if res[1] >= 4.0 and not rail:  # not a driver at a rail (a hard-over)
                 self.electrical_evidence = True
@@ -505,9 +515,13 @@ class Supervisor:
         else:
             need = self.persist_evals
         if self._count >= need:
-            self.state = ind
-            self._cand = None
-            self._count = 0
-            self.changes += 1
+            self._change_to(ind)
             return True
         return False
+
+    def _change_to(self, cls: FaultClass) -> None:
+        """The class changes to ``cls`` (no candidate pending any more)."""
+        self.state = cls
+        self._cand = None
+        self._count = 0
+        self.changes += 1
