@@ -3,7 +3,7 @@
 Run from the repository root::
 
     .venv/bin/python benchmarks/bench_campaign.py --runs 1000 [--workers 2]
-        [--duration 150] [--no-serial]
+        [--duration 150] [--no-serial] [--pool]
 
 The campaign cycles through the paper's normal run and its fault run (fault type 1 at
 30 s, type 2 at 90 s on actuator 1; at 20 % and 60 % of a shorter run) under the
@@ -11,14 +11,19 @@ strategies none, paper (Fig. 7 repeated) and local, on seeds 1, 2, ... (``--dura
 shortens every run). It is run twice:
 
 - in this process, one run after the other (:func:`ftcnet.campaign.runner.run_serial`);
+- with ``--pool``, in a plain :class:`concurrent.futures.ProcessPoolExecutor` of
+  ``--workers`` processes (spawned, one BLAS thread each, as Dask's nanny starts its
+  workers), nothing stored: the same parallelism without Dask, so that the cost of
+  sharing the cores is told apart from the cost of Dask;
 - with ``ftcnet campaign run`` machinery on a LocalCluster of ``--workers`` processes,
   storing every row in a temporary campaign folder.
 
 Printed: the wall time and runs per second of both; the cluster's start-up; the Dask
 overhead, i.e. the campaign's wall time (start-up excluded) times the workers against
 the one-process wall time (target <= 5 %; with 1 worker this is the pure cost of
-scheduling, transfer and storage, with 2 workers on a loaded machine it also holds the
-cores' contention); the runs' own compute time summed in the workers against the same
+scheduling, transfer and storage, with 2 workers it also holds the cores' contention);
+with ``--pool``, the campaign's wall time against the pool's (start-ups excluded from
+both); the runs' own compute time summed in the workers against the same
 in one process; Dask's own share, the campaign's wall time (start-up excluded) times the
 workers against the runs' compute time in the workers (scheduling, transfer, storage
 and idle workers, whatever the machine's load); and each worker's resident and peak
@@ -85,12 +90,59 @@ faults = {faults}
 """
 
 
+def _pool_pass(plan: list, workers: int) -> tuple[float, float]:
+    """Run a plan in a plain process pool and return its start-up and run wall times.
+
+    Parameters
+    ----------
+    plan : list of ftcnet.campaign.spec.PlannedRun
+        The runs.
+    workers : int
+        Processes of the pool.
+
+    Returns
+    -------
+    tuple of float
+        The wall time in s of the pool's start (its processes spawned and prepared), and
+        from there to its last run's end.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ftcnet.campaign.worker import prepare, run_one
+
+    threads = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+    saved = {k: os.environ.get(k) for k in threads}
+    os.environ.update(threads)  # read by the spawned processes only: numpy is loaded here
+    try:
+        t0 = time.perf_counter()
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=prepare) as pool:
+            for f in [pool.submit(os.getpid) for _ in range(workers)]:
+                f.result()  # every process started and prepared
+            t1 = time.perf_counter()
+            rows = list(pool.map(run_one, [p.payload() for p in plan]))
+        wall = time.perf_counter() - t1
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    failed = sum(not r["ok"] for r in rows)
+    if failed:
+        print(f"process pool: {failed} runs failed")
+    return t1 - t0, wall
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000, help="runs (rounded up to 4 cases)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--duration", type=float, default=150.0, help="simulated s per run")
     ap.add_argument("--no-serial", action="store_true", help="skip the one-process pass")
+    ap.add_argument("--pool", action="store_true",
+                    help="also run the plan in a plain process pool of --workers processes")
     args = ap.parse_args()
 
     import tomllib
@@ -130,6 +182,13 @@ def main() -> None:
               f"{sim_s / serial_wall:.0f} simulated s per s ({failed} failed), "
               f"peak memory {peak_mib:.0f} MiB")
 
+    pool_wall = None
+    if args.pool:
+        pool_start, pool_wall = _pool_pass(plan, args.workers)
+        print(f"process pool ({args.workers} processes, no Dask): start {pool_start:.1f} s, "
+              f"runs {pool_wall:.1f} s, {n / pool_wall:.3f} runs/s, "
+              f"{sim_s / pool_wall:.0f} simulated s per s")
+
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench"
         t0 = time.perf_counter()
@@ -154,6 +213,9 @@ def main() -> None:
         print(f"  the runs' own compute time: {compute:.1f} s in the workers, "
               f"{serial_compute:.1f} s in one process ({extra:+.1f} %)")
         print(f"  speed-up over one process: {serial_wall / run_wall:.2f}x on {o.workers} workers")
+    if pool_wall is not None:
+        print(f"dask overhead against a process pool of the same size: "
+              f"{100.0 * (run_wall - pool_wall) / pool_wall:+.1f} % (start-ups excluded)")
     share = 100.0 * (run_wall * o.workers - compute) / compute
     print(f"dask's own share (workers x wall against the runs' compute in the workers): "
           f"{share:+.1f} %")

@@ -4,6 +4,7 @@ Run from the repository root::
 
     .venv/bin/python benchmarks/bench_hil.py [--scenario paper_fault_paper]
         [--duration 150] [--speed 1] [--bus remote] [--max-speed-search 1,2,4,8]
+        [--rt-priority N]
 
 Runs the scenario on the rig (one process per node, one for the coordinator, the
 python-can-remote server and the CAN listener, all on this machine) and prints what a
@@ -18,6 +19,9 @@ HIL user reads first, against the targets of the rig:
 - frames lost, the bus load, the CPU time each process used (``os.wait4``) as a share
   of the run's wall time;
 - the J of each window against the lockstep engine's (same scenario and seed);
+- with ``--rt-priority N``, every process of the rig under the SCHED_FIFO real-time
+  policy at priority N (``ftcnet hil --rt-priority``; the policy the kernel gave each
+  process is printed beside its CPU time);
 - with ``--max-speed-search``, the highest of the given speeds with no deadline miss
   (each a shortened run of ``--search-duration`` s).
 
@@ -34,7 +38,8 @@ import time
 from typing import Any
 
 
-def _rig(name: str, overrides: list[str], bus: str, speed: float, cycles: int) -> Any:
+def _rig(name: str, overrides: list[str], bus: str, speed: float, cycles: int,
+         rt_priority: int | None) -> Any:
     from ftcnet.cli.hil import score_rig
     from ftcnet.hil.busspec import parse_bus
     from ftcnet.hil.rig import RigOptions, run_rig
@@ -42,7 +47,8 @@ def _rig(name: str, overrides: list[str], bus: str, speed: float, cycles: int) -
 
     sc = load_scenario(name, overrides)
     res = run_rig(sc, RigOptions(name, overrides, parse_bus(bus), speed=speed,
-                                 watchdog_cycles=cycles, lost_after=cycles))
+                                 watchdog_cycles=cycles, lost_after=cycles,
+                                 rt_priority=rt_priority))
     return sc, score_rig(res, sc)
 
 
@@ -71,6 +77,8 @@ def main() -> None:
     p.add_argument("--watchdog", type=int, default=3, metavar="N",
                    help="the nodes' watchdog and the coordinator's lost-node limit, in "
                    "cycles (3, the rig's; more keeps a stalled machine's run going)")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="every rig process under SCHED_FIFO at this priority (1..99)")
     args = p.parse_args()
 
     from ftcnet.analysis.scoring import scored
@@ -82,7 +90,7 @@ def main() -> None:
     over = _overrides(duration, full)
     load0 = os.getloadavg()
     t0 = time.perf_counter()
-    sc, res = _rig(args.scenario, over, args.bus, args.speed, args.watchdog)
+    sc, res = _rig(args.scenario, over, args.bus, args.speed, args.watchdog, args.rt_priority)
     wall = time.perf_counter() - t0
     load1 = os.getloadavg()
     h = res.hil
@@ -112,7 +120,10 @@ def main() -> None:
     for name, info in h["processes"].items():
         cpu = info.get("cpu_s")
         share = f"{100.0 * cpu / run_s:5.1f} % of the run" if cpu is not None else ""
-        print(f"  CPU {name:12s} {cpu if cpu is not None else float('nan'):7.2f} s  {share}")
+        sch = info.get("scheduling") or {}
+        pol = f"  {sch.get('policy')} {sch.get('rt_priority')}" if sch else ""
+        print(f"  CPU {name:12s} {cpu if cpu is not None else float('nan'):7.2f} s  {share}"
+              f"{pol}")
     ref = scored(run(sc), sc)
     ref_w = {w["name"]: w for w in ref.metrics.get("windows", [])}
     for w_rig in res.metrics.get("windows", []):
@@ -126,7 +137,7 @@ def main() -> None:
         best = None
         for s in [float(x) for x in args.max_speed_search.split(",") if x]:
             _sc, r = _rig(args.scenario, _overrides(args.search_duration, full), args.bus, s,
-                          args.watchdog)
+                          args.watchdog, args.rt_priority)
             m = r.hil["timing"]["deadline_misses"]
             print(f"  speed {s:g}: {m} deadline misses in {args.search_duration:g} s "
                   f"(load average {os.getloadavg()[0]:.1f})")

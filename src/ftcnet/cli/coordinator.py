@@ -38,9 +38,10 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.errors import BusError
     from ftcnet.hil.coordinator_runner import run_coordinator
-    from ftcnet.hil.process import part_signals, say
+    from ftcnet.hil.process import part_signals, say, set_realtime
     from ftcnet.hil.timing import TimingRecord
 
+    set_realtime(args.rt_priority)  # first: every thread started later inherits it
     spec, speed, scenario = part_setup(args)
     stop = part_signals()
     quiet = getattr(args, "json", False)

@@ -84,6 +84,7 @@ def _run(args: argparse.Namespace) -> Outcome:
         can_log=args.can_log, status_wait_s=args.status_wait,
         sync_timeout_s=args.sync_timeout, hold_s=args.hold,
         watchdog_cycles=args.watchdog, lost_after=args.lost_after,
+        rt_priority=args.rt_priority,
     )
     raw = run_rig(scenario, opts)
     try:

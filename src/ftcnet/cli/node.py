@@ -45,7 +45,8 @@ def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
 
 
 def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:
-    """The options every rig command takes: scenario, --set, --bus, --speed, --work."""
+    """The options every rig command takes: scenario, --set, --bus, --speed, --work,
+    --rt-priority."""
     p.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
     add_set_option(p)
     p.add_argument(
@@ -57,6 +58,9 @@ def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:
                    help="1 real time, 4 four times faster, 0 as fast as the parts allow")
     p.add_argument("--work", metavar="DIR", default=None,
                    help="write this part's trace and end record here")
+    from ftcnet.hil.process import RT_PRIORITY_HELP
+
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N", help=RT_PRIORITY_HELP)
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
@@ -85,8 +89,9 @@ def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.errors import BusError
     from ftcnet.hil.node_runner import run_node
     from ftcnet.hil.parts import build_node
-    from ftcnet.hil.process import key_values, part_signals, say
+    from ftcnet.hil.process import key_values, part_signals, say, set_realtime
 
+    set_realtime(args.rt_priority)  # first: every thread started later inherits it
     spec, speed, scenario = part_setup(args)
     options = key_values(args.driver_options, "--driver-option")
     parts = build_node(scenario, args.node_id, args.driver, options)  # bad input: exit 2

@@ -42,6 +42,7 @@ from ftcnet.fieldbus.timing import stuffed_frame_bits
 from ftcnet.hil.busspec import BusSpec, open_can_bus
 from ftcnet.hil.busspec import recv as _recv
 from ftcnet.hil.busspec import send as _send
+from ftcnet.hil.process import settle_heap
 from ftcnet.hil.timing import TimingRecord
 
 __all__ = ["run_coordinator"]
@@ -180,6 +181,7 @@ def run_coordinator(
 
     bus = open_can_bus(spec)
     try:
+        settle_heap()  # before the first cycle: no full collection of start-up's objects
         if ready is not None:
             ready()
         if go is not None and not go():

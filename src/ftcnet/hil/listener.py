@@ -26,12 +26,14 @@ def listen(spec_text: str, out: str, stop: threading.Event,
     from ftcnet.fieldbus.canlog import CanLogWriter
     from ftcnet.fieldbus.pycan import frame_from_message
     from ftcnet.hil.busspec import open_can_bus, parse_bus, recv
+    from ftcnet.hil.process import settle_heap
 
     spec = parse_bus(spec_text)
     bus = open_can_bus(spec)
     t0 = time.monotonic()
     try:
         with CanLogWriter(out) as log:
+            settle_heap()  # the start-up's objects frozen: no full collection scans them
             if callable(ready):
                 ready()
             while not stop.is_set():
@@ -58,7 +60,16 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m ftcnet.hil.listener")
     p.add_argument("--bus", required=True)
     p.add_argument("--out", required=True)
+    p.add_argument("--rt-priority", type=int, default=None)
     args = p.parse_args(argv)
+    from ftcnet.errors import InputError
+    from ftcnet.hil.process import set_realtime
+
+    try:
+        set_realtime(args.rt_priority)  # before any thread: they inherit it
+    except InputError as exc:
+        sys.stderr.write(f"{p.prog}: {exc}\n")
+        return 2
     stop = threading.Event()
 
     def _stop(_sig: int, _frame: FrameType | None) -> None:

@@ -38,6 +38,7 @@ from ftcnet.fieldbus.pycan import frame_from_message
 from ftcnet.hil.busspec import BusSpec, open_can_bus
 from ftcnet.hil.busspec import recv as _recv
 from ftcnet.hil.busspec import send as _send
+from ftcnet.hil.process import settle_heap
 
 __all__ = ["TRACE_COLUMNS", "NodeRunResult", "run_node"]
 
@@ -165,6 +166,7 @@ def run_node(
     bus = open_can_bus(spec)
     try:
         bus.set_filters([{"can_id": a, "can_mask": 0x7FF, "extended": False} for a in accept])
+        settle_heap()  # before the first cycle: no full collection of start-up's objects
         if ready is not None:
             ready()
         last_cycle = -1

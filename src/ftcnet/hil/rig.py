@@ -46,6 +46,12 @@ from ftcnet.errors import BusError, InputError
 from ftcnet.hil.busspec import BusSpec, port_free
 from ftcnet.hil.drivers import BUILTIN_DRIVER, load_driver_factory
 from ftcnet.hil.parts import check_node_id, node_ids
+from ftcnet.hil.process import (
+    BLAS_THREAD_VARS,
+    check_realtime_allowed,
+    scheduling,
+    set_realtime,
+)
 from ftcnet.hil.timing import TimingRecord, percentiles
 from ftcnet.sim.result import BusSummary, EventRecord, Result
 
@@ -112,6 +118,9 @@ class RigOptions:
         a SYNC the coordinator holds back while it waits for a slow node).
     watchdog_cycles, lost_after : int
         The nodes' watchdog and the coordinator's lost-node limit, in cycles.
+    rt_priority : int or None
+        Every part's SCHED_FIFO priority (1..99, ``--rt-priority``; docs/design.md
+        §15.9); None: the ordinary scheduler.
     """
 
     scenario: str
@@ -127,6 +136,7 @@ class RigOptions:
     hold_s: float = 1.0
     watchdog_cycles: int = 3
     lost_after: int = 3
+    rt_priority: int | None = None
 
 
 class _Child:
@@ -147,6 +157,7 @@ class _Child:
                 err.close()
         self.lines: list[str] = []
         self.cpu_s: float | None = None
+        self.sched: dict[str, object] | None = None  # the kernel's, once it is ready
         self.returncode: int | None = None
         self._got = threading.Condition()
         self._reader = threading.Thread(target=self._read, args=(self.proc.stdout,),
@@ -219,7 +230,8 @@ class _Child:
                 os.kill(self.proc.pid, sig)
 
     def info(self) -> dict[str, Any]:
-        return {"pid": self.pid, "exit_code": self.returncode, "cpu_s": self.cpu_s}
+        return {"pid": self.pid, "exit_code": self.returncode, "cpu_s": self.cpu_s,
+                "scheduling": self.sched}
 
 
 def _stop_all(children: Sequence[_Child]) -> None:
@@ -261,6 +273,7 @@ def _sync_timeout(opts: RigOptions) -> float:
 
 def check_options(scenario: Any, opts: RigOptions) -> None:
     """The rig's bad input, before anything starts (InputError, exit 2)."""
+    check_realtime_allowed(opts.rt_priority)
     for n, name in opts.drivers.items():
         check_node_id(scenario, n)
         load_driver_factory(name)
@@ -322,17 +335,26 @@ def _py() -> list[str]:
 
 
 def _part_args(scenario_arg: str, overrides: Sequence[str], bus: str, speed: float,
-               work: Path) -> list[str]:
+               work: Path, rt_priority: int | None) -> list[str]:
     args = [scenario_arg]
     for o in overrides:
         args += ["--set", o]
-    return [*args, "--bus", bus, "--speed", repr(speed), "--work", str(work)]
+    return [*args, "--bus", bus, "--speed", repr(speed), "--work", str(work),
+            *_rt(rt_priority)]
+
+
+def _rt(priority: int | None) -> list[str]:
+    return [] if priority is None else ["--rt-priority", str(priority)]
 
 
 def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path | None,
                    started: Callable[[dict[str, int]], None] | None) -> dict[str, Any]:
     env = dict(os.environ)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    for var in BLAS_THREAD_VARS:
+        # one BLAS thread a part: their matrices are tiny, and idle OpenBLAS workers
+        # spin, which under --rt-priority takes the cores from the other parts
+        env.setdefault(var, "1")
     children: list[_Child] = []
     server: _Child | None = None
     spec = opts.bus
@@ -342,7 +364,8 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
             if spec.interface == "remote" and spec.channel is None:
                 # (its own log: python-can-remote reports every client that goes away)
                 server = _Child("server", [*_py(), "-m", "ftcnet.hil.server", "--port",
-                                           str(opts.port)], env, stderr=work / "server.log")
+                                           str(opts.port), *_rt(opts.rt_priority)], env,
+                                stderr=work / "server.log")
                 line = server.wait_line(lambda s: s.strip().isdigit(), READY_TIMEOUT_S)
                 if line is None:
                     raise InputError(f"the python-can-remote server did not start on "
@@ -353,12 +376,14 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
             listener = None
             if log_path is not None:
                 listener = _Child("listener", [*_py(), "-m", "ftcnet.hil.listener",
-                                               "--bus", bus_arg, "--out", str(log_path)], env)
+                                               "--bus", bus_arg, "--out", str(log_path),
+                                               *_rt(opts.rt_priority)], env)
                 children.append(listener)
             nodes: dict[int, _Child] = {}
             for n in node_ids(scenario):
                 argv = [*_py(), "-m", "ftcnet", "node",
-                        *_part_args(opts.scenario, opts.overrides, bus_arg, opts.speed, work),
+                        *_part_args(opts.scenario, opts.overrides, bus_arg, opts.speed, work,
+                                    opts.rt_priority),
                         "--id", str(n), "--driver", opts.drivers.get(n, BUILTIN_DRIVER),
                         "--sync-timeout", repr(_sync_timeout(opts)),
                         "--hold", repr(opts.hold_s),
@@ -369,7 +394,8 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
             # the go line, once every part listens
             coord = _Child("coordinator", [*_py(), "-m", "ftcnet", "coordinator",
                                            *_part_args(opts.scenario, opts.overrides,
-                                                       bus_arg, opts.speed, work),
+                                                       bus_arg, opts.speed, work,
+                                                       opts.rt_priority),
                                            "--status-wait", repr(opts.status_wait_s),
                                            "--lost-after", str(opts.lost_after),
                                            "--go-on-stdin"], env, stdin=True)
@@ -380,6 +406,8 @@ def _run_processes(scenario: Any, opts: RigOptions, work: Path, log_path: Path |
                 waits.append((listener, "ready"))
             waits.append((coord, "coordinator ready"))
             _await_ready(waits, server)
+            for c in [*children, *([server] if server is not None else [])]:
+                c.sched = scheduling(c.pid)  # the kernel's word, not the part's
             pids = {c.name: c.pid for c in children}
             if server is not None:
                 pids["server"] = server.pid
@@ -445,6 +473,19 @@ def _watch(coord: _Child, nodes: list[_Child], server: _Child | None, spec: BusS
 def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | None,
                  started: Callable[[dict[str, int]], None] | None) -> dict[str, Any]:
     """``--bus virtual``: the same runners as threads of this process."""
+    if opts.rt_priority is None:
+        return _run_threads_as_set(scenario, opts, work, log_path, started)
+    # the parts' threads inherit the policy of the thread that starts them
+    saved = (os.sched_getscheduler(0), os.sched_getparam(0))
+    set_realtime(opts.rt_priority)
+    try:
+        return _run_threads_as_set(scenario, opts, work, log_path, started)
+    finally:
+        os.sched_setscheduler(0, *saved)
+
+
+def _run_threads_as_set(scenario: Any, opts: RigOptions, work: Path, log_path: Path | None,
+                        started: Callable[[dict[str, int]], None] | None) -> dict[str, Any]:
     from ftcnet.hil.coordinator_runner import run_coordinator
     from ftcnet.hil.listener import listen
     from ftcnet.hil.node_runner import run_node
@@ -498,7 +539,8 @@ def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | N
         for t in threads:
             t.join(5.0)
     return {"error": errors[0] if errors else None, "bus": spec.describe(),
-            "processes": {"rig": {"pid": os.getpid(), "exit_code": None, "cpu_s": None}}}
+            "processes": {"rig": {"pid": os.getpid(), "exit_code": None, "cpu_s": None,
+                                  "scheduling": scheduling(0)}}}
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:

@@ -23,7 +23,16 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m ftcnet.hil.server")
     p.add_argument("--port", type=int, default=0)
     p.add_argument("--channel", default=None)
+    p.add_argument("--rt-priority", type=int, default=None)
     args = p.parse_args(argv)
+    from ftcnet.errors import InputError
+    from ftcnet.hil.process import set_realtime
+
+    try:
+        set_realtime(args.rt_priority)  # before any thread: they inherit it
+    except InputError as exc:
+        sys.stderr.write(f"{p.prog}: {exc}\n")
+        return 2
     from can_remote import RemoteServer
 
     channel = args.channel or f"ftcnet-hil-{uuid.uuid4()}"
@@ -33,6 +42,9 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"ftcnet hil server: cannot listen on 127.0.0.1:{args.port}: "
                          f"{exc.strerror or exc}\n")
         return 2
+    from ftcnet.hil.process import settle_heap
+
+    settle_heap()  # the start-up's objects frozen: no full collection scans them
     stop = threading.Event()
 
     def _stop(_sig: int, _frame: FrameType | None) -> None:
