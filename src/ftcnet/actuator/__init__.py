@@ -1,23 +1,15 @@
 """The smart actuator's software (layer 3): local controller, local diagnosis, local
 supervisor, reconfiguration module, and the node that ties them to the bus.
 
-- :mod:`ftcnet.actuator.driver`: :class:`ActuatorDriver` (the hardware protocol) and
-  :class:`SimulatedDriver` (one winch of an :class:`ftcnet.plant.Crane`).
-- :mod:`ftcnet.actuator.controller`: the IMC-PD law (9)-(10), the synchronisation term
-  of (28), saturation, bumpless gain changes.
-- :mod:`ftcnet.actuator.diagnosis`: RLS identification of k and tau, resistance
-  estimate, performance index (26).
-- :mod:`ftcnet.actuator.measurement`: :class:`Measurement`, what the node knows about
-  its plant (identification, resistance, performance index, judgements on them).
-- :mod:`ftcnet.actuator.accommodation`: :class:`LocalAccommodation`, the local
-  retuning decisions.
-- :mod:`ftcnet.actuator.supervisor`: health classification with persistence and
-  hysteresis.
-- :mod:`ftcnet.actuator.reconfig`: golden-section search on (27) by prediction; the
-  local strategy.
-- :mod:`ftcnet.actuator.node`: :class:`SmartActuator`, the bus participant.
-- :mod:`ftcnet.actuator.config`: :class:`NodeConfig`.
-
+Modules: ``driver`` (:class:`ActuatorDriver`, the hardware protocol;
+:class:`SimulatedDriver`, one winch of an :class:`ftcnet.plant.Crane`), ``controller``
+(the IMC-PD law (9)-(10), the synchronisation term of (28), saturation, bumpless gain
+changes), ``diagnosis`` (RLS identification of k and tau, resistance estimate,
+performance index (26)), ``measurement`` (:class:`Measurement`, what the node knows
+about its plant), ``accommodation`` (:class:`LocalAccommodation`, the local retuning
+decisions), ``supervisor`` (health classes with persistence and hysteresis),
+``reconfig`` (golden-section search on (27) by prediction; the local strategy),
+``node`` (:class:`SmartActuator`, the bus participant), ``config`` (:class:`NodeConfig`).
 Lengths are in mm and speeds in mm/s in this package (the units of the winch's design
 model and of the bus signals); everything else is SI.
 """

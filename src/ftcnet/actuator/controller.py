@@ -1,30 +1,16 @@
 """The local controller of a smart actuator: the IMC-PD law (9)-(10) with the
 synchronisation term of (28), output saturation and bumpless gain changes.
 
-The law, with ``e = r_f - y`` (mm) and the measured rope speed ``v`` (mm/s)::
-
-    u_pd = kp * e + kd * de/dt + b + u_ff
-
-- ``derivative="prefiltered"`` (default): the reference passes a first-order prefilter
-  ``r_f = r / (T_r s + 1)`` (exact ZOH discretisation) and ``de/dt = dr_f/dt - v``. A
-  reference step then gives a bounded voltage ``kd * dr / T_r`` instead of the impulse of
-  a raw derivative, and with a perfect model the loop from ``r_f`` to ``y`` is exactly
-  the IMC target ``1/(eps s + 1)`` (so from ``r`` it is ``1/((T_r s+1)(eps s+1))``).
-- ``derivative="measurement"``: ``r_f = r`` and ``de/dt = -v`` (derivative on the
-  measurement only); with a perfect model the loop is ``1/((tau s + 1)(eps s + 1))``.
-
-``b`` is the bumpless-transfer offset: when the gains change, ``b`` takes the jump of
-``u_pd`` the new gains would cause and decays with time constant ``bumpless_s``, so
-the applied voltage does not step (a PD law has no integrator state to re-initialise).
-
-``u_ff`` (:attr:`LocalController.feedforward_v`) is a load feedforward the node sets
-from its own identification: the voltage ``-c/k`` that holds the identified speed
-offset ``c`` (the payload's pull) at rest. A PD law without integrator otherwise leaves
-the steady error ``u_load / kp = u_load k eps``, and a resistance fault changes
-``u_load = T_load R / Kt``, so the nodes' offsets would differ by millimetres.
-
-The synchronisation term is pluggable (:class:`SyncLaw`); the output is clipped to
-``[-u_max, u_max]``. Plain Python floats throughout: a cycle costs microseconds.
+:class:`LocalController` applies ``u_pd = kp e + kd de/dt + b + u_ff`` (V) with
+``e = r_f - y`` (mm) and the measured rope speed ``v`` (mm/s), passes it through the
+synchronisation law (:class:`SyncLaw`, :func:`make_sync_law`) and clips it to
+``[-u_max, u_max]``. ``derivative="prefiltered"`` (default): ``r_f`` is the reference
+through a first-order prefilter ``1/(T_r s + 1)`` and ``de/dt = dr_f/dt - v``;
+``derivative="measurement"``: ``r_f = r`` and ``de/dt = -v``. ``b`` is the
+bumpless-transfer offset, ``u_ff`` (:attr:`LocalController.feedforward_v`) the load
+feedforward. Gains: :func:`imc_pd_gains` (eq. 10), :func:`retune_gains`,
+:func:`two_dof_gains`. Plain Python floats throughout: a cycle costs microseconds.
+The law's reasons: docs/design.md §7.3, §8 and §18.6.
 """
 
 from __future__ import annotations

@@ -1,19 +1,17 @@
 """Local diagnosis of a smart actuator: the condition data of the paper (section 3.2.2).
 
-- :class:`VelocityIdentifier`: the velocity gain ``k`` (mm/s per V), the time constant
-  ``tau`` (s) and a speed offset ``c`` (the payload's pull, mm/s) of ``k/(s(tau s + 1))``
-  from the node's own voltage and rope motion, by recursive least squares with
-  forgetting on the integral form of ``tau dv/dt + v = k u + c`` over decimation
-  windows, with an excitation check, a confidence and a reset on a plant change
-  (docs/design.md §7.8).
+- :class:`VelocityIdentifier`: ``k`` (mm/s per V), ``tau`` (s) and a speed offset
+  ``c`` (the payload's pull, mm/s) of ``k/(s(tau s + 1))`` from the node's voltage and
+  rope motion, by RLS with forgetting on the integral form of ``tau dv/dt + v = k u +
+  c`` over decimation windows (docs/design.md §7.8).
 - :class:`ResistanceEstimator`: the armature circuit resistance, by RLS of
-  ``u = R i + Ke w`` with the measured current.
-- :class:`ElectricalResidual`: a CUSUM on the residual ``u - R0 i - Ke0 w`` of the
-  electrical equation against the node's own healthy estimates: a resistance or gain
-  fault is seen within a few samples, at speed, at rest with a holding current, while
-  the speed changes or not.
+  ``u = R i + Ke w`` with the measured current (§18.1).
+- :class:`ElectricalResidual`: a CUSUM on the residual ``u - R0 i - Ke0 w`` against the
+  node's own healthy estimates: a resistance or gain fault within a few samples, at
+  rest or at speed (§18.5).
 - :class:`PerformanceIndex`: ``E_i`` of eq. (26), the integral of ``|r - y|`` over the
   last ``rho`` seconds (mm s), as a sliding window.
+- :class:`SpeedObserver`: the rope speed from the sensor length without an encoder.
 """
 
 from __future__ import annotations

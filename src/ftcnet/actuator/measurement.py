@@ -3,23 +3,13 @@
 The node's condition data (section 3.2.2 of the paper) from its own samples: the
 identified velocity model ``(k, tau, c)``
 (:class:`~ftcnet.actuator.diagnosis.VelocityIdentifier`), the armature resistance
-estimate (:class:`~ftcnet.actuator.diagnosis.ResistanceEstimator`) and the performance
-index of eq. (26) (:class:`~ftcnet.actuator.diagnosis.PerformanceIndex`), with the
-judgements on them that the node's decisions read: whether the plant changed, whether
-it is off the nominal model, and the best model of it for a retuning.
-
-With a current measurement the electrical equation tells the faults apart. The
-resistance estimate regresses the node's *commanded* voltage ``u`` on ``u = R i + Ke w``;
-the winch receives ``gamma u`` (a loss of effectiveness), so the regression finds
-``R' = R / gamma`` and ``Ke' = Ke / gamma``. The back-EMF constant of a motor does not
-change in service: ``gamma_hat = Ke_nominal / Ke'`` is the effectiveness, and with it
-``R = R' gamma_hat`` the circuit resistance; a resistance fault moves ``R'`` alone, a
-loss of effectiveness both in proportion, a friction fault neither (only the
-mechanical model the identification finds). :meth:`Measurement.electrical` gives the
-two deviations, :meth:`Measurement.fault_kind` the kind.
-
-The class takes samples (numbers) and returns numbers and flags; it never sees a frame
-and calls nothing of the node.
+estimate (:class:`~ftcnet.actuator.diagnosis.ResistanceEstimator`), the residual's
+change detection and the performance index of eq. (26), with the judgements the
+node's decisions read: whether the plant changed, whether it is off the nominal model
+(:meth:`Measurement.electrical`, :meth:`Measurement.fault_kind`), and the best model of
+it for a retuning. How the electrical equation tells the faults apart:
+docs/design.md §18.1. The class takes samples (numbers) and returns numbers and flags;
+it never sees a frame and calls nothing of the node.
 """
 
 from __future__ import annotations

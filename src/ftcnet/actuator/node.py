@@ -1,41 +1,16 @@
 """The smart actuator as a bus participant (Fig. 4b): :class:`SmartActuator`.
 
 One object per node. The engine (or the HIL runner) hands it every frame it receives
-with :meth:`SmartActuator.handle`; the node answers with the frames it sends.
-
-- ``SYNC``: one control cycle. Sample the driver (rope length, current, encoder), run
-  the local diagnosis (identification, resistance, performance index) and the local
-  supervisor, compute the voltage with the latest CMD reference and the fresh peers'
-  outputs, apply it, and return ``STATUS`` (every cycle), ``COND`` (every
-  ``cond_every``), ``HEARTBEAT`` (every ``heartbeat_every``) and ``EMCY`` (when the
-  health changes, and once more for a new fault of the diagnosed class). The control
-  cycle uses the CMD received before the SYNC (CANopen synchronous semantics: the
-  reference reaches the law one period later).
-- ``CMD_n`` (own n): E2E-checked (CRC, alive counter); a bad one, or one naming an
-  unknown faulty node, is rejected and counted and the previous command stays.
-  ``RECONFIGURE`` with a new iteration number runs the retuning of (27)
-  (:func:`ftcnet.actuator.reconfig.solve_eps`) when the node follows the paper's
-  strategy and is not the faulty node itself.
-- Peers' ``STATUS``/``COND``: the peer table; a peer is stale (ignored) after
-  ``stale_cycles`` cycles without an accepted STATUS.
-- Without an encoder the rope speed comes from a Kalman observer on the sensor length
-  (:class:`ftcnet.actuator.diagnosis.SpeedObserver`) and the identification is off
-  (confidence 0: the supervisor then classifies total failures only).
-- A non-finite sensor reading is rejected and counted: the rope length is carried on
-  from the encoder's motion where there is one, else the last good value is held; after
-  ``stale_cycles`` bad readings in a row without an encoder the node applies 0 V.
-
-Modes: ``RUN`` and ``RECONFIGURE`` follow the CMD reference; ``HOLD`` follows it (the
-coordinator sends the stuck rope's length); ``SAFE_STOP`` engages the holding brake
-(0 V) where the rope is.
-
-The decisions are apart from the frames: :class:`~ftcnet.actuator.measurement.Measurement`
-(what the node knows about its plant), :class:`~ftcnet.actuator.supervisor.Supervisor`
-(its health) and :class:`~ftcnet.actuator.accommodation.LocalAccommodation` (the local
-retuning). The node adds the safety outputs (safe torque off and the brake on a
-hard-over or a float, :attr:`SmartActuator.safe_state`) and the watchdog (no CMD for
-``cmd_timeout_cycles`` cycles, no SYNC for as many periods: :meth:`SmartActuator.tick`);
-docs/design.md §18.
+with :meth:`SmartActuator.handle`; the node answers with the frames it sends: on SYNC
+one control cycle (sample the driver, diagnose, supervise, apply the voltage; STATUS,
+COND, HEARTBEAT, EMCY), on its own CMD the command (E2E-checked) and the retuning of
+(27), on the peers' STATUS and COND its peer table. Modes: RUN, RECONFIGURE, HOLD,
+SAFE_STOP. The decisions are apart from the frames:
+:class:`~ftcnet.actuator.measurement.Measurement`,
+:class:`~ftcnet.actuator.supervisor.Supervisor` and
+:class:`~ftcnet.actuator.accommodation.LocalAccommodation`; the node adds the safety
+outputs (:attr:`SmartActuator.safe_state`) and the watchdog (:meth:`SmartActuator.tick`).
+Frames, modes and bad readings: docs/design.md §4 and §4.1; the decisions: §18.
 """
 
 from __future__ import annotations

@@ -1,18 +1,13 @@
 """The reconfiguration module: retuning of the IMC filter constant.
 
-- :func:`golden_section` minimises a unimodal function on a closed interval. It is
-  written here rather than taken from :func:`scipy.optimize.golden` because that one
-  brackets the minimum by itself and may step outside the interval; the retuning must
-  only ever evaluate admissible filter constants (the noise and robust-stability bounds
-  of :func:`ftcnet.imc.admissible_eps`). ``minimize_scalar(method="bounded")`` is
-  Brent's method, not the golden section the paper names; the tests compare with it.
+- :func:`golden_section` minimises a unimodal function on a closed interval, never
+  evaluating outside it (why not scipy's: docs/design.md §7.4).
 - :func:`predict_loop` simulates one closed loop (the node's IMC-PD law, exact ZOH
   discretisation of ``k/(s(tau s+1))`` plus a speed offset, saturation) over a horizon.
-- :func:`retune_cost` is ``J(eps_k)`` of eq. (27), evaluated by prediction
-  (docs/design.md §7.4): ``w1 |E_k - E_j| + w2 mean|y_k - y_j|`` over the horizon rho, with the
-  healthy loop under the candidate eps and the faulty loop with node j's identified
-  ``(k, tau)`` and its eps in use, both from their current outputs under the current
-  reference.
+- :func:`retune_cost` is ``J(eps_k)`` of eq. (27) by prediction (docs/design.md §7.4):
+  ``w1 |E_k - E_j| + w2 mean|y_k - y_j|`` over the horizon rho, the healthy loop under
+  the candidate eps, the faulty loop with node j's identified ``(k, tau)`` and its eps
+  in use, both from their current outputs under the current reference.
 - :func:`solve_eps` runs the golden-section search of Fig. 7 step 5 on it.
 - :func:`local_retune` is the local strategy: gains from the node's own identified
   model, if the prediction says the loop keeps its authority (no saturation).

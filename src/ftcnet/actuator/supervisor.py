@@ -1,49 +1,15 @@
 """The local supervisor: the node's own health from its condition data.
 
-Every evaluation window (the identification window, 0.3 s by default) the supervisor
-turns the window's motion and the identified model into one *indication*. A window is
-a span of time, not a count of cycles: a cycle after a lost SYNC covers 2T or 3T and
-counts with its length (:meth:`Supervisor.add_sample`), so a lossy bus delays no
-window.
-
-- lock-in-place: the node drives (mean ``|u| >= stall_voltage``) and the rope stays
-  still (``|v| < stall_speed`` all through the window), with current flowing where it
-  is measured (a held drum draws ``u / R``);
-- float: the node drives and the current is ~0 although the electrical equation
-  ``i = (u - Ke w) / R`` (the node's estimates of R and Ke) asks for a current (the
-  driver is open; at steady speed a healthy winch draws only the load's ~20 mA, which
-  the equation expects too), or, without a current measurement, the rope moves
-  (``|v| >= stall_speed``, it coasts or drifts under the payload) but its speed does
-  not respond: the change of speed over the window is below 15 % of what the nominal
-  model predicts for the voltage (see below);
-- hard-over: the speed changes against the command (by more than 15 % of the change
-  the nominal model predicts, in the other direction), or the node drives against the
-  motion (``u v < 0``), the rope moves at more than half the speed limit and it does
-  not slow down over the window (a healthy winch decelerates at
-  ``(k |u| + |v|) / tau``: tens of mm/s^2);
-- loss of effectiveness: the identification is confident and its time constant or
-  gain deviates from the nominal by ``loe_enter`` or more (resistance faults change
-  tau by -48 % / +48 %, a loss of effectiveness scales k);
-- healthy: none of these, with evidence: driving and moving with the command for the
-  total failures, a confident estimate within ``loe_exit`` for loss of effectiveness;
-- no evidence (a still command, a not yet confident estimate): the class is kept;
-  a hard-over rope that reached its end stop (still while driving) stays hard-over.
-
-The predicted change of speed over a window W comes from the nominal model
-``tau dv/dt + v = k u + c`` with the window's mean voltage and displacement:
-``dv_pred = (k u W + c W - dx) / tau`` (used when ``|dv_pred|`` is at least five times
-the identification's excitation threshold).
-
-The class changes only after the new indication has been seen for ``persistence_s``
-worth of windows (any fault) or ``recovery_s`` (back to healthy) with no other
-indication in between (windows without evidence neither count nor reset):
-persistence and hysteresis (the loss of effectiveness thresholds
-``loe_enter > loe_exit``) keep noise from toggling it.
-
-Without an encoder (``noisy_speed``) the speed is an observer's estimate built on the
-nominal model, so the tests against the model's prediction are off and a total
-failure, once classified, is kept (the observer's speed follows the command by
-construction and cannot clear it).
+:class:`Supervisor` turns every evaluation window (the identification window, 0.3 s
+by default; a span of time, not a count of cycles: a cycle after a lost SYNC counts
+with its length, :meth:`Supervisor.add_sample`) into one *indication*: lock-in-place,
+float, hard-over, loss of effectiveness, healthy, or no evidence (the class is kept).
+The class changes only after the new indication persisted ``persistence_s`` (a fault)
+or ``recovery_s`` (back to healthy), with hysteresis on the loss-of-effectiveness
+thresholds (``loe_enter > loe_exit``). The float and hard-over tests also run sample
+by sample. The window tests and the predicted change of speed they use:
+docs/design.md §18.9 (and §7.7); the electrical evidence §18.1-§18.5; the
+sample-by-sample tests §18.8.
 """
 
 from __future__ import annotations
