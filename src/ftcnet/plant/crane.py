@@ -1,31 +1,16 @@
 """The crane: three DC-motor winches holding one payload, with hardware faults.
 
-Each winch ``i`` has the state ``x_i = [current (A), motor speed (rad/s), motor angle
-(rad)]`` and follows the linear model of :class:`ftcnet.plant.winch.WinchPhysics` with
-the voltage and the payload's torque as inputs. The rope length is ``angle * r / N``.
-
-Integration is the exact zero-order hold: for a step ``h`` the crane computes
-``expm([[A, B], [0, 0]] h)`` per winch once (:func:`ftcnet.plant.discretization.zoh`),
-keeps it in a cache keyed by the step and the winch parameters, and then advances all
-winches with one matrix-vector product per step (``x+ = G [x, u, 1]``, ``G`` of shape
-``3n x (4n + 1)``). A fault that changes parameters
-(resistance, friction) or the mechanism (brake, open driver) selects other matrices.
-A step that crosses a fault's onset or end is split at that time. With Coulomb friction
-on (a :class:`~ftcnet.plant.faults.FrictionIncrease` with ``coulomb_nm`` or a motor
-with ``coulomb_nm``) the step is cut into substeps of at most
-:attr:`CraneParams.coulomb_substep_s`; in each the friction torque is a constant input
-opposing the motion (or, at rest, holding the drum while the driving torque is below
-it), and a speed that would change sign stops at zero.
-
-End stops: a rope that reaches ``min_length_mm`` or ``max_length_mm`` is clamped there
-and its drum held (motor stalled) until the driving torque pulls it away. The clamp is
-applied at the end of the step in which the stop is reached, not at the exact time.
-
-Manufacturing spread: with ``spread = s`` each winch's motor terminal resistance, motor
-constant (``Kt`` and ``Ke`` together: the same magnet) and total inertia are multiplied
-by factors drawn uniformly from ``[1 - s, 1 + s]`` with ``numpy.random.default_rng(seed)``.
-
-No wall clock: time is the ``t_s`` the caller passes.
+:class:`Crane` advances every winch's state ``[current (A), motor speed (rad/s), motor
+angle (rad)]`` under the linear model of :class:`ftcnet.plant.winch.WinchPhysics`, the
+voltage and the payload's torque as inputs; the rope length is ``angle * r / N``. The
+integration is the exact zero-order hold (:func:`ftcnet.plant.discretization.zoh`),
+cached per step and winch parameters, one matrix-vector product per step for all
+winches; a step that crosses a fault's onset or end is split there, and Coulomb
+friction is integrated in substeps of :attr:`CraneParams.coulomb_substep_s`. Ropes are
+clamped at their end stops. :class:`CraneParams` holds the winches and the
+manufacturing spread (resistance, motor constant and inertia drawn per winch from the
+seed). No wall clock: time is the ``t_s`` the caller passes. Integration, end stops
+and spread in detail: docs/design.md §7.9.
 """
 
 from __future__ import annotations

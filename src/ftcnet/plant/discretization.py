@@ -1,19 +1,16 @@
 """Exact zero-order-hold discretisation and fast propagation of linear dynamics.
 
-For ``dx/dt = A x + B u`` with ``u`` held constant over a step of length ``h``, the
-exact update is ``x+ = Ad x + Bd u`` with ``[[Ad, Bd], [0, I]] = expm([[A, B], [0, 0]] h)``
-(Van Loan 1978, "Computing integrals involving the matrix exponential"). The matrices are
-computed once per (parameters, step) with :func:`expm_small` (Higham's scaling and
-squaring, as :func:`scipy.linalg.expm`) and cached by the crane.
-
-:func:`propagate` runs many steps of one such update for a whole input sequence without a
-Python loop per step. Where ``Ad`` has a well-conditioned eigenvector matrix ``V``
-(:class:`ModalPropagator`), the modal coordinates ``V^-1 x`` are independent first-order
-recursions, each run by :func:`scipy.signal.lfilter` in C. Otherwise
-(:class:`BlockPropagator`: a defective ``Ad``, e.g. a frictionless free-wheeling drum) the
-sequence is cut into blocks of ``m`` steps, the forced response inside every block is one
-product with a precomputed block-Toeplitz matrix, and only the block-initial states are
-chained one after the other.
+:func:`zoh` gives, for ``dx/dt = A x + B u`` with ``u`` held over a step ``h``, the exact
+update ``x+ = Ad x + Bd u`` from ``[[Ad, Bd], [0, I]] = expm([[A, B], [0, 0]] h)`` (Van
+Loan 1978, "Computing integrals involving the matrix exponential"), with
+:func:`expm_small` (Higham's scaling and squaring, as :func:`scipy.linalg.expm`); the
+crane caches the matrices per (parameters, step). :func:`propagate` runs many steps of
+one such update for a whole input sequence without a Python loop per step:
+:class:`ModalPropagator` where ``Ad`` has a well-conditioned eigenvector matrix
+(independent first-order recursions in :func:`scipy.signal.lfilter`),
+:class:`BlockPropagator` otherwise (a defective ``Ad``, e.g. a frictionless
+free-wheeling drum: blocks of ``m`` steps, each one product with a precomputed
+block-Toeplitz matrix); :func:`make_propagator` chooses. docs/design.md §7.9.
 """
 
 from __future__ import annotations

@@ -1,33 +1,17 @@
-"""Hardware faults of a winch.
+"""Hardware faults of a winch: the paper's fault model (16)-(18) as physical events.
 
-The paper's generalised actuator fault model, eqs. (16)-(18): the applied input is
-``u_f = (1 - alpha) gamma u_N + alpha u_stuck``, with ``alpha = 0`` and
-``gamma in (0, 1)`` for a loss of effectiveness and ``alpha = 1`` for a total failure.
-Here each total failure is the physical event behind it:
-
-* :class:`LossOfEffectiveness`: the applied voltage is ``gamma`` times the (saturated)
-  command.
-* :class:`LockInPlace`: a brake holds the drum; the rope stays where it was at the
-  onset while the motor current still flows (stalled motor).
-* :class:`Float`: the driver (or a clutch) opens; no current, no motor torque, and the
-  payload runs the rope down against the drum's viscous friction.
-* :class:`HardOver`: the driver goes to ``+supply`` or ``-supply`` (or a given stuck
-  voltage) whatever the command.
-
-and the physical faults the paper injects:
-
-* :class:`ResistanceChange`: the circuit resistance becomes ``resistance_ohm``. The
-  paper's fault type 1 bypasses the 7.5 ohm external resistor (15.5 -> 8.0 ohm,
-  :data:`FAULT_TYPE_1_OHM`), type 2 adds a second one (15.5 -> 23.0 ohm,
-  :data:`FAULT_TYPE_2_OHM`). Without friction the time constant is proportional to the
-  resistance and the velocity gain does not change.
-* :class:`FrictionIncrease`: the viscous friction is multiplied by ``viscous_factor`` and
-  a Coulomb friction ``coulomb_nm`` is added (a dry bearing, a dragging brake).
-
-Every fault names its actuator (1-based), its onset time and an optional end time; it is
-active on ``onset_s <= t < end_s``. Faults of the same group (``group``: voltage,
-mechanism, resistance, friction) may not overlap on one actuator; faults of different
-groups combine (a resistance change during a loss of effectiveness, ...).
+The total failures (``alpha = 1``) and the loss of effectiveness: :class:`LossOfEffectiveness`
+(the applied voltage is ``gamma`` times the saturated command), :class:`LockInPlace` (a
+brake holds the drum; the stalled motor still draws current), :class:`Float` (the driver
+or a clutch opens: no current, no torque, the payload runs the rope down against the
+drum's viscous friction) and :class:`HardOver` (the driver at ``+supply``, ``-supply``
+or a given stuck voltage whatever the command). The physical faults the paper injects:
+:class:`ResistanceChange` (the circuit resistance becomes ``resistance_ohm``: fault
+types 1 and 2 are :data:`FAULT_TYPE_1_OHM` and :data:`FAULT_TYPE_2_OHM`) and
+:class:`FrictionIncrease` (viscous friction times ``viscous_factor`` plus a Coulomb
+``coulomb_nm``: a dry bearing, a dragging brake). Every fault names its actuator
+(1-based), onset and optional end (active on ``onset_s <= t < end_s``); faults of one
+``group`` may not overlap on one actuator. docs/design.md §6.3, §7.1 and §7.9.
 """
 
 from __future__ import annotations

@@ -1,25 +1,12 @@
 """Permanent-magnet DC motor: armature circuit and rotor.
 
-The motor of the paper's rig (Table 1) in SI units, with the unit conversions written out:
+:class:`MotorParams` is the motor of the paper's rig (Table 1) in SI units, the unit
+conversions written out (:data:`RPM_TO_RAD_S`, :data:`KGF_CM_TO_NM`,
+:data:`MV_PER_RPM_TO_V_S_RAD`; the table: docs/design.md §7.9). With ``R`` the
+resistance of the whole circuit (terminals plus any series resistor), ``J`` the inertia
+and ``b`` the viscous friction seen by the shaft, and ``tau_load`` an external torque::
 
-======================  ===================  ==========================================
-Table 1                 value                SI
-======================  ===================  ==========================================
-rotor inertia           0.022 kg cm^2        0.022e-4 = 2.2e-6 kg m^2
-rotor inductance        2.2 mH               2.2e-3 H
-back-EMF constant       1.85 mV/rpm          1.85e-3 * 60 / (2 pi) = 0.017666 V s/rad
-torque constant         0.17 kg cm/A         0.17 * 9.80665 * 0.01 = 0.016671 N m/A
-terminal resistance     8.00 ohm             8.0 ohm
-no-load speed           5800 rpm at 12 V     607.37 rad/s
-======================  ===================  ==========================================
-
-Dynamics, with ``R`` the resistance of the whole circuit (terminals plus any series
-resistor), ``J`` the inertia and ``b`` the viscous friction seen by the shaft, and
-``tau_load`` an external torque on the shaft::
-
-    L di/dt = V - R i - Ke w
-    J dw/dt = Kt i - b w + tau_load
-    dtheta/dt = w
+    L di/dt = V - R i - Ke w;   J dw/dt = Kt i - b w + tau_load;   dtheta/dt = w
 
 The transfer function from voltage to shaft angle is
 ``Kt / (s ((J s + b)(L s + R) + Kt Ke))`` (University of Michigan CTMS, "DC Motor

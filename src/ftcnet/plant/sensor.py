@@ -1,43 +1,17 @@
 """Rope-length sensing: SHARP GP2Y0A02YK infrared sensor, ADC, compensation; encoder, current.
 
-Sensor curve
-------------
-The GP2Y0A02YK's output falls with distance like ``a / (d + d0) + c`` over its 20-150 cm
-range. The three constants are fixed by the datasheet's typical values (SHARP
-GP2Y0A02YK, "Electro-optical characteristics": ``Vo = 0.40 V`` at 150 cm, an output
-change of 2.05 V from 150 cm to 20 cm, i.e. 2.45 V at 20 cm) and by the characteristic
-curve's 1.25 V at 50 cm: ``a = 91.32 V cm``, ``d0 = 15.08 cm``, ``c = -0.153 V``
-(then 0.64 V at 100 cm and 0.81 V at 80 cm, as on the curve). Nearer than the 15 cm peak
-the output falls again (the triangulation's ambiguity); it is modelled as a line to
-0 V at 0 cm. The distance is the rope length plus ``offset_mm``.
-
-ADC
----
-The TMS320F2812's 12-bit ADC over 0-3 V: ``counts = round(V / 3 V * 4095)``, clipped to
-``[0, 4095]``; one count is 0.73 mV, 0.2 mm at 200 mm and 2.2 mm at 1500 mm. Seeded
-Gaussian noise of ``noise_v`` rms is added to the voltage before conversion. The sensors
-draw their noise from their generator in blocks of ``NOISE_BLOCK``: the same numbers, in
-the same order, as one draw per reading (``Generator.standard_normal(n)`` equals ``n``
-scalar calls), so a seed gives the same readings either way.
-
-Compensation
-------------
-The node turns counts back into millimetres with a second-order polynomial fitted by
-least squares (:func:`numpy.polynomial.polynomial.polyfit`) to a calibration sweep, as
-the paper's TMS320F2812 firmware did. Fitted in ``1 / counts`` (``basis="inverse"``, the
-default: the curve is nearly linear there) to the default sweep (27 lengths, 8 noisy
-readings each), the error of the compensated noise-free reading over 200-1500 mm is
-4.9 mm at most and 1.8 mm rms (:meth:`Compensation.error_mm`; tests/plant bound it at
-6 mm and 2.5 mm). Fitted in the counts themselves (``basis="counts"``) a parabola cannot
-follow the hyperbola: 118 mm at most, 55 mm rms. With the default noise (3 mV rms) one
-reading scatters by 0.4 mm rms at 200 mm, 2.4 mm at 700 mm and 8.4 mm at 1500 mm (the
-curve is flat far away).
-
-Inside information
-------------------
-:class:`Encoder` (an incremental encoder on the motor shaft, quantised angle) and
-:class:`CurrentSensor` (a shunt amplifier with noise and resolution): what a smart
-actuator measures about itself and a global observer does not.
+- :class:`IRSensor`: the sensor curve ``a / (d + d0) + c`` (V) over its 20-150 cm
+  range, from the datasheet (``a = 91.32 V cm``, ``d0 = 15.08 cm``, ``c = -0.153 V``),
+  a line to 0 V nearer than the 15 cm peak, the distance being the rope length plus
+  ``offset_mm``; seeded Gaussian noise of ``noise_v`` rms, drawn in blocks of
+  :data:`NOISE_BLOCK` (the same numbers as one draw per reading); the TMS320F2812's
+  12-bit ADC over 0-3 V, ``counts = round(V / 3 V * 4095)`` clipped to ``[0, 4095]``.
+- :class:`Compensation`: counts back to millimetres by a second-order polynomial fitted
+  by least squares to a calibration sweep (in ``1 / counts`` by default), as the
+  paper's firmware did; :meth:`Compensation.error_mm` its error.
+- :class:`Encoder` (quantised motor angle) and :class:`CurrentSensor` (a shunt amplifier
+  with noise and resolution): what a smart actuator measures about itself and a global
+  observer does not. The constants and measured errors: docs/design.md §7.9.
 """
 
 from __future__ import annotations

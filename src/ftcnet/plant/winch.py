@@ -1,34 +1,15 @@
 """A DC-motor winch: motor, series resistor, gearbox, drum, rope and payload share.
 
-Design (docs/interfaces.md, ftcnet.plant): the Table 1 motor with a 7.5 ohm external
-resistor in series (15.5 ohm in the circuit), gear ratio ``N = 60``, drum radius
-``r = 10 mm``, one third of a 0.6 kg payload (0.2 kg) on each rope, a viscous friction of
-3.6e-4 N m s/rad at the drum (1e-7 N m s/rad at the motor shaft) and a reflected load
-inertia chosen so that the subsystem from voltage to rope length is
-``k / (s (tau s + 1))`` with ``tau = 4 s`` at 15.5 ohm.
-
-Everything is referred to the motor shaft (an ideal gearbox): the rope moves
-``r / N`` metres per motor radian, the payload's weight ``m g`` gives the load torque
-``m g r / N = 3.27e-4 N m`` (it pays rope out, the same way as a positive voltage), the
-payload's mass adds ``m (r / N)^2`` to the inertia. With ``R`` the circuit resistance,
-``J`` and ``b`` the total inertia and viscous friction at the motor shaft, the voltage to
-rope-speed transfer function is ``(r / N) Kt / ((J s + b)(L s + R) + Kt Ke)``; its
-low-frequency gain and the sum of its two time constants give the integrating-lag model
-
-* ``k = (r / N) Kt / (Kt Ke + b R)``: 9.385 mm/s per V (``r / (N Ke)`` = 9.434 without
-  friction); it does not depend on ``R`` when ``b = 0``;
-* ``tau = (J R + b L) / (Kt Ke + b R)``: 4.000 s by design; proportional to ``R`` when
-  ``b = 0``.
-
-The design inertia is ``J = (tau (Kt Ke + b R) - b L) / R = 7.64e-5 kg m^2`` at the
-motor shaft, of which the rotor is 2.2e-6: a reflected load inertia of 7.42e-5 kg m^2
-(0.267 kg m^2 at the drum, a flywheel on the drum shaft). Rope-speed limit at the 12 V
-supply: ``k * 12 V`` = 112.6 mm/s, plus 2.9 mm/s paying out and minus 2.9 mm/s hauling
-in for the payload's weight (its equivalent voltage ``R m g r / (N Kt)`` = 0.30 V).
-
-The paper's resistance faults, with these formulas (no spread): fault type 1 (8.0 ohm)
-gives ``tau = 2.070 s``, ``k = 9.409``; fault type 2 (23.0 ohm) ``tau = 5.920 s``,
-``k = 9.361`` (tests/plant identify both from simulated steps within 2 %).
+:class:`WinchParams` holds a winch's design (docs/interfaces.md, ftcnet.plant): the
+Table 1 motor with a 7.5 ohm external resistor in series (15.5 ohm in the circuit),
+gear ratio ``N = 60``, drum radius ``r = 10 mm``, one third of a 0.6 kg payload on each
+rope, viscous friction at the drum, and a reflected load inertia chosen so that the
+subsystem from voltage to rope length is ``k / (s (tau s + 1))`` with ``tau = 4 s`` at
+15.5 ohm. :class:`WinchPhysics` is its linear model referred to the motor shaft (an
+ideal gearbox), with the voltage and the payload's torque as inputs; :class:`Mechanism`
+what holds or drives the drum. ``k = (r / N) Kt / (Kt Ke + b R)`` and
+``tau = (J R + b L) / (Kt Ke + b R)``. The derivation and its figures (9.385 mm/s per V,
+the design inertia, the speed limit, the paper's faults): docs/design.md §7.9.
 """
 
 from __future__ import annotations
