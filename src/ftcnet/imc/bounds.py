@@ -1,31 +1,17 @@
 """Bounds on the IMC filter constant ``eps`` (the paper's section 2.3).
 
-Two criteria bound ``eps`` from below:
-
-- noise (14)-(15): the controller's high-frequency gain relative to its low-frequency
-  gain must stay below ``N`` (10 <= N <= 20), hence ``eps >= lambda / N`` with
-  ``lambda`` the dominant time constant of the model;
-- robust stability (11)-(13): with multiplicative uncertainty
-  ``G_p = G_m (1 + e_m)``, ``|e_m(j w)| <= l_m(w)``, the loop is robustly stable iff
-  ``||H l_m||_inf < 1``, ``H = G+ f`` the nominal complementary sensitivity (for the
-  paper's PD, ``H = 1 / (eps s + 1)``).  ``|H(j w)|`` falls with ``eps`` at every
-  frequency, so the admissible set is ``eps > eps*``; ``eps*`` is found by bisection on
-  the peak, computed on a frequency grid (``l_m`` from the exact responses of the
-  plants, python-control for transfer functions; ``|H| = |f|``, ``G+`` being all-pass)
-  and refined between grid points.  For a time-constant mismatch ``tau -> tau'`` of
-  the integrating lag the peak has the closed form ``|tau - tau'| / (tau' + eps)``
-  (docs/design.md §6.2), so ``eps* = max(0, tau - 2 tau'_min)``.
-
-An upper bound comes from the application (``eps_max``: the slowest closed loop it
-accepts).  :func:`admissible_eps` returns the interval with the reason for each end.
-
-The uncertainty is given as one of
-
-- a bound function ``l_m(omega) -> array`` (``omega`` in rad/s);
-- a set of perturbed plants (process models or python-control transfer functions):
-  ``l_m(w) = max_i |G_i(j w) / G_m(j w) - 1|``;
-- :class:`ParameterIntervals` of the model's parameters, e.g.
-  ``ParameterIntervals(tau=(2.0, 6.0))``: the plants on a grid over the box.
+Two criteria bound ``eps`` from below: noise (14)-(15), ``eps >= lambda / N``
+(:func:`noise_lower_bound`), and robust stability (11)-(13), ``||H l_m||_inf < 1`` with
+``H = G+ f`` the nominal complementary sensitivity (:func:`robust_lower_bound`: ``eps*``
+by bisection on the peak over a frequency grid, refined between grid points;
+:func:`tau_mismatch_peak` the closed form of a time-constant mismatch). The upper bound
+``eps_max`` comes from the application. :func:`admissible_eps` returns the interval
+(:class:`EpsInterval`) with the reason for each end. The uncertainty ``l_m`` is a bound
+function ``l_m(omega) -> array`` (rad/s), a set of perturbed plants (process models or
+python-control transfer functions: ``l_m(w) = max_i |G_i(j w) / G_m(j w) - 1|``), or
+:class:`ParameterIntervals` of the model's parameters, e.g.
+``ParameterIntervals(tau=(2.0, 6.0))`` (the plants on a grid over the box).
+The criteria and the closed form: docs/design.md §6.2 and §6.7.
 """
 
 from __future__ import annotations

@@ -1,23 +1,15 @@
 """The IMC design procedure on transfer functions: factorise, filter, invert (eqs. 2-5b).
 
-1. Factorise ``G = G+ G-``: ``G+`` holds the non-invertible part (dead time, through its
-   Padé or Taylor approximation, and right-half-plane zeros), normalised to
-   ``G+(0) = 1``; either all-pass (``G+ = prod (z - s)/(z* + s)``, the H2-optimal choice
-   of Morari and Zafiriou, *Robust Process Control*, 1989) or the plain
-   polynomial ``prod (1 - s/z)`` (the choice behind the PID rows of Rivera, Morari and
-   Skogestad, 1986).
-2. The IMC controller ``q = G-^-1 f`` (3) with the filter ``f = 1 / (eps s + 1)^r``
-   (4), ``r`` the relative degree of ``G-`` so that ``q`` is proper (a smaller ``r``
-   gives an improper ``q`` and an ideal PID, as in Rivera et al.).  For integrating
-   plants ``filter_type=2`` uses ``f = (beta s + 1) / (eps s + 1)^r`` with ``beta`` such
-   that ``1 - G+ f`` has a double zero at ``s = 0`` (no offset to ramps or step loads).
-3. The equivalent classical controller ``Gc = q / (1 - G q)`` (5b), here
-   ``Gc = Nf Dg- Dp / (Ng- (Dp Df - Np Nf))`` with ``G+ = Np/Dp``, ``f = Nf/Df``; the
-   zeros of ``Dp Df - Np Nf`` at ``s = 0`` are set exactly and cancelled against the
-   plant's integrators, other common factors by ``control.minreal``.
-
-:func:`pid_from_tf` reads PID gains (with an optional series filter) off such a
-controller, which is how the closed-form rules of :mod:`ftcnet.imc.rules` are checked.
+:func:`factorize` splits ``G = G+ G-`` (:class:`Factorization`): ``G+`` the
+non-invertible part (dead time through its Padé or Taylor approximation, right-half-plane
+zeros), ``G+(0) = 1``, all-pass or the plain polynomial ``prod (1 - s/z)``.
+:func:`imc_design` (:class:`IMCDesign`) builds the IMC controller ``q = G-^-1 f`` (3)
+with the filter ``f = 1 / (eps s + 1)^r`` (4) (``filter_type=2``: ``(beta s + 1) / (eps
+s + 1)^r`` for integrating plants) and the classical controller ``Gc = q / (1 - G q)``
+(5b) (:func:`classical_controller`); :func:`model_tf` is a process model's transfer
+function. :func:`pid_from_tf` reads PID gains (with an optional series filter) off such
+a controller, which is how the closed-form rules of :mod:`ftcnet.imc.rules` are
+checked. The choices behind each step: docs/design.md §6.7.
 """
 
 from __future__ import annotations

@@ -1,17 +1,14 @@
 """PID gains with their form stated, and conversion between the forms.
 
 Three forms of the same PID controller are in common use (Åström and Hägglund,
-*Advanced PID Control*, ISA 2006, ch. 3):
-
-- parallel: ``C(s) = kp + ki / s + kd s``
-- ideal (ISA, "standard"): ``C(s) = Kc (1 + 1 / (tau_i s) + tau_d s)``
-- series (interacting, "cascade"): ``C(s) = Kc' (1 + 1 / (tau_i' s)) (1 + tau_d' s)``
-
+*Advanced PID Control*, ISA 2006, ch. 3): parallel ``C(s) = kp + ki / s + kd s``;
+ideal (ISA, "standard") ``C(s) = Kc (1 + 1 / (tau_i s) + tau_d s)``; series
+(interacting, "cascade") ``C(s) = Kc' (1 + 1 / (tau_i' s)) (1 + tau_d' s)``.
 :class:`PIDGains` always stores the parallel coefficients ``kp``, ``ki``, ``kd``, so
 ``u = kp e + ki integral(e) + kd de/dt`` holds whatever the form; ``form`` states the
 form in which the rule publishes its settings, and :attr:`PIDGains.kc`,
 :attr:`PIDGains.tau_i`, :attr:`PIDGains.tau_d` report the settings in that form.
-:meth:`PIDGains.to_form` converts.  ``tau_f`` is the time constant of an optional
+:meth:`PIDGains.to_form` converts. ``tau_f`` is the time constant of an optional
 first-order filter in series with the whole controller (the "PID with filter" rows of
 Rivera, Morari and Skogestad, 1986).
 """

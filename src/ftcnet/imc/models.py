@@ -1,22 +1,16 @@
 """Process models for IMC-PID design: small immutable, validated types.
 
 Five low-order models cover the tuning rules of the literature and the paper's
-actuation subsystem (its eq. 8):
-
-- :class:`FirstOrder`: ``k / (tau s + 1)``; ``k``, ``tau``.
-- :class:`IntegratingLag`: ``k / (s (tau s + 1))``, the paper's eq. (8); ``k``, ``tau``.
-- :class:`FOPDT`: ``k exp(-theta s) / (tau s + 1)``; ``k``, ``tau``, ``theta``.
-- :class:`SOPDT`: ``k exp(-theta s) / ((tau1 s + 1)(tau2 s + 1))``; ``k``, ``tau1``,
-  ``tau2``, ``theta``.
-- :class:`IntegratorDelay`: ``k exp(-theta s) / s``; ``k``, ``theta``.
-
-Time constants and dead times are in seconds; ``k`` is in output units per input unit
-(per second for the integrating models).  ``k`` may be negative (reverse-acting
-processes) but not zero.
-
-Each model converts to a python-control transfer function with :meth:`to_tf`, the dead
-time replaced by a Padé approximation of the stated order, and evaluates its exact
-frequency response (dead time included exactly) with :meth:`frequency_response`.
+actuation subsystem (its eq. 8): :class:`FirstOrder` ``k / (tau s + 1)``;
+:class:`IntegratingLag` ``k / (s (tau s + 1))``, the paper's eq. (8); :class:`FOPDT`
+``k exp(-theta s) / (tau s + 1)``; :class:`SOPDT`
+``k exp(-theta s) / ((tau1 s + 1)(tau2 s + 1))``; :class:`IntegratorDelay`
+``k exp(-theta s) / s``. Time constants and dead times are in seconds; ``k`` is in
+output units per input unit (per second for the integrating models); ``k`` may be
+negative (reverse-acting processes) but not zero. Each model converts to a
+python-control transfer function with :meth:`to_tf`, the dead time replaced by a Padé
+approximation of the stated order, and evaluates its exact frequency response (dead
+time included exactly) with :meth:`frequency_response`.
 """
 
 from __future__ import annotations

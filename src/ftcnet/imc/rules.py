@@ -2,21 +2,16 @@
 
 Every rule takes a process model and the filter constant ``eps`` in s (``lambda`` in
 Rivera et al., ``tau_c`` in Skogestad) and returns :class:`~ftcnet.imc.gains.PIDGains`
-in the form the source publishes.  Sources:
-
-- [KLV] Kim, Lee and Veluvolu, "Accommodation of Actuator Fault using Local Diagnosis
-  and IMC-PID" (the paper), eqs. (8)-(10).
-- [RMS86] D. E. Rivera, M. Morari, S. Skogestad, "Internal model control. 4. PID
-  controller design", Ind. Eng. Chem. Process Des. Dev. 25 (1986) 252-265, Table 1.
-- [SEB] D. E. Seborg, T. F. Edgar, D. A. Mellichamp, F. J. Doyle, *Process Dynamics and
-  Control*, 3rd ed., Wiley 2011, Table 12.1 (IMC-based PID settings, the delay rows).
-- [SIMC] S. Skogestad, "Simple analytic rules for model reduction and PID controller
-  tuning", J. Process Control 13 (2003) 291-309, the SIMC rules.
-
-Each IMC rule is the exact classical equivalent ``Gc = q / (1 - G q)`` (5b) of an IMC
-design with the first-order filter ``1 / (eps s + 1)`` and the factorisation named in
-its docstring; :mod:`ftcnet.imc.factorization` reproduces each from the transfer
-functions (the tests check that they agree).
+in the form the source publishes; :func:`tune` picks one by name. Sources: [KLV] the
+paper, eqs. (8)-(10) (:func:`paper_pd`); [RMS86] D. E. Rivera, M. Morari, S. Skogestad,
+"Internal model control. 4. PID controller design", Ind. Eng. Chem. Process Des. Dev.
+25 (1986) 252-265, Table 1; [SEB] D. E. Seborg, T. F. Edgar, D. A. Mellichamp, F. J.
+Doyle, *Process Dynamics and Control*, 3rd ed., Wiley 2011, Table 12.1 (IMC-based PID
+settings, the delay rows); [SIMC] S. Skogestad, "Simple analytic rules for model
+reduction and PID controller tuning", J. Process Control 13 (2003) 291-309
+(:func:`simc`). Each IMC rule is the exact classical equivalent (5b) of an IMC design
+with the filter ``1 / (eps s + 1)`` and the factorisation named in its docstring;
+:mod:`ftcnet.imc.factorization` reproduces each (the tests check that they agree).
 """
 
 from __future__ import annotations
