@@ -1,26 +1,15 @@
 """The bus interface shared by the lockstep bus and the python-can adapter.
 
-A template method in the manner of python-can's ``BusABC``: :meth:`FieldBus.
-transmit_window` does what every backend shares (arbitration order, CAN bit timing,
-fault injection, load and overrun accounting, listeners) and calls one hook,
-:meth:`FieldBus._deliver`, per frame that reaches the wire; backends fill it in
+:class:`FieldBus` is a template method in the manner of python-can's ``BusABC``:
+:meth:`FieldBus.transmit_window` does what every backend shares (arbitration order,
+CAN bit timing, fault injection, load and overrun accounting, listeners) and calls one
+hook, :meth:`FieldBus._deliver`, per frame that reaches the wire
 (:class:`~ftcnet.fieldbus.lockstep.LockstepBus` appends to the receivers' queues,
-:class:`~ftcnet.fieldbus.pycan.PythonCanBus` sends a ``can.Message``).
-
-Participants get endpoints. ``endpoint.send(frame)`` queues a frame; the next
-``transmit_window(t_start_s)`` sends everything queued since the last window: lower
-identifier first, FIFO for equal identifiers, each frame taking its bit time (exact
-stuffed length by default) at the bitrate, back to back from ``t_start_s`` or from the
-end of the previous window if the bus is still busy. Receivers get each frame stamped
-with the end of its end-of-frame field (before the 3-bit interframe space).
-
-The bus saturates as a real one: a frame that cannot start before the next control
-cycle begins (``period_s`` after the start of the window's cycle) waits for the next
-window and arbitrates there with what is queued then, lower id first, so a flood of a
-low id starves the higher ones. A waiting frame is overwritten by a newer frame of
-the same sender and id (one transmit buffer per message, as a CANopen stack keeps one
-per PDO), which bounds the queue by the number of messages.
-``endpoint.recv()`` returns the next received frame or None, never blocking.
+:class:`~ftcnet.fieldbus.pycan.PythonCanBus` sends a ``can.Message``). Participants get
+an :class:`Endpoint`: ``send(frame)`` queues a frame for the next
+``transmit_window(t_start_s)``, ``recv()`` returns the next received frame or None,
+never blocking. :class:`BusStats` counts frames, load and overruns. The window's order,
+timing and stamps: docs/design.md §5.1; a bus that saturates: §19.5.
 """
 
 from __future__ import annotations

@@ -2,24 +2,15 @@
 
 :class:`CanLogWriter` is a bus listener (``bus.add_listener(writer)``) that writes every
 frame on the wire to a Vector BLF or ASC file, or an ASAM MDF 4 file (MF4, through
-python-can's writer and asammdf: the ``mf4`` extra), with its simulation timestamp. The
-BLF and ASC writers make timestamps relative to the first object they log; the writer
-logs a marker at t = 0 first, so the file's times are the simulated times. The
-absolute start (the ASC header and trigger block, the MF4 header) is the run's
-wall-clock start. The file is written under a temporary name and renamed on
-:meth:`CanLogWriter.close`, so an interrupted run never leaves a half-written log
-(docs/design.md §12).
-
-Resolution: BLF stores integer nanoseconds (the writer rounds to the nearest), ASC
-six decimals (microseconds), MF4 float64 seconds from the start.
-
-:func:`read_log` reads any of them back as :class:`~ftcnet.fieldbus.frame.Frame` objects;
-:func:`read_log_report` also says what it could not read (:class:`LogDamage`: ASC
-lines it could not parse, a file that ends mid-record; a BLF whose object structure
-is damaged is an error). :func:`decode_frames` turns frames into rows of decoded
-signals, :func:`e2e_faults` lists the frames whose E2E alive counter repeats or skips,
-and :func:`write_decoded_trace` writes the rows as Parquet or CSV (one row per signal:
+python-can's writer and asammdf: the ``mf4`` extra), with its simulation timestamp,
+under a temporary name renamed on :meth:`CanLogWriter.close` (docs/design.md §12).
+:func:`read_log` reads any of them back as :class:`~ftcnet.fieldbus.frame.Frame`
+objects; :func:`read_log_report` also says what it could not read (:class:`LogDamage`).
+:func:`decode_frames` turns frames into rows of decoded signals (:class:`DecodedRow`),
+:func:`e2e_faults` lists the frames whose E2E alive counter repeats or skips, and
+:func:`write_decoded_trace` writes the rows as Parquet or CSV (one row per signal:
 time, id, message, node, signal, value, and the enum name for enumerated signals).
+Times, resolution and headers: docs/design.md §5.1 and §16; damage: §19.3.
 """
 
 from __future__ import annotations

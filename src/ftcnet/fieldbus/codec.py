@@ -4,17 +4,12 @@ For every message :class:`Codec` has two small Python functions (source built fr
 :class:`~ftcnet.fieldbus.database.MessageSpec` by :mod:`ftcnet.fieldbus.generate`: for
 the package's DBC generated once into :mod:`ftcnet.fieldbus._generated_codec`, for any
 other compiled with ``exec``) with every start bit, mask, scale and limit inlined as a
-constant: the encoder checks each
-value and ORs ``round((value - offset) / scale) & mask`` into one int, written with
-``int.to_bytes``; the decoder shifts and masks one ``int.from_bytes``. The arithmetic is
-the one cantools uses (``LinearConversion.numeric_scaled_to_raw`` and
-``raw_to_scaled``), so the bytes and values are identical to cantools' strict
-``encode_message`` / ``decode_message`` (tested on random signal sets).
-
-Strictness, beyond cantools: enumerated signals accept only members of their enum;
-decoding also rejects raw values outside a signal's range and unknown enum values.
-For E2E messages ``alive`` and ``crc`` may be omitted: ``alive`` comes from the
-``e2e`` sender (else 0) and ``crc`` is computed (:mod:`ftcnet.fieldbus.e2e`).
+constant; the bytes and values are identical to cantools' strict ``encode_message`` /
+``decode_message`` (tested on random signal sets). Strictness, beyond cantools:
+enumerated signals accept only members of their enum; decoding also rejects raw values
+outside a signal's range and unknown enum values. For E2E messages ``alive`` and
+``crc`` may be omitted: ``alive`` comes from the ``e2e`` sender (else 0) and ``crc`` is
+computed (:mod:`ftcnet.fieldbus.e2e`). How the functions compute: docs/design.md §5.1.
 """
 
 from __future__ import annotations

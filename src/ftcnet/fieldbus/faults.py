@@ -3,27 +3,14 @@
 A :class:`BusFault` says what happens, to whose frames, when, and with which
 probability. The bus draws from one seeded :class:`random.Random` and only when a rule
 matches a frame, so the same seed and traffic give the same faults on every backend.
-
-Effects, per matching frame:
-
-``drop``
-    The frame is sent (it occupies the bus) but no receiver gets it.
-``corrupt``
-    One data bit, chosen at random, is inverted and the frame delivered: a corruption
-    the CAN CRC did not catch (in a gateway or the sender's buffer), which the
-    receivers' E2E check or range check must reject.
-``delay``
-    The frame is held back and goes out in the next transmit window (once).
-``silence``
-    The sender's transmitter is off: its frames never reach the bus.
-``babble``
-    The sender (a babbling idiot) floods id ``babble_id`` with random 8-byte
-    payloads: ``count`` frames per window, or with ``rate_hz`` set, as many as that
-    rate asks for since ``start_s`` (at most one per frame time; a babble frame the
-    bus cannot send before the next cycle is overwritten by the next, as in a
-    controller's transmit buffer). They arbitrate with everything else: a low id
-    wins every arbitration and starves the higher ids (the bus saturates,
-    :meth:`~ftcnet.fieldbus.bus.FieldBus.transmit_window`).
+Effects, per matching frame: ``drop`` (sent, it occupies the bus, but no receiver gets
+it); ``corrupt`` (one random data bit inverted and the frame delivered: a corruption
+the CAN CRC did not catch, which the receivers' E2E or range check must reject);
+``delay`` (held back to the next transmit window, once); ``silence`` (the sender's
+transmitter is off); ``babble`` (the sender floods ``babble_id`` with random 8-byte
+payloads, ``count`` a window or at ``rate_hz``). :data:`FAULT_KINDS` lists them,
+:data:`MAX_BABBLE_RATE_HZ` bounds the rate. The babbler in detail: docs/design.md §5.1
+and §19.5.
 """
 
 from __future__ import annotations

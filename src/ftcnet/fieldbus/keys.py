@@ -1,4 +1,4 @@
-"""SecOC key files: one 128-bit AES key per rig and per sender (docs/design.md §20).
+"""SecOC key files: one 128-bit AES key per rig and per sender (docs/design.md §20.3).
 
 A key file is TOML::
 
@@ -8,13 +8,10 @@ A key file is TOML::
     COORD = "5f0c..."
     ACT_1 = "a3e1..."
 
-The keys are never in the code: a scenario names its file (``[bus.secoc] key_file``)
-or the environment does (:data:`KEY_FILE_ENV`, which wins). ``ftcnet keys generate
-FILE`` writes a new file from the operating system's random source
-(:func:`secrets.token_bytes`), readable by its owner only.
-
-A missing, unreadable or malformed file is a :class:`~ftcnet.errors.ConfigurationError`
-(exit 2 at the command line) that names the file and what is wrong with it.
+A scenario names its file (``[bus.secoc] key_file``) or the environment does
+(:data:`KEY_FILE_ENV`, which wins); ``ftcnet keys generate FILE`` writes a new one from
+:func:`secrets.token_bytes`, readable by its owner only. A missing, unreadable or
+malformed file is a :class:`~ftcnet.errors.ConfigurationError` naming the file.
 """
 
 from __future__ import annotations

@@ -1,13 +1,9 @@
 """The lockstep bus: simulated time, no threads, CAN arbitration and bit timing.
 
-Every frame a participant queues goes out in the next
-:meth:`~ftcnet.fieldbus.bus.FieldBus.transmit_window`, in arbitration order, and is
-appended to the receive queue of every other endpoint, stamped with its end-of-frame
-time. Per delivered frame the bus creates one :class:`~ftcnet.fieldbus.frame.Frame`
-(shared by the receivers) and nothing else.
+Each ``transmit_window`` appends the queued frames, in arbitration order and stamped
+with their end-of-frame time, to every other endpoint's receive queue: one
+:class:`~ftcnet.fieldbus.frame.Frame` per delivered frame, shared by the receivers.
 
-Examples
---------
 >>> from ftcnet.fieldbus import LockstepBus, Frame
 >>> bus = LockstepBus(bitrate=500_000)
 >>> a, b = bus.endpoint("a"), bus.endpoint("b")

@@ -1,31 +1,17 @@
 """The python-can adapter: the fieldbus endpoints over any ``can.BusABC``.
 
 :class:`PythonCanBus` has the interface of the lockstep bus (endpoints,
-``transmit_window``, ``stats``, fault injection, listeners); each endpoint owns one
-python-can bus object: ``virtual`` (one process), ``remote`` (a python-can-remote
-server, e.g. ``ws://127.0.0.1:54701/``, across processes), ``socketcan``
-(``vcan0``/``can0``) or any hardware interface by name and channel; or a
-``can.BusABC`` you pass in.
-
-``transmit_window`` sends the queued frames in arbitration order, each as a
-``can.Message`` stamped with the same simulated end-of-frame time the lockstep bus
-would give it (``virtual`` and ``remote`` keep that timestamp; real interfaces stamp
-their own). With ``synchronous=True`` (the default) it waits, after each frame, until
-every other endpoint of this process has received it, so the frames arrive in the
-same order as on a real bus, whatever the transport's threads do; frames from other
-processes received meanwhile are kept in order. ``endpoint.recv()`` returns what the
-window delivered, then polls its python-can bus without blocking.
-
-The receive timeouts are measured on an injected ``clock`` (default
-:func:`time.monotonic`), so a HIL pacer that owns time can pass its own.
-
-A lost link fails cleanly: a python-can-remote server that dies (its socket closed,
-reset or broken) raises :class:`~ftcnet.errors.BusError` from the send or receive
-that met it, and every python-can bus of the adapter is closed at once, so nothing
-fails again at interpreter exit. A server that stops answering (frozen) raises
-:class:`~ftcnet.errors.BusTimeoutError` after ``receive_timeout_s``, and
-:meth:`PythonCanBus.shutdown` returns within :data:`SHUTDOWN_TIMEOUT_S` of the clock
-whatever the server does.
+``transmit_window``, ``stats``, fault injection, listeners); each endpoint
+(:class:`PythonCanEndpoint`) owns one python-can bus object: ``virtual`` (one
+process), ``remote`` (a python-can-remote server, e.g. ``ws://127.0.0.1:54701/``,
+across processes), ``socketcan`` (``vcan0``/``can0``) or any hardware interface by
+name and channel; or a ``can.BusABC`` you pass in. :func:`message_from_frame` and
+:func:`frame_from_message` convert. The receive timeouts are measured on an injected
+``clock`` (default :func:`time.monotonic`). A lost link raises
+:class:`~ftcnet.errors.BusError` (a frozen server
+:class:`~ftcnet.errors.BusTimeoutError` after ``receive_timeout_s``), and
+:meth:`PythonCanBus.shutdown` returns within :data:`SHUTDOWN_TIMEOUT_S`. The window's
+timestamps and order: docs/design.md §5.1; the failures: §19.2.
 """
 
 from __future__ import annotations

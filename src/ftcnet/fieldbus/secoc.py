@@ -1,38 +1,16 @@
 """Authenticated frames after AUTOSAR SecOC (docs/design.md §20).
 
 Every safety-relevant frame (SYNC, EMCY, CMD, STATUS, COND, HEARTBEAT) is followed on
-the bus by its *cryptographic PDU* (AUTOSAR SecOC's "secured PDU collection": the
-authentic PDU and the authenticator travel as two frames, because an 8-byte CMD or
-STATUS leaves no room for 32 bits of authentication data in classic CAN). The
-cryptographic PDU of the frame with id ``X`` has id ``X + 0x10`` (:data:`SEC_ID_OFFSET`)
-and 5 bytes (the ``SEC*`` messages of ``ftcnet.dbc``):
-
-=====  ==========================================================================
-byte   content
-=====  ==========================================================================
-0      freshness value, truncated to its 8 least significant bits
-1-3    MAC: the 24 most significant bits of CMAC-AES-128 (NIST SP 800-38B) over
-       id (2 bytes, big endian) || authentic payload || full freshness (4 bytes,
-       big endian), with the key of the frame's sender
-4      message link: CRC-8 SAE J1850 over id and authentic payload (pairs the two
-       frames without a MAC computation; it is no protection, the MAC is)
-=====  ==========================================================================
-
-This is SecOC profile 1's authentication (24-bit truncated MAC, 8-bit truncated
-freshness): the freshness value is a per-id message counter of the sender, starting
-at 1; the receiver reconstructs the full counter as the smallest value above the
-last *accepted* one whose low 8 bits match (then one and two epochs further:
-:attr:`SecOCReceiver.verify_attempts`, for long losses). A frame is accepted only if
-its MAC verifies with that counter; only then does the receiver store the counter
-and pass the authentic frame up (to E2E, to the node). A forged frame therefore never
-advances the receiver's state, and cannot lock the genuine sender out: the next
-genuine frame still verifies. A frame whose MAC verifies with a counter at or below
-the last accepted one is a replay.
-
-The CMAC comes from the ``cryptography`` package. :class:`SecOC` memoizes MACs by
-(id, payload, freshness) in a bounded table: in one process (the lockstep engine) a
-frame's receivers find the MAC its sender computed. It is the same deterministic
-function, so every bus gives the same trajectory.
+the bus by its *cryptographic PDU*: id ``X + 0x10`` (:data:`SEC_ID_OFFSET`), 5 bytes
+(the ``SEC*`` messages of ``ftcnet.dbc``): the truncated freshness value, the 24-bit
+truncated CMAC-AES-128 (:func:`cmac_aes128`, from the ``cryptography`` package) and a
+message link (byte layout: docs/design.md §20.2). :class:`SecOCTransmitter` counts the
+freshness per id; :class:`SecOCReceiver` reconstructs it, verifies the MAC and passes a
+frame up only when it verifies (a forged frame never advances its state; a frame that
+verifies with an old counter is a replay), counting every rejection by reason
+(:data:`REJECT_REASONS`, :class:`SecurityEvent`). :class:`SecOC` memoizes MACs by (id,
+payload, freshness) in a bounded table; :class:`SecureEndpoint` puts the stack on a
+bus endpoint. Profile, verification attempts and pairing: docs/design.md §20.1-§20.2.
 """
 
 from __future__ import annotations

@@ -1,23 +1,16 @@
 """CAN frame timing and worst-case response-time analysis.
 
-Frame lengths (CAN 2.0A, ISO 11898-1), as Davis, Burns, Bril and Lukkien (2007),
+Frame lengths of CAN 2.0A (ISO 11898-1) as Davis, Burns, Bril and Lukkien (2007),
 "Controller Area Network (CAN) schedulability analysis: Refuted, revisited and
-revised", Real-Time Systems 35:239-272, count them: ``g = 34`` bits of SOF, identifier,
-control field and CRC plus ``8 s`` data bits are subject to bit stuffing; 13 bits
-(CRC delimiter, ACK slot and delimiter, 7-bit EOF and the 3-bit interframe space) are
-not. Unstuffed a frame has ``47 + 8 s`` bits (111 for 8 bytes); the worst case adds
-``floor((g + 8 s - 1) / 4)`` stuff bits (135 bits for 8 bytes), eq. (3) there.
-
-:func:`stuffed_frame_bits` counts the stuff bits of an actual frame exactly (the bit
-stream including its CRC-15), table driven (:mod:`ftcnet.fieldbus.bitstuffing`): per
-data byte one CRC-15 lookup and one lookup in a table of the stuffing state machine
-(last bit, run length), in one straight-line function per DLC
-(:mod:`ftcnet.fieldbus._generated_stuffing`).
-
-:func:`response_time_analysis` is the revised analysis of Davis et al. (2007) §4,
-eqs. (12)-(15): non-preemptive fixed priority (lower id first) with blocking by the
-longest lower-priority frame, the busy period, and every instance in it. Times are
-computed in integer nanoseconds so the ceiling functions are exact.
+revised", Real-Time Systems 35:239-272, count them: :func:`frame_bits` unstuffed,
+:func:`worst_case_frame_bits` with the worst-case stuff bits of their eq. (3),
+:func:`stuffed_frame_bits` an actual frame's bits counted exactly (table driven,
+:mod:`ftcnet.fieldbus.bitstuffing`); :func:`bit_time_s`. :func:`response_time_analysis`
+(:class:`RtaMessage`, :class:`RtaResult`, :class:`RtaReport`) is the revised analysis of
+Davis et al. (2007) §4, eqs. (12)-(15): non-preemptive fixed priority (lower id first)
+with blocking by the longest lower-priority frame, the busy period, and every
+instance in it, in integer nanoseconds so the ceiling functions are exact. The bit
+counts: docs/design.md §5.1.
 """
 
 from __future__ import annotations
