@@ -2,29 +2,14 @@
 
 :func:`install` gives every participant of an :class:`~ftcnet.sim.engine.Engine` a
 :class:`~ftcnet.fieldbus.secoc.SecureEndpoint` when the scenario has ``[bus.secoc]``,
-and attaches an :class:`Attacker` endpoint when it has ``[[bus.attacks]]``. The
-attacker is a participant that knows the DBC, E2E (CRC-8 and the alive counter:
-anyone on the bus does) and the SecOC layout, but not the keys. It reads every frame
-and, inside each attack's interval, queues its frames *before* the genuine senders'
-in each transmit window (the worst case: at equal ids the bus sends them first).
-
-Kinds (``AttackSpec.kind``):
-
-``forge``
-    The last genuine frame of ``message`` with ``signals`` changed, the E2E alive
-    counter of the next genuine frame and a valid CRC; with ``mac = "random"`` also a
-    cryptographic PDU with the expected truncated freshness, a correct message link
-    and a random MAC.
-``replay``
-    The genuine frames of ``message`` and their cryptographic PDUs as they were seen
-    ``lag_s`` earlier, byte for byte.
-``flood``
-    ``rate`` forged frames of ``message`` a cycle (each as ``forge``, random values
-    for the signals not named).
-``counter-steal``
-    The last genuine payload with the E2E counter ``skip`` values ahead and (with
-    ``mac = "random"``) a cryptographic PDU claiming the freshness ``skip`` ahead:
-    a receiver that advanced its counters on it would reject the genuine frames.
+and attaches an :class:`Attacker` endpoint when it has ``[[bus.attacks]]``;
+:func:`check` validates both, :func:`key_path` resolves the key file,
+:func:`security_events` and :func:`security_counts` report what the receivers
+rejected. The attacker knows the DBC, E2E and the SecOC layout but not the keys, reads
+every frame and, inside each attack's interval, queues its frames before the genuine
+senders' in each transmit window. Its kinds (``forge``, ``replay``, ``flood``,
+``counter-steal``) are those of :class:`~ftcnet.sim.scenario.AttackSpec`; the threat
+model and the targets: docs/design.md §20.4.
 """
 
 from __future__ import annotations

@@ -3,21 +3,14 @@
 One :class:`Engine` is one wiring of the objects the HIL runner also uses: a
 :class:`ftcnet.plant.Crane` behind one :class:`ftcnet.actuator.SimulatedDriver` per
 winch, three :class:`ftcnet.actuator.SmartActuator` nodes, the
-:class:`ftcnet.coordinator.Coordinator` and a :class:`ftcnet.fieldbus.LockstepBus`. Each
-control period (docs/interfaces.md, "One control cycle"):
-
-1. the coordinator's frames (SYNC, CMD_1..3) are queued and the bus transmits them in
-   arbitration order with CAN bit timing; each node handles what it received, then
-   runs its own timer (:meth:`ftcnet.actuator.SmartActuator.tick`: its watchdog of the
-   coordinator, and a HEARTBEAT in a period without SYNC);
-2. the nodes' frames (STATUS, COND, EMCY, HEARTBEAT) are transmitted and handed to
-   the coordinator and to the peers (who use them in the next cycle);
-3. the crane advances one period under the voltages the drivers applied.
-
-Nothing reads the wall clock (only :func:`run` measures its own duration for the
-report). Every random stream (manufacturing spread, sensor noise, bus fault injection)
-is derived from the scenario's seed with :class:`numpy.random.SeedSequence`, so the
-same scenario and seed give bit-identical traces.
+:class:`ftcnet.coordinator.Coordinator` and a :class:`ftcnet.fieldbus.LockstepBus`;
+:meth:`Engine.step` runs one control period (docs/design.md §4; docs/interfaces.md,
+"One control cycle"), in which each node also runs its own timer
+(:meth:`ftcnet.actuator.SmartActuator.tick`: its watchdog of the coordinator, and a
+HEARTBEAT in a period without SYNC). :func:`run` runs a scenario and returns its
+:class:`~ftcnet.sim.result.Result`; :func:`fault_onset_events` lists the faults'
+onsets as events. Nothing reads the wall clock but :func:`run`'s own duration, and
+every random stream comes from the scenario's seed: docs/design.md §9.
 """
 
 from __future__ import annotations

@@ -1,26 +1,16 @@
 """Figures of a run that show the method: responses, deviation, retuning, diagnosis.
 
-:func:`method_figure` draws, sharing the time axis,
-
-(a) the reference and every rope length;
-(b) the deviation ``max_i y_i - min_i y_i`` (the summand of J, eq. 29) with the
-    threshold delta of (25); each scoring window shaded and labelled with its J
-    (``Result.metrics["windows"]``, when the run was scored); the fault onsets as
-    dashed lines; the node's own diagnosis (its EMCY) and the coordinator's detection
-    (the synchronisation monitor, Fig. 7 step 2) as two different markers, each drawn
-    at the deviation the run had at that instant (not at delta); recoveries too;
-(c) every node's IMC filter constant eps over time, so each retuning of Fig. 7 shows
-    as a change of the healthy nodes' eps, with a tick per coordinator iteration;
-(d) the faulty node's identified gain k_hat and time constant tau_hat, its resistance
-    estimate R_hat and its performance index E_i (26), with the nominal values dotted;
-(e) optionally every node's control voltage.
-
-It needs only the traces and events of a :class:`~ftcnet.sim.result.Result` (and its
-metrics for the J labels), so it lives beside the result: ``Result.plot()`` is this
-figure. :func:`save_figure` writes it as PNG, PDF and SVG, each atomically.
-
-Figures are built on :class:`matplotlib.figure.Figure` with the Agg canvas: nothing
-touches pyplot's global state and no display is needed.
+:func:`method_figure` draws, sharing the time axis, (a) the reference and every rope
+length; (b) the deviation ``max_i y_i - min_i y_i`` (the summand of J, eq. 29) with the
+threshold delta of (25), each scoring window shaded and labelled with its J (when the
+run was scored), the fault onsets, the node's own diagnosis (its EMCY) and the
+coordinator's detection as two markers at the deviation of that instant, and the
+recoveries; (c) every node's IMC filter constant eps, with a tick per coordinator
+iteration; (d) the faulty node's k_hat, tau_hat, R_hat and E_i (26), the nominal values
+dotted; (e) optionally every node's control voltage. ``Result.plot()`` is this figure;
+:func:`save_figure` writes it as PNG, PDF and SVG, each atomically. Built on
+:class:`matplotlib.figure.Figure` with the Agg canvas: nothing touches pyplot's global
+state and no display is needed. Why these panels, and where it lives: docs/design.md §16.
 """
 
 from __future__ import annotations

@@ -1,19 +1,14 @@
 """Limits on scenario text checked before it is parsed: size, nesting, key depth.
 
-:mod:`tomllib` parses nested arrays and inline tables by recursion (a few hundred
-levels raise ``RecursionError``), takes time quadratic in the number of parts of a
-dotted key (20,000 parts: 8 s; 100,000: minutes), and converts integers with
-``int()``, which refuses more than 4,300 digits with a plain ``ValueError``. A
-scenario is a few kilobytes nested three levels deep, so :func:`check_toml_text`
-refuses, before any parsing, a text over :data:`MAX_SCENARIO_BYTES`, brackets nested
-deeper than :data:`MAX_NESTING` or a key of more than :data:`MAX_KEY_PARTS` dotted
-parts, with a :class:`~ftcnet.errors.ScenarioError` naming the line. The scan is one
-pass over the characters that knows TOML's four string forms and comments (brackets,
-dots and quotes inside them do not count); it checks the limits only and leaves the
-grammar to tomllib. :func:`loads_toml` then parses and turns every failure of
-tomllib into a ScenarioError.
-
-This module is layer 4 with the rest of ftcnet.sim (it imports only ftcnet.errors).
+:func:`check_toml_text` refuses, before any parsing, a text over
+:data:`MAX_SCENARIO_BYTES`, brackets nested deeper than :data:`MAX_NESTING` or a key of
+more than :data:`MAX_KEY_PARTS` dotted parts, with a
+:class:`~ftcnet.errors.ScenarioError` naming the line, in one pass over the characters
+that knows TOML's four string forms and comments and leaves the grammar to
+:mod:`tomllib`. :func:`loads_toml` then parses and turns every failure of tomllib into a
+ScenarioError. Why (tomllib's recursion, its quadratic dotted keys, Python's integer
+digit limit): docs/design.md §19.1. This module is layer 4 with the rest of
+ftcnet.sim (it imports only ftcnet.errors).
 """
 
 from __future__ import annotations

@@ -2,27 +2,14 @@
 
 A :class:`Result` holds the traces at the control rate as columns (``t_s`` and, for each
 node n = 1..3, ``r{n}_mm``, ``y{n}_mm``, ``u{n}_v``, ``eps{n}_s`` and the node's
-condition data), the coordinator's time-stamped events and the bus statistics.
-
-:meth:`Result.write` writes a results folder (docs/design.md §12)::
-
-    traces.parquet   the traces (pyarrow)
-    events.jsonl     one JSON object per event
-    summary.json     scenario, times, metrics, bus statistics, and the manifest
-                     ``files``: every file of the run
-    can.asc / .blf   the CAN log, if the scenario asks for it
-    ...              further files the caller adds (``extra_files``, e.g. the figure)
-
-The whole folder is written into a temporary sibling and renamed into place
-(:func:`ftcnet.atomic.atomic_folder`), so the folder holds one complete run: an
-interrupted run leaves the previous folder as it was, and a rerun into the same folder
-leaves no file of the earlier run behind. :meth:`Result.read` reads a folder back and
-ignores every file the manifest does not list. The CAN log goes through
-:class:`ftcnet.fieldbus.canlog.CanLogWriter` and :func:`~ftcnet.fieldbus.canlog.read_log`
-(simulated times kept exactly: within 0.5 ns in BLF, 0.5 us in ASC).
-
-The summary metrics are not computed here (layer 4 does not know the metrics of
-layer 5): the caller attaches them (``ftcnet.analysis.score``) before writing.
+condition data; :func:`trace_unit` gives a column's unit), the coordinator's
+time-stamped events (:class:`EventRecord`) and the bus statistics
+(:class:`BusSummary`). :meth:`Result.write` writes a results folder (``traces.parquet``,
+``events.jsonl``, ``summary.json`` with the manifest ``files``, the CAN log if the
+scenario asks for it, further files the caller adds with ``extra_files``) atomically;
+:meth:`Result.read` reads one back and ignores every file the manifest does not list;
+:func:`is_results_folder` tells one. The summary metrics are attached by the caller
+(``ftcnet.analysis.score``). The folder and why it is written so: docs/design.md §12.
 """
 
 from __future__ import annotations

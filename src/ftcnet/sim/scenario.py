@@ -1,19 +1,16 @@
 """Scenario files: the pydantic schema, TOML loading and ``--set`` overrides.
 
-A scenario is one TOML file (stdlib :mod:`tomllib`) describing one run of the crane:
-duration and control period, seed, the plant and its manufacturing spread, the sensors,
-the three smart actuators, the faults, the reference profile, the coordinator, the bus,
-the outputs and the scoring windows. Unknown keys are errors, and every error is a
-:class:`ftcnet.errors.ScenarioError` whose one-line message names the file, the key and
-the rule, e.g.::
-
-    scenarios/x.toml: coordinator.delta_mm: must be > 0 mm, got -1.0
-
-Overrides from the command line (``--set coordinator.delta_mm=30``) are applied to the
-parsed TOML table before validation, so they are validated like the file itself. The
-value is parsed as a TOML value (``30``, ``"paper"``, ``[1, 2]``, ``true``); a bare word
-that is not valid TOML is taken as a string. List items are addressed by index:
-``faults.0.onset_s=40`` or ``faults[0].onset_s=40``.
+A scenario is one TOML file (stdlib :mod:`tomllib`) describing one run of the crane
+(:class:`Scenario`): duration and control period, seed, the plant and its
+manufacturing spread, the sensors, the three smart actuators, the faults, the
+reference profile, the coordinator, the bus, the outputs and the scoring windows.
+Unknown keys are errors; every error is a :class:`ftcnet.errors.ScenarioError` whose
+one-line message names the file, the key and the rule. Overrides
+(``--set coordinator.delta_mm=30``) are applied to the parsed table before validation;
+the value is parsed as a TOML value (``30``, ``"paper"``, ``[1, 2]``, ``true``), a bare
+word that is not valid TOML is taken as a string, and list items are addressed by
+index (``faults.0.onset_s=40`` or ``faults[0].onset_s=40``). docs/design.md §3, §11,
+§19.1.
 """
 
 from __future__ import annotations
