@@ -1,28 +1,17 @@
 """ftcnet: fault-tolerant control of networked smart actuators.
 
 Implements, and goes beyond, Kim, Lee and Veluvolu, "Accommodation of Actuator Fault
-using Local Diagnosis and IMC-PID": IMC-PID design (:mod:`ftcnet.imc`), a crane plant
-from physics (:mod:`ftcnet.plant`), a CAN fieldbus (:mod:`ftcnet.fieldbus`), smart
-actuator nodes (:mod:`ftcnet.actuator`), the control coordinator
-(:mod:`ftcnet.coordinator`), the scenario engine (:mod:`ftcnet.sim`) and analysis
-(:mod:`ftcnet.analysis`).
-
-The everyday API is here, loaded on first use (so that ``ftcnet --version`` and
-``import ftcnet`` stay fast and import neither python-control, matplotlib nor pandas)::
-
-    import ftcnet
+using Local Diagnosis and IMC-PID": IMC-PID design, a crane plant from physics, a CAN
+fieldbus, smart actuator nodes, the control coordinator, the scenario engine and
+analysis (docs/design.md §1-§2). The everyday API, loaded on first use (§13, §16)::
 
     sc = ftcnet.load_scenario("paper_fault_paper", ["coordinator.delta_mm=30"])
     res = ftcnet.scored(ftcnet.run(sc), sc)    # traces, events, bus, metrics
     res.metrics["windows"]                      # J of eq. (29) per scoring window
-    fig = res.plot()                            # the method's figure
 
-- :func:`load_scenario`: a shipped scenario by name, or a TOML file, with overrides.
-- :func:`run`: the lockstep engine, returning a :class:`Result`.
-- :func:`score`: the metrics of a run; :func:`scored` attaches them to it.
-- :class:`Result`: traces (``to_pandas()``), events, bus statistics, ``plot()``,
-  ``plant_model(node, t)`` and ``controller(node, t)`` (python-control), ``write()``
-  and ``Result.read()`` of a results folder.
+:func:`load_scenario` (a shipped scenario or a TOML file, with overrides), :func:`run`,
+:func:`score`, :func:`scored`, :class:`Result` (traces ``to_pandas()``, events, bus,
+``plot()``, ``plant_model``/``controller`` in python-control, ``write()``, ``read()``).
 """
 
 from __future__ import annotations

@@ -1,26 +1,16 @@
 """Atomic file and folder writes: a temporary sibling, then a rename (docs/design.md §12).
 
-Every file ftcnet writes goes through this module, so that an interrupted run never
-leaves a half-written file, or a results folder mixing two runs, under a final name.
-
-- :func:`atomic_write` opens a temporary file next to the target and renames it over
-  the target when the body succeeds (text or binary).
-- :func:`atomic_path` yields the temporary *path* for writers that open the file
-  themselves (pyarrow, matplotlib, python-can), and renames it the same way.
-- :func:`atomic_folder` yields a temporary sibling *folder*; on success the previous
-  folder (if any) is moved aside and the new one renamed into place, so the target
-  holds either the whole old run or the whole new one.
-
-The temporary names start with a dot and end in ``.part`` (files) or contain
-``.part-`` (folders). On failure they are removed and the target is left as it was.
-
-A writer that is killed (SIGKILL, power loss) cannot remove its temporary; the next
-write to the same target does (:func:`remove_stale_parts`). To tell a dead writer's
-temporary from a live one's, every writer holds an exclusive ``flock`` while it
-writes: on the temporary file itself, or on a ``.lock`` sibling of the temporary
-folder. The kernel releases the lock when the writer dies, however it dies, so a
-temporary whose lock can be taken is stale; one whose lock is held is left alone.
-This module is layer 1 (it imports nothing of ftcnet but the exception tree).
+Every file ftcnet writes goes through this module. :func:`atomic_write` opens a
+temporary file next to the target and renames it over the target when the body
+succeeds (text or binary); :func:`atomic_path` yields the temporary *path* for writers
+that open the file themselves (pyarrow, matplotlib, python-can); :func:`atomic_folder`
+yields a temporary sibling *folder* and, on success, moves the previous folder aside
+and renames the new one into place, so the target holds the whole old run or the whole
+new one. The temporary names start with a dot and end in ``.part`` (files) or contain
+``.part-`` (folders); on failure they are removed and the target is left as it was.
+:func:`remove_stale_parts` removes a killed writer's temporaries, told from a live
+writer's by an ``flock`` (docs/design.md §19.4). This module is layer 1 (it imports
+nothing of ftcnet but the exception tree).
 """
 
 from __future__ import annotations

@@ -1,24 +1,16 @@
 """Progress of a long command on stderr: rich on a terminal, nothing or plain lines otherwise.
 
-Two displays share the terminal test (:func:`is_terminal`) and rich's console:
+:class:`ProgressDisplay` is what ``run``, ``reproduce`` and ``bound`` show: tasks with a
+total in their own unit (simulated seconds for a run), drawn by rich when stderr is a
+terminal (:func:`is_terminal`) and not ``--quiet``, else every call is a no-op.
+:class:`CampaignProgress` is what ``campaign run`` shows: runs done and failed, the time
+to go and the simulated seconds per wall second, as a rich bar on a terminal, off one a
+plain line every ``every_s`` seconds of wall time and one at the end. rich is imported
+only when a bar is drawn (docs/design.md §16).
 
-- :class:`ProgressDisplay` is what ``run``, ``reproduce`` and ``bound`` show while they
-  work: one or more tasks, each with a total in its own unit (simulated seconds for a
-  run), drawn by rich when stderr is a terminal and not ``--quiet``; otherwise every
-  call is a no-op, so that a pipe, a log file or a test sees the summary alone.
-- :class:`CampaignProgress` is what ``campaign run`` shows: runs done and failed, the
-  estimated time to go and the simulated seconds per wall second, as a rich bar on a
-  terminal; off one (a log file, a CI job) one plain line every ``every_s`` seconds of
-  wall time and a last one at the end.
-
-rich is imported only when a bar is drawn.
-
-Examples
---------
 >>> with ProgressDisplay("run paper_normal", enabled=False) as progress:
 ...     update = progress.task("paper_normal", total=150.0)
-...     update(75.0)            # simulated seconds done
-...     update(150.0)
+...     update(150.0)           # simulated seconds done
 """
 
 from __future__ import annotations
