@@ -1,22 +1,16 @@
 """The rig's ``--bus`` argument: which python-can transport carries the frames.
 
-Spellings (:func:`parse_bus`):
-
-``remote``
-    ``ftcnet hil`` starts a python-can-remote server (:mod:`ftcnet.hil.server`) on a
-    free 127.0.0.1 port; every part connects to it as a websocket client.
-``remote:ws://HOST:PORT/``
-    An existing python-can-remote server (how ``ftcnet node`` and ``ftcnet
-    coordinator`` join a rig started elsewhere).
-``virtual`` / ``virtual:CHANNEL``
-    python-can's in-process virtual bus: it does not leave the process, so ``ftcnet
-    hil`` runs the parts as threads of one process (same runners, same frames).
-``socketcan:CHANNEL``
-    A Linux SocketCAN interface (``vcan0``, ``can0``).
-``INTERFACE:CHANNEL``
-    Any other python-can interface by name (``pcan:PCAN_USBBUS1``, ``kvaser:0``).
-
-Anything else is an :class:`~ftcnet.errors.InputError` naming the spec.
+:func:`parse_bus` reads the spellings ``remote`` (``ftcnet hil`` starts a
+python-can-remote server, :mod:`ftcnet.hil.server`, on a free 127.0.0.1 port; every
+part connects to it as a websocket client), ``remote:ws://HOST:PORT/`` (an existing
+server: how ``ftcnet node`` and ``ftcnet coordinator`` join a rig started elsewhere),
+``virtual`` / ``virtual:CHANNEL`` (python-can's in-process bus: ``ftcnet hil`` runs the
+parts as threads of one process), ``socketcan:CHANNEL`` (a Linux SocketCAN interface:
+``vcan0``, ``can0``) and ``INTERFACE:CHANNEL`` (any other python-can interface by name:
+``pcan:PCAN_USBBUS1``, ``kvaser:0``) into a :class:`BusSpec`; anything else is an
+:class:`~ftcnet.errors.InputError` naming the spec. :func:`open_can_bus`, :func:`recv`,
+:func:`send` and :func:`port_free` are the rig's python-can calls on it
+(docs/design.md §15.2).
 """
 
 from __future__ import annotations

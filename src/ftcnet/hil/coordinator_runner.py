@@ -2,25 +2,16 @@
 
 :func:`run_coordinator` is the body of ``ftcnet coordinator`` (and of the coordinator
 process of ``ftcnet hil``). Cycle ``k`` is released at the absolute deadline
-``t0 + k T / speed`` of the monotonic clock (a sleep to each deadline, never a chain of
-relative sleeps, so lateness does not accumulate into drift); at ``--speed 0`` it is
-released as soon as every live node's STATUS of cycle ``k - 1`` arrived (or after
-``status_wait_s``). A release sends SYNC (counter ``k``) and CMD_1..n from
-:meth:`~ftcnet.coordinator.Coordinator.start_cycle` at ``t = k T``. The frames received
-between two releases go to :meth:`~ftcnet.coordinator.Coordinator.handle` just before
-the next one, in arbitration order, at the time of the cycle they answered (the order
-of the lockstep engine's second window: the coordinator decides only in
-``start_cycle``, so this loses nothing, and the arrival order of the nodes' processes
-does not change a decision); the STATUS arrivals go to the
-:class:`~ftcnet.hil.timing.TimingRecord` as they come.
-
-A node without any STATUS for ``lost_after`` (3) consecutive releases is lost:
-:meth:`~ftcnet.coordinator.Coordinator.node_lost` treats it as failed with its rope
-position unknown and stops the others. A bus that fails ends the run at once with a
-:class:`~ftcnet.errors.BusError` naming the bus; what was gathered is still written.
-
-At its end (or a failure) it writes ``coordinator.json`` (events, how it ended, lost
-nodes) and ``timing.npz`` (the timing record) to the work folder.
+``t0 + k T / speed`` of the monotonic clock (at ``--speed 0`` once every live node's
+STATUS of cycle ``k - 1`` arrived, or after ``status_wait_s``): SYNC (counter ``k``)
+and CMD_1..n from :meth:`~ftcnet.coordinator.Coordinator.start_cycle` at ``t = k T``.
+The frames received between two releases go to
+:meth:`~ftcnet.coordinator.Coordinator.handle` just before the next one, in
+arbitration order; the STATUS arrivals go to the :class:`~ftcnet.hil.timing.TimingRecord`
+as they come. A node silent for ``lost_after`` (3) releases is lost
+(:meth:`~ftcnet.coordinator.Coordinator.node_lost`); a failed bus ends the run with a
+:class:`~ftcnet.errors.BusError`, what was gathered still written (``coordinator.json``,
+``timing.npz``). Why so: docs/design.md §15.3, §15.4, §15.6.
 """
 
 from __future__ import annotations

@@ -1,23 +1,17 @@
 """Actuator drivers as plugins: the ``ftcnet.drivers`` entry-point group.
 
 A node of the rig drives its hardware through an
-:class:`~ftcnet.actuator.ActuatorDriver`. Which one is chosen by name (``ftcnet node
---driver NAME``, ``ftcnet hil --driver N=NAME``); the name is looked up among the
-entry points of the group ``ftcnet.drivers`` (:func:`importlib.metadata.entry_points`),
-so a package for a real motor board (a DAQ card, a serial motor controller) plugs in by
-declaring, in its ``pyproject.toml``::
+:class:`~ftcnet.actuator.ActuatorDriver` chosen by name (``ftcnet node --driver NAME``,
+``ftcnet hil --driver N=NAME``) among the entry points of the group ``ftcnet.drivers``
+(:func:`available_drivers`, :func:`load_driver_factory`, :func:`make_driver`). A package
+for a real board declares, in its ``pyproject.toml``::
 
     [project.entry-points."ftcnet.drivers"]
     myboard = "my_package.driver:make_driver"
 
-The entry point is a factory ``make_driver(context: DriverContext) -> ActuatorDriver``.
-A driver may also have the rig's optional hooks: ``sync(t_s)``, called on every SYNC
-before the node's cycle (a simulated plant advances to ``t_s``; hardware moves on its
-own), ``true_length_mm()`` (the ground truth a simulation knows, for the traces) and
-``close()`` (the node's exit: a real board sets 0 V and releases the port).
-
-The built-in driver ``simulated`` (:class:`SimulatedWinch`) simulates the node's own
-winch: one rope of the scenario's crane with its manufacturing spread and its faults.
+The entry point is a factory ``make_driver(context: DriverContext) -> ActuatorDriver``;
+its optional hooks: docs/design.md §15.7. The built-in ``simulated``
+(:class:`SimulatedWinch`) is one rope of the scenario's crane, spread and faults included.
 """
 
 from __future__ import annotations

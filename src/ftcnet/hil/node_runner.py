@@ -1,26 +1,16 @@
 """A smart actuator node on a python-can bus, its cycle triggered by the coordinator's SYNC.
 
 :func:`run_node` is the body of ``ftcnet node`` (and of each node process of ``ftcnet
-hil``). It opens its own python-can bus object, accepts SYNC, its CMD and the peers'
-STATUS and COND (acceptance filters), and for every frame calls
-:meth:`~ftcnet.actuator.SmartActuator.handle` with the time of the SYNC counter's
-cycle, ``t = cycle T``: the node's clock is the coordinator's. On a SYNC the driver's
-``sync(t)`` hook runs first (a simulated winch advances to ``t`` under the voltage it
-held), then the node's cycle; its frames go out at once, STATUS last (the coordinator
-measures the node's latency, and at ``--speed 0`` releases the next cycle, on it).
-
-Watchdog: SYNC missing for 3 cycles (``watchdog_cycles``: ``3 T / speed`` of wall time; at
-``--speed 0``,
-which has no period, ``sync_timeout_s``) puts the node in its safe state as the
-lockstep engine does (:meth:`~ftcnet.actuator.SmartActuator.tick`: the brake, 0 V, EMCY
-0x8130); it holds its length (:meth:`~ftcnet.actuator.SmartActuator.hold_cycle`, run on
-its own clock every period) for ``hold_s`` and exits cleanly. A bus that fails (its
-server gone) ends the node at once with a :class:`~ftcnet.errors.BusError` naming the bus.
-
-Per cycle the node appends one row of float64 to ``node{N}.trace`` in the work
-folder (cycle, true rope length, compute time, the node's trace fields), flushed every
-10 cycles, so a node killed mid-run leaves the rows it ran; at its end it writes
-``node{N}.json`` (how it ended, its counters, the SYNC frames it found missing).
+hil``). It opens its own python-can bus object and hands SYNC, its CMD and the peers'
+STATUS and COND to :meth:`~ftcnet.actuator.SmartActuator.handle` at the time of the
+SYNC counter's cycle, ``t = cycle T`` (the node's clock is the coordinator's); on a SYNC
+the driver's ``sync(t)`` hook runs first, then the node's cycle, and its frames go out
+at once, STATUS last. Without SYNC for 3 cycles the watchdog puts the node in its safe
+state (:meth:`~ftcnet.actuator.SmartActuator.tick`), holds its length for ``hold_s``
+(:meth:`~ftcnet.actuator.SmartActuator.hold_cycle`) and exits cleanly; a failed bus ends
+it with a :class:`~ftcnet.errors.BusError` naming the bus. It writes ``node{N}.trace``
+and ``node{N}.json`` to the work folder and returns a :class:`NodeRunResult`.
+Time, frame order, watchdog and files: docs/design.md §15.1, §15.3, §15.4, §15.6.
 """
 
 from __future__ import annotations

@@ -1,25 +1,16 @@
 """``ftcnet hil``: start the rig's processes, watch them, gather one run's results.
 
-:func:`run_rig` starts, in this order, the python-can-remote server (``--bus remote``),
-the CAN listener (when a CAN log is asked for), one ``ftcnet node`` process per node
-and the ``ftcnet coordinator`` process; each prints a ready line on its standard output
-once it is on the bus, and the coordinator releases its first SYNC after it is. The
-processes run in their own sessions (a Ctrl-C on the terminal reaches this process
-only, which stops them: SIGTERM, SIGKILL after 1.5 s) and are reaped with
-:func:`os.wait4`, which gives the CPU time each used.
-
-The run ends when the coordinator ends. A node that dies is the coordinator's to
-notice (:meth:`~ftcnet.coordinator.Coordinator.node_lost`); the coordinator dying is
-the nodes' (their watchdog); the bus server dying ends every part with a bus error
-(each names the bus), and the results gathered so far are written, marked incomplete.
-
-The parts' results files (traces, events, timing) are assembled here into one
-:class:`HilResult`: the traces, events and summary of ``ftcnet run`` plus the rig's own
-``hil`` block (timing figures, processes, completeness), the full timing record
-(``timing.parquet``) and the listener's CAN log.
-
-With ``--bus virtual`` (python-can's bus does not leave its process) the same runners
-run as threads of this process.
+:func:`run_rig` (options :class:`RigOptions`, checked by :func:`check_options`) starts,
+in this order, the python-can-remote server (``--bus remote``), the CAN listener (when
+a CAN log is asked for), one ``ftcnet node`` process per node and the ``ftcnet
+coordinator`` process, each in its own session; the coordinator releases its first
+SYNC once every part printed its ready line. The run ends when the coordinator ends:
+a node that dies is the coordinator's to notice, the coordinator dying is the nodes'
+(their watchdog), the bus server dying ends every part with a bus error and the
+results gathered so far are written, marked incomplete. The parts' files are assembled
+into one :class:`HilResult` (the results of ``ftcnet run`` plus a ``hil`` block and
+``timing.parquet``). With ``--bus virtual`` the same runners run as threads of this
+process. Processes, stops and results in detail: docs/design.md §15.1, §15.2, §15.6.
 """
 
 from __future__ import annotations

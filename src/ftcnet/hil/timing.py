@@ -1,21 +1,16 @@
 """The rig's timing record: what a HIL user reads first.
 
 Per control cycle ``k`` the coordinator process measures, on its monotonic clock:
-
-- ``sync_lateness_s``: the release of SYNC ``k`` after its deadline ``t0 + k T / speed``
-  (at ``--speed 0`` there is no deadline: NaN);
-- ``latency{n}_s``: node ``n``'s response, from the release of SYNC ``k`` to the
-  arrival of the STATUS of cycle ``k`` at the coordinator (NaN: never arrived);
-- ``miss{n}``: that STATUS did not arrive before SYNC ``k + 1`` was released (or never);
-- ``lost{n}``: it never arrived.
-
-The cycle a STATUS belongs to is read from its timestamp (the node stamps its frames
-with the cycle's time ``k T``; ``virtual`` and ``remote`` keep the sender's timestamp);
-on a transport that stamps its own receive time it is the cycle of the last SYNC.
-
-:meth:`TimingRecord.summary` gives the p50 / p99 / max and the counts that
-``summary.json`` and the human output carry; :meth:`TimingRecord.write_parquet` the
-full record.
+``sync_lateness_s``, the release of SYNC ``k`` after its deadline ``t0 + k T / speed``
+(NaN at ``--speed 0``, which has no deadline); ``latency{n}_s``, node ``n``'s response
+from the release of SYNC ``k`` to the arrival of the STATUS of cycle ``k`` (NaN: never
+arrived); ``miss{n}``, that STATUS did not arrive before SYNC ``k + 1`` was released (or
+never); ``lost{n}``, it never arrived. The cycle a STATUS belongs to is read from its
+timestamp (``k T``; ``virtual`` and ``remote`` keep the sender's), on a transport that
+stamps its own receive time the cycle of the last SYNC. :meth:`TimingRecord.summary`
+gives the p50 / p99 / max (:func:`percentiles`) and the counts that ``summary.json``
+and the human output carry; :meth:`TimingRecord.write_parquet` the full record
+(docs/design.md §15.5).
 """
 
 from __future__ import annotations
