@@ -1,25 +1,15 @@
 """Isolation of the faulty actuator and classification of its fault (Fig. 7 step 3).
 
-After the synchronisation monitor has detected max |y_i - y_j| > delta, the
-coordinator names the faulty node from the condition data, using the strongest
-evidence available, in this order:
-
-1. **supervisor** — a node's local supervisor reports a fault: an EMCY with a fault
-   class, or a COND ``health`` other than HEALTHY/UNKNOWN (loss of effectiveness only
-   with enough identification confidence; the total-failure tests do not rest on the
-   identification). The most confident report wins (EMCY counts as certain).
-2. **status** — a total failure seen in the STATUS stream for long enough: a rope
-   that does not move while its node drives it or while its peers move
-   (lock-in-place), or one that moves fast against its node's drive or faster than
-   its peers (hard-over at high speed, float otherwise).
-3. **model** — an identified time constant or gain off the nominal by more than the
-   tolerance (loss of effectiveness); the largest relative deviation wins.
-4. **performance** — a performance index E_i of (26) off the median of the others'
-   by more than the tolerance (loss of effectiveness).
-5. **position** — only once the caller allows a fallback: the rope farthest from the
-   median of the others, class UNKNOWN.
-
-:func:`isolate` is a pure function of the node views and the configuration.
+After the synchronisation monitor has detected max |y_i - y_j| > delta, :func:`isolate`
+names the faulty node from the condition data, with the strongest evidence available,
+in this order: **supervisor** (a node's own fault report: EMCY, or a COND health),
+**status** (a total failure seen in the STATUS stream: lock-in-place, hard-over,
+float), **model** (an identified time constant or gain off the nominal: loss of
+effectiveness), **performance** (a performance index E_i of (26) off the others'
+median: loss of effectiveness) and, only once the caller allows a fallback,
+**position** (the rope farthest from the others' median, class UNKNOWN). It is a pure
+function of the node views and the configuration. The tests behind each kind of
+evidence: docs/design.md §7.6.
 """
 
 from __future__ import annotations

@@ -2,23 +2,15 @@
 
 :class:`Procedure` takes the condition data the coordinator holds (one
 :class:`~ftcnet.coordinator.view.NodeView` per node, the rope lengths, the nodes' own
-fault reports) and returns what the CMD frames must say (a :class:`Directive`). It
-never sees a frame and calls nothing of the protocol class
-(:class:`~ftcnet.coordinator.coordinator.Coordinator`), which wraps it. Where it is in
-the procedure is its :class:`Phase`; everything else about the current fault episode is
-in one :class:`Episode` record (the faulty actuators and their diagnoses, the times, the
-iteration, the requests the nodes' reports raise).
-
-The phases: ``MONITORING`` (Fig. 7 steps 1-2), ``ISOLATING`` (step 3: an excursion of
-the filtered spread above delta looks for the condition data that explain it),
-``LOCAL_WAIT`` (``combined``: the nodes retune themselves first), ``RECONFIGURING``
-(steps 5-7: CMD RECONFIGURE, one iteration per ``evaluation_period_s``; ``repeat =
-"receding"`` while the faulty node reports its fault), and the final ``HOLDING`` and
-``STOPPED`` (the total-failure responses, under every strategy: every rope held at the
-faulty rope's length; float and hard-over also cut and brake the faulty drive). A node
-the watchdog finds silent is failed and held at its last length. The reasoning is in
-docs/design.md (sections 6.5, 7.5, 7.6 and 17); the CMD contract in
-docs/interfaces.md.
+fault reports) and returns what the CMD frames must say (a :class:`Directive`); it never
+sees a frame and calls nothing of :class:`~ftcnet.coordinator.coordinator.Coordinator`,
+which wraps it. Its place in the procedure is its :class:`Phase`: ``MONITORING`` (Fig. 7
+steps 1-2), ``ISOLATING`` (step 3), ``LOCAL_WAIT`` (``combined``: the nodes retune
+themselves first), ``RECONFIGURING`` (steps 5-7: CMD RECONFIGURE, one iteration per
+``evaluation_period_s``), and the final ``HOLDING`` and ``STOPPED`` (the total-failure
+responses); everything else about the current fault episode is one :class:`Episode`
+record. The phases and the reasoning: docs/design.md §6.5, §7.5, §7.6, §17 and §17.7;
+the CMD contract: docs/interfaces.md.
 """
 
 from __future__ import annotations
