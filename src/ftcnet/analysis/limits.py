@@ -3,34 +3,15 @@
 The paper accommodates a loss of effectiveness by retuning only the IMC filter constant
 ``eps`` of the healthy actuators (Fig. 7 steps 5-7, eq. 27). This module computes, on the
 linear loops and with python-control, how much of a fault's deviation the best such
-``eps`` removes: the relative reduction of the two-loop J of (29).
-
-The loops are the paper's IMC-PD (10) around ``k / (s (tau s + 1))``, as the nodes run
-them (the derivative on the prefiltered error, or on the measurement), without
-saturation, payload or the synchronisation term (28). (28) pulls every node towards the
-fastest and lowers every deviation, retuned or not, so the runs' J are lower than these
-linear loops'; the *relative* reduction is what this module is for. On a perfect model
-and with the derivative on the error:
-
-* healthy: ``T_h = 1 / (eps_h s + 1)`` exactly;
-* faulty, designed on the nominal ``(k, tau)`` with ``eps`` but acting on
-  ``(k', tau')``: ``T_f = (tau s + 1) / (g eps tau' s^2 + (g eps + tau) s + 1)`` with
-  ``g = k / k'``.
-
-With ``eps_h = g eps`` the two loops have the same ramp lag, and what is left is
-``T_f - T_h = g eps (tau - tau') s^2 / ((...)(g eps s + 1))``: the reference's
-acceleration drives it, and no ``eps_h`` removes it. A resistance fault of docs/design.md §7.1
-changes ``tau`` (``tau`` is proportional to R) and leaves ``k`` (``k = 1/Ke`` without
-friction), so ``g = 1`` and the whole mismatch is of that kind; a gain fault (``k``
-changed, ``tau`` not) is matched exactly. :func:`eps_match` finds the best ``eps_h`` by a
-bounded scalar minimisation (scipy's Brent method, the golden-section search with
-parabolic steps), and :func:`paper_fault_bounds` does it for the resistance faults of a
-scenario; ``ftcnet bound [SCENARIO] [--json]`` prints it.
-
-A *varying* eps is another matter: :func:`receding_match` re-chooses the healthy loops'
-eps every ``period_s`` from the loops' current state over the next ``horizon_s``, as the
-nodes do with ``coordinator.repeat = "receding"``, and measures what that leaves on the
-same linear loops (``ftcnet bound --receding``).
+``eps`` removes: the relative reduction of the two-loop J of (29). The loops
+(:func:`pd_closed_loop`) are the paper's IMC-PD (10) around ``k / (s (tau s + 1))``, as
+the nodes run them, without saturation, payload or the synchronisation term (28).
+:func:`eps_match` (:class:`EpsMatch`) finds the best constant ``eps_h`` by a bounded
+scalar minimisation (scipy's Brent method), :func:`paper_fault_bounds` does it for the
+resistance faults of a scenario (``ftcnet bound [SCENARIO] [--json]``), and
+:func:`receding_match` / :func:`paper_fault_receding` (:class:`RecedingMatch`) re-choose
+the eps every ``period_s`` over ``horizon_s`` as the receding nodes do (``ftcnet bound
+--receding``). The closed loops and why no constant eps matches: docs/design.md §7.10.
 """
 
 from __future__ import annotations

@@ -1,25 +1,17 @@
 """Performance metrics of a synchronised multi-actuator run.
 
-Pure functions on arrays (and on the event log), in the units of their inputs: rope
-lengths in mm and times in s give J in mm, IAE in mm s.
-
-- :func:`deviation_mm`: the per-sample spread max_i y_i - min_i y_i.
-- :func:`sync_index_mm`: J of eq. (29), J = (1/n) sum |y_f(i) - y_s(i)|, the mean spread
-  over the samples of a window (y_f, y_s the fastest and slowest outputs at sample i).
-- :func:`max_deviation_mm`: the largest spread in a window.
-- :func:`tracking_iae`: integrated absolute tracking error of each output.
-- :func:`time_to_resync_s`: after a fault, how long until the spread stays below delta.
-- :func:`detection_scores`, :func:`false_detections`: detection delay and isolation
-  correctness from an event log that holds the scenario's fault onsets; a fault counts
-  as detected at the earlier of the coordinator's detection and a node's own
-  diagnosis (its EMCY, logged as ``diagnosis``), and the score says which.
-- :func:`change_pct`: relative change of an index against a reference, in percent.
-- :func:`gain_changes`, :func:`time_at_bound_pct`, :func:`total_variation`: how smooth
-  the gains and the control voltages are (eps changes, time at an admissible bound,
-  the voltages' total variation).
-
-Windows are half-open, ``start_s <= t < end_s``, as Table 2's windows (15-45 s, ...)
-are read; ``None`` leaves that side open.
+Pure functions on arrays (and on the event log), in the units of their inputs (rope
+lengths in mm and times in s give J in mm, IAE in mm s): :func:`deviation_mm` (the
+per-sample spread max_i y_i - min_i y_i), :func:`sync_index_mm` (J of eq. (29), the mean
+spread over a window), :func:`max_deviation_mm`, :func:`tracking_iae`,
+:func:`time_to_resync_s` (how long after a fault until the spread stays below delta),
+:func:`detection_scores` and :func:`false_detections` (detection delay and isolation
+correctness from an event log: a fault counts as detected at the earlier of the
+coordinator's detection and a node's own diagnosis, and the score says which;
+:class:`DetectionScore`), :func:`change_pct`, and :func:`gain_changes`,
+:func:`time_at_bound_pct`, :func:`total_variation` (how smooth the gains and the
+voltages are). Windows (:func:`window_mask`) are half-open, ``start_s <= t < end_s``,
+as Table 2's are read; ``None`` leaves that side open.
 """
 
 from __future__ import annotations

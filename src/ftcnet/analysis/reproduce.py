@@ -1,27 +1,17 @@
 """The paper's experiment: Table 2 and Figs. 9-11 from the shipped scenarios.
 
-:func:`reproduce` runs the shipped paper scenarios in the engine
-
-===========================  ==========================================================
-``paper_normal``             normal condition (Fig. 9; Table 2 "Normal case", 15-45 s)
-``paper_fault_none``         fault type 1 at 30 s, type 2 at 90 s on actuator 1, no
-                             reconfiguration (Fig. 10; windows 35-65 s and 100-130 s)
-``paper_fault_paper``        the same with the paper's reconfiguration (Fig. 11): Fig. 7
-                             repeated every 0.25 s while the diagnosis stands
-``paper_fault_oneoff``       the paper's reconfiguration read literally: one retuning
-                             per excursion of the spread above delta
-``paper_fault_local``        the same with the nodes' local retuning (beyond the paper)
-``paper_fault_combined``     local retuning first, the paper's iteration after it
-===========================  ==========================================================
-
-and writes, as one folder (a temporary sibling renamed into place, with
-``manifest.json`` listing its files), ``table2.csv`` and ``table2.md`` (our J of eq. 29
-beside the paper's, and the change against our normal J as Table 2 gives it against
-the paper's) and the figures ``fig9_normal``, ``fig10_without_reconfiguration``,
-``fig11_with_reconfiguration``, ``fig11_oneoff``, ``fig11_local`` and
-``fig11_combined``, each as PNG, PDF and SVG (a figure whose run equals an earlier
-one's bit for bit is left out, with a note); with ``keep_runs`` also every scenario's
-results folder under ``runs/``.
+:func:`reproduce` runs the shipped paper scenarios in the engine (``paper_normal``,
+Fig. 9; ``paper_fault_none``, Fig. 10; ``paper_fault_paper``, Fig. 11;
+``paper_fault_oneoff``, ``paper_fault_local`` and ``paper_fault_combined``; each
+described in docs/design.md §6.6) and writes, as one folder (a temporary sibling renamed
+into place, with ``manifest.json`` listing its files; :func:`is_reproduce_folder` tells
+one), ``table2.csv`` and ``table2.md`` (our J of eq. 29 beside the paper's, and the
+change against our normal J as Table 2 gives it against the paper's;
+:class:`ReproduceReport`, one :class:`Row` per line) and the figures ``fig9_normal``,
+``fig10_without_reconfiguration``, ``fig11_with_reconfiguration``, ``fig11_oneoff``,
+``fig11_local`` and ``fig11_combined``, each as PNG, PDF and SVG (a figure whose run
+equals an earlier one's bit for bit is left out, with a note); with ``keep_runs`` also
+every scenario's results folder under ``runs/``.
 """
 
 from __future__ import annotations
