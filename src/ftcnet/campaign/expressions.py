@@ -1,23 +1,16 @@
 """Expressions of a campaign spec: ``derive`` values and ``require`` constraints.
 
-A campaign spec computes some scenario values from others (an intermittent fault's
-second onset from the first one's end) and rejects some draws (two faults at least
-20 s apart). Those are short arithmetic expressions over the run's scenario table and
-the case's variables, written in a subset of Python syntax::
-
-    faults[0].onset_s + 15
-    faults[1].onset_s >= faults[0].onset_s + 20 and faults[1].actuator != faults[0].actuator
-    [{'name': 'fault', 'start_s': faults[0].onset_s,
-      'end_s': min(duration_s, faults[0].onset_s + 30)}]
-
+:class:`Expression` evaluates a short expression over the run's scenario table and the
+case's variables, in a subset of Python syntax, e.g.
+``faults[1].onset_s >= faults[0].onset_s + 20 and faults[1].actuator != faults[0].actuator``.
 Allowed: numbers, strings, ``True``/``False``, names (a case variable, else a top-level
-scenario key), ``.key`` and ``[index]`` into tables and lists, ``+ - * / // % **``,
-comparisons (chained), ``and``/``or``/``not``, ``x if c else y``, list and table
-literals, and the functions ``min``, ``max``, ``abs``, ``round``, ``int``, ``float``.
-Nothing else: no attribute of a Python object, no call of anything but those six, so a
-spec file cannot run code. Written by hand on :mod:`ast` because Python's own ``eval``
-is not safe on a file from elsewhere and no small, maintained library evaluates this
-subset over plain dicts.
+scenario key), ``.key`` and ``[index]`` into tables and lists, ``+ - * / // % **``
+(a result of at most :data:`MAX_POW_BITS` bits), comparisons (chained), ``and``/``or``/``not``,
+``x if c else y``, list and table literals, and the functions ``min``, ``max``, ``abs``,
+``round``, ``int``, ``float``. Nothing else: no attribute of a Python object, no call
+of anything but those six, so a spec file cannot run code; anything else is an
+:class:`ExpressionError`. Why written by hand on :mod:`ast`, and the envelope's uses:
+docs/design.md §14.2.
 """
 
 from __future__ import annotations

@@ -1,24 +1,17 @@
 """The statistics of a campaign: diagnosis metrics in the DXC'10 style, J change, threshold.
 
 :func:`build_report` reads a campaign folder (:func:`ftcnet.campaign.store.read_runs`)
-and computes, per fault kind (its class in brackets) and strategy:
-
-- detection rate and false-negative rate (faults never detected), isolation accuracy
-  and classification accuracy (over the detected faults), time to detect, to isolate
-  and to settle the class (median, p95, max, s after onset);
-- false positives: the fault-free runs with any detection (rate), and false alarms per
-  hour of fault-free operation (the fault-free runs and the time before the first
-  onset of the faulty ones);
-- the classification confusion matrix (fault kind against the class settled on);
-- the change of J of eq. (29) against the same run without its faults (the fault-free
-  twin: same seed, strategy, threshold and windows; docs/design.md §14.2), in % and mm,
-  per scenario window starting at or after the first onset;
-- the time with the spread above delta after the onset;
-- the threshold study: per delta and strategy, detection rate against false-alarm rate
-  (the ROC) and detection delay.
-
-:func:`write_report` writes the tables as CSV, figures as PNG (matplotlib, Agg canvas,
-no pyplot state) and a Markdown report into one folder, atomically.
+into a :class:`CampaignReport`: per fault kind (its class in brackets) and strategy the
+detection, false-negative, isolation and classification rates and the times to
+detect, isolate and settle the class; the false positives; the classification
+confusion matrix; the change of J of eq. (29) against the fault-free twin, in % and mm,
+per window starting at or after the first onset (above :data:`SEVERE_PCT` counted); the
+time with the spread above delta after the onset; the threshold study (the ROC and the
+detection delay per delta). :data:`FIGURES` draws it (ROC, delay against delta, delay
+histograms, confusion matrix, J box plots) on matplotlib figures with the Agg canvas,
+:func:`markdown` writes the Markdown report, and :func:`write_report` writes the tables
+as CSV, the figures as PNG and the report into one folder, atomically. Every statistic
+in detail: docs/design.md §14.5.
 """
 
 from __future__ import annotations

@@ -2,20 +2,15 @@
 
 :func:`run_campaign` plans the spec (every run validated first), skips the runs already
 stored when resuming, submits the rest to a Dask cluster (a LocalCluster of worker
-processes, or an existing cluster by its scheduler's address) and writes the finished
-rows in batches (:class:`ftcnet.campaign.store.CampaignStore`): a batch is written when
-it holds ``batch_size`` rows or ``flush_s`` seconds after its first row finished,
-whether or not another run finishes in between (the loop waits for the next run with a
-timeout), and at the end. A SIGKILL so loses the runs in flight and at most the rows
-finished in the last ``flush_s`` seconds (none with ``flush_s = 0``). Runs are
-independent and deterministic, so the table does not depend on the number of workers or
-the order in which runs finish.
-
-Only what :func:`ftcnet.campaign.worker.run_one` returns is stored: a run that raised
-is stored as its error row, but a run the cluster lost (a worker killed, the scheduler
-unreachable: ``KilledWorker``, ``CommClosedError``, a cancelled future) is not stored,
-so ``--resume`` runs it again; the session then ends with a :class:`CampaignError`
-naming how many runs were lost, and a lost scheduler ends it at once.
+processes, or an existing cluster by its scheduler's address, checked by
+:func:`check_address`; :class:`PrepareWorker` imports the engine on every worker) and
+writes the finished rows in batches (:class:`ftcnet.campaign.store.CampaignStore`) of
+``batch_size`` rows or ``flush_s`` seconds, and at the end; it returns a
+:class:`CampaignOutcome`. :func:`run_serial` runs a plan in this process. Only what
+:func:`ftcnet.campaign.worker.run_one` returns is stored: a run that raised is stored as
+its error row, a run the cluster lost is not (``--resume`` runs it again) and the
+session then ends with a :class:`CampaignError` naming how many were lost. Batches,
+losses and workers in detail: docs/design.md §14.3, §14.4.
 """
 
 from __future__ import annotations

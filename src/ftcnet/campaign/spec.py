@@ -1,40 +1,17 @@
 """Campaign specs: a base scenario, cases, axes, random draws; expanded to a plan of runs.
 
-A campaign spec is one TOML file (docs/design.md §14.2 has the format and its reasons)::
-
-    name = "threshold"
-    scenario = "paper_normal"          # the base: a shipped scenario or a file
-    seed = 13                          # the campaign's own seed, for the draws
-    baselines = true                   # add every faulty run's fault-free twin
-
-    [set]                              # constants applied to the base
-    duration_s = 90.0
-
-    [axes]                             # lists: the full product
-    "coordinator.delta_mm" = [10, 25, 50]
-    seed = { integers = [1, 20] }
-
-    [[cases]]                          # named groups, each with its own tables
-    name = "resistance"
-    count = 50                         # draws per point of the axes
-    [cases.draws]
-    "faults.0" = { choice = [{ kind = "resistance", resistance_ohm = { uniform = [7.75, 46.5] } }] }
-    "faults.0.actuator" = { integers = [1, 3] }
-    "faults.0.onset_s" = { uniform = [20, 100] }
-
-Every case inherits the top-level ``set``, ``axes``, ``vars``, ``draws``, ``derive``,
-``require`` and ``count`` and adds its own (a case's axis or count replaces the
-top-level one of that name). A run is one point of the case's axes and one replicate
-``r < count``; its scenario table is the base, then ``set`` (top level, then case), the
-axis values, the ``vars`` and ``draws`` (in file order), the ``derive`` expressions
-(:mod:`ftcnet.campaign.expressions`), and it is redrawn until every ``require``
-expression holds. Replicate ``r`` of a case draws from its own random stream (the
-campaign seed, the case name and ``r``), the same at every point of the axes: common
-random numbers, so two strategies or thresholds meet the same faults and seeds.
-
+A campaign spec is one TOML file: a base scenario, top-level ``set``, ``axes``, ``vars``,
+``draws``, ``derive``, ``require`` and ``count`` tables, and named ``[[cases]]`` that
+inherit them and add their own (the format, an example and its reasons:
+docs/design.md §14.2). :func:`load_campaign` / :func:`parse_campaign` read one into a
+:class:`CampaignSpec` (its :class:`Case` and :class:`Axis` items);
+:meth:`CampaignSpec.plan` expands it into :class:`PlannedRun` items, one per point of a
+case's axes and replicate ``r < count``, each with its scenario table, its
+:func:`run_key` and its own random stream (common random numbers over the axes).
 Every run's scenario is validated (:meth:`ftcnet.sim.scenario.Scenario.from_mapping`)
 while the plan is built: a bad spec or axis raises :class:`CampaignError` naming it,
-before anything runs.
+before anything runs. :func:`shipped_campaigns`, :func:`resolve_campaign_path`,
+:func:`set_path` and :func:`plan_summary` serve the command line.
 """
 
 from __future__ import annotations

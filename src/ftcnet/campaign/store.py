@@ -1,21 +1,14 @@
 """The results of a campaign: a Parquet dataset of one row per run, written in batches.
 
-Layout of a campaign folder::
-
-    DIR/campaign.toml      the spec as it was run (its text)
-    DIR/manifest.json      campaign name, ftcnet version, SHA-256 of the spec text,
-                           the plan's run keys
-    DIR/runs/part-*.parquet  one file per batch of finished runs
-
-Every file is written through :mod:`ftcnet.atomic` (a temporary sibling renamed into
-place), so a killed campaign leaves whole batch files only: it loses the runs that were
-running or waiting in the unwritten batch, never a stored one. A run's row is keyed by
-:func:`ftcnet.campaign.spec.run_key`; :func:`read_runs` keeps one row per key (a batch
-written twice by a resumed campaign adds nothing), and :func:`stored_keys` is what
+:class:`CampaignStore` writes a campaign folder (``campaign.toml``, ``manifest.json``,
+``runs/part-*.parquet``, one file per batch of finished runs) through
+:mod:`ftcnet.atomic`, so a killed campaign leaves whole batch files only. A run's row is
+keyed by :func:`ftcnet.campaign.spec.run_key`; :func:`read_runs` keeps one row per key
+(with ``keys``, only those: what the report uses), and :func:`stored_keys` is what
 ``--resume`` skips. A resume is refused when the folder was written by another ftcnet
-version or from another spec text (its rows would be other runs); the manifest keeps
-the plan's keys, and :func:`read_runs` with ``keys`` (what the report uses) reads only
-those. The schema is fixed (:data:`SCHEMA`), the same for every batch.
+version or from another spec text. The schema is fixed (:data:`SCHEMA`, with
+:data:`WINDOW_TYPE` and :data:`FAULT_TYPE`), the same for every batch. Layout, batches,
+columns and why: docs/design.md §14.4.
 """
 
 from __future__ import annotations
