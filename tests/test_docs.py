@@ -185,3 +185,44 @@ def test_functions_with_arguments_document_them() -> None:
                        else [src / name])]
     missing = [f"{f.relative_to(src)}: {fn}" for f in files for fn in _without_parameters(f)]
     assert not missing, missing
+
+
+#: Longest module docstring, in lines (issue 12 item 7): what the module is and does; the
+#: reasons behind it belong in docs/design.md.
+MAX_MODULE_DOCSTRING_LINES = 14
+
+
+def _module_docstring_problems(src: Path) -> list[str]:
+    """Modules under ``src`` without a docstring or with one over the limit."""
+    import ast
+
+    problems = []
+    for f in sorted(src.rglob("*.py")):
+        doc = ast.get_docstring(ast.parse(f.read_text(encoding="utf-8")), clean=False)
+        name = str(f.relative_to(src))
+        if not doc or not doc.strip():
+            problems.append(f"{name}: no module docstring")
+            continue
+        n = len(doc.strip().splitlines())
+        if n > MAX_MODULE_DOCSTRING_LINES:
+            problems.append(f"{name}: module docstring of {n} lines "
+                            f"(at most {MAX_MODULE_DOCSTRING_LINES})")
+    return problems
+
+
+def test_module_docstrings_are_short_and_present() -> None:
+    # every module, the generated codec and stuffing counters included (their generator
+    # writes a short docstring; tests/fieldbus/test_generated.py keeps them its output)
+    assert not _module_docstring_problems(ROOT / "src" / "ftcnet")
+
+
+def test_module_docstring_check_finds_a_long_or_missing_one(tmp_path: Path) -> None:
+    (tmp_path / "short.py").write_text('"""One line."""\n', encoding="utf-8")
+    body = "\n".join(f"line {i}" for i in range(MAX_MODULE_DOCSTRING_LINES))
+    (tmp_path / "long.py").write_text(f'"""Title.\n{body}\n"""\n', encoding="utf-8")
+    (tmp_path / "none.py").write_text("X = 1\n", encoding="utf-8")
+    assert _module_docstring_problems(tmp_path) == [
+        f"long.py: module docstring of {MAX_MODULE_DOCSTRING_LINES + 1} lines "
+        f"(at most {MAX_MODULE_DOCSTRING_LINES})",
+        "none.py: no module docstring",
+    ]
