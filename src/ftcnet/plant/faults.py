@@ -1,6 +1,6 @@
-"""Hardware faults of a winch: the paper's fault model (16)-(18) as physical events.
+"""Hardware faults of a winch: the fault model (16)-(18) as physical events.
 
-The total failures (``alpha = 1``) and the loss of effectiveness: :class:`LossOfEffectiveness`
+The loss of effectiveness and the total failures (``alpha = 1``): :class:`LossOfEffectiveness`
 (the applied voltage is ``gamma`` times the saturated command), :class:`LockInPlace` (a
 brake holds the drum; the stalled motor still draws current), :class:`Float` (the driver
 or a clutch opens: no current, no torque, the payload runs the rope down against the
