@@ -46,6 +46,28 @@ HEARTBEAT_M0: Final = {int(m): m for m in NodeState}
 
 
 def SYNC_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the SYNC layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number:
+        ``cycle`` (0 .. 4294967295).
+    alive : int
+        Not used: the message has no E2E alive counter.
+    m : str
+        The DBC name of the message (such as ``SYNC``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(4, 'little')`` of it gives the 4 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, or outside its range.
+    """
     if len(s) != 1:
         _keys(m, s)
     acc = 0
@@ -64,6 +86,20 @@ def SYNC_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def SYNC_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the SYNC layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 4 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``SYNC``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name: ``cycle`` (0 .. 4294967295).
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 4294967295
     x0 = r
@@ -76,6 +112,31 @@ def SYNC_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def EMCY_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the EMCY layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number (an enumerated signal
+        also its enum member): ``fault_code`` (0 .. 65535),
+        ``fault_class`` (a member of FaultClass),
+        ``node_state`` (a member of NodeState).
+    alive : int
+        Not used: the message has no E2E alive counter.
+    m : str
+        The DBC name of the message (such as ``EMCY_1``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(4, 'little')`` of it gives the 4 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, not a member of its enum or
+        outside its range.
+    """
     if len(s) != 3:
         _keys(m, s)
     acc = 0
@@ -114,6 +175,27 @@ def EMCY_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def EMCY_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the EMCY layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 4 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``EMCY_1``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name: ``fault_code`` (0 .. 65535),
+        ``fault_class`` (a member of FaultClass),
+        ``node_state`` (a member of NodeState).
+
+    Raises
+    ------
+    CodecError
+        An enumerated signal's raw value names no member of its enum.
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 65535
     x0 = r
@@ -138,6 +220,28 @@ def EMCY_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def SECSYNC_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the SECSYNC layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number:
+        ``freshness`` (0 .. 255), ``mac`` (0 .. 16777215), ``link`` (0 .. 255).
+    alive : int
+        Not used: the message has no E2E alive counter.
+    m : str
+        The DBC name of the message (such as ``SECSYNC``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(5, 'little')`` of it gives the 5 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, or outside its range.
+    """
     if len(s) != 3:
         _keys(m, s)
     acc = 0
@@ -178,6 +282,21 @@ def SECSYNC_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def SECSYNC_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the SECSYNC layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 5 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``SECSYNC``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name: ``freshness`` (0 .. 255),
+        ``mac`` (0 .. 16777215), ``link`` (0 .. 255).
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 255
     x0 = r
@@ -196,6 +315,35 @@ def SECSYNC_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def CMD_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the CMD layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number (an enumerated signal
+        also its enum member): ``mode`` (a member of Mode),
+        ``reference_mm`` (0 .. 2000 mm), ``faulty_node`` (0 .. 15),
+        ``fault_class`` (a member of FaultClass), ``iteration`` (0 .. 15),
+        ``faulty_mask`` (0 .. 32767), ``sto`` (0 .. 1), ``brake`` (0 .. 1); ``alive``
+        and ``crc`` may be given too: without both, the alive counter is the argument
+        ``alive`` and the CRC 0 (the E2E sender fills it in); with one, the other is 0.
+    alive : int
+        The E2E alive counter (its low 4 bits, at bit 8; 0 .. 14 from the E2E
+        sender) when ``s`` gives neither ``alive`` nor ``crc``; else not used.
+    m : str
+        The DBC name of the message (such as ``CMD_1``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(8, 'little')`` of it gives the 8 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, not a member of its enum or
+        outside its range.
+    """
     if len(s) == 8:
         acc = (alive & 15) << 8
     else:
@@ -309,6 +457,30 @@ def CMD_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def CMD_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the CMD layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 8 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``CMD_1``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name: ``crc`` (0 .. 255),
+        ``alive`` (0 .. 14), ``mode`` (a member of Mode),
+        ``reference_mm`` (0 .. 2000 mm), ``faulty_node`` (0 .. 15),
+        ``fault_class`` (a member of FaultClass), ``iteration`` (0 .. 15),
+        ``faulty_mask`` (0 .. 32767), ``sto`` (0 .. 1), ``brake`` (0 .. 1).
+
+    Raises
+    ------
+    CodecError
+        An enumerated signal's raw value names no member of its enum or a value is
+        outside its signal's range.
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 255
     x0 = r
@@ -355,6 +527,21 @@ def CMD_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def CMD_crc(d: bytes, c0: int) -> int:
+    """The E2E CRC-8 (SAE J1850) of a CMD payload, from its data id's register on.
+
+    Parameters
+    ----------
+    d : bytes
+        The 8 data bytes; byte 0, where the CRC goes, is not read.
+    c0 : int
+        The CRC register after the message's data id, 0 .. 255
+        (:func:`ftcnet.fieldbus.crc.crc_data_id`).
+
+    Returns
+    -------
+    int
+        The CRC, 0 .. 255, equal to :func:`ftcnet.fieldbus.crc.e2e_crc` of the message.
+    """
     c = T[c0 ^ d[1]]
     c = T[c ^ d[2]]
     c = T[c ^ d[3]]
@@ -369,6 +556,33 @@ def CMD_crc(d: bytes, c0: int) -> int:
 
 
 def STATUS_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the STATUS layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number:
+        ``length_mm`` (0 .. 2000 mm), ``velocity_mm_s`` (-300 .. 300 mm/s),
+        ``voltage_v`` (-12.8 .. 12.75 V), ``perf_index_mm_s`` (0 .. 4095 mm*s);
+        ``alive`` and ``crc`` may be given too: without both, the alive counter is the
+        argument ``alive`` and the CRC 0 (the E2E sender fills it in); with one, the
+        other is 0.
+    alive : int
+        The E2E alive counter (its low 4 bits, at bit 8; 0 .. 14 from the E2E
+        sender) when ``s`` gives neither ``alive`` nor ``crc``; else not used.
+    m : str
+        The DBC name of the message (such as ``STATUS_1``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(8, 'little')`` of it gives the 8 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, or outside its range.
+    """
     if len(s) == 4:
         acc = (alive & 15) << 8
     else:
@@ -440,6 +654,28 @@ def STATUS_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def STATUS_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the STATUS layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 8 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``STATUS_1``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name: ``crc`` (0 .. 255),
+        ``alive`` (0 .. 14), ``length_mm`` (0 .. 2000 mm),
+        ``velocity_mm_s`` (-300 .. 300 mm/s), ``voltage_v`` (-12.8 .. 12.75 V),
+        ``perf_index_mm_s`` (0 .. 4095 mm*s).
+
+    Raises
+    ------
+    CodecError
+        A value is outside its signal's range.
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 255
     x0 = r
@@ -474,6 +710,21 @@ def STATUS_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def STATUS_crc(d: bytes, c0: int) -> int:
+    """The E2E CRC-8 (SAE J1850) of a STATUS payload, from its data id's register on.
+
+    Parameters
+    ----------
+    d : bytes
+        The 8 data bytes; byte 0, where the CRC goes, is not read.
+    c0 : int
+        The CRC register after the message's data id, 0 .. 255
+        (:func:`ftcnet.fieldbus.crc.crc_data_id`).
+
+    Returns
+    -------
+    int
+        The CRC, 0 .. 255, equal to :func:`ftcnet.fieldbus.crc.e2e_crc` of the message.
+    """
     c = T[c0 ^ d[1]]
     c = T[c ^ d[2]]
     c = T[c ^ d[3]]
@@ -488,6 +739,31 @@ def STATUS_crc(d: bytes, c0: int) -> int:
 
 
 def COND_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the COND layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number (an enumerated signal
+        also its enum member): ``k_mm_s_v`` (0 .. 50 mm/s/V), ``tau_s`` (0 .. 30 s),
+        ``resistance_ohm`` (0 .. 100 Ohm), ``confidence_pct`` (0 .. 100 %),
+        ``health`` (a member of FaultClass), ``eps_s`` (0 .. 15 s).
+    alive : int
+        Not used: the message has no E2E alive counter.
+    m : str
+        The DBC name of the message (such as ``COND_1``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(8, 'little')`` of it gives the 8 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, not a member of its enum or
+        outside its range.
+    """
     if len(s) != 6:
         _keys(m, s)
     acc = 0
@@ -560,6 +836,29 @@ def COND_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def COND_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the COND layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 8 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``COND_1``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name: ``k_mm_s_v`` (0 .. 50 mm/s/V),
+        ``tau_s`` (0 .. 30 s), ``resistance_ohm`` (0 .. 100 Ohm),
+        ``confidence_pct`` (0 .. 100 %), ``health`` (a member of FaultClass),
+        ``eps_s`` (0 .. 15 s).
+
+    Raises
+    ------
+    CodecError
+        An enumerated signal's raw value names no member of its enum or a value is
+        outside its signal's range.
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 8191
     x0 = r * 0.01
@@ -600,6 +899,29 @@ def COND_decode(d: bytes, m: str) -> dict[str, Any]:
 
 
 def HEARTBEAT_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
+    """Encode the signals of the HEARTBEAT layout into the payload, as an int.
+
+    Parameters
+    ----------
+    s : Mapping[str, Any]
+        The physical value of each signal by name, a real number (an enumerated signal
+        also its enum member): ``node_state`` (a member of NodeState).
+    alive : int
+        Not used: the message has no E2E alive counter.
+    m : str
+        The DBC name of the message (such as ``HEARTBEAT_1``), named in the errors.
+
+    Returns
+    -------
+    int
+        The payload: ``to_bytes(1, 'little')`` of it gives the 1 data bytes.
+
+    Raises
+    ------
+    CodecError
+        A signal missing or unknown, not a real number, not a member of its enum or
+        outside its range.
+    """
     if len(s) != 1:
         _keys(m, s)
     acc = 0
@@ -617,6 +939,26 @@ def HEARTBEAT_encode(s: Mapping[str, Any], alive: int, m: str) -> int:
 
 
 def HEARTBEAT_decode(d: bytes, m: str) -> dict[str, Any]:
+    """Decode the payload of the HEARTBEAT layout into its signals.
+
+    Parameters
+    ----------
+    d : bytes
+        The 1 data bytes of the frame (little-endian).
+    m : str
+        The DBC name of the message (such as ``HEARTBEAT_1``), named in the errors.
+
+    Returns
+    -------
+    dict[str, Any]
+        The physical value of each signal by name:
+        ``node_state`` (a member of NodeState).
+
+    Raises
+    ------
+    CodecError
+        An enumerated signal's raw value names no member of its enum.
+    """
     v = int.from_bytes(d, 'little')
     r = (v >> 0) & 255
     try:

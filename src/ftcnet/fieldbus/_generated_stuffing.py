@@ -27,6 +27,20 @@ Z7: Final = CRC15_AT[7]
 
 
 def bits0(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 0 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        Not read: the frame has no data bytes.
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 0`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 0)
     if h is None:
         h = head(aid, 0)
@@ -37,6 +51,20 @@ def bits0(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits1(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 1 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 1 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 1`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 1)
     if h is None:
         h = head(aid, 1)
@@ -54,6 +82,20 @@ def bits1(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits2(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 2 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 2 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 2`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 2)
     if h is None:
         h = head(aid, 2)
@@ -74,6 +116,20 @@ def bits2(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits3(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 3 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 3 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 3`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 3)
     if h is None:
         h = head(aid, 3)
@@ -97,6 +153,20 @@ def bits3(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits4(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 4 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 4 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 4`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 4)
     if h is None:
         h = head(aid, 4)
@@ -123,6 +193,20 @@ def bits4(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits5(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 5 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 5 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 5`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 5)
     if h is None:
         h = head(aid, 5)
@@ -152,6 +236,20 @@ def bits5(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits6(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 6 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 6 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 6`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 6)
     if h is None:
         h = head(aid, 6)
@@ -184,6 +282,20 @@ def bits6(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits7(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 7 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 7 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 7`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 7)
     if h is None:
         h = head(aid, 7)
@@ -219,6 +331,20 @@ def bits7(aid: int, d: bytes | bytearray) -> int:
 
 
 def bits8(aid: int, d: bytes | bytearray) -> int:
+    """The exact length in bits of a CAN 2.0A data frame of 8 data bytes.
+
+    Parameters
+    ----------
+    aid : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    d : bytes | bytearray
+        The 8 data bytes (another length raises ValueError).
+
+    Returns
+    -------
+    int
+        ``47 + 8 * 8`` bits (SOF to the end of the intermission) plus the stuff bits.
+    """
     h = HEADS.get((aid << 4) | 8)
     if h is None:
         h = head(aid, 8)

@@ -12,10 +12,11 @@ generated once into :mod:`ftcnet.fieldbus._generated_codec` and
 
 from __future__ import annotations
 
+import textwrap
 from enum import IntEnum
 from pathlib import Path
 
-from ftcnet.fieldbus.database import MessageSpec, dbc_sha256, message_specs
+from ftcnet.fieldbus.database import MessageSpec, SignalSpec, dbc_sha256, message_specs
 
 __all__ = [
     "codec_module_source",
@@ -33,6 +34,151 @@ tests/fieldbus/test_generated.py checks that this file is what the generator wri
 
 # ruff: noqa: E501
 '''
+
+
+def _docstring(text: str) -> list[str]:
+    """``text`` as the lines of a function's docstring, indented four spaces."""
+    lines = text.strip("\n").split("\n")
+    lines[0] = '"""' + lines[0]
+    return [("    " + s).rstrip() for s in lines] + ['    """']
+
+
+def _signal_range(sig: SignalSpec) -> str:
+    """A signal's values as a docstring says them: its enum, or range and unit."""
+    if sig.enum is not None:
+        return f"``{sig.name}`` (a member of {sig.enum.__name__})".replace(" ", "\0")
+    unit = f" {sig.unit}" if sig.unit else ""
+    lo, hi = (str(int(x)) if float(x).is_integer() else repr(x)
+              for x in (sig.minimum, sig.maximum))
+    return f"``{sig.name}`` ({lo} .. {hi}{unit})".replace(" ", "\0")  # kept on one line
+
+
+def _wrap(text: str) -> str:
+    """A docstring entry's description, wrapped at 88 columns once indented."""
+    lines = textwrap.wrap(text, 80, break_on_hyphens=False)
+    return "\n    ".join(lines).replace("\0", " ")
+
+
+def _encoder_doc(layout: str, spec: MessageSpec, optional: set[str]) -> str:
+    """The docstring of ``{layout}_encode``."""
+    required = [s for s in spec.signals if s.name not in optional]
+    enumerated = any(s.enum is not None for s in spec.signals)
+    given = ", ".join(_signal_range(s) for s in required)
+    if optional:
+        given += ("; ``alive`` and ``crc`` may be given too: without both, the alive counter"
+                  " is the argument ``alive`` and the CRC 0 (the E2E sender fills it in);"
+                  " with one, the other is 0")
+        alive = ("The E2E alive counter (its low 4 bits, at bit 8; 0 .. 14 from the E2E\n"
+                 "    sender) when ``s`` gives neither ``alive`` nor ``crc``; else not used.")
+    else:
+        alive = "Not used: the message has no E2E alive counter."
+    member = " (an enumerated signal also its enum member)" if enumerated else ""
+    s = _wrap(f"The physical value of each signal by name, a real number{member}: {given}.")
+    errors = ("missing or unknown, not a real number, "
+              + ("not a member of its enum " if enumerated else "") + "or outside its range")
+    return f"""
+Encode the signals of the {layout} layout into the payload, as an int.
+
+Parameters
+----------
+s : Mapping[str, Any]
+    {s}
+alive : int
+    {alive}
+m : str
+    The DBC name of the message (such as ``{spec.name}``), named in the errors.
+
+Returns
+-------
+int
+    The payload: ``to_bytes({spec.dlc}, 'little')`` of it gives the {spec.dlc} data bytes.
+
+Raises
+------
+CodecError
+    {_wrap(f"A signal {errors}.")}
+"""
+
+
+def _decoder_doc(layout: str, spec: MessageSpec) -> str:
+    """The docstring of ``{layout}_decode``."""
+    values = ", ".join(_signal_range(s) for s in spec.signals)
+    checks = []
+    if any(s.enum is not None for s in spec.signals):
+        checks.append("an enumerated signal's raw value names no member of its enum")
+    for sig in spec.signals:
+        if sig.enum is None:
+            tol = abs(sig.scale) * 1e-6
+            raw_lo = -(1 << (sig.length - 1)) if sig.signed else 0
+            raw_hi = (1 << (sig.length - 1)) - 1 if sig.signed else (1 << sig.length) - 1
+            if not (raw_lo * sig.scale + sig.offset >= sig.minimum - tol
+                    and raw_hi * sig.scale + sig.offset <= sig.maximum + tol):
+                checks.append("a value is outside its signal's range")
+                break
+    raises = ""
+    if checks:
+        raises = f"""
+Raises
+------
+CodecError
+    {_wrap(" or ".join(checks).capitalize() + ".")}
+"""
+    return f"""
+Decode the payload of the {layout} layout into its signals.
+
+Parameters
+----------
+d : bytes
+    The {spec.dlc} data bytes of the frame (little-endian).
+m : str
+    The DBC name of the message (such as ``{spec.name}``), named in the errors.
+
+Returns
+-------
+dict[str, Any]
+    {_wrap(f"The physical value of each signal by name: {values}.")}
+{raises}"""
+
+
+def _crc_doc(layout: str, spec: MessageSpec) -> str:
+    """The docstring of ``{layout}_crc``."""
+    return f"""
+The E2E CRC-8 (SAE J1850) of a {layout} payload, from its data id's register on.
+
+Parameters
+----------
+d : bytes
+    The {spec.dlc} data bytes; byte 0, where the CRC goes, is not read.
+c0 : int
+    The CRC register after the message's data id, 0 .. 255
+    (:func:`ftcnet.fieldbus.crc.crc_data_id`).
+
+Returns
+-------
+int
+    The CRC, 0 .. 255, equal to :func:`ftcnet.fieldbus.crc.e2e_crc` of the message.
+"""
+
+
+def _bits_doc(n: int) -> str:
+    """The docstring of ``bits{n}``."""
+    data = ("Not read: the frame has no data bytes." if n == 0 else
+            f"The {n} data bytes (another length raises ValueError).")
+    return f"""
+The exact length in bits of a CAN 2.0A data frame of {n} data bytes.
+
+Parameters
+----------
+aid : int
+    The 11-bit arbitration id, 0 .. 0x7FF.
+d : bytes | bytearray
+    {data}
+
+Returns
+-------
+int
+    ``47 + 8 * {n}`` bits (SOF to the end of the intermission) plus the stuff bits.
+"""
 
 
 def layouts(specs: tuple[MessageSpec, ...]) -> dict[str, tuple[MessageSpec, ...]]:
@@ -86,7 +232,8 @@ def layout_source(layout: str, spec: MessageSpec) -> tuple[str, dict[str, type[I
     enums: dict[str, type[IntEnum]] = {}
     optional = {"alive", "crc"} if spec.e2e else set()
     required = [s for s in spec.signals if s.name not in optional]
-    enc = [f"def {p}encode(s: Mapping[str, Any], alive: int, m: str) -> int:"]
+    enc = [f"def {p}encode(s: Mapping[str, Any], alive: int, m: str) -> int:",
+           *_docstring(_encoder_doc(layout, spec, optional))]
     if spec.e2e:
         # the usual call gives neither alive nor crc: alive comes from the E2E sender
         # (always 0..14) and crc is filled in afterwards; else check them like any signal
@@ -97,6 +244,7 @@ def layout_source(layout: str, spec: MessageSpec) -> tuple[str, dict[str, type[I
                 "    acc = 0"]
     # the decoder binds each value to a local and returns one dict display at the end
     dec = [f"def {p}decode(d: bytes, m: str) -> dict[str, Any]:",
+           *_docstring(_decoder_doc(layout, spec)),
            "    v = int.from_bytes(d, 'little')"]
     for i, sig in enumerate(spec.signals):
         mask = (1 << sig.length) - 1
@@ -190,7 +338,8 @@ def layout_source(layout: str, spec: MessageSpec) -> tuple[str, dict[str, type[I
     if spec.e2e:
         # the E2E CRC unrolled, from the register state c0 after the data id's two bytes
         # (e2e_crc is the loop this must equal; tested)
-        lines = [f"def {p}crc(d: bytes, c0: int) -> int:", "    c = T[c0 ^ d[1]]"]
+        lines = [f"def {p}crc(d: bytes, c0: int) -> int:", *_docstring(_crc_doc(layout, spec)),
+                 "    c = T[c0 ^ d[1]]"]
         lines += [f"    c = T[c ^ d[{k}]]" for k in range(2, spec.dlc)]
         lines.append("    return c ^ 255")
         source += "\n\n" + "\n".join(lines) + "\n"
@@ -275,6 +424,7 @@ def stuffing_source() -> str:
     src = []
     for n in range(9):
         lines = [f"def bits{n}(aid: int, d: bytes | bytearray) -> int:",
+                 *_docstring(_bits_doc(n)),
                  f"    h = HEADS.get((aid << 4) | {n})",
                  "    if h is None:",
                  f"        h = head(aid, {n})",
