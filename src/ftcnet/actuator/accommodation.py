@@ -70,7 +70,19 @@ class LocalAccommodation:
 
     def on_health(self, health: FaultClass) -> bool:
         """A new health class. Returns True when the node must go back to the nominal
-        gains (HEALTHY after a retuning)."""
+        gains (HEALTHY after a retuning).
+
+        Parameters
+        ----------
+        health : FaultClass
+            The node's health class just diagnosed.
+
+        Returns
+        -------
+        bool
+            True when the gains were reset to the nominal ones (HEALTHY with retuned gains
+            in use).
+        """
         if health == FaultClass.HEALTHY and self.gains is not None:
             return self.reset()
         return False

@@ -434,6 +434,17 @@ class NodeConfig:
     def from_mapping(cls, values: Mapping[str, Any]) -> NodeConfig:
         """Build a config from a mapping, rejecting unknown keys by name.
 
+        Parameters
+        ----------
+        values : Mapping[str, Any]
+            Field name to value, for any of the init fields of :class:`NodeConfig` (the
+            others keep their defaults).
+
+        Returns
+        -------
+        NodeConfig
+            The config, validated.
+
         Raises
         ------
         ConfigurationError
@@ -448,7 +459,23 @@ class NodeConfig:
         return cls(**dict(values))
 
     def replace(self, **changes: Any) -> NodeConfig:
-        """A copy with ``changes`` applied (validated; unknown names rejected)."""
+        """A copy with ``changes`` applied (validated; unknown names rejected).
+
+        Parameters
+        ----------
+        **changes : Any
+            Field name to its new value, for init fields of :class:`NodeConfig`.
+
+        Returns
+        -------
+        NodeConfig
+            The copy, validated.
+
+        Raises
+        ------
+        ConfigurationError
+            A name of ``changes`` is not a field, or the new config is invalid.
+        """
         merged = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
         unknown = sorted(set(changes) - set(merged))
         if unknown:

@@ -53,6 +53,25 @@ def imc_pd_gains(k: float, tau_s: float, eps_s: float) -> tuple[float, float]:
     """Gains of eq. (10): ``kp = 1/(k eps)`` (V/mm), ``kd = tau/(k eps)`` (V s/mm).
 
     The same rule as :func:`ftcnet.imc.paper_pd`, as bare floats for the cycle.
+
+    Parameters
+    ----------
+    k : float
+        The plant's velocity gain, mm/s per V, > 0.
+    tau_s : float
+        The plant's time constant, s, > 0.
+    eps_s : float
+        The IMC filter time constant (the closed loop's), s, > 0.
+
+    Returns
+    -------
+    tuple[float, float]
+        ``(kp, kd)``: V/mm and V s/mm.
+
+    Raises
+    ------
+    ParameterError
+        An argument is not a finite number > 0.
     """
     k = require_positive("k", k, "mm/s/V")
     tau_s = require_positive("tau_s", tau_s, "s")
@@ -70,6 +89,30 @@ def retune_gains(
     nominal loop is ``1/((tau_n s + 1)(eps s + 1))``; matching both coefficients of
     ``kp k / (tau s^2 + (1 + kd k) s + kp k)`` gives
     ``kp = tau / (k eps tau_n)`` and ``kd = ((eps + tau_n) tau / (eps tau_n) - 1) / k``.
+
+    Parameters
+    ----------
+    k : float
+        The identified velocity gain, mm/s per V, > 0.
+    tau_s : float
+        The identified time constant, s, > 0.
+    eps_s : float
+        The IMC filter time constant, s, > 0.
+    derivative : str
+        Where the derivative acts: ``"prefiltered"`` or ``"measurement"`` (any other
+        value is taken as ``"measurement"``).
+    nominal_tau_s : float
+        The nominal plant's time constant, s, > 0 (used with ``"measurement"`` only).
+
+    Returns
+    -------
+    tuple[float, float]
+        ``(kp, kd)``: V/mm and V s/mm.
+
+    Raises
+    ------
+    ParameterError
+        A number is not finite and > 0.
     """
     if derivative == "prefiltered":
         return imc_pd_gains(k, tau_s, eps_s)
@@ -106,6 +149,32 @@ def two_dof_gains(
     faster than where ``kp`` reaches ``kp_ratio_max`` times the nominal
     ``1 / (k_n eps)`` (``kp`` carries the length sensor's noise into the voltage;
     docs/design.md §18).
+
+    Parameters
+    ----------
+    k : float
+        The identified velocity gain, mm/s per V, > 0.
+    tau_s : float
+        The identified time constant, s, > 0.
+    eps_s : float
+        The IMC filter time constant, s, > 0.
+    nominal_k : float
+        The nominal velocity gain ``k_n``, mm/s per V, > 0.
+    nominal_tau_s : float
+        The nominal time constant ``tau_n``, s, > 0.
+    kp_ratio_max : float, optional
+        The largest ``kp`` as a multiple of the nominal ``1 / (k_n eps)``, > 0; default
+        3.0.
+
+    Returns
+    -------
+    tuple[float, float, float]
+        ``(kp, kd, kd_ref)``: V/mm, V s/mm, V s/mm.
+
+    Raises
+    ------
+    ParameterError
+        A number is not finite and > 0.
     """
     k = require_positive("k", k, "mm/s/V")
     tau_s = require_positive("tau_s", tau_s, "s")
@@ -187,7 +256,29 @@ class Paper28Sync:
 
 
 def make_sync_law(name: str, kf: float, delta_mm: float) -> SyncLaw:
-    """The synchronisation law called ``name`` (``"paper28"``, ``"cross"``, ``"none"``)."""
+    """The synchronisation law called ``name`` (``"paper28"``, ``"cross"``, ``"none"``).
+
+    Parameters
+    ----------
+    name : str
+        ``"paper28"``, ``"cross"`` or ``"none"``.
+    kf : float
+        The synchronisation gain, V/mm, >= 0 (not used by ``"none"``).
+    delta_mm : float
+        The lead band ``delta`` of eq. (28), mm, > 0 (``"paper28"`` only).
+
+    Returns
+    -------
+    SyncLaw
+        The law, called every cycle.
+
+    Raises
+    ------
+    ConfigurationError
+        ``name`` is none of the three.
+    ParameterError
+        ``kf`` or ``delta_mm`` out of its range, for the law that uses it.
+    """
     if name == "paper28":
         return Paper28Sync(kf, delta_mm)
     if name == "cross":
@@ -267,7 +358,20 @@ class LocalController:
         self._drf = 0.0  # the last cycle's prefiltered reference rate, mm/s
 
     def reset(self, y_mm: float, r_mm: float | None = None) -> None:
-        """Start from rest at output ``y_mm``: prefilter state at ``r_mm`` (default y)."""
+        """Start from rest at output ``y_mm``: prefilter state at ``r_mm`` (default y).
+
+        Parameters
+        ----------
+        y_mm : float
+            The output now, mm, finite.
+        r_mm : float | None, optional
+            The prefiltered reference's start, mm, finite; None (the default) is ``y_mm``.
+
+        Raises
+        ------
+        ParameterError
+            ``y_mm`` or ``r_mm`` is not finite.
+        """
         y = require_finite("y_mm", y_mm, "mm")
         self.r_f = y if r_mm is None else require_finite("r_mm", r_mm, "mm")
         self._at_rest()
@@ -280,6 +384,21 @@ class LocalController:
         reference-rate term) of the last cycle and decays with ``bumpless_s``.
         ``kd_ref``: the gain on the prefiltered reference rate (:func:`two_dof_gains`);
         None is ``kd`` (the law of eq. (10)).
+
+        Parameters
+        ----------
+        kp : float
+            The proportional gain, V/mm, >= 0.
+        kd : float
+            The derivative gain, V s/mm, >= 0.
+        kd_ref : float | None, optional
+            The gain on the prefiltered reference rate, V s/mm, >= 0; used with
+            ``derivative="prefiltered"`` only. None (the default) is ``kd``.
+
+        Raises
+        ------
+        ParameterError
+            A gain is not finite and >= 0.
         """
         kp = require_nonnegative("kp", kp, "V/mm")
         kd = require_nonnegative("kd", kd, "V s/mm")

@@ -305,7 +305,22 @@ class ResistanceEstimator:
 
     def update(self, u_prev_v: float, current_a: float, omega_rad_s: float) -> bool:
         """Feed the voltage of the period just ended, the current now and the mean motor
-        speed over the period. Returns True if the sample was used."""
+        speed over the period. Returns True if the sample was used.
+
+        Parameters
+        ----------
+        u_prev_v : float
+            The voltage applied over the period just ended, V.
+        current_a : float
+            The motor current now, A; a sample below ``min_current`` in magnitude is skipped.
+        omega_rad_s : float
+            The mean motor speed over the period, rad/s.
+
+        Returns
+        -------
+        bool
+            True if the sample was used.
+        """
         i = current_a
         if abs(i) < self.min_current:
             return False
@@ -407,7 +422,28 @@ class ElectricalResidual:
                r_hat_ohm: float, ke_hat: float, p: list[list[float]]) -> bool:
         """Feed one sample, the resistance estimate's values now and its covariance
         ``p`` (:attr:`ResistanceEstimator.P`). Returns True on the sample that raises
-        the alarm."""
+        the alarm.
+
+        Parameters
+        ----------
+        u_v : float
+            The voltage of the sample, V.
+        current_a : float
+            The motor current, A.
+        omega_rad_s : float
+            The motor speed, rad/s.
+        r_hat_ohm : float
+            The resistance estimate now, ohm.
+        ke_hat : float
+            The back-EMF constant estimate now, V s/rad.
+        p : list[list[float]]
+            The estimate's 2 x 2 covariance (:attr:`ResistanceEstimator.P`).
+
+        Returns
+        -------
+        bool
+            True on the sample that raises the alarm, else False.
+        """
         k = self._k + 1
         self._k = k
         if self.tracking and not self.alarm and k % self._every == 0:
@@ -536,6 +572,18 @@ class PerformanceIndex:
         2 or 3); it stands for each of them, as a sample stands for its one period
         (the rectangle rule), so the index stays the integral over ``rho`` seconds and
         not over ``rho / T`` cycles.
+
+        Parameters
+        ----------
+        abs_error_mm : float
+            ``|r - y|`` of the sample, mm.
+        periods : int, optional
+            How many periods the sample spans, >= 1 (default 1).
+
+        Returns
+        -------
+        float
+            The index, mm s.
         """
         buf = self._buf
         i = self._i
@@ -625,7 +673,22 @@ class SpeedObserver:
         """Advance ``periods`` periods under ``u_prev_v`` (a sample after lost SYNCs
         spans several, the voltage held all through them: the one-period transition
         applied that many times is exact), correct with ``y_mm`` (None: no valid
-        reading, predict only); return the speed estimate, mm/s."""
+        reading, predict only); return the speed estimate, mm/s.
+
+        Parameters
+        ----------
+        y_mm : float | None
+            The length measured, mm; None when there is no valid reading (predict only).
+        u_prev_v : float
+            The voltage held over the periods just ended, V.
+        periods : int, optional
+            How many periods to advance, >= 1 (default 1).
+
+        Returns
+        -------
+        float
+            The rope speed estimate, mm/s (0.0 until the first reading).
+        """
         if not self._started:
             if y_mm is None:
                 return 0.0

@@ -119,7 +119,18 @@ class SimulatedDriver:
         self._state = _CraneState.of(crane, index)
 
     def apply_voltage(self, volts: float) -> None:
-        """Hold ``volts`` (finite) for the crane's next step (the crane saturates it)."""
+        """Hold ``volts`` (finite) for the crane's next step (the crane saturates it).
+
+        Parameters
+        ----------
+        volts : float
+            The motor voltage, V, finite (the crane saturates it to its supply).
+
+        Raises
+        ------
+        ParameterError
+            ``volts`` is not a finite number.
+        """
         # x - x == 0.0: finite (math.isfinite is a generic call when compiled)
         if type(volts) is not float or not volts - volts == 0.0:
             volts = require_finite("volts", volts, "V", "SimulatedDriver.apply_voltage")
@@ -127,7 +138,15 @@ class SimulatedDriver:
 
     def set_safety(self, *, safe_torque_off: bool, brake: bool) -> None:
         """The winch's safe-torque-off contactor and holding brake
-        (:meth:`ftcnet.plant.Crane.set_safety`), from the crane's next step on."""
+        (:meth:`ftcnet.plant.Crane.set_safety`), from the crane's next step on.
+
+        Parameters
+        ----------
+        safe_torque_off : bool
+            True opens the safe-torque-off contactor (no voltage reaches the motor).
+        brake : bool
+            True engages the holding brake.
+        """
         self.crane.set_safety(self.index, safe_torque_off=safe_torque_off, brake=brake)
 
     def read_length_mm(self) -> float:

@@ -17,7 +17,13 @@ class ActuatorDriver(Protocol):
     """What a :class:`~ftcnet.actuator.SmartActuator` needs from its hardware."""
 
     def apply_voltage(self, volts: float) -> None:
-        """Command the motor voltage, V (held until the next call)."""
+        """Command the motor voltage, V (held until the next call).
+
+        Parameters
+        ----------
+        volts : float
+            The motor voltage, V.
+        """
         ...
 
     def read_length_mm(self) -> float:
@@ -44,5 +50,13 @@ class SafetyOutputs(Protocol):
     """
 
     def set_safety(self, *, safe_torque_off: bool, brake: bool) -> None:
-        """Set the safety outputs (held until the next call)."""
+        """Set the safety outputs (held until the next call).
+
+        Parameters
+        ----------
+        safe_torque_off : bool
+            True removes the motor's torque (safe torque off).
+        brake : bool
+            True engages the holding brake.
+        """
         ...

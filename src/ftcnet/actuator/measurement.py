@@ -175,6 +175,15 @@ class Measurement:
         A sample below 1 V is skipped: near 0 V the motor brakes on its own back-EMF,
         ``0 = R i + Ke w``, which fits ``(R, Ke)`` and ``(R, Ke) / gamma`` alike and
         lets the estimate drift along the scale a loss of effectiveness sets.
+
+        Parameters
+        ----------
+        u_prev_v : float
+            The voltage applied over the period just ended, V.
+        current_a : float
+            The motor current now, A.
+        omega_rad_s : float
+            The mean motor speed over the period, rad/s.
         """
         res = self.resistance
         r_th = res.theta
@@ -228,6 +237,16 @@ class Measurement:
         A gain fault is recognised where R' and Ke' moved together
         (:meth:`_gain_factor`); the resistance is then ``R' gamma_hat``, else R'
         itself (against the nominal: the spread of Ke, 3 %, stays out of it).
+
+        Parameters
+        ----------
+        has_current : bool
+            Whether the node measures its motor current.
+
+        Returns
+        -------
+        tuple[float, float] | None
+            ``(dr, dg)``, fractions (0.1 is 10 %), or None.
         """
         res = self.resistance
         if not has_current or not self.r_settled or res.updates < 100:
@@ -251,7 +270,18 @@ class Measurement:
         """The kind of a loss of effectiveness (:data:`LOE_KINDS`): ``"gain"`` where
         the effectiveness is off by ``gain_enter``, ``"resistance"`` where the
         resistance is off by ``r_enter``, else ``"mechanical"`` (the identified model
-        alone is off: friction, or no current measurement to tell)."""
+        alone is off: friction, or no current measurement to tell).
+
+        Parameters
+        ----------
+        has_current : bool
+            Whether the node measures its motor current.
+
+        Returns
+        -------
+        str
+            ``"gain"``, ``"resistance"`` or ``"mechanical"``.
+        """
         e = self.electrical(has_current)
         if e is not None:
             if e[1] >= self._gain_enter:
@@ -263,7 +293,20 @@ class Measurement:
     def achievable_speed_mm_s(self, u_max_v: float, has_current: bool) -> float:
         """The steady rope speed the winch reaches at ``u_max_v``, mm/s: ``k u_max``
         with the best known gain (the confident identification, else the electrical
-        model, else the nominal)."""
+        model, else the nominal).
+
+        Parameters
+        ----------
+        u_max_v : float
+            The largest voltage, V.
+        has_current : bool
+            Whether the node measures its motor current.
+
+        Returns
+        -------
+        float
+            The rope speed, mm/s.
+        """
         if self.confidence_pct() >= self._min_conf:
             k = self.ident.k
         elif has_current and self.resistance.updates >= 100:
@@ -279,6 +322,16 @@ class Measurement:
         With a current measurement, the settled resistance estimate decides (within a
         few tenths of a second); otherwise the identification, once confident, by its
         model; False without either.
+
+        Parameters
+        ----------
+        has_current : bool
+            Whether the node measures its motor current.
+
+        Returns
+        -------
+        bool
+            True when the plant is off the nominal model.
         """
         enter = self._loe_enter
         e = self.electrical(has_current)
@@ -331,6 +384,20 @@ class Measurement:
         and gamma within a few tenths of a second, the identifier needs five windows).
         None when neither is available, or when the electrical model is within its
         thresholds and the node runs no retuned gains (``retuned`` False).
+
+        Parameters
+        ----------
+        conf : float
+            The identification's confidence, % (:meth:`confidence_pct`).
+        has_current : bool
+            Whether the node measures its motor current.
+        retuned : bool
+            Whether the node runs retuned gains now.
+
+        Returns
+        -------
+        tuple[float, float] | None
+            ``(k, tau)``: mm/s per V and s; or None.
         """
         ident = self.ident
         if conf >= self._min_conf:

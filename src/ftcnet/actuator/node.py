@@ -363,6 +363,16 @@ class SmartActuator:
         length measured last, as a SAFE_STOP command would, and runs the cycle of a
         SYNC at ``t_s``. A HIL node process calls it when SYNC has stopped (its
         watchdog), until it exits.
+
+        Parameters
+        ----------
+        t_s : float
+            The time of the cycle on the node's clock, s.
+
+        Returns
+        -------
+        list[Frame]
+            The frames of the cycle to send.
         """
         if self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
@@ -812,6 +822,12 @@ class SmartActuator:
           brake holds the length, 0 V), reported by one EMCY 0x8130 (node state
           STOPPED); a CMD again resumes (:meth:`_watchdog_cycle`).
 
+        Parameters
+        ----------
+        t_s : float
+            The time now on the node's clock, s: the period's start (its SYNC's time when
+            one came).
+
         Returns
         -------
         list[Frame]
@@ -968,7 +984,13 @@ class SmartActuator:
 
     def trace_into(self, out: list[float]) -> None:
         """Append the values of :meth:`trace_row` to ``out``, in :data:`TRACE_FIELDS`
-        order (the engine records every cycle so: one flat list, no dict per row)."""
+        order (the engine records every cycle so: one flat list, no dict per row).
+
+        Parameters
+        ----------
+        out : list[float]
+            The list to extend, by ``len(TRACE_FIELDS)`` values.
+        """
         th = self.ident.theta  # (tau, k, c)
         r = self.reference_mm
         out.extend((

@@ -174,7 +174,20 @@ class Bumpless:
     decay: float
 
     def offset_after(self, kp: float, kd: float) -> float:
-        """The offset just after a change to ``(kp, kd)``, V."""
+        """The offset just after a change to ``(kp, kd)``, V.
+
+        Parameters
+        ----------
+        kp : float
+            The new proportional gain, V/mm.
+        kd : float
+            The new derivative gain, V s/mm.
+
+        Returns
+        -------
+        float
+            The offset, V.
+        """
         return self.offset_v + (self.kp - kp) * self.e_mm + (self.kd - kd) * self.de_mm_s
 
 
@@ -202,6 +215,45 @@ def predict_loop(
     (:class:`ftcnet.actuator.controller.LocalController`) without the peers' term;
     ``offset_v`` is its bumpless-transfer offset at the start, multiplied by
     ``offset_decay`` every step (``exp(-step_s / bumpless_s)``).
+
+    Parameters
+    ----------
+    loop : LoopModel
+        The plant and the gains.
+    r_mm : float | Sequence[float]
+        The reference, mm: a constant, or one value per step (at least one).
+    y0_mm : float
+        The output at the start, mm.
+    v0_mm_s : float
+        The rope speed at the start, mm/s.
+    rf0_mm : float
+        The prefiltered reference at the start, mm (``"prefiltered"`` only).
+    horizon_s : float
+        The horizon, s (with a constant reference: ``round(horizon_s / step_s)`` steps,
+        at least one).
+    step_s : float
+        The step, s, > 0.
+    u_max_v : float
+        The voltage limit, V: the law's voltage is saturated to ``+-u_max_v``.
+    derivative : str
+        ``"prefiltered"`` (the derivative on the prefiltered reference's error) or
+        anything else (on the measurement only).
+    ref_filter_s : float
+        The reference prefilter's time constant, s, > 0 (``"prefiltered"`` only).
+    offset_v : float, optional
+        The bumpless-transfer offset at the start, V (default 0.0).
+    offset_decay : float, optional
+        The offset's factor per step (default 1.0).
+
+    Returns
+    -------
+    Prediction
+        The outputs, the performance index, the peak voltage and the final state.
+
+    Raises
+    ------
+    ReconfigurationError
+        ``r_mm`` is an empty sequence.
     """
     h = step_s
     refs = _references(r_mm, horizon_s, h)
@@ -306,6 +358,32 @@ def retune_cost(
     ``faulty`` is the prediction of node j's loop (independent of ``eps_s``);
     ``bumpless``, this node's controller now, adds the bumpless offset the new gains
     would leave; ``loop_args`` are the keyword arguments of :func:`predict_loop`.
+
+    Parameters
+    ----------
+    eps_s : float
+        The candidate IMC filter time constant, s, > 0.
+    own : LoopModel
+        This (healthy) node's loop; only its plant is used.
+    faulty : Prediction
+        The prediction of the faulty node j's loop.
+    design_k : float
+        The design model's velocity gain, mm/s per V, > 0.
+    design_tau_s : float
+        The design model's time constant, s, > 0.
+    w1 : float
+        The weight of ``|E_k - E_j|``, the difference of the performance indices (mm s).
+    w2 : float
+        The weight of the mean ``|y_k - y_j|`` over the horizon (mm).
+    bumpless : Bumpless | None, optional
+        This node's controller now; None (the default) predicts without an offset.
+    **loop_args : Any
+        The other keyword arguments of :func:`predict_loop` (``r_mm``, ``y0_mm``, ...).
+
+    Returns
+    -------
+    float
+        ``J(eps_s)``.
     """
     kp, kd = imc_pd_gains(design_k, design_tau_s, eps_s)
     loop = LoopModel(own.k, own.tau_s, own.c_mm_s, kp, kd)
@@ -350,6 +428,56 @@ def solve_eps(
     nearly flat J does not move the gains. ``move_weight`` (with ``keep_s``) adds
     ``move_weight J(keep_s) ln(eps / keep_s)^2`` to the cost searched: move
     suppression.
+
+    Parameters
+    ----------
+    lower_s : float
+        The lower bound of the search, s, > 0.
+    upper_s : float
+        The upper bound, s, > ``lower_s``.
+    own : LoopModel
+        This (healthy) node's loop; only its plant is used.
+    faulty : LoopModel
+        The faulty node j's loop (plant and gains).
+    design_k : float
+        The design model's velocity gain, mm/s per V, > 0.
+    design_tau_s : float
+        The design model's time constant, s, > 0.
+    w1 : float
+        The weight of ``|E_k - E_j|``, the difference of the performance indices (mm s).
+    w2 : float
+        The weight of the mean ``|y_k - y_j|`` over the horizon (mm).
+    r_mm : float | Sequence[float]
+        The reference, mm, as for :func:`predict_loop`.
+    own_state : tuple[float, float, float]
+        This node's ``(y_mm, v_mm_s, r_f_mm)`` now.
+    faulty_state : tuple[float, float, float]
+        Node j's ``(y_mm, v_mm_s, r_f_mm)`` now.
+    horizon_s : float
+        The prediction horizon, s.
+    step_s : float
+        The prediction step, s, > 0.
+    u_max_v : float
+        The voltage limit, V.
+    derivative : str
+        Where the derivative acts, as for :func:`predict_loop`.
+    ref_filter_s : float
+        The reference prefilter's time constant, s.
+    xtol : float, optional
+        The golden section's tolerance on eps, s (default 1e-3).
+    bumpless : Bumpless | None, optional
+        This node's controller now, as for :func:`retune_cost` (default None).
+    keep_s : float | None, optional
+        The eps in use, s; None (the default): no dead band, no move suppression.
+    dead_band : float, optional
+        The dead band, a fraction of ``J(keep_s)`` (default 0.0).
+    move_weight : float, optional
+        The move-suppression weight, >= 0 (default 0.0: none).
+
+    Returns
+    -------
+    GoldenResult
+        The eps chosen (``x``, s) and its cost.
     """
     common: dict[str, Any] = {
         "r_mm": r_mm,
@@ -426,6 +554,41 @@ def local_retune(
     plant for a reference step of ``probe_step_mm`` from rest, needs no more than
     ``u_max_v`` (no saturation). Otherwise None: retuning itself cannot restore the
     nominal response, and the paper's strategy (the others slow down) is what is left.
+
+    Parameters
+    ----------
+    k_hat : float
+        The identified velocity gain, mm/s per V, > 0.
+    tau_hat_s : float
+        The identified time constant, s, > 0.
+    c_mm_s : float
+        The identified speed offset, mm/s.
+    eps_s : float
+        The IMC filter time constant, s, > 0.
+    nominal_tau_s : float
+        The nominal time constant, s, > 0.
+    probe_step_mm : float
+        The reference step of the authority check, mm.
+    horizon_s : float
+        The check's prediction horizon, s.
+    step_s : float
+        The prediction step, s, > 0.
+    u_max_v : float
+        The voltage limit, V.
+    derivative : str
+        ``"prefiltered"`` or ``"measurement"``.
+    ref_filter_s : float
+        The reference prefilter's time constant, s.
+
+    Returns
+    -------
+    tuple[float, float] | None
+        ``(kp, kd)`` (V/mm, V s/mm), or None without the authority.
+
+    Raises
+    ------
+    ParameterError
+        A model number or ``eps_s`` is not finite and > 0.
     """
     kp, kd = retune_gains(
         k_hat, tau_hat_s, eps_s, derivative=derivative, nominal_tau_s=nominal_tau_s
