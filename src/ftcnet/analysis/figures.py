@@ -38,14 +38,37 @@ response_figure = method_figure
 
 
 def save_png(fig: Any, path: Any, *, dpi: int = 110) -> None:
-    """Save a figure as PNG only, atomically (temporary name, then rename)."""
+    """Save a figure as PNG only, atomically (temporary name, then rename).
+
+    Parameters
+    ----------
+    fig : Any
+        A matplotlib figure.
+    path : Any
+        The file to write (str or path-like).
+    dpi : int, optional
+        The resolution, dots per inch (default 110).
+    """
     from ftcnet.atomic import atomic_with
 
     atomic_with(path, lambda p: fig.savefig(p, format="png", dpi=dpi))
 
 
 def png_writer(fig: Any, *, dpi: int = 110) -> Callable[[Path], None]:
-    """A writer ``f(path)`` saving ``fig`` as PNG, for ``Result.write(extra_files=...)``."""
+    """A writer ``f(path)`` saving ``fig`` as PNG, for ``Result.write(extra_files=...)``.
+
+    Parameters
+    ----------
+    fig : Any
+        A matplotlib figure.
+    dpi : int, optional
+        The resolution, dots per inch (default 110).
+
+    Returns
+    -------
+    Callable[[Path], None]
+        The writer.
+    """
 
     def write(path: Path) -> None:
         fig.savefig(path, format="png", dpi=dpi)

@@ -252,6 +252,16 @@ def paper_fault_bounds(scenario: Scenario | str = "paper_fault_paper") -> list[E
     is taken in the window that holds the fault's onset + 5 s (the Table 2 windows
     35-65 s and 100-130 s), or from the onset to the fault's end.
 
+    Parameters
+    ----------
+    scenario : Scenario | str, optional
+        A scenario, or the name or file of one (default ``"paper_fault_paper"``).
+
+    Returns
+    -------
+    list[EpsMatch]
+        One per resistance fault, in the scenario's order.
+
     Raises
     ------
     ScenarioError
@@ -285,6 +295,24 @@ def paper_fault_receding(
     repeats as a receding horizon, else 0.25 s and 2.5 s (``paper_fault_paper``'s),
     unless given. ``progress(label, done_s, total_s)`` reports each fault's search
     (:func:`receding_match`).
+
+    Parameters
+    ----------
+    scenario : Scenario | str, optional
+        A scenario, or the name or file of one (default ``"paper_fault_paper"``).
+    period_s : float | None, optional
+        The period of the eps search, s; None (the default) as said above.
+    horizon_s : float | None, optional
+        The prediction horizon, s; None (the default) as said above.
+    preview : bool, optional
+        Predict under the reference itself, not its extrapolation (default False).
+    progress : Callable[[str, float, float], object] | None, optional
+        Called as ``progress(label, done_s, total_s)``; None (the default): no report.
+
+    Returns
+    -------
+    list[RecedingMatch]
+        One per resistance fault, in the scenario's order.
 
     Raises
     ------
@@ -462,6 +490,43 @@ def receding_match(
     (``preview``: the reference itself); J of (29) is then taken over ``window_s``.
     ``progress(done_s, total_s)``, if given, is called after every period with the
     simulated seconds searched so far (for a progress display).
+
+    Parameters
+    ----------
+    faulty, healthy : IntegratingLag
+        The faulty subsystem as it is now, and a healthy one.
+    eps_s : float
+        The eps of the faulty loop, s, > 0.
+    t_s, r_mm : ArrayLike
+        An evenly spaced time grid, s (at least 2 points), and the reference on it, mm;
+        1-D, finite.
+    window_s : tuple[float, float]
+        ``(start, end)`` of J's evaluation, s; must hold a point of the grid.
+    period_s : float, optional
+        How often the healthy eps is chosen again, s, > 0 (default 0.25).
+    horizon_s : float, optional
+        The prediction horizon of each choice, s, > 0 (default 2.5).
+    bounds_s : tuple[float, float], optional
+        The search interval of the healthy eps, s, ``0 < low < high`` (default
+        ``(0.2, 8.0)``).
+    design : IntegratingLag | None, optional
+        The model the nodes' gains come from; None (the default) for ``healthy``.
+    derivative : str, optional
+        ``"error"`` (the default) or ``"measurement"``, as :func:`pd_closed_loop`.
+    ref_filter_s : float, optional
+        The reference prefilter's time constant ``T_r``, s, > 0 (default 1.0).
+    preview : bool, optional
+        Predict under the reference itself, not its extrapolation (default False).
+    label : str, optional
+        Carried into the result (default ``""``).
+    progress : Callable[[float, float], object] | None, optional
+        Called as ``progress(done_s, total_s)`` after every period; None (the default):
+        no report.
+
+    Returns
+    -------
+    RecedingMatch
+        The eps chosen over time and the J they leave.
 
     Raises
     ------

@@ -227,7 +227,27 @@ def total_variation(
     end_s: float | None = None,
 ) -> float:
     """Total variation sum_k |u[k+1] - u[k]| in a window, summed over the columns (a
-    control voltage's in V)."""
+    control voltage's in V).
+
+    Parameters
+    ----------
+    u : ArrayLike
+        Samples, shape (samples, columns), finite.
+    t_s : ArrayLike | None, optional
+        Sample times, s; needed only with a window (default None).
+    start_s, end_s : float | None, optional
+        The window, ``start_s <= t < end_s``, s (default None: unbounded).
+
+    Returns
+    -------
+    float
+        The total variation, in the unit of ``u``; 0.0 for fewer than two samples.
+
+    Raises
+    ------
+    ParameterError
+        ``u`` not 2-D and finite, a window without ``t_s``, or one that holds no sample.
+    """
     sel = _windowed(u, t_s, start_s, end_s)
     if sel.shape[0] < 2:
         return 0.0
@@ -240,7 +260,28 @@ def max_deviation_mm(
     start_s: float | None = None,
     end_s: float | None = None,
 ) -> float:
-    """The largest spread max_i y_i - min_i y_i over the window's samples, mm."""
+    """The largest spread max_i y_i - min_i y_i over the window's samples, mm.
+
+    Parameters
+    ----------
+    y_mm : ArrayLike
+        Outputs (rope lengths), shape (samples, outputs), mm, finite.
+    t_s : ArrayLike | None, optional
+        Sample times, s; needed only with a window (default None).
+    start_s, end_s : float | None, optional
+        The window, ``start_s <= t < end_s``, s (default None: unbounded).
+
+    Returns
+    -------
+    float
+        The largest spread, mm.
+
+    Raises
+    ------
+    ParameterError
+        ``y_mm`` not 2-D and finite, a window without ``t_s``, or one that holds no
+        sample.
+    """
     sel = _windowed(y_mm, t_s, start_s, end_s)
     return float(np.max(sel.max(axis=1) - sel.min(axis=1)))
 
@@ -346,6 +387,23 @@ def change_pct(value: float, reference: float) -> float:
     """Relative change of ``value`` against ``reference``, in percent.
 
     Table 2 of the paper: J = 29.709 against 10.2718 is +189.2 %.
+
+    Parameters
+    ----------
+    value : float
+        The new value.
+    reference : float
+        The value it is compared with; finite and nonzero.
+
+    Returns
+    -------
+    float
+        ``100 (value - reference) / |reference|``, %.
+
+    Raises
+    ------
+    ParameterError
+        ``reference`` is zero or not finite.
     """
     if not (math.isfinite(reference) and reference != 0.0):
         raise ParameterError(f"reference must be finite and nonzero, got {reference!r}")
@@ -550,6 +608,18 @@ def false_detections(
     ``diagnosis`` event whose class is not HEALTHY) count, as they do in
     :func:`detection_scores`. In a fault-free run every one is false. Returns the
     offending events.
+
+    Parameters
+    ----------
+    events : Iterable[Any]
+        The run's events (``kind`` and ``t_s`` each; a diagnosis its ``fault_class``).
+    onset_kind : str, optional
+        The kind of a fault's onset event (default ``"fault_onset"``).
+
+    Returns
+    -------
+    list[Any]
+        The false detections, in time order.
     """
     evs = sorted(events, key=lambda e: float(e.t_s))
     first_onset = next((float(e.t_s) for e in evs if _kind(e) == onset_kind), math.inf)

@@ -97,7 +97,19 @@ MANIFEST = "manifest.json"
 
 def is_reproduce_folder(path: Path) -> bool:
     """True for a folder :func:`reproduce` wrote (its manifest says so): one that a new
-    reproduction may replace whole."""
+    reproduction may replace whole.
+
+    Parameters
+    ----------
+    path : Path
+        The folder.
+
+    Returns
+    -------
+    bool
+        True when ``path`` holds a reproduction's manifest, or only the tables and
+        ``fig*.png`` of an older reproduction.
+    """
     import json
 
     try:

@@ -28,6 +28,19 @@ def score(result: Result, scenario: Scenario) -> dict[str, Any]:
     the same; per fault the detection delay, isolation correctness and time to
     re-synchronise (deviation back under delta); the tracking IAE of each rope; the
     number of false detections.
+
+    Parameters
+    ----------
+    result : Result
+        The run.
+    scenario : Scenario
+        The scenario it ran (its windows, faults, delta and actuators).
+
+    Returns
+    -------
+    dict[str, Any]
+        ``J_mm``, ``max_deviation_mm``, ``windows``, ``faults``, ``false_detections``
+        and ``tracking_iae_mm_s``.
     """
     t = result.t_s
     y = result.lengths_mm()
@@ -88,6 +101,19 @@ def score(result: Result, scenario: Scenario) -> dict[str, Any]:
 
 
 def scored(result: Result, scenario: Scenario) -> Result:
-    """Attach :func:`score` to ``result.metrics`` and return ``result``."""
+    """Attach :func:`score` to ``result.metrics`` and return ``result``.
+
+    Parameters
+    ----------
+    result : Result
+        The run; its ``metrics`` are replaced.
+    scenario : Scenario
+        The scenario it ran.
+
+    Returns
+    -------
+    Result
+        ``result`` itself.
+    """
     result.metrics = score(result, scenario)
     return result
