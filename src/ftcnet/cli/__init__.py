@@ -82,7 +82,19 @@ def build_parser(commands: Collection[str] | None = None) -> OneLineArgumentPars
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit code."""
+    """Run the command line; return the exit code.
+
+    Parameters
+    ----------
+    argv : Sequence[str] | None, optional
+        The arguments after the program name; None (the default) is ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code: the subcommand's (0 done), 2 for bad input or no subcommand
+        (one line on stderr), 130 interrupted, 1 an internal error or a broken pipe.
+    """
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
     prog = "ftcnet"

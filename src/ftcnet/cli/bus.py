@@ -27,7 +27,15 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``bus`` command with its ``analyze`` subcommand."""
+    """Add the ``bus`` command with its ``analyze`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "bus", parents=[parent], help=HELP,
         description="Fieldbus tools.",

@@ -23,7 +23,15 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``campaign`` subcommand and its ``plan``, ``run`` and ``report``."""
+    """Add the ``campaign`` subcommand and its ``plan``, ``run`` and ``report``.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "campaign", parents=[parent], help="many seeded runs on Dask, and their statistics",
         description="Campaigns: plan, run (dask.distributed) and report.",

@@ -59,6 +59,18 @@ class OneLineArgumentParser(argparse.ArgumentParser):
     """
 
     def error(self, message: str) -> NoReturn:
+        """Raise argparse's error as a :class:`UsageError`, instead of printing and exiting.
+
+        Parameters
+        ----------
+        message : str
+            argparse's message.
+
+        Raises
+        ------
+        UsageError
+            Always: the message, with the closest choices for a mistyped one.
+        """
         raise UsageError(message + _suggestion(self, message), prog=self.prog)
 
 
@@ -78,7 +90,20 @@ def _suggestion(parser: argparse.ArgumentParser, message: str) -> str:
 
 
 def did_you_mean(word: str, candidates: Iterable[str]) -> str:
-    """``" (did you mean 'x'?)"`` with the closest candidates (difflib), or ``""``."""
+    """``" (did you mean 'x'?)"`` with the closest candidates (difflib), or ``""``.
+
+    Parameters
+    ----------
+    word : str
+        The word given.
+    candidates : Iterable[str]
+        The words it may have meant.
+
+    Returns
+    -------
+    str
+        The suggestion, with its leading space, or ``""``.
+    """
     close = difflib.get_close_matches(word, list(candidates), n=2, cutoff=0.6)
     if not close:
         return ""
@@ -87,7 +112,20 @@ def did_you_mean(word: str, candidates: Iterable[str]) -> str:
 
 def unknown_options_error(parser: argparse.ArgumentParser, extra: Sequence[str]) -> UsageError:
     """The error for arguments ``parser`` (a subcommand's) does not know, with the
-    closest options it does know."""
+    closest options it does know.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    extra : Sequence[str]
+        The arguments it did not know.
+
+    Returns
+    -------
+    UsageError
+        The error, to raise.
+    """
     options = [o for a in parser._actions for o in a.option_strings]
     words = [
         arg + (did_you_mean(arg.split("=", 1)[0], options) if arg.startswith("-") else "")

@@ -19,7 +19,15 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``coordinator`` subcommand."""
+    """Add the ``coordinator`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "coordinator", parents=[parent], help="run the control coordinator on a CAN bus",
         description="Run the coordinator of a scenario on a python-can bus (SYNC master).",

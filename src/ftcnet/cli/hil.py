@@ -23,7 +23,15 @@ __all__ = ["register", "score_rig"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``hil`` subcommand."""
+    """Add the ``hil`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "hil", parents=[parent], help="run a scenario on the HIL rig (one process per part)",
         description="Run a scenario with every node and the coordinator in its own "
@@ -111,6 +119,18 @@ def score_rig(raw: Any, scenario: Any) -> Any:
     A node lost (killed) or a run cut short (its coordinator or bus gone) leaves ropes
     whose length nobody recorded; the metrics then cover the run up to the first such
     cycle (``metrics.scored_until_s``), with the windows and faults inside it.
+
+    Parameters
+    ----------
+    raw : Any
+        The rig's :class:`~ftcnet.sim.result.Result`; its ``metrics`` are replaced.
+    scenario : Any
+        The :class:`~ftcnet.sim.scenario.Scenario` it ran.
+
+    Returns
+    -------
+    Any
+        ``raw`` itself.
     """
     import numpy as np
 

@@ -20,7 +20,15 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``keys`` command with its ``generate`` subcommand."""
+    """Add the ``keys`` command with its ``generate`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser("keys", parents=[parent], help=HELP,
                               description="SecOC key files.")
     p.set_defaults(func=_no_action)

@@ -28,7 +28,15 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``log`` command with its ``decode`` subcommand."""
+    """Add the ``log`` command with its ``decode`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser("log", parents=[parent], help=HELP,
                               description="CAN log tools.")
     p.set_defaults(func=_no_action)

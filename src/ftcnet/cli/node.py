@@ -22,6 +22,11 @@ __all__ = ["add_rig_options", "part_setup", "register"]
 def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
     """The bus spec, speed and scenario of one rig part's command line.
 
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``bus``, ``speed``, ``scenario``, ``overrides``).
+
     Returns
     -------
     tuple
@@ -45,7 +50,15 @@ def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
 
 
 def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:
-    """The options every rig command takes: scenario, --set, --bus, --speed, --work."""
+    """The options every rig command takes: scenario, --set, --bus, --speed, --work.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    bus_required : bool
+        Whether ``--bus`` must be given (else it defaults to ``remote``).
+    """
     p.add_argument("scenario", help="scenario file, or the name of a shipped scenario")
     add_set_option(p)
     p.add_argument(
@@ -60,7 +73,15 @@ def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``node`` subcommand."""
+    """Add the ``node`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "node", parents=[parent], help="run one smart actuator on a CAN bus",
         description="Run one smart actuator node of a scenario on a python-can bus.",

@@ -29,7 +29,15 @@ __all__ = ["register"]
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``run`` subcommand."""
+    """Add the ``run`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "run", parents=[parent], help=HELP,
         description="Run a scenario in the lockstep engine and report metrics and events.",
@@ -97,7 +105,18 @@ def _run(args: argparse.Namespace) -> Outcome:
 
 
 def scenario_notes(scenario: Any) -> list[str]:
-    """Notes on how the scenario was adjusted (windows clipped to a shortened run)."""
+    """Notes on how the scenario was adjusted (windows clipped to a shortened run).
+
+    Parameters
+    ----------
+    scenario : Any
+        A :class:`~ftcnet.sim.scenario.Scenario` (one without ``notes`` has none).
+
+    Returns
+    -------
+    list[str]
+        The notes, possibly none.
+    """
     return list(getattr(scenario, "notes", ()) or ())
 
 

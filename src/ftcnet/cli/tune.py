@@ -41,7 +41,15 @@ _PARAMS: tuple[tuple[str, str], ...] = (
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``tune`` subcommand."""
+    """Add the ``tune`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     from ftcnet.imc import FORMS, MODEL_TYPES, RULES
 
     p = subparsers.add_parser(
@@ -81,7 +89,23 @@ def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
 
 
 def parse_intervals(specs: list[str]) -> dict[str, tuple[float, float]]:
-    """Parse ``["tau=1.5:6", "k=1.8:2.2,theta=0:1"]`` into intervals by name."""
+    """Parse ``["tau=1.5:6", "k=1.8:2.2,theta=0:1"]`` into intervals by name.
+
+    Parameters
+    ----------
+    specs : list[str]
+        The ``--uncertainty`` values: ``NAME=LOW:HIGH`` items, comma-separated.
+
+    Returns
+    -------
+    dict[str, tuple[float, float]]
+        ``(low, high)`` by name.
+
+    Raises
+    ------
+    ParameterError
+        An item not of that form, a bound not a number, or a name given twice.
+    """
     out: dict[str, tuple[float, float]] = {}
     for spec in specs:
         for item in spec.split(","):

@@ -18,7 +18,13 @@ __all__ = ["add_set_option", "register"]
 
 
 def add_set_option(parser: argparse.ArgumentParser) -> None:
-    """Add the repeatable ``--set key.path=value`` option."""
+    """Add the repeatable ``--set key.path=value`` option.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
         help="override a scenario field (TOML value), e.g. coordinator.delta_mm=30; repeatable",
@@ -26,7 +32,15 @@ def add_set_option(parser: argparse.ArgumentParser) -> None:
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:
-    """Add the ``validate`` subcommand."""
+    """Add the ``validate`` subcommand.
+
+    Parameters
+    ----------
+    subparsers : Any
+        The ``add_subparsers()`` object of the ``ftcnet`` parser.
+    parent : argparse.ArgumentParser
+        The parser of the options every subcommand takes (:func:`ftcnet.cli.common.common_parent`).
+    """
     p = subparsers.add_parser(
         "validate", parents=[parent], help=HELP,
         description="Validate a scenario TOML file (unknown keys are errors).",
