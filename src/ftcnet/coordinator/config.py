@@ -287,13 +287,36 @@ class CoordinatorConfig:
             object.__setattr__(self, "node_models", tuple(models))
 
     def nominal(self, node: int) -> tuple[float, float]:
-        """The nominal ``(k_mm_s_v, tau_s)`` of node ``node`` (1-based)."""
+        """The nominal ``(k_mm_s_v, tau_s)`` of node ``node`` (1-based).
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based; one outside ``node_models`` (or without them) gets the shared
+            nominal model.
+
+        Returns
+        -------
+        tuple[float, float]
+            ``(k, tau)``: mm/s per V and s.
+        """
         if self.node_models is not None and 1 <= node <= len(self.node_models):
             return self.node_models[node - 1]
         return self.nominal_k_mm_s_v, self.nominal_tau_s
 
     def cycles(self, duration_s: float) -> int:
-        """A duration as a whole number of control periods (at least 1)."""
+        """A duration as a whole number of control periods (at least 1).
+
+        Parameters
+        ----------
+        duration_s : float
+            The duration, s.
+
+        Returns
+        -------
+        int
+            ``round(duration_s / period_s)``, at least 1.
+        """
         return max(1, round(duration_s / self.period_s))
 
     @classmethod
@@ -304,6 +327,23 @@ class CoordinatorConfig:
 
         Keys of the scenario's ``[coordinator]`` table that belong to the nodes
         (``w1``, ``w2``, ``rho_s``, ``cond_every``) are ignored here.
+
+        Parameters
+        ----------
+        values : Mapping[str, Any]
+            Field name to value (the scenario's ``[coordinator]`` table).
+        where : str, optional
+            What the table is, for the message (default ``"coordinator"``).
+
+        Returns
+        -------
+        CoordinatorConfig
+            The config, validated.
+
+        Raises
+        ------
+        ParameterError
+            A key is neither a field nor a node key, or a value is invalid.
         """
         fields = {f.name for f in dataclasses.fields(cls)}
         node_keys = {"w1", "w2", "rho_s", "cond_every"}

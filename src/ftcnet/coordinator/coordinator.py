@@ -78,7 +78,27 @@ class Command:
 
     def set(self, reference_mm: float, mode: int, faulty_node: int, fault_class: int,
             iteration: int, faulty_mask: int = 0, sto: int = 0, brake: int = 0) -> None:
-        """Set the signals; ``changed`` records whether any differs from before."""
+        """Set the signals; ``changed`` records whether any differs from before.
+
+        Parameters
+        ----------
+        reference_mm : float
+            The reference rope length, mm.
+        mode : int
+            The :class:`~ftcnet.fieldbus.enums.Mode` value.
+        faulty_node : int
+            The node under accommodation, 1-based; 0 for none.
+        fault_class : int
+            Its :class:`~ftcnet.fieldbus.enums.FaultClass` value.
+        iteration : int
+            The reconfiguration iteration, 0 .. 15 (0 outside one).
+        faulty_mask : int, optional
+            Every diagnosed faulty node, bit n-1 for node n (default 0).
+        sto : int, optional
+            1 cuts this node's drive (safe torque off); default 0.
+        brake : int, optional
+            1 engages this node's winch brake; default 0.
+        """
         if (reference_mm != self.reference_mm or mode != self.mode
                 or faulty_node != self.faulty_node or fault_class != self.fault_class
                 or iteration != self.iteration or faulty_mask != self.faulty_mask
@@ -266,6 +286,21 @@ class Coordinator:
 
         The commands are decided from the statuses received so far (those of the
         previous cycle), see :meth:`step`.
+
+        Parameters
+        ----------
+        t_s : float
+            The cycle's time, s.
+
+        Returns
+        -------
+        list[Frame]
+            SYNC, then CMD_1 .. CMD_n (E2E-protected), to send in that order.
+
+        Raises
+        ------
+        ParameterError
+            The coordinator has no codec.
         """
         codec = self.codec
         rx = self._e2e_receiver
@@ -360,6 +395,18 @@ class Coordinator:
         Frames the coordinator does not use (SYNC, CMD, unknown ids) are ignored;
         frames that fail decoding or E2E protection are counted in
         ``frames_rejected`` and dropped.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame received.
+        t_s : float
+            The time it was received, s.
+
+        Raises
+        ------
+        ParameterError
+            The coordinator has no codec.
         """
         aid = frame.arbitration_id
         if aid in self._sent_ids:
@@ -420,7 +467,23 @@ class Coordinator:
         voltage_v: float,
         perf_index_mm_s: float,
     ) -> None:
-        """Record node ``node``'s STATUS (the decoded signals)."""
+        """Record node ``node``'s STATUS (the decoded signals).
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+        t_s : float
+            The time the STATUS was received, s.
+        length_mm : float
+            The rope length measured, mm.
+        velocity_mm_s : float
+            The rope speed, mm/s.
+        voltage_v : float
+            The motor voltage applied, V.
+        perf_index_mm_s : float
+            The node's performance index, mm s.
+        """
         v = self.views[node - 1]
         v.update_status(t_s, float(length_mm), float(velocity_mm_s), float(voltage_v),
                         float(perf_index_mm_s), self._stuck_speed_mm_s,
@@ -441,7 +504,27 @@ class Coordinator:
         health: int,
         eps_s: float,
     ) -> None:
-        """Record node ``node``'s COND (the decoded condition data)."""
+        """Record node ``node``'s COND (the decoded condition data).
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+        t_s : float
+            The time the COND was received, s.
+        k_mm_s_v : float
+            The identified velocity gain, mm/s per V.
+        tau_s : float
+            The identified time constant, s.
+        resistance_ohm : float
+            The estimated circuit resistance, ohm.
+        confidence_pct : float
+            The identification's confidence, %.
+        health : int
+            The node's :class:`~ftcnet.fieldbus.enums.FaultClass` value.
+        eps_s : float
+            The IMC filter time constant the node runs, s.
+        """
         self.views[node - 1].update_condition(
             t_s, float(k_mm_s_v), float(tau_s), float(resistance_ohm),
             float(confidence_pct), int(health), float(eps_s)
@@ -459,6 +542,19 @@ class Coordinator:
         class, with the repeat's count in the code's low nibble, when it sees a new
         fault of that class (fault type 2 after type 1): that fault's detection. The
         same frame twice (a device re-sending it) logs once.
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+        t_s : float
+            The time the EMCY was received, s.
+        fault_code : int
+            The EMCY's fault code (CiA 301 style, the repeat count in its low nibble).
+        fault_class : int
+            The :class:`~ftcnet.fieldbus.enums.FaultClass` value announced.
+        node_state : int
+            The node's :class:`~ftcnet.fieldbus.enums.NodeState` value.
         """
         v = self.views[node - 1]
         fc = int(fault_class)
@@ -475,7 +571,17 @@ class Coordinator:
         v.node_state = int(node_state)
 
     def observe_heartbeat(self, node: int, t_s: float, node_state: int) -> None:
-        """Record node ``node``'s HEARTBEAT; leaving OPERATIONAL raises an alarm."""
+        """Record node ``node``'s HEARTBEAT; leaving OPERATIONAL raises an alarm.
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+        t_s : float
+            The time the HEARTBEAT was received, s.
+        node_state : int
+            The node's :class:`~ftcnet.fieldbus.enums.NodeState` value.
+        """
         v = self.views[node - 1]
         state = int(node_state)
         if v.node_state == _OPERATIONAL and state != _OPERATIONAL:
@@ -487,7 +593,13 @@ class Coordinator:
 
     # ------------------------------------------------------------------ procedure
     def step(self, t_s: float) -> None:
-        """Advance the procedure of Fig. 7 to ``t_s`` and update :attr:`commands`."""
+        """Advance the procedure of Fig. 7 to ``t_s`` and update :attr:`commands`.
+
+        Parameters
+        ----------
+        t_s : float
+            The cycle's time, s.
+        """
         self._check_silence(t_s)
         y = self._y if (self._reported or self._all_reported()) else None
         ref = self.reference
@@ -622,6 +734,15 @@ class Coordinator:
         length, the procedure ends in ``STOPPED``. With ids below the whole schedule,
         the flood only blocks each scheduled frame by at most one frame (the blocking
         term of the response-time analysis, which already counts it): the alarm alone.
+
+        Parameters
+        ----------
+        t_s : float
+            The time of the finding, s.
+        frames : int
+            The frames with unexpected ids in the last cycle.
+        top_id : int, optional
+            The highest-priority (lowest) of their ids (default 0).
         """
         preempts = top_id < self._last_id
         self.events.record(
@@ -675,7 +796,18 @@ class Coordinator:
         return self.procedure.iteration
 
     def command(self, node: int) -> tuple[float, int, int, int, int]:
-        """The last command of node ``node`` (1-based), see :meth:`Command.as_tuple`."""
+        """The last command of node ``node`` (1-based), see :meth:`Command.as_tuple`.
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+
+        Returns
+        -------
+        tuple[float, int, int, int, int]
+            ``(reference_mm, mode, faulty_node, fault_class, iteration)``.
+        """
         return self.commands[node - 1].as_tuple()
 
     @property
@@ -713,6 +845,20 @@ class Coordinator:
         (diagnosis: the node, class UNKNOWN, status evidence); the procedure ends in
         ``STOPPED`` and the commands become SAFE_STOP. A HIL coordinator process calls
         it; the lockstep engine never loses a node.
+
+        Parameters
+        ----------
+        node : int
+            The node lost, 1 .. ``n_nodes``.
+        t_s : float
+            The time it was found lost, s.
+        cycles : int
+            The cycles without its STATUS.
+
+        Raises
+        ------
+        ParameterError
+            ``node`` is out of range.
         """
         require_int_in_range("node", node, 1, self.n_nodes)
         v = self.views[node - 1]

@@ -123,7 +123,31 @@ class EventLog(list[Event]):
         fault_class: int | None = None,
         **data: Any,
     ) -> Event:
-        """Append a new event and return it."""
+        """Append a new event and return it.
+
+        Parameters
+        ----------
+        t_s : float
+            The event's time, s, finite.
+        kind : str
+            Its kind (an :class:`EventKind` value).
+        node : int, optional
+            The node it concerns, 1-based; 0 (the default) for none or all.
+        fault_class : int | None, optional
+            The fault class it concerns; None (the default) for none.
+        **data : Any
+            The event's other fields (``reason``, ``length_mm``, ...).
+
+        Returns
+        -------
+        Event
+            The event appended.
+
+        Raises
+        ------
+        ParameterError
+            ``t_s`` is not finite.
+        """
         if not math.isfinite(t_s):
             raise ParameterError(f"t_s must be a finite time in s, got {t_s!r}")
         ev = Event(float(t_s), str(kind), int(node), fault_class, data)
@@ -131,12 +155,36 @@ class EventLog(list[Event]):
         return ev
 
     def of_kind(self, *kinds: str) -> list[Event]:
-        """Return the events whose kind is one of ``kinds``, in log order."""
+        """Return the events whose kind is one of ``kinds``, in log order.
+
+        Parameters
+        ----------
+        *kinds : str
+            The kinds wanted.
+
+        Returns
+        -------
+        list[Event]
+            The events of those kinds.
+        """
         wanted = {str(k) for k in kinds}
         return [e for e in self if str(e.kind) in wanted]
 
     def first(self, kind: str, after_s: float = -math.inf) -> Event | None:
-        """Return the first event of ``kind`` at or after ``after_s``, or ``None``."""
+        """Return the first event of ``kind`` at or after ``after_s``, or ``None``.
+
+        Parameters
+        ----------
+        kind : str
+            The kind wanted.
+        after_s : float, optional
+            The earliest time, s (default ``-inf``).
+
+        Returns
+        -------
+        Event | None
+            The event, or None.
+        """
         for e in self:
             if str(e.kind) == str(kind) and e.t_s >= after_s:
                 return e
@@ -148,5 +196,16 @@ class EventLog(list[Event]):
 
     @classmethod
     def from_events(cls, events: Iterable[Event]) -> EventLog:
-        """Build a log from any iterable of events."""
+        """Build a log from any iterable of events.
+
+        Parameters
+        ----------
+        events : Iterable[Event]
+            The events, in log order.
+
+        Returns
+        -------
+        EventLog
+            The log.
+        """
         return cls(events)

@@ -90,7 +90,19 @@ class SyncMonitor:
         self.peak_mm = 0.0
 
     def update(self, y_mm: Sequence[float]) -> int:
-        """Feed one cycle's outputs (mm); return NOTHING, DETECTED or RESYNCED."""
+        """Feed one cycle's outputs (mm); return NOTHING, DETECTED or RESYNCED.
+
+        Parameters
+        ----------
+        y_mm : Sequence[float]
+            The cycle's rope lengths, mm, one per node (at least one).
+
+        Returns
+        -------
+        int
+            DETECTED on the cycle that confirms a deviation over ``delta_mm``, RESYNCED on
+            the cycle that confirms the outputs back within it, else NOTHING.
+        """
         hi = lo = y_mm[0]
         ihi = ilo = 0
         for i in range(1, len(y_mm)):

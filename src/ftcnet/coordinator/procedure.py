@@ -170,21 +170,41 @@ class Episode:
 
     def diagnose(self, iso: Isolation, replaces: int = 0) -> None:
         """Make ``iso`` the diagnosis of the node under accommodation; ``replaces``: the
-        node of a wrong earlier isolation, dropped."""
+        node of a wrong earlier isolation, dropped.
+
+        Parameters
+        ----------
+        iso : Isolation
+            The isolation.
+        replaces : int, optional
+            The node of a wrong earlier isolation, 1-based; 0 (the default) for none.
+        """
         if replaces and replaces != iso.node:
             self.faults.pop(replaces, None)
         self.faults[iso.node] = iso
         self.primary = iso.node
 
     def add(self, iso: Isolation) -> None:
-        """Record another faulty actuator beside the one under accommodation."""
+        """Record another faulty actuator beside the one under accommodation.
+
+        Parameters
+        ----------
+        iso : Isolation
+            The isolation of the other faulty actuator.
+        """
         self.faults[iso.node] = iso
         if not self.primary:
             self.primary = iso.node
 
     def clear(self, node: int) -> None:
         """Node ``node``'s fault cleared; the next diagnosed node (if any) becomes the
-        one under accommodation."""
+        one under accommodation.
+
+        Parameters
+        ----------
+        node : int
+            The node whose fault cleared, 1-based.
+        """
         self.faults.pop(node, None)
         if self.primary == node or not self.faults:
             self.primary = next(iter(self.faults), 0)
@@ -352,6 +372,13 @@ class Procedure:
         A loss-of-effectiveness report starts the procedure without waiting for the
         spread (repeat ``"receding"``); a total failure of the node under accommodation
         switches to its response. Both take effect at the next :meth:`decide`.
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+        fault_class : int
+            The :class:`~ftcnet.fieldbus.enums.FaultClass` value it announced.
         """
         ep = self.episode
         if self._receding and fault_class == _LOE_VALUE and self.phase is _MONITORING:
@@ -372,7 +399,13 @@ class Procedure:
         return self.hold_mm[v.node - 1]
 
     def lost(self, node: int) -> None:
-        """The watchdog found node ``node`` silent: it is failed (next :meth:`decide`)."""
+        """The watchdog found node ``node`` silent: it is failed (next :meth:`decide`).
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+        """
         if node not in self.episode.faults or (
                 self.episode.faults[node].evidence != "watchdog"):
             self.episode.lost.add(node)

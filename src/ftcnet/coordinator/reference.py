@@ -78,7 +78,18 @@ class ReferenceProfile:
     # ----------------------------------------------------------------- generators
     @classmethod
     def constant(cls, level_mm: float) -> ReferenceProfile:
-        """A constant reference."""
+        """A constant reference.
+
+        Parameters
+        ----------
+        level_mm : float
+            The level, mm.
+
+        Returns
+        -------
+        ReferenceProfile
+            The profile.
+        """
         return cls([0.0], [level_mm], name="constant")
 
     @classmethod
@@ -140,7 +151,29 @@ class ReferenceProfile:
     def ramp(
         cls, start_mm: float, end_mm: float, start_s: float, duration_s: float
     ) -> ReferenceProfile:
-        """Hold ``start_mm``, ramp linearly to ``end_mm`` over ``duration_s``, hold."""
+        """Hold ``start_mm``, ramp linearly to ``end_mm`` over ``duration_s``, hold.
+
+        Parameters
+        ----------
+        start_mm : float
+            The level before the ramp, mm, finite.
+        end_mm : float
+            The level after it, mm, finite.
+        start_s : float
+            When the ramp starts, s, >= 0.
+        duration_s : float
+            How long it lasts, s, > 0.
+
+        Returns
+        -------
+        ReferenceProfile
+            The profile.
+
+        Raises
+        ------
+        ParameterError
+            An argument out of its range.
+        """
         a = require_finite("start_mm", start_mm, "mm")
         b = require_finite("end_mm", end_mm, "mm")
         t0 = require_nonnegative("start_s", start_s, "s")
@@ -167,6 +200,35 @@ class ReferenceProfile:
         ``low_mm``; with ``first="low"`` the low part comes first. Edges stop at
         ``duration_s`` (after which the last level is held). With ``max_rate_mm_s`` the
         edges are ramps at that rate starting at the edge times.
+
+        Parameters
+        ----------
+        low_mm : float
+            The low level, mm, finite.
+        high_mm : float
+            The high level, mm, finite.
+        period_s : float
+            The period, s, > 0.
+        duration_s : float
+            When the edges stop, s, > 0 (at most 200 000 edges).
+        start_s : float, optional
+            When the first period starts, s, >= 0 (default 0.0).
+        duty : float, optional
+            The fraction of a period at the first level, in (0, 1) (default 0.5).
+        first : str, optional
+            ``"high"`` (the default) or ``"low"``: the level each period starts with.
+        max_rate_mm_s : float | None, optional
+            The edges' ramp rate, mm/s; None (the default): steps.
+
+        Returns
+        -------
+        ReferenceProfile
+            The profile.
+
+        Raises
+        ------
+        ParameterError
+            An argument out of its range, or too many edges.
         """
         low = require_finite("low_mm", low_mm, "mm")
         high = require_finite("high_mm", high_mm, "mm")
@@ -210,6 +272,23 @@ class ReferenceProfile:
 
         ``interpolation="linear"`` joins the points by straight lines;
         ``"previous"`` holds each point's level until the next point (steps).
+
+        Parameters
+        ----------
+        points : Sequence[tuple[float, float]]
+            ``(t_s, level_mm)`` pairs, at least one (increasing times for ``"previous"``).
+        interpolation : str, optional
+            ``"linear"`` (the default) or ``"previous"``.
+
+        Returns
+        -------
+        ReferenceProfile
+            The profile.
+
+        Raises
+        ------
+        ParameterError
+            A bad interpolation, no points, a point not a pair, or times not increasing.
         """
         if interpolation not in ("linear", "previous"):
             raise ParameterError(
@@ -257,6 +336,20 @@ class ReferenceProfile:
 
         Unknown kinds or keys raise :class:`ftcnet.errors.ParameterError` naming
         ``where``.
+
+        Parameters
+        ----------
+        spec : Mapping[str, Any] | Any
+            The table, or a ``ReferenceSpec``.
+        duration_s : float
+            The scenario's duration, s, > 0 (where a square wave's edges stop).
+        where : str, optional
+            What the table is, for the messages (default ``"reference"``).
+
+        Returns
+        -------
+        ReferenceProfile
+            The profile, named for its kind.
         """
         if hasattr(spec, "model_dump"):
             spec = spec.model_dump()
@@ -318,7 +411,18 @@ class ReferenceProfile:
         return self._v[0]
 
     def value_mm(self, t_s: float) -> float:
-        """r(t) in mm; O(1) for non-decreasing successive ``t_s``."""
+        """r(t) in mm; O(1) for non-decreasing successive ``t_s``.
+
+        Parameters
+        ----------
+        t_s : float
+            The time, s.
+
+        Returns
+        -------
+        float
+            The reference, mm (the first level before the first point, the last after).
+        """
         t = self._t
         i = self._i
         if t_s < t[i]:
@@ -333,7 +437,18 @@ class ReferenceProfile:
         return v0 + (self._v[i + 1] - v0) * (t_s - t[i]) / (t[i + 1] - t[i])
 
     def rate_mm_s(self, t_s: float) -> float:
-        """dr/dt at ``t_s`` (right derivative), mm/s; 0 on holds and at steps."""
+        """dr/dt at ``t_s`` (right derivative), mm/s; 0 on holds and at steps.
+
+        Parameters
+        ----------
+        t_s : float
+            The time, s.
+
+        Returns
+        -------
+        float
+            The slope, mm/s.
+        """
         t = self._t
         i = max(bisect.bisect_right(t, t_s) - 1, 0)
         if i >= self._n - 1 or t_s < t[0]:
@@ -341,7 +456,18 @@ class ReferenceProfile:
         return (self._v[i + 1] - self._v[i]) / (t[i + 1] - t[i])
 
     def sample_mm(self, t_s: ArrayLike) -> NDArray[np.float64]:
-        """r(t) at many times at once, mm (vectorised, same values as value_mm)."""
+        """r(t) at many times at once, mm (vectorised, same values as value_mm).
+
+        Parameters
+        ----------
+        t_s : ArrayLike
+            The times, s.
+
+        Returns
+        -------
+        NDArray[np.float64]
+            The reference at each time, mm, of the shape of ``t_s``.
+        """
         ts = np.asarray(t_s, dtype=float)
         t = np.asarray(self._t)
         v = np.asarray(self._v)

@@ -146,6 +146,27 @@ class NodeView:
         Stuck: |velocity| < ``stuck_speed_mm_s`` while |voltage| > ``drive_v``.
         Runaway: |velocity| > ``runaway_speed_mm_s`` against a voltage of the other
         sign and magnitude above ``drive_v`` (the rope moves whatever it is told).
+
+        Parameters
+        ----------
+        t_s : float
+            The time the STATUS was received, s.
+        length_mm : float
+            The rope length measured, mm.
+        velocity_mm_s : float
+            The rope speed, mm/s.
+        voltage_v : float
+            The motor voltage applied, V.
+        perf_index_mm_s : float
+            The node's performance index, mm s.
+        stuck_speed_mm_s : float
+            The speed below which a driven rope counts as stuck, mm/s.
+        runaway_speed_mm_s : float
+            The speed above which a rope driven the other way counts as running away, mm/s.
+        drive_v : float
+            The voltage magnitude above which the rope counts as driven, V.
+        filter_s : float, optional
+            The length filter's time constant, s (default 0.0: no filtering).
         """
         lf = self.length_f_mm
         dt = t_s - self.t_status_s
@@ -188,7 +209,25 @@ class NodeView:
         health: int,
         eps_s: float,
     ) -> None:
-        """Record a COND frame's condition data."""
+        """Record a COND frame's condition data.
+
+        Parameters
+        ----------
+        t_s : float
+            The time the COND was received, s.
+        k_mm_s_v : float
+            The identified velocity gain, mm/s per V.
+        tau_s : float
+            The identified time constant, s.
+        resistance_ohm : float
+            The estimated circuit resistance, ohm.
+        confidence_pct : float
+            The identification's confidence, %.
+        health : int
+            The node's :class:`~ftcnet.fieldbus.enums.FaultClass` value.
+        eps_s : float
+            The IMC filter time constant the node runs, s.
+        """
         self.k_mm_s_v = k_mm_s_v
         self.tau_s = tau_s
         self.resistance_ohm = resistance_ohm
