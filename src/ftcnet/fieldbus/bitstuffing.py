@@ -47,7 +47,18 @@ def _crc15_byte(crc: int, byte: int) -> int:
 
 
 def crc15_can(data: bytes | bytearray) -> int:
-    """CRC-15/CAN (poly 0x4599, init 0) of whole bytes; ``b"123456789"`` gives 0x059E."""
+    """CRC-15/CAN (poly 0x4599, init 0) of whole bytes; ``b"123456789"`` gives 0x059E.
+
+    Parameters
+    ----------
+    data : bytes | bytearray
+        The bytes, MSB first.
+
+    Returns
+    -------
+    int
+        The CRC, 0 .. 0x7FFF.
+    """
     crc = 0
     for b in data:
         crc = _crc15_byte(crc, b)
@@ -124,7 +135,22 @@ HEADS: Final[dict[int, tuple[int, int, int]]] = {}
 
 
 def head(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
-    """The :data:`HEADS` entry of ``(arbitration_id, dlc)``, computed and kept."""
+    """The :data:`HEADS` entry of ``(arbitration_id, dlc)``, computed and kept.
+
+    Parameters
+    ----------
+    arbitration_id : int
+        The frame's arbitration id (only 11-bit ids, 0 .. 0x7FF, are kept).
+    dlc : int
+        Its number of data bytes, 0 .. 8.
+
+    Returns
+    -------
+    tuple[int, int, int]
+        ``(crc, state << 8, bits)``: the CRC-15 register after the header and ``dlc``
+        zero bytes, the stuffing state after the header and the frame's bits so far
+        (``47 + 8 dlc`` and the header's stuff bits).
+    """
     crc, state, n = _header(arbitration_id, dlc)
     for _ in range(dlc):
         crc = _crc15_byte(crc, 0)
@@ -135,7 +161,20 @@ def head(arbitration_id: int, dlc: int) -> tuple[int, int, int]:
 
 
 def stuffed_frame_bits_loop(arbitration_id: int, data: bytes | bytearray) -> int:
-    """The byte loop the unrolled counters replace (and any length)."""
+    """The byte loop the unrolled counters replace (and any length).
+
+    Parameters
+    ----------
+    arbitration_id : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    data : bytes | bytearray
+        The data bytes (any number).
+
+    Returns
+    -------
+    int
+        The frame's length in bits: ``47 + 8 len(data)`` and the stuff bits.
+    """
     n_data = len(data)
     crc, state, stuffs = _header(arbitration_id, n_data)
     t = _CRC15_TABLE

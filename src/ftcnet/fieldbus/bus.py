@@ -137,7 +137,18 @@ class Endpoint:
         self._polls = type(self).recv is not Endpoint.recv
 
     def send(self, frame: Frame) -> None:
-        """Queue ``frame`` for the next transmit window."""
+        """Queue ``frame`` for the next transmit window.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame: an 11-bit id (0 .. 0x7FF), at most 8 data bytes.
+
+        Raises
+        ------
+        CodecError
+            The id is not an 11-bit int, or the frame has more than 8 data bytes.
+        """
         aid = frame.arbitration_id
         if type(aid) is not int or not 0 <= aid <= 0x7FF or len(frame.data) > 8:
             raise CodecError(
@@ -147,7 +158,18 @@ class Endpoint:
         self._bus.enqueue(aid, self.index, frame)
 
     def send_all(self, frames: Iterable[Frame]) -> None:
-        """Queue several frames, in order."""
+        """Queue several frames, in order.
+
+        Parameters
+        ----------
+        frames : Iterable[Frame]
+            The frames, each as :meth:`send` takes it.
+
+        Raises
+        ------
+        CodecError
+            A frame :meth:`send` refuses (the frames before it are queued).
+        """
         for f in frames:
             self.send(f)
 
@@ -252,6 +274,15 @@ class FieldBus(ABC):
 
         :meth:`Endpoint.send` calls it after its checks; frames of one window are
         transmitted in arbitration order, in the order queued among equal ids.
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The frame's arbitration id (``frame.arbitration_id``).
+        source : int
+            The index of the sending endpoint.
+        frame : Frame
+            The frame, checked.
         """
         self._seq += 1
         self._pending.append((arbitration_id, self._seq, source, frame, False))
@@ -293,7 +324,18 @@ class FieldBus(ABC):
         return tuple(self._endpoints)
 
     def add_listener(self, listener: FrameListener) -> None:
-        """Call ``listener(frame, sender_name)`` for every frame put on the wire."""
+        """Call ``listener(frame, sender_name)`` for every frame put on the wire.
+
+        Parameters
+        ----------
+        listener : FrameListener
+            Called as ``listener(frame, sender_name)``.
+
+        Raises
+        ------
+        ParameterError
+            ``listener`` is not callable.
+        """
         if not callable(listener):
             raise ParameterError(f"listener must be callable, got {listener!r}")
         self._listeners.append(listener)

@@ -180,7 +180,13 @@ class CanLogWriter:
         self._closed = False
 
     def write(self, frame: Frame) -> None:
-        """Log one frame."""
+        """Log one frame.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame, its timestamp in s.
+        """
         msg = message_from_frame(frame)
         msg.channel = self._channel
         if self._blf:  # BLF truncates to integer ns: shift by half a ns to round
@@ -262,12 +268,37 @@ def read_log(path: str | os.PathLike[str]) -> list[Frame]:
     """Read a BLF or ASC log as frames (error, remote and extended frames skipped).
 
     Damaged ASC lines are skipped; :func:`read_log_report` counts them.
+
+    Parameters
+    ----------
+    path : str | os.PathLike[str]
+        A ``.blf``, ``.asc`` or ``.mf4`` log file.
+
+    Returns
+    -------
+    list[Frame]
+        The frames, in the log's order.
+
+    Raises
+    ------
+    ConfigurationError
+        As :func:`read_log_report`.
     """
     return read_log_report(path).frames
 
 
 def read_log_report(path: str | os.PathLike[str]) -> LogRead:
     """Read a BLF or ASC log: its frames and what could not be read.
+
+    Parameters
+    ----------
+    path : str | os.PathLike[str]
+        A ``.blf``, ``.asc`` or ``.mf4`` log file.
+
+    Returns
+    -------
+    LogRead
+        The frames (error, remote and extended frames skipped) and the damage found.
 
     Raises
     ------
@@ -534,6 +565,18 @@ def decode_frames(
     ``decoded`` holds (frame, DBC message name, signals); ``rejected`` holds
     (frame, reason) for frames the codec refuses (unknown id, bad length, bad CRC,
     out of range).
+
+    Parameters
+    ----------
+    frames : Iterable[Frame]
+        The frames.
+    codec : Codec | None, optional
+        The codec; None (the default) is that of the package's DBC.
+
+    Returns
+    -------
+    tuple[list[tuple[Frame, str, dict[str, Any]]], list[tuple[Frame, str]]]
+        ``(decoded, rejected)``, each in the order of ``frames``.
     """
     codec = codec or Codec()
     ok: list[tuple[Frame, str, dict[str, Any]]] = []
@@ -555,6 +598,19 @@ def e2e_faults(frames: Iterable[Frame], codec: Codec | None = None) -> list[tupl
     would (:class:`~ftcnet.fieldbus.e2e.E2EReceiver`): a counter that repeats the
     previous one, or skips values (frames missing between two of one sender). Pass
     frames the codec accepted (:func:`decode_frames`); CRC failures are the codec's.
+
+    Parameters
+    ----------
+    frames : Iterable[Frame]
+        The frames, in time order.
+    codec : Codec | None, optional
+        The codec (which ids are protected); None (the default) is that of the package's
+        DBC.
+
+    Returns
+    -------
+    list[tuple[Frame, str]]
+        ``(frame, reason)`` for each failing frame, in order.
     """
     codec = codec or Codec()
     rx = E2EReceiver(protected_ids=codec.e2e_ids)
@@ -592,6 +648,25 @@ def write_decoded_trace(
     """Write the decoded signals of ``frames`` to Parquet or CSV; return the row count.
 
     Rejected frames are left out (use :func:`decode_frames` to see them).
+
+    Parameters
+    ----------
+    frames : Iterable[Frame]
+        The frames.
+    path : str | os.PathLike[str]
+        The file to write, ``.parquet`` or ``.csv`` (written atomically).
+    codec : Codec | None, optional
+        The codec; None (the default) is that of the package's DBC.
+
+    Returns
+    -------
+    int
+        The rows written, one per signal of each decoded frame.
+
+    Raises
+    ------
+    ConfigurationError
+        ``path`` has another suffix.
     """
     p = Path(path)
     fmt = _suffix(p, TRACE_SUFFIXES, "decoded trace")

@@ -102,7 +102,18 @@ class DecodedPayload:
         self.crc_ok = crc_ok
 
     def decoded(self, timestamp: float) -> Decoded:
-        """A :class:`Decoded` of this payload with its own copy of the signals."""
+        """A :class:`Decoded` of this payload with its own copy of the signals.
+
+        Parameters
+        ----------
+        timestamp : float
+            The frame's time, s.
+
+        Returns
+        -------
+        Decoded
+            The decoded frame.
+        """
         return _new(Decoded, (self.name, self.node, self.signals.copy(), timestamp))
 
 
@@ -224,18 +235,70 @@ class Codec:
 
     # --- lookup ---------------------------------------------------------------------
     def spec(self, message: str, node: int | None = None) -> MessageSpec:
-        """The description of ``message`` (base name) for ``node``."""
+        """The description of ``message`` (base name) for ``node``.
+
+        Parameters
+        ----------
+        message : str
+            The base name (``"STATUS"``).
+        node : int | None, optional
+            The node, 1-based; None (the default) for a broadcast message.
+
+        Returns
+        -------
+        MessageSpec
+            The message's description.
+
+        Raises
+        ------
+        CodecError
+            No such message, or no such node for it.
+        """
         return self._lookup(message, node).spec
 
     def spec_by_id(self, arbitration_id: int) -> MessageSpec:
-        """The description of the message with ``arbitration_id``."""
+        """The description of the message with ``arbitration_id``.
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The CAN id.
+
+        Returns
+        -------
+        MessageSpec
+            The message's description.
+
+        Raises
+        ------
+        CodecError
+            The id is not in the database.
+        """
         c = self._by_id.get(arbitration_id)
         if c is None:
             raise CodecError(f"arbitration id 0x{arbitration_id:03X} is not in the database")
         return c.spec
 
     def arbitration_id(self, message: str, node: int | None = None) -> int:
-        """The CAN id of ``message`` for ``node``."""
+        """The CAN id of ``message`` for ``node``.
+
+        Parameters
+        ----------
+        message : str
+            The base name (``"STATUS"``).
+        node : int | None, optional
+            The node, 1-based; None (the default) for a broadcast message.
+
+        Returns
+        -------
+        int
+            The 11-bit id.
+
+        Raises
+        ------
+        CodecError
+            No such message, or no such node for it.
+        """
         return self._lookup(message, node).spec.arbitration_id
 
     def _lookup(self, message: str, node: int | None) -> _Compiled:
@@ -328,6 +391,16 @@ class Codec:
     def decode_e2e(self, frame: Frame) -> tuple[Decoded, bool | None]:
         """Decode one frame and report its CRC: True/False for E2E messages, else None.
 
+        Parameters
+        ----------
+        frame : Frame
+            The frame.
+
+        Returns
+        -------
+        tuple[Decoded, bool | None]
+            The decoded frame and its CRC check.
+
         Raises
         ------
         CodecError
@@ -343,6 +416,16 @@ class Codec:
         payload of each id with its result, so the receivers after the first pay one
         bytes comparison instead of a decode and a CRC. The result is the codec's:
         read it, never change it.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame.
+
+        Returns
+        -------
+        DecodedPayload
+            The payload's decoding, shared.
 
         Raises
         ------
@@ -371,6 +454,22 @@ class Codec:
         return hit
 
     def decode_name(self, frame: Frame) -> str:
-        """The DBC name (``STATUS_1``) of the frame's message."""
+        """The DBC name (``STATUS_1``) of the frame's message.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame.
+
+        Returns
+        -------
+        str
+            The name.
+
+        Raises
+        ------
+        CodecError
+            The frame's id is not in the database.
+        """
         return self.spec_by_id(frame.arbitration_id).name
 

@@ -187,6 +187,16 @@ def layouts(specs: tuple[MessageSpec, ...]) -> dict[str, tuple[MessageSpec, ...]
     A layout is named for its messages' base name (``STATUS``) when it holds every
     message of that base and no other layout does; else for its first message's name.
     Layouts come in the order of their first message.
+
+    Parameters
+    ----------
+    specs : tuple[MessageSpec, ...]
+        The messages of a DBC (:func:`ftcnet.fieldbus.database.message_specs`).
+
+    Returns
+    -------
+    dict[str, tuple[MessageSpec, ...]]
+        Layout name to its messages.
     """
     groups: dict[tuple[object, ...], list[MessageSpec]] = {}
     for spec in specs:
@@ -347,7 +357,18 @@ def layout_source(layout: str, spec: MessageSpec) -> tuple[str, dict[str, type[I
 
 
 def codec_module_source(dbc_path: str | Path | None = None) -> str:
-    """The source of :mod:`ftcnet.fieldbus._generated_codec` for a DBC (the package's)."""
+    """The source of :mod:`ftcnet.fieldbus._generated_codec` for a DBC (the package's).
+
+    Parameters
+    ----------
+    dbc_path : str | Path | None, optional
+        The DBC file; None (the default) for the package's ``ftcnet.dbc``.
+
+    Returns
+    -------
+    str
+        The module's source.
+    """
     specs = message_specs(dbc_path)
     groups = layouts(specs)
     bodies = []

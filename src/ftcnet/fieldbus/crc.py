@@ -73,7 +73,20 @@ def crc8_sae_j1850(data: bytes | bytearray, init: int = 0xFF, xor_out: int = 0xF
 
 
 def e2e_crc(data_id: int, payload: bytes | bytearray) -> int:
-    """The E2E CRC of a frame: over data id (low, high byte) and ``payload[1:]``."""
+    """The E2E CRC of a frame: over data id (low, high byte) and ``payload[1:]``.
+
+    Parameters
+    ----------
+    data_id : int
+        The data id (the frame's arbitration id), 0 .. 0xFFFF.
+    payload : bytes | bytearray
+        The data bytes; byte 0, where the CRC goes, is not read.
+
+    Returns
+    -------
+    int
+        The CRC-8 (SAE J1850), 0 .. 255.
+    """
     if len(payload) < 2:  # no byte 1: the data id alone
         return crc_data_id(data_id) ^ 0xFF
     return _crc_with_byte1(data_id, payload[1], payload)
@@ -81,7 +94,18 @@ def e2e_crc(data_id: int, payload: bytes | bytearray) -> int:
 
 def crc_data_id(data_id: int) -> int:
     """The CRC register after the data id's two bytes (low, high): where every E2E CRC
-    of that id starts (the generated CRCs take it as ``c0``)."""
+    of that id starts (the generated CRCs take it as ``c0``).
+
+    Parameters
+    ----------
+    data_id : int
+        The data id (the frame's arbitration id), 0 .. 0xFFFF.
+
+    Returns
+    -------
+    int
+        The CRC register, 0 .. 255.
+    """
     t = CRC8_J1850_TABLE
     return t[t[0xFF ^ (data_id & 0xFF)] ^ ((data_id >> 8) & 0xFF)]
 
@@ -109,7 +133,18 @@ class E2ESender:
         self._counters: dict[int, int] = {}
 
     def next_counter(self, arbitration_id: int) -> int:
-        """Advance and return the alive counter for ``arbitration_id`` (first is 0)."""
+        """Advance and return the alive counter for ``arbitration_id`` (first is 0).
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The sender's id.
+
+        Returns
+        -------
+        int
+            The counter, 0 .. 14 (``ALIVE_MODULUS - 1``), then 0 again.
+        """
         c = self._counters.get(arbitration_id, -1) + 1
         if c >= ALIVE_MODULUS:
             c = 0
@@ -117,11 +152,39 @@ class E2ESender:
         return c
 
     def counter(self, arbitration_id: int) -> int | None:
-        """The last counter sent for ``arbitration_id``, None before the first."""
+        """The last counter sent for ``arbitration_id``, None before the first.
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The sender's id.
+
+        Returns
+        -------
+        int | None
+            The counter, 0 .. 14, or None.
+        """
         return self._counters.get(arbitration_id)
 
     def protect(self, frame: Frame) -> Frame:
-        """Return ``frame`` with the next alive counter and a fresh CRC."""
+        """Return ``frame`` with the next alive counter and a fresh CRC.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame, at least 2 data bytes (byte 0 the CRC, the low nibble of byte 1 the
+            counter, both replaced).
+
+        Returns
+        -------
+        Frame
+            The protected frame (same id and timestamp).
+
+        Raises
+        ------
+        CodecError
+            The frame has fewer than 2 data bytes.
+        """
         if len(frame.data) < 2:
             raise CodecError(
                 f"frame 0x{frame.arbitration_id:03X} must have >= 2 data bytes for E2E, "

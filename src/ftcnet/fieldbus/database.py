@@ -120,7 +120,23 @@ class MessageSpec:
     signals: tuple[SignalSpec, ...]
 
     def signal(self, name: str) -> SignalSpec:
-        """Return the signal called ``name``; raise CodecError if there is none."""
+        """Return the signal called ``name``; raise CodecError if there is none.
+
+        Parameters
+        ----------
+        name : str
+            The signal's name.
+
+        Returns
+        -------
+        SignalSpec
+            The signal.
+
+        Raises
+        ------
+        CodecError
+            The message has no signal ``name``.
+        """
         for s in self.signals:
             if s.name == name:
                 return s
@@ -213,12 +229,39 @@ def _specs_cached(path: str) -> tuple[MessageSpec, ...]:
 
 
 def message_specs(path: str | Path | None = None) -> tuple[MessageSpec, ...]:
-    """All messages of the DBC, in arbitration-id order (loaded once per path)."""
+    """All messages of the DBC, in arbitration-id order (loaded once per path).
+
+    Parameters
+    ----------
+    path : str | Path | None, optional
+        The DBC file; None (the default) for the package's ``ftcnet.dbc``.
+
+    Returns
+    -------
+    tuple[MessageSpec, ...]
+        The messages.
+
+    Raises
+    ------
+    ConfigurationError
+        A message name not ``BASE`` or ``BASE_n``, an E2E message without ``alive`` and
+        ``crc``, or a DBC cantools cannot load.
+    """
     return _specs_cached(str(Path(path) if path is not None else DBC_PATH))
 
 
 def dbc_sha256(path: str | Path | None = None) -> str:
     """SHA-256 of a DBC file's bytes (the package's ``ftcnet.dbc`` when None).
+
+    Parameters
+    ----------
+    path : str | Path | None, optional
+        The DBC file; None (the default) for the package's ``ftcnet.dbc``.
+
+    Returns
+    -------
+    str
+        The digest, 64 hex digits.
 
     Raises
     ------

@@ -172,11 +172,33 @@ class E2EReceiver:
         return m if m > 0 else 0
 
     def missed_cycles(self, arbitration_id: int) -> int | None:
-        """Cycles since the last accepted frame of ``arbitration_id`` (None: never)."""
+        """Cycles since the last accepted frame of ``arbitration_id`` (None: never).
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The sender's id.
+
+        Returns
+        -------
+        int | None
+            The cycles closed since, or None.
+        """
         return self._missed(arbitration_id)
 
     def is_stale(self, arbitration_id: int) -> bool:
-        """True before the first accepted frame and after ``stale_after_cycles`` misses."""
+        """True before the first accepted frame and after ``stale_after_cycles`` misses.
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The sender's id.
+
+        Returns
+        -------
+        bool
+            Whether that sender's data must not be used.
+        """
         st = self._senders.get(arbitration_id)
         return st is None or st.stamp < 0 or (
             self._closed - st.stamp - 1 >= self.stale_after_cycles
@@ -197,6 +219,16 @@ class E2EReceiver:
         """Check CRC and counter of ``frame``, update counts and freshness.
 
         Frames of unprotected ids return ``UNPROTECTED`` and count as fresh data.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame received.
+
+        Returns
+        -------
+        E2EStatus
+            The verdict (``MALFORMED`` for a protected frame of fewer than 2 bytes).
         """
         aid = frame.arbitration_id
         if self._protected is not None and aid not in self._protected:
@@ -236,6 +268,21 @@ class E2EReceiver:
         """Decode ``frame`` and check it; None (counted) when it must not be used.
 
         This is the consumer's path: it never raises for a bad frame from the bus.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame received.
+
+        Returns
+        -------
+        Decoded | None
+            The decoded frame (its own copy of the signals), or None.
+
+        Raises
+        ------
+        CodecError
+            The receiver has no codec.
         """
         p = self.receive_shared(frame)
         if p is None:
@@ -249,6 +296,21 @@ class E2EReceiver:
         ``signals`` included, is the codec's own (:meth:`Codec.decode_shared`): read
         it, never change it. The engine's nodes and coordinator take this path: a
         STATUS reaches three receivers, and each would otherwise copy its signals.
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame received.
+
+        Returns
+        -------
+        DecodedPayload | None
+            The shared payload, or None when the frame must not be used (counted).
+
+        Raises
+        ------
+        CodecError
+            The receiver has no codec.
         """
         codec = self._codec
         if codec is None:

@@ -56,7 +56,22 @@ def _limit(sig: SignalSpec, name: str) -> object:
 
 
 def out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:
-    """The error for ``value`` outside signal ``sig``'s range (or not of its enum)."""
+    """The error for ``value`` outside signal ``sig``'s range (or not of its enum).
+
+    Parameters
+    ----------
+    message : str
+        The DBC name of the message, for the message.
+    sig : SignalSpec
+        The signal.
+    value : object
+        The value refused.
+
+    Returns
+    -------
+    CodecError
+        The error, to raise.
+    """
     unit = f" {sig.unit}" if sig.unit else ""
     if sig.enum is not None:
         allowed = ", ".join(f"{m.name}={m.value}" for m in sig.enum)
@@ -69,6 +84,13 @@ def out_of_range(message: str, sig: SignalSpec, value: object) -> CodecError:
 
 def check_keys(spec: MessageSpec, signals: Mapping[str, Any]) -> None:
     """Raise for missing or unknown signals of message ``spec`` (the encoder's slow path).
+
+    Parameters
+    ----------
+    spec : MessageSpec
+        The message.
+    signals : Mapping[str, Any]
+        The signals given, by name.
 
     Raises
     ------
@@ -91,7 +113,23 @@ def check_keys(spec: MessageSpec, signals: Mapping[str, Any]) -> None:
 
 
 def spec_named(message: str) -> MessageSpec:
-    """The package DBC's message called ``message`` (``STATUS_1``)."""
+    """The package DBC's message called ``message`` (``STATUS_1``).
+
+    Parameters
+    ----------
+    message : str
+        The DBC name.
+
+    Returns
+    -------
+    MessageSpec
+        The message.
+
+    Raises
+    ------
+    KeyError
+        The package's DBC has no such message.
+    """
     for spec in message_specs():
         if spec.name == message:
             return spec
@@ -99,10 +137,38 @@ def spec_named(message: str) -> MessageSpec:
 
 
 def bad_value(message: str, index: int, value: object) -> CodecError:
-    """:func:`out_of_range` for signal ``index`` of the package DBC's ``message``."""
+    """:func:`out_of_range` for signal ``index`` of the package DBC's ``message``.
+
+    Parameters
+    ----------
+    message : str
+        The DBC name of the message.
+    index : int
+        The signal's index in the message, 0-based.
+    value : object
+        The value refused.
+
+    Returns
+    -------
+    CodecError
+        The error, to raise.
+    """
     return out_of_range(message, spec_named(message).signals[index], value)
 
 
 def check_signals(message: str, signals: Mapping[str, Any]) -> None:
-    """:func:`check_keys` for the package DBC's ``message``."""
+    """:func:`check_keys` for the package DBC's ``message``.
+
+    Parameters
+    ----------
+    message : str
+        The DBC name of the message.
+    signals : Mapping[str, Any]
+        The signals given, by name.
+
+    Raises
+    ------
+    CodecError
+        As :func:`check_keys`.
+    """
     check_keys(spec_named(message), signals)

@@ -101,11 +101,35 @@ class BusFault:
             object.__setattr__(self, "arbitration_ids", ids)
 
     def active(self, t_s: float) -> bool:
-        """True for a window starting at ``t_s``."""
+        """True for a window starting at ``t_s``.
+
+        Parameters
+        ----------
+        t_s : float
+            The window's start, s.
+
+        Returns
+        -------
+        bool
+            Whether ``start_s <= t_s < end_s``.
+        """
         return self.start_s <= t_s < self.end_s
 
     def matches(self, sender: str, arbitration_id: int) -> bool:
-        """True when the rule applies to a frame of ``sender`` with ``arbitration_id``."""
+        """True when the rule applies to a frame of ``sender`` with ``arbitration_id``.
+
+        Parameters
+        ----------
+        sender : str
+            The sending endpoint's name.
+        arbitration_id : int
+            The frame's id.
+
+        Returns
+        -------
+        bool
+            Whether the rule's sender (if any) and ids (if any) include the frame's.
+        """
         if self.sender is not None and sender != self.sender:
             return False
         return self.arbitration_ids is None or arbitration_id in self.arbitration_ids

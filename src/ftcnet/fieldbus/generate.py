@@ -32,7 +32,18 @@ STUFFING_MODULE = _HERE / "_generated_stuffing.py"
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Write (or with ``--check`` compare) the two generated modules; 1 if they differ."""
+    """Write (or with ``--check`` compare) the two generated modules; 1 if they differ.
+
+    Parameters
+    ----------
+    argv : list[str] | None, optional
+        The arguments (``--check`` or none); None (the default) is ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit code: 1 with ``--check`` when a module differs, else 0.
+    """
     ap = argparse.ArgumentParser(prog="python -m ftcnet.fieldbus.generate",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="compare, do not write")

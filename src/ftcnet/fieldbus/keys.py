@@ -59,7 +59,23 @@ class KeyRing:
     source: str = "<memory>"
 
     def key(self, sender: str) -> bytes:
-        """The key of ``sender``; ConfigurationError if the file has none."""
+        """The key of ``sender``; ConfigurationError if the file has none.
+
+        Parameters
+        ----------
+        sender : str
+            The sender's name in the DBC (``COORD``, ``ACT_1``...).
+
+        Returns
+        -------
+        bytes
+            The AES-128 key, 16 bytes.
+
+        Raises
+        ------
+        ConfigurationError
+            The key file has no key for ``sender``.
+        """
         k = self.keys.get(sender)
         if k is None:
             raise ConfigurationError(
@@ -71,6 +87,16 @@ class KeyRing:
     @classmethod
     def load(cls, path: str | Path) -> KeyRing:
         """Read and check a key file.
+
+        Parameters
+        ----------
+        path : str | Path
+            The key file (TOML).
+
+        Returns
+        -------
+        KeyRing
+            The keys.
 
         Raises
         ------
@@ -97,7 +123,26 @@ class KeyRing:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, object], source: str = "<memory>") -> KeyRing:
-        """Check a parsed key table (the layout of the module's docstring)."""
+        """Check a parsed key table (the layout of the module's docstring).
+
+        Parameters
+        ----------
+        data : Mapping[str, object]
+            The parsed TOML: ``rig``, optionally ``test_only``, and the ``[keys]`` table.
+        source : str, optional
+            Where it came from, for the messages (default ``"<memory>"``).
+
+        Returns
+        -------
+        KeyRing
+            The keys.
+
+        Raises
+        ------
+        ConfigurationError
+            No ``rig`` string, a ``test_only`` not a bool, no ``[keys]`` table, another
+            key, or a key that is not 32 hex digits.
+        """
         rig = data.get("rig")
         if not isinstance(rig, str) or not rig:
             raise ConfigurationError(f"key file {source}: rig must be a non-empty string, "
@@ -129,7 +174,23 @@ class KeyRing:
 
     @classmethod
     def resolve(cls, key_file: str | Path | None) -> KeyRing | None:
-        """The key ring of :data:`KEY_FILE_ENV` if set, else of ``key_file``, else None."""
+        """The key ring of :data:`KEY_FILE_ENV` if set, else of ``key_file``, else None.
+
+        Parameters
+        ----------
+        key_file : str | Path | None
+            The key file given on the command line, or None.
+
+        Returns
+        -------
+        KeyRing | None
+            The keys, or None when neither names a file.
+
+        Raises
+        ------
+        ConfigurationError
+            As :meth:`load`.
+        """
         env = os.environ.get(KEY_FILE_ENV)
         if env:
             return cls.load(env)

@@ -94,7 +94,18 @@ def _describe(exc: BaseException) -> str:
 
 
 def message_from_frame(frame: Frame) -> can.Message:
-    """A ``can.Message`` (standard id, data frame) with the frame's timestamp."""
+    """A ``can.Message`` (standard id, data frame) with the frame's timestamp.
+
+    Parameters
+    ----------
+    frame : Frame
+        The frame (timestamp in s).
+
+    Returns
+    -------
+    can.Message
+        The message.
+    """
     return can.Message(
         timestamp=frame.timestamp,
         arbitration_id=frame.arbitration_id,
@@ -106,7 +117,18 @@ def message_from_frame(frame: Frame) -> can.Message:
 
 def frame_from_message(msg: can.Message) -> Frame | None:
     """The :class:`Frame` of a received message; None for error, remote, extended or
-    FD frames, which the fieldbus does not carry."""
+    FD frames, which the fieldbus does not carry.
+
+    Parameters
+    ----------
+    msg : can.Message
+        The message received.
+
+    Returns
+    -------
+    Frame | None
+        The frame (timestamp in s), or None.
+    """
     if (
         msg.is_error_frame
         or msg.is_remote_frame
@@ -137,7 +159,23 @@ class PythonCanEndpoint(Endpoint):
         return self.recv_wait(0.0)
 
     def recv_wait(self, timeout_s: float) -> Frame | None:
-        """The next received frame, waiting up to ``timeout_s`` of wall time."""
+        """The next received frame, waiting up to ``timeout_s`` of wall time.
+
+        Parameters
+        ----------
+        timeout_s : float
+            The longest wait, wall s (0: only what is already there).
+
+        Returns
+        -------
+        Frame | None
+            The frame (one the acceptance filter takes), or None at the timeout.
+
+        Raises
+        ------
+        BusError
+            The endpoint is not attached to a :class:`PythonCanBus`.
+        """
         if self._rx:
             return self._rx.popleft()
         bus = self._bus
@@ -277,6 +315,31 @@ class PythonCanBus(FieldBus):
         """Attach ``name``; its python-can bus is ``can_bus`` or a new one it owns.
 
         ``accept`` is the acceptance filter, as for the lockstep bus.
+
+        Parameters
+        ----------
+        name : str
+            The endpoint's name, unique on the bus.
+        can_bus : can.BusABC | None, optional
+            The python-can bus to use; None (the default): a new one of the bus's interface
+            and channel, owned (shut down) by the endpoint.
+        accept : Iterable[int] | None, optional
+            The ids the endpoint receives; None (the default): all.
+
+        Returns
+        -------
+        PythonCanEndpoint
+            The endpoint.
+
+        Raises
+        ------
+        ParameterError
+            ``can_bus`` is not a ``can.BusABC``, ``name`` is empty or an accepted id is not
+            an 11-bit one.
+        ConfigurationError
+            ``name`` is taken.
+        BusError
+            A new python-can bus cannot be opened.
         """
         if can_bus is not None and not isinstance(can_bus, can.BusABC):
             raise ParameterError(f"can_bus must be a can.BusABC, got {can_bus!r}")

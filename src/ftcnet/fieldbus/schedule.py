@@ -71,7 +71,18 @@ class ScheduledMessage:
     offset: int
 
     def due(self, cycle: int) -> bool:
-        """True when this message is sent in ``cycle``."""
+        """True when this message is sent in ``cycle``.
+
+        Parameters
+        ----------
+        cycle : int
+            The cycle's number (0 the first).
+
+        Returns
+        -------
+        bool
+            ``every > 0`` and ``cycle % every == offset``.
+        """
         return self.every > 0 and cycle % self.every == self.offset
 
 
@@ -184,7 +195,25 @@ class Schedule:
 
     # --- queries --------------------------------------------------------------------
     def message(self, base: str, node: int | None = None) -> ScheduledMessage:
-        """The scheduled message ``base`` of ``node``."""
+        """The scheduled message ``base`` of ``node``.
+
+        Parameters
+        ----------
+        base : str
+            The message's base name (``"STATUS"``).
+        node : int | None, optional
+            The node, 1-based; None (the default) for a broadcast message.
+
+        Returns
+        -------
+        ScheduledMessage
+            The message.
+
+        Raises
+        ------
+        ConfigurationError
+            The schedule has no such message.
+        """
         m = self._by_key.get((base, node))
         if m is None:
             raise ConfigurationError(
@@ -197,13 +226,43 @@ class Schedule:
 
         Per-node messages have the same cycle for every node, so ``node`` may be
         omitted for them.
+
+        Parameters
+        ----------
+        base : str
+            The message's base name.
+        cycle : int
+            The cycle's number (0 the first).
+        node : int | None, optional
+            The node, 1-based; None (the default): the broadcast SYNC, or node 1.
+
+        Returns
+        -------
+        bool
+            Whether it is sent in ``cycle``.
+
+        Raises
+        ------
+        ConfigurationError
+            The schedule has no such message.
         """
         if node is None and base != "SYNC":
             node = 1
         return self.message(base, node).due(cycle)
 
     def due(self, cycle: int) -> tuple[ScheduledMessage, ...]:
-        """The cyclic messages of ``cycle``, in arbitration order."""
+        """The cyclic messages of ``cycle``, in arbitration order.
+
+        Parameters
+        ----------
+        cycle : int
+            The cycle's number (0 the first).
+
+        Returns
+        -------
+        tuple[ScheduledMessage, ...]
+            The messages.
+        """
         return tuple(m for m in self._cyclic if m.due(cycle))
 
     @property
@@ -213,13 +272,44 @@ class Schedule:
 
     # --- timing ---------------------------------------------------------------------
     def cycle_bits(self, cycle: int, *, worst_case: bool = True) -> int:
-        """Bits the frames of ``cycle`` occupy: worst-case stuffing, or no stuffing."""
+        """Bits the frames of ``cycle`` occupy: worst-case stuffing, or no stuffing.
+
+        Parameters
+        ----------
+        cycle : int
+            The cycle's number (0 the first).
+        worst_case : bool, optional
+            Count worst-case stuffing (the default, True), or none.
+
+        Returns
+        -------
+        int
+            The bits, the 3-bit interframe space of each frame included.
+        """
         if worst_case:
             return sum(worst_case_frame_bits(m.dlc) for m in self.due(cycle))
         return sum(frame_bits(m.dlc) for m in self.due(cycle))
 
     def load(self, bitrate_bps: float = 500_000.0, *, worst_case: bool = True) -> ScheduleLoad:
-        """Bus load per cycle over one hyperperiod (worst-case stuffing by default)."""
+        """Bus load per cycle over one hyperperiod (worst-case stuffing by default).
+
+        Parameters
+        ----------
+        bitrate_bps : float, optional
+            The bit rate, bit/s, > 0 (default 500 000).
+        worst_case : bool, optional
+            Count worst-case stuffing (the default, True), or none.
+
+        Returns
+        -------
+        ScheduleLoad
+            The mean and peak load, %, the peak's cycle and the load of each cycle.
+
+        Raises
+        ------
+        ParameterError
+            ``bitrate_bps`` is not finite and > 0.
+        """
         rate = require_positive("bitrate_bps", bitrate_bps, "bit/s")
         per = []
         for c in range(self.hyperperiod_cycles):
@@ -238,6 +328,23 @@ class Schedule:
         is given (a frame must arrive within the cycle it was queued in). Frames the
         nodes send get release jitter ``node_jitter_s`` (their computation time
         after SYNC).
+
+        Parameters
+        ----------
+        node_jitter_s : float, optional
+            The release jitter of the nodes' frames, s, >= 0 (default 0.0).
+        deadline_s : float | None, optional
+            Every message's deadline, s, > 0; None (the default) is one control period.
+
+        Returns
+        -------
+        list[RtaMessage]
+            One per message of the schedule, in its order.
+
+        Raises
+        ------
+        ParameterError
+            ``node_jitter_s`` or ``deadline_s`` out of its range.
         """
         jit = require_nonnegative("node_jitter_s", node_jitter_s, "s")
         d = self.period_s if deadline_s is None else require_positive(
@@ -262,7 +369,27 @@ class Schedule:
         node_jitter_s: float = 0.0,
         deadline_s: float | None = None,
     ) -> RtaReport:
-        """Worst-case response times of every message (Davis et al. 2007)."""
+        """Worst-case response times of every message (Davis et al. 2007).
+
+        Parameters
+        ----------
+        bitrate_bps : float, optional
+            The bit rate, bit/s, > 0 (default 500 000).
+        node_jitter_s : float, optional
+            The release jitter of the nodes' frames, s, >= 0 (default 0.0).
+        deadline_s : float | None, optional
+            Every message's deadline, s, > 0; None (the default) is one control period.
+
+        Returns
+        -------
+        RtaReport
+            The response time of each message, in priority order, and the bus utilisation.
+
+        Raises
+        ------
+        ParameterError
+            An argument out of its range.
+        """
         return response_time_analysis(
             self.rta_messages(node_jitter_s=node_jitter_s, deadline_s=deadline_s),
             bitrate_bps,

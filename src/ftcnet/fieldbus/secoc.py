@@ -90,7 +90,20 @@ _CACHE_MAX: Final = 4096
 
 
 def cmac_aes128(key: bytes, message: bytes) -> bytes:
-    """The full 16-byte CMAC-AES-128 of ``message`` (NIST SP 800-38B, RFC 4493)."""
+    """The full 16-byte CMAC-AES-128 of ``message`` (NIST SP 800-38B, RFC 4493).
+
+    Parameters
+    ----------
+    key : bytes
+        The AES-128 key, 16 bytes.
+    message : bytes
+        The message.
+
+    Returns
+    -------
+    bytes
+        The MAC, 16 bytes.
+    """
     c = CMAC(algorithms.AES(key))
     c.update(message)
     return c.finalize()
@@ -148,7 +161,23 @@ class SecOC:
         self._cache: dict[tuple[int, bytes, int], bytes] = {}
 
     def mac(self, arbitration_id: int, payload: bytes, freshness: int) -> bytes:
-        """The truncated MAC (3 bytes) of one authentic PDU with its full freshness."""
+        """The truncated MAC (3 bytes) of one authentic PDU with its full freshness.
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The authentic PDU's id (a protected one).
+        payload : bytes
+            Its data bytes.
+        freshness : int
+            Its full freshness value, 0 .. 2**32 - 1.
+
+        Returns
+        -------
+        bytes
+            The first :data:`MAC_BYTES` bytes of the CMAC over id (2 bytes, big-endian),
+            payload and freshness (4 bytes, big-endian).
+        """
         key = (arbitration_id, payload, freshness)
         m = self._cache.get(key)
         if m is None:
@@ -163,7 +192,20 @@ class SecOC:
 
     @staticmethod
     def link(arbitration_id: int, payload: bytes) -> int:
-        """The message link of an authentic PDU (CRC-8 SAE J1850 over id and payload)."""
+        """The message link of an authentic PDU (CRC-8 SAE J1850 over id and payload).
+
+        Parameters
+        ----------
+        arbitration_id : int
+            The authentic PDU's id.
+        payload : bytes
+            Its data bytes.
+
+        Returns
+        -------
+        int
+            The link, 0 .. 255 (the id as 2 bytes, little-endian, then the payload).
+        """
         return crc8_sae_j1850(arbitration_id.to_bytes(2, "little") + payload)
 
 
@@ -181,7 +223,24 @@ class SecOCTransmitter:
         self._fv: dict[int, int] = {}
 
     def protect(self, frame: Frame) -> tuple[Frame, ...]:
-        """``(frame, its cryptographic PDU)``, or ``(frame,)`` for an unprotected id."""
+        """``(frame, its cryptographic PDU)``, or ``(frame,)`` for an unprotected id.
+
+        Parameters
+        ----------
+        frame : Frame
+            The authentic frame.
+
+        Returns
+        -------
+        tuple[Frame, ...]
+            The frames to send, in that order (the cryptographic PDU at id
+            ``id + SEC_ID_OFFSET``, the same timestamp).
+
+        Raises
+        ------
+        ConfigurationError
+            The id's freshness would pass 2**32 - 1 (the keys must be renewed).
+        """
         aid, data, t = frame
         s = self.secoc
         if aid not in s.protected_ids:
@@ -282,7 +341,20 @@ class SecOCReceiver:
         self._expire(float("inf"))
 
     def receive(self, frame: Frame) -> list[Frame]:
-        """The authentic frames ``frame`` completes (or ``[frame]`` for other ids)."""
+        """The authentic frames ``frame`` completes (or ``[frame]`` for other ids).
+
+        Parameters
+        ----------
+        frame : Frame
+            The frame received: an authentic PDU, a cryptographic one or another.
+
+        Returns
+        -------
+        list[Frame]
+            The authentic frame verified with its pair, ``[frame]`` for an id outside
+            SecOC, or none (a PDU waiting for its pair, one rejected, or one of a protected
+            id this receiver does not take).
+        """
         aid = frame.arbitration_id
         if self._auth or self._sec:
             self._expire(frame.timestamp)
@@ -428,13 +500,32 @@ class SecureEndpoint:
         self.observer: Callable[[Frame], object] | None = None
 
     def send(self, frame: Frame) -> None:
-        """Queue ``frame`` (and its cryptographic PDU when its id is protected)."""
+        """Queue ``frame`` (and its cryptographic PDU when its id is protected).
+
+        Parameters
+        ----------
+        frame : Frame
+            The authentic frame.
+
+        Raises
+        ------
+        ConfigurationError
+            As :meth:`SecOCTransmitter.protect`.
+        CodecError
+            A frame the endpoint refuses (:meth:`ftcnet.fieldbus.bus.Endpoint.send`).
+        """
         send = self.endpoint.send
         for f in self.tx.protect(frame):
             send(f)
 
     def send_all(self, frames: Iterable[Frame]) -> None:
-        """Queue several frames, in order."""
+        """Queue several frames, in order.
+
+        Parameters
+        ----------
+        frames : Iterable[Frame]
+            The authentic frames.
+        """
         for f in frames:
             self.send(f)
 

@@ -51,12 +51,44 @@ UNSTUFFED_TAIL_BITS = 13
 
 
 def bit_time_s(bitrate_bps: float) -> float:
-    """Duration of one bit in seconds."""
+    """Duration of one bit in seconds.
+
+    Parameters
+    ----------
+    bitrate_bps : float
+        The bit rate, bit/s, > 0.
+
+    Returns
+    -------
+    float
+        ``1 / bitrate_bps``, s.
+
+    Raises
+    ------
+    ParameterError
+        ``bitrate_bps`` is not finite and > 0.
+    """
     return 1.0 / require_positive("bitrate_bps", bitrate_bps, "bit/s")
 
 
 def frame_bits(dlc: int) -> int:
-    """Bits of a standard data frame before stuffing: ``47 + 8 dlc`` (111 for 8 bytes)."""
+    """Bits of a standard data frame before stuffing: ``47 + 8 dlc`` (111 for 8 bytes).
+
+    Parameters
+    ----------
+    dlc : int
+        The number of data bytes, 0 .. 8.
+
+    Returns
+    -------
+    int
+        The bits.
+
+    Raises
+    ------
+    ParameterError
+        ``dlc`` is not an int in 0 .. 8.
+    """
     dlc = require_int_in_range("dlc", dlc, 0, 8)
     return STUFFED_OVERHEAD_BITS + 8 * dlc + UNSTUFFED_TAIL_BITS
 
@@ -65,6 +97,21 @@ def worst_case_frame_bits(dlc: int) -> int:
     """Bits of a standard data frame with worst-case stuffing (Davis et al. eq. 3).
 
     ``34 + 8 s + 13 + floor((34 + 8 s - 1) / 4)``: 135 for 8 bytes, 55 for none.
+
+    Parameters
+    ----------
+    dlc : int
+        The number of data bytes ``s``, 0 .. 8.
+
+    Returns
+    -------
+    int
+        The bits.
+
+    Raises
+    ------
+    ParameterError
+        ``dlc`` is not an int in 0 .. 8.
     """
     dlc = require_int_in_range("dlc", dlc, 0, 8)
     g = STUFFED_OVERHEAD_BITS + 8 * dlc
@@ -81,6 +128,18 @@ def stuffed_frame_bits(arbitration_id: int, data: bytes | bytearray) -> int:
 
     Includes the 3-bit interframe space (as the worst-case formula does), so back to
     back frames each take exactly this many bit times.
+
+    Parameters
+    ----------
+    arbitration_id : int
+        The 11-bit arbitration id, 0 .. 0x7FF.
+    data : bytes | bytearray
+        The data bytes (0 .. 8; more are counted by the byte loop).
+
+    Returns
+    -------
+    int
+        The bits.
     """
     try:
         count = STUFFED_BITS_BY_DLC[len(data)]
