@@ -64,7 +64,18 @@ class BusSpec:
         return self.interface == "virtual"
 
     def with_channel(self, channel: str) -> BusSpec:
-        """The same spec on ``channel`` (the started server's URL, say)."""
+        """The same spec on ``channel`` (the started server's URL, say).
+
+        Parameters
+        ----------
+        channel : str
+            The new channel.
+
+        Returns
+        -------
+        BusSpec
+            The spec, its text ``interface:channel``.
+        """
         return BusSpec(self.interface, channel, f"{self.interface}:{channel}", self.options)
 
     def cli_arg(self) -> str:
@@ -79,7 +90,25 @@ class BusSpec:
 
 
 def parse_bus(text: str) -> BusSpec:
-    """Parse a ``--bus`` argument (module docstring); raise InputError if unknown."""
+    """Parse a ``--bus`` argument (module docstring); raise InputError if unknown.
+
+    Parameters
+    ----------
+    text : str
+        ``remote[:ws://HOST:PORT/]``, ``virtual[:CHANNEL]``, ``socketcan:CHANNEL`` or
+        ``INTERFACE:CHANNEL`` (a python-can interface).
+
+    Returns
+    -------
+    BusSpec
+        The spec (a ``remote`` one without a URL has no channel yet).
+
+    Raises
+    ------
+    InputError
+        Empty text, an unknown interface, no channel for an interface that needs one, or
+        a remote URL that is not ``ws://`` or ``wss://``.
+    """
     if not isinstance(text, str) or not text.strip():
         raise InputError(f"--bus must be remote, virtual, socketcan:CHANNEL or "
                          f"INTERFACE:CHANNEL, got {text!r}")
@@ -106,7 +135,26 @@ def parse_bus(text: str) -> BusSpec:
 
 
 def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False) -> can.BusABC:
-    """Open one python-can bus object on ``spec``; raise BusError naming the bus."""
+    """Open one python-can bus object on ``spec``; raise BusError naming the bus.
+
+    Parameters
+    ----------
+    spec : BusSpec
+        The bus, with its channel.
+    receive_own_messages : bool, optional
+        Whether the bus object receives what it sends (default False), unless the spec's
+        options say.
+
+    Returns
+    -------
+    can.BusABC
+        The bus object; the caller shuts it down.
+
+    Raises
+    ------
+    BusError
+        The spec has no channel, or python-can cannot open it.
+    """
     if spec.channel is None:
         raise BusError(f"bus {spec.text!r} has no channel (start its server first)")
     opts = dict(spec.options)
@@ -125,6 +173,18 @@ def port_free(port: int, host: str = "127.0.0.1") -> bool:
     With ``SO_REUSEADDR``, as the python-can-remote server binds (an HTTP server): the
     closed connections of a server that has exited (TIME_WAIT) do not hold the port;
     another process bound to it does.
+
+    Parameters
+    ----------
+    port : int
+        The TCP port, 1 .. 65535 (0 asks for any free one: always True).
+    host : str, optional
+        The address (default ``"127.0.0.1"``).
+
+    Returns
+    -------
+    bool
+        Whether a bind succeeds now.
     """
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -136,7 +196,27 @@ def port_free(port: int, host: str = "127.0.0.1") -> bool:
 
 
 def recv(bus: can.BusABC, timeout_s: float, spec: BusSpec) -> can.Message | None:
-    """``bus.recv``; a failing transport (a closed websocket, an OSError) as BusError."""
+    """``bus.recv``; a failing transport (a closed websocket, an OSError) as BusError.
+
+    Parameters
+    ----------
+    bus : can.BusABC
+        The bus object.
+    timeout_s : float
+        The longest wait, wall s (negative: 0).
+    spec : BusSpec
+        Its spec, for the message.
+
+    Returns
+    -------
+    can.Message | None
+        The message, or None at the timeout.
+
+    Raises
+    ------
+    BusError
+        The transport failed.
+    """
     try:
         return bus.recv(timeout=max(0.0, timeout_s))
     except Exception as exc:  # the transport's own errors: websocket closed, OSError
@@ -144,7 +224,22 @@ def recv(bus: can.BusABC, timeout_s: float, spec: BusSpec) -> can.Message | None
 
 
 def send(bus: can.BusABC, frame: Any, spec: BusSpec) -> None:
-    """Send a :class:`~ftcnet.fieldbus.Frame`; a failing transport as BusError."""
+    """Send a :class:`~ftcnet.fieldbus.Frame`; a failing transport as BusError.
+
+    Parameters
+    ----------
+    bus : can.BusABC
+        The bus object.
+    frame : Any
+        The :class:`~ftcnet.fieldbus.Frame` (sent with a timeout of 1 wall s).
+    spec : BusSpec
+        Its spec, for the message.
+
+    Raises
+    ------
+    BusError
+        The transport failed.
+    """
     from ftcnet.fieldbus.pycan import message_from_frame
 
     try:

@@ -82,7 +82,18 @@ class SimulatedWinch:
 
     # the ActuatorDriver protocol
     def apply_voltage(self, volts: float) -> None:
-        """Hold ``volts`` until the next SYNC (the crane saturates it)."""
+        """Hold ``volts`` until the next SYNC (the crane saturates it).
+
+        Parameters
+        ----------
+        volts : float
+            The motor voltage, V, finite.
+
+        Raises
+        ------
+        ParameterError
+            ``volts`` is not a finite number.
+        """
         self.driver.apply_voltage(volts)
 
     def read_length_mm(self) -> float:
@@ -117,6 +128,11 @@ class SimulatedWinch:
 
         A lost SYNC leaves a gap: the rope moves through it under the voltage held, as
         the lockstep engine's crane does every period whatever the node received.
+
+        Parameters
+        ----------
+        t_s : float
+            The SYNC's time on the scenario's clock, s (rounded to whole periods).
         """
         T = self.period_s
         v = self._volts
@@ -161,7 +177,18 @@ class DriverContext:
 
 
 def simulated_driver(context: DriverContext) -> SimulatedWinch:
-    """The built-in driver's factory (entry point ``simulated``): the node's winch."""
+    """The built-in driver's factory (entry point ``simulated``): the node's winch.
+
+    Parameters
+    ----------
+    context : DriverContext
+        What the node's driver is built for.
+
+    Returns
+    -------
+    SimulatedWinch
+        The node's simulated winch.
+    """
     return context.simulated()
 
 
@@ -179,6 +206,21 @@ def load_driver_factory(name: str) -> Callable[[DriverContext], Any]:
 
     The built-in ``simulated`` is found without installation metadata too (a source
     tree on ``sys.path``); a plugin of that name replaces it.
+
+    Parameters
+    ----------
+    name : str
+        The driver's name (an entry point of the ``ftcnet.drivers`` group).
+
+    Returns
+    -------
+    Callable[[DriverContext], Any]
+        The factory.
+
+    Raises
+    ------
+    InputError
+        No plugin of that name, one that cannot be loaded, or one that is not callable.
     """
     eps = _entry_points()
     ep = eps.get(name)
@@ -201,7 +243,26 @@ def load_driver_factory(name: str) -> Callable[[DriverContext], Any]:
 
 
 def make_driver(name: str, context: DriverContext) -> ActuatorDriver:
-    """Build driver ``name`` for ``context``; InputError if it is not a driver."""
+    """Build driver ``name`` for ``context``; InputError if it is not a driver.
+
+    Parameters
+    ----------
+    name : str
+        The driver's name (an entry point of the ``ftcnet.drivers`` group).
+    context : DriverContext
+        What the driver is built for.
+
+    Returns
+    -------
+    ActuatorDriver
+        The driver.
+
+    Raises
+    ------
+    InputError
+        As :func:`load_driver_factory`, or the factory returned no
+        :class:`~ftcnet.actuator.ActuatorDriver`.
+    """
     from ftcnet.actuator import ActuatorDriver
 
     drv = load_driver_factory(name)(context)

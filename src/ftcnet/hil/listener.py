@@ -21,7 +21,31 @@ __all__ = ["listen", "main"]
 
 def listen(spec_text: str, out: str, stop: threading.Event,
            ready: object = None) -> int:
-    """Log the bus ``spec_text`` to ``out`` until ``stop``; return the frame count."""
+    """Log the bus ``spec_text`` to ``out`` until ``stop``; return the frame count.
+
+    Parameters
+    ----------
+    spec_text : str
+        The ``--bus`` text (:func:`ftcnet.hil.busspec.parse_bus`), with its channel.
+    out : str
+        The log file to write (``.asc`` or ``.blf``); timestamps in s from the start.
+    stop : threading.Event
+        Set to stop (checked every 0.1 s).
+    ready : object, optional
+        Called once the log is open, if callable (default None).
+
+    Returns
+    -------
+    int
+        The frames logged.
+
+    Raises
+    ------
+    InputError
+        A bad ``spec_text``.
+    BusError
+        The bus cannot be opened (a failure later ends the log, reported on stderr).
+    """
     from ftcnet.errors import BusError
     from ftcnet.fieldbus.canlog import CanLogWriter
     from ftcnet.fieldbus.pycan import frame_from_message
@@ -54,7 +78,18 @@ def listen(spec_text: str, out: str, stop: threading.Event,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the listener until SIGTERM / SIGINT."""
+    """Run the listener until SIGTERM / SIGINT.
+
+    Parameters
+    ----------
+    argv : list[str] | None, optional
+        ``--bus SPEC --out FILE``; None (the default) is ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0.
+    """
     p = argparse.ArgumentParser(prog="python -m ftcnet.hil.listener")
     p.add_argument("--bus", required=True)
     p.add_argument("--out", required=True)

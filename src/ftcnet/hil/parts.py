@@ -28,12 +28,41 @@ __all__ = ["CoordinatorParts", "NodeParts", "build_coordinator", "build_node", "
 
 
 def node_ids(scenario: Scenario) -> list[int]:
-    """The scenario's node numbers, in order."""
+    """The scenario's node numbers, in order.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    list[int]
+        The node numbers, 1-based, ascending.
+    """
     return sorted(a.node for a in scenario.actuators)
 
 
 def check_node_id(scenario: Scenario, node_id: int) -> int:
-    """``node_id`` if the scenario has that node; InputError naming it otherwise."""
+    """``node_id`` if the scenario has that node; InputError naming it otherwise.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    node_id : int
+        The node number asked for (``--id``).
+
+    Returns
+    -------
+    int
+        ``node_id``.
+
+    Raises
+    ------
+    InputError
+        The scenario has no such node.
+    """
     ids = node_ids(scenario)
     if node_id not in ids:
         raise InputError(
@@ -82,7 +111,29 @@ def build_node(
     scenario: Scenario, node_id: int, driver: str = "simulated",
     options: Mapping[str, str] | None = None,
 ) -> NodeParts:
-    """The node ``node_id`` of ``scenario`` on driver ``driver`` (a plugin name)."""
+    """The node ``node_id`` of ``scenario`` on driver ``driver`` (a plugin name).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    node_id : int
+        The node number, one of the scenario's.
+    driver : str, optional
+        The driver plugin's name (default ``"simulated"``).
+    options : Mapping[str, str] | None, optional
+        The driver's options (``--driver-option``); None (the default): none.
+
+    Returns
+    -------
+    NodeParts
+        The node, its driver and its codec.
+
+    Raises
+    ------
+    InputError
+        No such node, or a driver that cannot be made.
+    """
     from ftcnet.actuator import SmartActuator
     from ftcnet.fieldbus import Codec
     from ftcnet.sim import wiring
@@ -106,7 +157,18 @@ def build_node(
 
 
 def build_coordinator(scenario: Scenario) -> CoordinatorParts:
-    """The coordinator of ``scenario`` with its reference."""
+    """The coordinator of ``scenario`` with its reference.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    CoordinatorParts
+        The coordinator and its codec.
+    """
     from ftcnet.coordinator import Coordinator
     from ftcnet.fieldbus import Codec
     from ftcnet.sim import wiring

@@ -260,7 +260,21 @@ def _sync_timeout(opts: RigOptions) -> float:
 
 
 def check_options(scenario: Any, opts: RigOptions) -> None:
-    """The rig's bad input, before anything starts (InputError, exit 2)."""
+    """The rig's bad input, before anything starts (InputError, exit 2).
+
+    Parameters
+    ----------
+    scenario : Any
+        The :class:`~ftcnet.sim.scenario.Scenario`.
+    opts : RigOptions
+        The rig's options.
+
+    Raises
+    ------
+    InputError
+        A driver for no node of the scenario or no plugin, a ``--sync-timeout`` not above
+        ``--status-wait``, or a ``--port`` out of 1 .. 65535 or in use.
+    """
     for n, name in opts.drivers.items():
         check_node_id(scenario, n)
         load_driver_factory(name)

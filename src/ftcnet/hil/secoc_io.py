@@ -21,7 +21,25 @@ __all__ = ["secoc_for", "with_sec_ids"]
 def secoc_for(
     scenario: Any, consumes: Iterable[int],
 ) -> tuple[SecOCTransmitter | None, SecOCReceiver | None]:
-    """The participant's SecOC sides, or ``(None, None)`` without ``[bus.secoc]``."""
+    """The participant's SecOC sides, or ``(None, None)`` without ``[bus.secoc]``.
+
+    Parameters
+    ----------
+    scenario : Any
+        The :class:`~ftcnet.sim.scenario.Scenario`.
+    consumes : Iterable[int]
+        The ids of the authentic PDUs the participant receives.
+
+    Returns
+    -------
+    tuple[SecOCTransmitter | None, SecOCReceiver | None]
+        The transmitter and the receiver.
+
+    Raises
+    ------
+    ConfigurationError
+        The key file is missing or bad.
+    """
     if scenario.bus.secoc is None:
         return None, None
     from ftcnet.fieldbus.keys import KeyRing
@@ -39,11 +57,37 @@ def secoc_for(
 
 
 def with_sec_ids(ids: Iterable[int], on: bool) -> list[int]:
-    """``ids`` and, when ``on``, the ids of their cryptographic PDUs."""
+    """``ids`` and, when ``on``, the ids of their cryptographic PDUs.
+
+    Parameters
+    ----------
+    ids : Iterable[int]
+        Ids of authentic PDUs.
+    on : bool
+        Whether SecOC is on.
+
+    Returns
+    -------
+    list[int]
+        ``ids``, then ``id + SEC_ID_OFFSET`` of each when ``on``.
+    """
     ids = list(ids)
     return ids + [i + SEC_ID_OFFSET for i in ids] if on else ids
 
 
 def protected(tx: SecOCTransmitter | None, frame: Frame) -> tuple[Frame, ...]:
-    """What to send for ``frame``: itself, and its cryptographic PDU under SecOC."""
+    """What to send for ``frame``: itself, and its cryptographic PDU under SecOC.
+
+    Parameters
+    ----------
+    tx : SecOCTransmitter | None
+        The participant's transmitter; None without SecOC.
+    frame : Frame
+        The authentic frame.
+
+    Returns
+    -------
+    tuple[Frame, ...]
+        The frames to send, in order.
+    """
     return (frame,) if tx is None else tx.protect(frame)

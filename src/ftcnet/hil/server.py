@@ -19,7 +19,18 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the server until SIGTERM / SIGINT; return the exit code."""
+    """Run the server until SIGTERM / SIGINT; return the exit code.
+
+    Parameters
+    ----------
+    argv : list[str] | None, optional
+        ``[--port N] [--channel NAME]``; None (the default) is ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0, or 2 when the port cannot be listened on (one line on stderr).
+    """
     p = argparse.ArgumentParser(prog="python -m ftcnet.hil.server")
     p.add_argument("--port", type=int, default=0)
     p.add_argument("--channel", default=None)

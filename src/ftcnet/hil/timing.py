@@ -31,7 +31,18 @@ __all__ = ["TimingRecord", "percentiles"]
 
 
 def percentiles(values: np.ndarray) -> dict[str, float | None]:
-    """``p50``, ``p99`` and ``max`` of the finite values (None for none), in ms."""
+    """``p50``, ``p99`` and ``max`` of the finite values (None for none), in ms.
+
+    Parameters
+    ----------
+    values : np.ndarray
+        Durations, s (NaN and inf left out).
+
+    Returns
+    -------
+    dict[str, float | None]
+        ``p50_ms``, ``p99_ms`` and ``max_ms``.
+    """
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     if v.size == 0:
@@ -68,30 +79,82 @@ class TimingRecord:
         self._col = {node: j for j, node in enumerate(self.nodes)}
 
     def released(self, k: int, t_mono: float, deadline: float | None) -> None:
-        """SYNC ``k`` left at ``t_mono`` (deadline None at speed 0)."""
+        """SYNC ``k`` left at ``t_mono`` (deadline None at speed 0).
+
+        Parameters
+        ----------
+        k : int
+            The cycle, 0-based, below ``n_cycles``.
+        t_mono : float
+            When SYNC left, monotonic clock, s.
+        deadline : float | None
+            When it was due, monotonic clock, s; None at speed 0.
+        """
         self.release_s[k] = t_mono
         if deadline is not None:
             self.lateness_s[k] = t_mono - deadline
         self.cycles_run = max(self.cycles_run, k + 1)
 
     def expect(self, k: int, node: int) -> None:
-        """A STATUS of ``node`` is due for cycle ``k``."""
+        """A STATUS of ``node`` is due for cycle ``k``.
+
+        Parameters
+        ----------
+        k : int
+            The cycle, 0-based, below ``n_cycles``.
+        node : int
+            The node, one of ``nodes``.
+        """
         self.expected[k, self._col[node]] = True
 
     def status(self, k: int, node: int, t_mono: float) -> None:
-        """The STATUS of ``node`` for cycle ``k`` arrived at ``t_mono`` (first wins)."""
+        """The STATUS of ``node`` for cycle ``k`` arrived at ``t_mono`` (first wins).
+
+        Parameters
+        ----------
+        k : int
+            The cycle the STATUS answers, 0-based (one outside the record is ignored).
+        node : int
+            The node (one not in ``nodes`` is ignored).
+        t_mono : float
+            When it arrived, monotonic clock, s.
+        """
         if 0 <= k < self.n_cycles and node in self._col:
             j = self._col[node]
             if math.isnan(self.arrival_s[k, j]):
                 self.arrival_s[k, j] = t_mono
 
     def has_status(self, k: int, node: int) -> bool:
-        """Whether the STATUS of ``node`` for cycle ``k`` arrived."""
+        """Whether the STATUS of ``node`` for cycle ``k`` arrived.
+
+        Parameters
+        ----------
+        k : int
+            The cycle, 0-based, below ``n_cycles``.
+        node : int
+            The node, one of ``nodes``.
+
+        Returns
+        -------
+        bool
+            Whether it arrived.
+        """
         return not math.isnan(self.arrival_s[k, self._col[node]])
 
     @classmethod
     def load(cls, path: str | Path) -> TimingRecord:
-        """Read the record a coordinator process saved (``timing.npz``)."""
+        """Read the record a coordinator process saved (``timing.npz``).
+
+        Parameters
+        ----------
+        path : str | Path
+            The ``.npz`` file :meth:`save` wrote.
+
+        Returns
+        -------
+        TimingRecord
+            The record.
+        """
         with np.load(path) as z:
             rec = cls(int(z["release_s"].size), [int(n) for n in z["nodes"]])
             rec.release_s = z["release_s"].copy()
@@ -104,7 +167,13 @@ class TimingRecord:
         return rec
 
     def save(self, path: str | Path) -> None:
-        """Save the record for :meth:`load` (``.npz``)."""
+        """Save the record for :meth:`load` (``.npz``).
+
+        Parameters
+        ----------
+        path : str | Path
+            The file to write (numpy adds ``.npz`` when the name lacks it).
+        """
         np.savez(path, release_s=self.release_s, lateness_s=self.lateness_s,
                  arrival_s=self.arrival_s, bus_bits=self.bus_bits, expected=self.expected,
                  frames=self.frames,
@@ -184,7 +253,13 @@ class TimingRecord:
         return cols
 
     def write_parquet(self, path: str | Path) -> None:
-        """Write :meth:`columns` as a Parquet file (pyarrow)."""
+        """Write :meth:`columns` as a Parquet file (pyarrow).
+
+        Parameters
+        ----------
+        path : str | Path
+            The file to write.
+        """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
