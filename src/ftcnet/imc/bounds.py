@@ -115,7 +115,25 @@ class ParameterIntervals:
     def from_dict(
         cls, intervals: dict[str, tuple[float, float]], *, samples: int = 5
     ) -> ParameterIntervals:
-        """The same as ``ParameterIntervals(**intervals, samples=samples)``."""
+        """The same as ``ParameterIntervals(**intervals, samples=samples)``.
+
+        Parameters
+        ----------
+        intervals : dict[str, tuple[float, float]]
+            ``name: (low, high)`` for parameters of the model, in its units.
+        samples : int, optional
+            Points per interval, >= 2 (default 5).
+
+        Returns
+        -------
+        ParameterIntervals
+            The intervals.
+
+        Raises
+        ------
+        ParameterError
+            ``samples`` below 2, no interval, or an interval that is not ``low <= high``.
+        """
         return cls(samples=samples, **intervals)
 
     @property
@@ -142,6 +160,16 @@ class ParameterIntervals:
 
     def plants(self, model: ProcessModel) -> list[ProcessModel]:
         """The perturbed plants: ``model`` with its parameters on the grid over the box.
+
+        Parameters
+        ----------
+        model : ProcessModel
+            The nominal model.
+
+        Returns
+        -------
+        list[ProcessModel]
+            One plant per grid point (``samples`` per interval, duplicates merged).
 
         Raises
         ------
@@ -202,7 +230,23 @@ class EpsInterval:
     lower_inclusive: bool = True
 
     def contains(self, eps: float) -> bool:
-        """True if ``eps`` (s) is admissible."""
+        """True if ``eps`` (s) is admissible.
+
+        Parameters
+        ----------
+        eps : float
+            The filter constant, s, finite.
+
+        Returns
+        -------
+        bool
+            Whether it lies in the interval (and is > 0).
+
+        Raises
+        ------
+        ParameterError
+            ``eps`` is not finite.
+        """
         e = require_finite("eps", eps, "s")
         above = e >= self.lower if self.lower_inclusive else e > self.lower
         return above and e <= self.upper and e > 0.0
@@ -211,6 +255,21 @@ class EpsInterval:
         """The admissible value nearest to ``eps`` (s).
 
         Below a strict lower end it returns the next float above ``lower``.
+
+        Parameters
+        ----------
+        eps : float
+            The filter constant, s, finite.
+
+        Returns
+        -------
+        float
+            The admissible value nearest to it, s.
+
+        Raises
+        ------
+        ParameterError
+            ``eps`` is not finite.
         """
         e = require_finite("eps", eps, "s")
         if e > self.upper:
@@ -237,6 +296,25 @@ def tau_mismatch_peak(tau: float, tau_true: float, eps: float) -> float:
     ``|tau - tau'| / (tau' + eps)`` (docs/design.md §6.2, from (13) with
     ``l_m = |tau - tau'| w / |1 + j w tau'|`` and ``H = 1 / (1 + j w eps)``; the peak
     is at ``w = 1 / sqrt(tau' eps)``).
+
+    Parameters
+    ----------
+    tau : float
+        The model's time constant, s, > 0.
+    tau_true : float
+        The plant's, s, > 0.
+    eps : float
+        The filter constant, s, > 0.
+
+    Returns
+    -------
+    float
+        The peak, dimensionless (robustly stable below 1).
+
+    Raises
+    ------
+    ParameterError
+        An argument is not finite and > 0.
     """
     t = require_positive("tau", tau, "s")
     tp = require_positive("tau_true", tau_true, "s")
@@ -249,6 +327,23 @@ def noise_lower_bound(model: ProcessModel, noise_ratio: float) -> float:
 
     ``lambda`` is the model's dominant time constant (0 for a model without a lag,
     which makes the criterion inactive); ``N`` must lie in [10, 20] as in the paper.
+
+    Parameters
+    ----------
+    model : ProcessModel
+        The model.
+    noise_ratio : float
+        ``N``, in [10, 20].
+
+    Returns
+    -------
+    float
+        The bound, s.
+
+    Raises
+    ------
+    ParameterError
+        ``noise_ratio`` outside [10, 20].
     """
     n = require_in_range("noise_ratio", noise_ratio, *NOISE_RATIO_RANGE, where="paper eq. 15")
     return model.dominant_time_constant / n
@@ -257,7 +352,20 @@ def noise_lower_bound(model: ProcessModel, noise_ratio: float) -> float:
 def frequency_grid(scales: Iterable[float], points_per_decade: int = 200) -> npt.NDArray[
     np.float64
 ]:
-    """A log-spaced grid in rad/s covering four decades beyond the given time scales (s)."""
+    """A log-spaced grid in rad/s covering four decades beyond the given time scales (s).
+
+    Parameters
+    ----------
+    scales : Iterable[float]
+        Time scales, s (zeros and non-finite ones left out; none: 1 s).
+    points_per_decade : int, optional
+        Grid density (default 200; at least 50 points in all).
+
+    Returns
+    -------
+    npt.NDArray[np.float64]
+        The frequencies, rad/s, from ``1e-4 / max(scales)`` to ``1e4 / min(scales)``.
+    """
     ts = [abs(float(s)) for s in scales if s and math.isfinite(s)]
     if not ts:
         ts = [1.0]
@@ -275,6 +383,27 @@ def complementary_sensitivity(
     ``G+`` is the all-pass Padé factor of the dead time (1 without one) and
     ``f = 1 / (eps s + 1)^r``.  Its magnitude equals that of ``f``: the dead time adds
     phase only.
+
+    Parameters
+    ----------
+    model : ProcessModel
+        The model.
+    eps : float
+        The filter constant, s, > 0.
+    filter_order : int, optional
+        ``r``, in 1 .. 6 (default 1).
+    pade_order : int, optional
+        The order of the dead time's Padé approximant (default 1).
+
+    Returns
+    -------
+    control.TransferFunction
+        ``H``.
+
+    Raises
+    ------
+    ParameterError
+        ``eps`` not > 0, or ``filter_order`` outside 1 .. 6.
     """
     import control
     e = require_positive("eps", eps, "s")
@@ -404,6 +533,30 @@ def robust_peak(
     Computed on a frequency grid, the largest grid value refined by a bounded scalar
     search between its neighbours.  ``|H| = |f|`` because ``G+`` is all-pass (the tests
     check this against :func:`complementary_sensitivity` evaluated by python-control).
+
+    Parameters
+    ----------
+    model : ProcessModel
+        The nominal model.
+    eps : float
+        The filter constant, s, > 0.
+    uncertainty : Uncertainty
+        The plants the true one may be (:func:`relative_error_bound`).
+    filter_order : int, optional
+        ``r`` of ``f = 1 / (eps s + 1)^r``, in 1 .. 6 (default 1).
+    omega : npt.ArrayLike | None, optional
+        The frequency grid, rad/s, at least 3 finite values > 0; None (the default):
+        :func:`frequency_grid` of the model's and the plants' time scales.
+
+    Returns
+    -------
+    float
+        The peak, dimensionless (robustly stable below 1).
+
+    Raises
+    ------
+    ParameterError
+        ``eps`` not > 0, ``filter_order`` outside 1 .. 6, or a bad ``omega``.
     """
     e = require_positive("eps", eps, "s")
     lm = relative_error_bound(model, uncertainty)
@@ -465,6 +618,25 @@ def robust_lower_bound(
     """The smallest ``eps*`` (s) with ``||H l_m||_inf < 1`` for every ``eps > eps*``.
 
     0 when every ``eps > 0`` is robustly stable.
+
+    Parameters
+    ----------
+    model : ProcessModel
+        The nominal model.
+    uncertainty : Uncertainty
+        The plants the true one may be (:func:`relative_error_bound`).
+    filter_order : int, optional
+        ``r`` of ``f = 1 / (eps s + 1)^r``, in 1 .. 6 (default 1).
+    omega : npt.ArrayLike | None, optional
+        The frequency grid, rad/s, at least 3 finite values > 0; None (the default):
+        :func:`frequency_grid` of the model's and the plants' time scales.
+    rtol : float, optional
+        The bisection's relative tolerance on ``eps*`` (default 1e-9).
+
+    Returns
+    -------
+    float
+        ``eps*``, s (0.0 when every ``eps > 0`` is robustly stable).
 
     Raises
     ------

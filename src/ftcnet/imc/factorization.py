@@ -318,7 +318,22 @@ def imc_design(
 def classical_controller(
     plant: ProcessModel | control.TransferFunction, eps: float, **options: Any
 ) -> control.TransferFunction:
-    """``Gc = q / (1 - G q)`` (5b) of :func:`imc_design` (same keyword options)."""
+    """``Gc = q / (1 - G q)`` (5b) of :func:`imc_design` (same keyword options).
+
+    Parameters
+    ----------
+    plant : ProcessModel | control.TransferFunction
+        Process model or rational transfer function.
+    eps : float
+        Filter constant, s, > 0.
+    **options : Any
+        The keyword options of :func:`imc_design`.
+
+    Returns
+    -------
+    control.TransferFunction
+        ``Gc``.
+    """
     return imc_design(plant, eps, **options).gc
 
 
@@ -328,6 +343,21 @@ def pid_from_tf(gc: control.TransferFunction, *, rule: str = "", rtol: float = 1
 
     Also accepted: without integrator (``(n1 s + n0) / (tau_f s + 1)``) and without
     filter.  Returns the parallel form with ``tau_f`` for the series filter.
+
+    Parameters
+    ----------
+    gc : control.TransferFunction
+        The controller.
+    rule : str, optional
+        The rule's name, carried into the result (default ``""``).
+    rtol : float, optional
+        The relative tolerance under which a denominator coefficient counts as 0 (the
+        integrator); default 1e-9.
+
+    Returns
+    -------
+    PIDGains
+        The gains, parallel form.
 
     Raises
     ------

@@ -98,6 +98,29 @@ class PIDGains:
         """Gains from ideal-form settings ``Kc (1 + 1/(tau_i s) + tau_d s)``.
 
         ``tau_i = inf`` means no integral action.
+
+        Parameters
+        ----------
+        kc : float
+            ``Kc``, finite and != 0.
+        tau_i : float, optional
+            The integral time, s, > 0 (default inf: none).
+        tau_d : float, optional
+            The derivative time, s, >= 0 (default 0.0).
+        rule : str, optional
+            The rule's name (default ``""``).
+        tau_f : float, optional
+            The series filter's time constant, s (default 0.0: none).
+
+        Returns
+        -------
+        PIDGains
+            The gains, ``form="ideal"``.
+
+        Raises
+        ------
+        ParameterError
+            A setting out of its range.
         """
         kc, ti, td = _form_settings("ideal", kc, tau_i, tau_d)
         ki = 0.0 if math.isinf(ti) else kc / ti
@@ -111,6 +134,29 @@ class PIDGains:
         """Gains from series-form settings ``Kc (1 + 1/(tau_i s)) (1 + tau_d s)``.
 
         ``tau_i = inf`` means no integral action.
+
+        Parameters
+        ----------
+        kc : float
+            ``Kc``, finite and != 0.
+        tau_i : float, optional
+            The integral time, s, > 0 (default inf: none).
+        tau_d : float, optional
+            The derivative time, s, >= 0 (default 0.0).
+        rule : str, optional
+            The rule's name (default ``""``).
+        tau_f : float, optional
+            The series filter's time constant, s (default 0.0: none).
+
+        Returns
+        -------
+        PIDGains
+            The gains, ``form="series"``.
+
+        Raises
+        ------
+        ParameterError
+            A setting out of its range.
         """
         kc, ti, td = _form_settings("series", kc, tau_i, tau_d)
         if math.isinf(ti):
@@ -174,7 +220,25 @@ class PIDGains:
         return self.settings()[2]
 
     def to_form(self, form: Form) -> PIDGains:
-        """The same controller reported in another form (checked to exist there)."""
+        """The same controller reported in another form (checked to exist there).
+
+        Parameters
+        ----------
+        form : Form
+            ``"parallel"``, ``"ideal"`` or ``"series"``.
+
+        Returns
+        -------
+        PIDGains
+            The gains in that form.
+
+        Raises
+        ------
+        ParameterError
+            An unknown form.
+        ConfigurationError
+            The controller has no representation in it (:meth:`settings`).
+        """
         target = PIDGains(self.kp, self.ki, self.kd, _check_form(form), self.rule, self.tau_f)
         target.settings()
         return target

@@ -143,7 +143,23 @@ class ProcessModel:
         return {f.name: float(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
     def replace(self: M, **changes: float) -> M:
-        """A copy with some parameters changed (validated; unknown names rejected)."""
+        """A copy with some parameters changed (validated; unknown names rejected).
+
+        Parameters
+        ----------
+        **changes : float
+            Parameter name to its new value, in the model's units.
+
+        Returns
+        -------
+        M
+            The new model, of the same type.
+
+        Raises
+        ------
+        ParameterError
+            A name that is no parameter, or a value the model's rules refuse.
+        """
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(changes) - names)
         if unknown:

@@ -92,6 +92,23 @@ def imc_integrating_lag_pid(model: IntegratingLag, eps: float) -> PIDGains:
     the plant input (the PD (10) leaves one):
     ``Kc = (2 eps + tau) / (k eps^2)``, ``tau_i = 2 eps + tau``,
     ``tau_d = 2 eps tau / (2 eps + tau)`` (ideal form).
+
+    Parameters
+    ----------
+    model : IntegratingLag
+        The model.
+    eps : float
+        The IMC filter constant, s, > 0.
+
+    Returns
+    -------
+    PIDGains
+        Ideal form.
+
+    Raises
+    ------
+    ParameterError
+        Another model type, or ``eps`` not > 0.
     """
     _require(model, IntegratingLag, "imc integrating-lag PID")
     e = _eps(eps)
@@ -107,6 +124,23 @@ def imc_first_order(model: FirstOrder, eps: float) -> PIDGains:
     """IMC-PI for ``k / (tau s + 1)`` ([RMS86] Table 1, first-order row).
 
     ``Kc = tau / (k eps)``, ``tau_i = tau`` (ideal form); closed loop ``1/(eps s + 1)``.
+
+    Parameters
+    ----------
+    model : FirstOrder
+        The model.
+    eps : float
+        The IMC filter constant, s, > 0.
+
+    Returns
+    -------
+    PIDGains
+        Ideal form.
+
+    Raises
+    ------
+    ParameterError
+        Another model type, or ``eps`` not > 0.
     """
     _require(model, FirstOrder, "imc first-order")
     e = _eps(eps)
@@ -166,6 +200,23 @@ def imc_sopdt(model: SOPDT, eps: float) -> PIDGains:
     ``tau_d = tau1 tau2 / (tau1 + tau2)`` (ideal form): the second-order row of [RMS86]
     Table 1 (``theta = 0``) with the delay as ``G+ = 1 - theta s`` as in [SEB]
     Table 12.1.
+
+    Parameters
+    ----------
+    model : SOPDT
+        The model.
+    eps : float
+        The IMC filter constant, s, > 0.
+
+    Returns
+    -------
+    PIDGains
+        Ideal form.
+
+    Raises
+    ------
+    ParameterError
+        Another model type, or ``eps`` not > 0.
     """
     _require(model, SOPDT, "imc sopdt")
     e = _eps(eps)
@@ -180,6 +231,23 @@ def imc_integrator_delay(model: IntegratorDelay, eps: float) -> PIDGains:
     Delay as ``G+ = 1 - theta s``, filter ``((2 eps + theta) s + 1) / (eps s + 1)^2``
     (the type-2 filter that removes the offset to ramps and step loads):
     ``Kc = (2 eps + theta) / (k (eps + theta)^2)``, ``tau_i = 2 eps + theta``.
+
+    Parameters
+    ----------
+    model : IntegratorDelay
+        The model.
+    eps : float
+        The IMC filter constant, s, > 0.
+
+    Returns
+    -------
+    PIDGains
+        Ideal form.
+
+    Raises
+    ------
+    ParameterError
+        Another model type, or ``eps`` not > 0.
     """
     _require(model, IntegratorDelay, "imc integrator-delay")
     e = _eps(eps)
@@ -200,10 +268,22 @@ def simc(model: ProcessModel, eps: float) -> PIDGains:
       ``tau_i = 4 (tau_c + theta)`` (PI);
     - integrating lag ``k'/(s (tau2 s + 1))``: the same and ``tau_d = tau2`` (series).
 
+    Parameters
+    ----------
+    model : ProcessModel
+        A first-order, FOPDT, SOPDT, integrator-delay or integrating-lag model.
+    eps : float
+        ``tau_c``, s, > 0.
+
     Returns
     -------
     PIDGains
         Series form (the form of [SIMC]).
+
+    Raises
+    ------
+    ParameterError
+        Another model type, or ``eps`` not > 0.
     """
     tc = _eps(eps, "eps (tau_c)")
     theta = model.dead_time
