@@ -221,7 +221,23 @@ class Winch:
         return cfg.physics[i].model(gain_factor=float(cfg.gain[i]))
 
     def resistance_ohm(self, t_s: float) -> float:
-        """Circuit resistance at ``t_s``, ohm (motor terminals plus series resistor)."""
+        """Circuit resistance at ``t_s``, ohm (motor terminals plus series resistor).
+
+        Parameters
+        ----------
+        t_s : float
+            The time, s, finite (a resistance fault acts from its onset).
+
+        Returns
+        -------
+        float
+            The resistance, ohm.
+
+        Raises
+        ------
+        ParameterError
+            ``t_s`` is not a finite number.
+        """
         return self._crane._config_at(_time("t_s", t_s)).physics[self.index].resistance_ohm
 
 
@@ -361,7 +377,13 @@ class Crane:
     def lengths_mm_into(self, out: list[float]) -> None:
         """Append the true rope lengths, mm, to ``out``: :attr:`length_mm`'s values as
         Python floats (the same products), without an array (the engine records them
-        every cycle)."""
+        every cycle).
+
+        Parameters
+        ----------
+        out : list[float]
+            The list to extend, by one length per winch.
+        """
         xl = self.state_floats()
         k = 2
         # an index loop, not a zip over slices: compiled (mypyc), native float products
@@ -400,7 +422,23 @@ class Crane:
         return self._stop.copy()
 
     def winch(self, i: int) -> Winch:
-        """The winch with 0-based index ``i`` (actuator ``i + 1``)."""
+        """The winch with 0-based index ``i`` (actuator ``i + 1``).
+
+        Parameters
+        ----------
+        i : int
+            The 0-based index, 0 .. ``n - 1``.
+
+        Returns
+        -------
+        Winch
+            The winch.
+
+        Raises
+        ------
+        ParameterError
+            ``i`` is not an int in that range.
+        """
         if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < self.n:
             raise ParameterError(f"winch index must be an integer in [0, {self.n - 1}], got {i!r}")
         return self._winches[i]
@@ -413,6 +451,11 @@ class Crane:
 
     def add_fault(self, fault: Fault) -> None:
         """Register a fault (see :mod:`ftcnet.plant.faults`).
+
+        Parameters
+        ----------
+        fault : Fault
+            The fault, one of :mod:`ftcnet.plant.faults`' types.
 
         Raises
         ------
@@ -591,7 +634,18 @@ class Crane:
         self._apply_config(self._t)
 
     def safety(self, i: int) -> tuple[bool, bool]:
-        """Winch ``i``'s safety inputs ``(safe_torque_off, brake)``."""
+        """Winch ``i``'s safety inputs ``(safe_torque_off, brake)``.
+
+        Parameters
+        ----------
+        i : int
+            The 0-based winch index.
+
+        Returns
+        -------
+        tuple[bool, bool]
+            Whether the safe-torque-off contactor is open and whether the brake is engaged.
+        """
         return self._sto[i], self._brake[i]
 
     # --------------------------------------------------------------- stepping

@@ -188,7 +188,23 @@ class ModalPropagator:
 
     @classmethod
     def build(cls, ad: np.ndarray, bv: np.ndarray, c: np.ndarray) -> ModalPropagator | None:
-        """Decompose ``ad``; ``None`` if its eigenvectors are ill-conditioned."""
+        """Decompose ``ad``; ``None`` if its eigenvectors are ill-conditioned.
+
+        Parameters
+        ----------
+        ad : np.ndarray
+            The ``(n, n)`` discrete state matrix.
+        bv : np.ndarray
+            The ``(n,)`` input column.
+        c : np.ndarray
+            The ``(n,)`` constant term.
+
+        Returns
+        -------
+        ModalPropagator | None
+            The propagator, or None when the eigenvectors' condition number exceeds
+            :data:`MAX_MODAL_CONDITION` (or they are not finite).
+        """
         lam, vecs = np.linalg.eig(ad)
         if not np.isfinite(vecs).all() or np.linalg.cond(vecs) > MAX_MODAL_CONDITION:
             return None
@@ -198,7 +214,20 @@ class ModalPropagator:
         return cls(lam=lam, vecs=vecs, inv=inv, beta=inv @ bv, gamma=inv @ c)
 
     def run(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """States after each step, ``(steps, n)``."""
+        """States after each step, ``(steps, n)``.
+
+        Parameters
+        ----------
+        x0 : np.ndarray
+            The ``(n,)`` state at the start.
+        u : np.ndarray
+            The ``(steps,)`` input of each step.
+
+        Returns
+        -------
+        np.ndarray
+            The states, real.
+        """
         z0 = self.inv @ x0
         modes = np.empty((self.lam.shape[0], u.shape[0]), dtype=self.lam.dtype)
         for j, lam in enumerate(self.lam):

@@ -113,7 +113,18 @@ class Fault:
         return self.actuator - 1
 
     def active(self, t_s: float) -> bool:
-        """Whether the fault is active at ``t_s`` (``onset_s <= t_s < end_s``)."""
+        """Whether the fault is active at ``t_s`` (``onset_s <= t_s < end_s``).
+
+        Parameters
+        ----------
+        t_s : float
+            The time, s.
+
+        Returns
+        -------
+        bool
+            Whether it is active.
+        """
         return self.onset_s <= t_s and (self.end_s is None or t_s < self.end_s)
 
     @property
@@ -166,7 +177,18 @@ class HardOver(Fault):
                 )
 
     def stuck_voltage_v(self, supply_v: float) -> float:
-        """The applied voltage while active, V."""
+        """The applied voltage while active, V.
+
+        Parameters
+        ----------
+        supply_v : float
+            The supply voltage, V (used when the fault gives no ``voltage_v``).
+
+        Returns
+        -------
+        float
+            ``voltage_v``, else ``direction * supply_v``.
+        """
         return self.direction * supply_v if self.voltage_v is None else self.voltage_v
 
 

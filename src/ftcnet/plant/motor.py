@@ -194,6 +194,20 @@ class MotorParams:
         States and outputs ``[i (A), w (rad/s), theta (rad)]``; inputs
         ``[V (V), tau_load (N m)]``. Coulomb friction is left out (it is not linear).
         Arguments as for :meth:`matrices`.
+
+        Parameters
+        ----------
+        resistance_ohm : float | None, optional
+            Circuit resistance, ohm (default None: the terminal resistance alone).
+        inertia_kgm2 : float | None, optional
+            Inertia on the shaft, kg m^2 (default None: the rotor's).
+        viscous_nms_rad : float | None, optional
+            Viscous friction on the shaft, N m s/rad (default None: the rotor's).
+
+        Returns
+        -------
+        control.StateSpace
+            The model, its signals named (``V``, ``tau_load``; ``i``, ``w``, ``theta``).
         """
         a, b = self.matrices(
             resistance_ohm=resistance_ohm,
@@ -220,6 +234,20 @@ class MotorParams:
         """Voltage to shaft angle, ``Kt / (s ((J s + b)(L s + R) + Kt Ke))``, rad/V.
 
         Arguments as for :meth:`matrices`.
+
+        Parameters
+        ----------
+        resistance_ohm : float | None, optional
+            Circuit resistance, ohm (default None: the terminal resistance alone).
+        inertia_kgm2 : float | None, optional
+            Inertia on the shaft, kg m^2 (default None: the rotor's).
+        viscous_nms_rad : float | None, optional
+            Viscous friction on the shaft, N m s/rad (default None: the rotor's).
+
+        Returns
+        -------
+        control.TransferFunction
+            The transfer function, rad/V.
         """
         r = self.resistance_ohm if resistance_ohm is None else resistance_ohm
         j = self.rotor_inertia_kgm2 if inertia_kgm2 is None else inertia_kgm2

@@ -146,7 +146,18 @@ class IRSensor:
         self._noise = _Normals(np.random.default_rng(seed))
 
     def replica(self, seed: int) -> IRSensor:
-        """The same sensor with its own noise stream (for a calibration sweep)."""
+        """The same sensor with its own noise stream (for a calibration sweep).
+
+        Parameters
+        ----------
+        seed : int
+            The seed of the new noise stream.
+
+        Returns
+        -------
+        IRSensor
+            The sensor (same noise level, ADC and offset).
+        """
         return IRSensor(
             noise_v=self.noise_v,
             seed=seed,
@@ -156,14 +167,36 @@ class IRSensor:
         )
 
     def voltage_v(self, length_mm: float | np.ndarray) -> np.ndarray:
-        """Noise-free output voltage for rope length(s), V."""
+        """Noise-free output voltage for rope length(s), V.
+
+        Parameters
+        ----------
+        length_mm : float | np.ndarray
+            Rope length(s), mm.
+
+        Returns
+        -------
+        np.ndarray
+            The voltage(s), V, of the shape of ``length_mm``.
+        """
         d_cm = (np.asarray(length_mm, dtype=float) + self.offset_mm) * 0.1
         far = CURVE_A_V_CM / (np.maximum(d_cm, PEAK_CM) + CURVE_D0_CM) + CURVE_C_V
         near = _PEAK_V * np.clip(d_cm, 0.0, None) / PEAK_CM
         return np.where(d_cm >= PEAK_CM, far, near)
 
     def counts_of_voltage(self, volts: float | np.ndarray) -> np.ndarray:
-        """ADC conversion of voltage(s): rounded, clipped to ``[0, full scale]``."""
+        """ADC conversion of voltage(s): rounded, clipped to ``[0, full scale]``.
+
+        Parameters
+        ----------
+        volts : float | np.ndarray
+            Voltage(s), V.
+
+        Returns
+        -------
+        np.ndarray
+            ``int64`` counts, 0 .. ``full_scale``, of the shape of ``volts``.
+        """
         c = np.rint(np.asarray(volts, dtype=float) / self.adc_ref_v * self.full_scale)
         return np.clip(c, 0, self.full_scale).astype(np.int64)
 
@@ -174,6 +207,16 @@ class IRSensor:
         without polynomial firmware but with the true curve would compute. Readings at
         or above the peak voltage give the peak distance; at or below ``c`` (0 counts),
         infinity is avoided by clipping to one count.
+
+        Parameters
+        ----------
+        counts : int
+            An ADC reading, counts.
+
+        Returns
+        -------
+        float
+            The rope length, mm.
         """
         v = max(int(counts), 1) / self.full_scale * self.adc_ref_v
         v = min(v, _PEAK_V)
@@ -204,7 +247,23 @@ class IRSensor:
         return 0 if c < 0 else c if c < fs else fs
 
     def read_counts_array(self, length_mm: np.ndarray) -> np.ndarray:
-        """Readings of many lengths at once (noise drawn in order), ``int64`` counts."""
+        """Readings of many lengths at once (noise drawn in order), ``int64`` counts.
+
+        Parameters
+        ----------
+        length_mm : np.ndarray
+            True rope lengths, mm, finite.
+
+        Returns
+        -------
+        np.ndarray
+            The readings, of the shape of ``length_mm``.
+
+        Raises
+        ------
+        ParameterError
+            A length is not finite.
+        """
         x = np.asarray(length_mm, dtype=float)
         if not np.isfinite(x).all():
             raise ParameterError(f"length_mm must be finite mm, got {length_mm!r}")
@@ -296,14 +355,36 @@ class Compensation:
         )
 
     def length_mm(self, counts: int) -> float:
-        """Compensated rope length for one ADC reading, mm."""
+        """Compensated rope length for one ADC reading, mm.
+
+        Parameters
+        ----------
+        counts : int
+            An ADC reading, counts (below 1 taken as 1).
+
+        Returns
+        -------
+        float
+            The length, mm.
+        """
         c = max(float(counts), 1.0)
         x = self.full_scale / c if self.basis == "inverse" else c / self.full_scale
         p0, p1, p2 = self.coefficients
         return p0 + x * (p1 + x * p2)
 
     def length_mm_array(self, counts: np.ndarray) -> np.ndarray:
-        """Compensated rope lengths for many readings, mm."""
+        """Compensated rope lengths for many readings, mm.
+
+        Parameters
+        ----------
+        counts : np.ndarray
+            ADC readings, counts (below 1 taken as 1).
+
+        Returns
+        -------
+        np.ndarray
+            The lengths, mm, of the shape of ``counts``.
+        """
         return np.asarray(
             P.polyval(_basis(np.asarray(counts), self.basis, self.full_scale), self.coefficients)
         )
@@ -348,14 +429,46 @@ class Encoder:
         self.rad_per_count = 2.0 * math.pi / c
 
     def read_counts(self, angle_rad: float) -> int:
-        """The counter's value for the true shaft angle (floor to whole counts)."""
+        """The counter's value for the true shaft angle (floor to whole counts).
+
+        Parameters
+        ----------
+        angle_rad : float
+            The true shaft angle, rad, finite.
+
+        Returns
+        -------
+        int
+            ``floor(angle_rad / rad_per_count)``.
+
+        Raises
+        ------
+        ParameterError
+            ``angle_rad`` is not a finite number.
+        """
         a = angle_rad
         if type(a) is not float or a - a != 0.0:  # not a float, inf, NaN
             a = require_finite("angle_rad", angle_rad, "rad", "Encoder.read_counts")
         return math.floor(a / self.rad_per_count)
 
     def read_rad(self, angle_rad: float) -> float:
-        """The measured angle, rad (whole counts)."""
+        """The measured angle, rad (whole counts).
+
+        Parameters
+        ----------
+        angle_rad : float
+            The true shaft angle, rad, finite.
+
+        Returns
+        -------
+        float
+            The angle of the whole counts, rad.
+
+        Raises
+        ------
+        ParameterError
+            ``angle_rad`` is not a finite number.
+        """
         return self.read_counts(angle_rad) * self.rad_per_count
 
 
@@ -383,7 +496,23 @@ class CurrentSensor:
         self._noise = _Normals(np.random.default_rng(seed))
 
     def read_a(self, current_a: float) -> float:
-        """One reading of the true current ``current_a``, A."""
+        """One reading of the true current ``current_a``, A.
+
+        Parameters
+        ----------
+        current_a : float
+            The true current, A, finite.
+
+        Returns
+        -------
+        float
+            The reading with its noise, rounded to ``resolution_a``, A.
+
+        Raises
+        ------
+        ParameterError
+            ``current_a`` is not a finite number.
+        """
         i = current_a
         if type(i) is not float or i - i != 0.0:  # not a float, inf, NaN
             i = require_finite("current_a", current_a, "A", "CurrentSensor.read_a")
