@@ -52,7 +52,18 @@ def key_path(key_file: str) -> str:
     """Where a scenario's ``key_file`` is: as given if absolute or found from the current
     folder, else in the package's ``scenarios/`` folder (the shipped scenarios name
     ``keys/test_rig.keys``; :func:`~ftcnet.sim.load_scenario` already made a path
-    relative to the scenario file absolute)."""
+    relative to the scenario file absolute).
+
+    Parameters
+    ----------
+    key_file : str
+        The scenario's ``bus.secoc.key_file``.
+
+    Returns
+    -------
+    str
+        The path to read (``key_file`` itself when neither exists: the reader reports it).
+    """
     from importlib import resources
     from pathlib import Path
 
@@ -67,7 +78,22 @@ def key_path(key_file: str) -> str:
 
 
 def check(s: Scenario, source: str) -> None:
-    """The scenario's ``[bus.secoc]`` and ``[[bus.attacks]]`` rules (ScenarioError)."""
+    """The scenario's ``[bus.secoc]`` and ``[[bus.attacks]]`` rules (ScenarioError).
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario.
+    source : str
+        Where it came from, for the messages.
+
+    Raises
+    ------
+    ScenarioError
+        An attack on a message SecOC does not protect, one that ends after the run, one
+        that sets an unknown signal or a value outside the signal's range, or a key file
+        that is missing, bad or lacks a sender's key.
+    """
     from ftcnet.fieldbus import Codec
     from ftcnet.fieldbus.keys import KEY_FILE_ENV, KeyRing
     from ftcnet.fieldbus.secoc import PROTECTED_MESSAGES, SecOC
@@ -106,7 +132,18 @@ def check(s: Scenario, source: str) -> None:
 
 
 def install(engine: Engine) -> None:
-    """Wrap the engine's endpoints in SecOC and add its attacker (per the scenario)."""
+    """Wrap the engine's endpoints in SecOC and add its attacker (per the scenario).
+
+    Parameters
+    ----------
+    engine : Engine
+        The engine, its endpoints not wrapped yet (it calls this once, when built).
+
+    Raises
+    ------
+    TypeError
+        The endpoints are wrapped already.
+    """
     sc = engine.scenario
     engine.attacker = None
     if sc.bus.secoc is not None:
@@ -170,7 +207,18 @@ def _receivers(engine: Engine) -> list[tuple[str, int, SecureEndpoint]]:
 
 
 def security_events(engine: Engine) -> list[EventRecord]:
-    """One ``security`` event per rejected frame (the first ones of each receiver)."""
+    """One ``security`` event per rejected frame (the first ones of each receiver).
+
+    Parameters
+    ----------
+    engine : Engine
+        The engine after its run.
+
+    Returns
+    -------
+    list[EventRecord]
+        The events, receiver by receiver (none without SecOC).
+    """
     from ftcnet.sim.result import EventRecord
 
     out = []
@@ -183,7 +231,19 @@ def security_events(engine: Engine) -> list[EventRecord]:
 
 
 def security_counts(engine: Engine) -> dict[str, int] | None:
-    """Accepted and rejected frames by reason, summed over the receivers (None: off)."""
+    """Accepted and rejected frames by reason, summed over the receivers (None: off).
+
+    Parameters
+    ----------
+    engine : Engine
+        The engine after its run.
+
+    Returns
+    -------
+    dict[str, int] | None
+        Count by reason (and ``attack_frames``, the attacker's frames), or None without
+        SecOC.
+    """
     recs = _receivers(engine)
     if not recs:
         return None
@@ -247,7 +307,15 @@ class Attacker:
                     h.popleft()
 
     def inject(self, t_s: float, window: int) -> None:
-        """Queue this window's attack frames (window 0: the coordinator's, 1: nodes')."""
+        """Queue this window's attack frames (window 0: the coordinator's, 1: nodes').
+
+        Parameters
+        ----------
+        t_s : float
+            The period's start, s.
+        window : int
+            0 (the coordinator's transmit window) or 1 (the nodes').
+        """
         self._observe()
         for a in self.attacks:
             if not a.start_s <= t_s < a.end_s:

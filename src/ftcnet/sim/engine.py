@@ -189,7 +189,13 @@ class Engine:
     # -- running -------------------------------------------------------------------------
 
     def step(self, t_s: float) -> None:
-        """Run one control period starting at simulated time ``t_s``."""
+        """Run one control period starting at simulated time ``t_s``.
+
+        Parameters
+        ----------
+        t_s : float
+            The period's start, s.
+        """
         # (methods called on their objects, not bound to locals: compiled, native calls)
         bus = self.bus
         coord_ep = self.coord_ep
@@ -336,7 +342,18 @@ class Engine:
 
 
 def fault_onset_events(scenario: Scenario) -> list[EventRecord]:
-    """The ``fault_onset`` event of each of the scenario's faults (for scoring)."""
+    """The ``fault_onset`` event of each of the scenario's faults (for scoring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    list[EventRecord]
+        One per fault, in the scenario's order.
+    """
     from ftcnet.fieldbus.enums import FaultClass
 
     return [

@@ -85,7 +85,18 @@ def _steps(t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def faulty_node(result: Result) -> int | None:
-    """The node of the run's first fault onset, or None for a fault-free run."""
+    """The node of the run's first fault onset, or None for a fault-free run.
+
+    Parameters
+    ----------
+    result : Result
+        The run.
+
+    Returns
+    -------
+    int | None
+        The node, 1-based, or None.
+    """
     for e in result.events:
         if e.kind == "fault_onset" and e.node:
             return int(e.node)
@@ -326,7 +337,24 @@ def figure_writers(
     fig: Any, stem: str, *, formats: Sequence[str] = FIGURE_FORMATS, dpi: int = 110
 ) -> dict[str, Callable[[Path], None]]:
     """Writers ``{name: f(path)}`` of ``fig`` in every format, for a folder written as one
-    unit (``Result.write(extra_files=...)``): ``stem.png``, ``stem.pdf``, ``stem.svg``."""
+    unit (``Result.write(extra_files=...)``): ``stem.png``, ``stem.pdf``, ``stem.svg``.
+
+    Parameters
+    ----------
+    fig : Any
+        A matplotlib figure (its layout is frozen first).
+    stem : str
+        The files' name without suffix.
+    formats : Sequence[str], optional
+        The formats, matplotlib's names (default :data:`FIGURE_FORMATS`).
+    dpi : int, optional
+        The resolution of raster formats, dots per inch (default 110).
+
+    Returns
+    -------
+    dict[str, Callable[[Path], None]]
+        File name to its writer.
+    """
 
     _freeze_layout(fig)
 
@@ -360,7 +388,26 @@ def save_figure(
     fig: Any, folder: str | Path, stem: str, *, formats: Sequence[str] = FIGURE_FORMATS,
     dpi: int = 110,
 ) -> list[Path]:
-    """Save ``fig`` as ``folder/stem.<fmt>`` for each format, each atomically; the paths."""
+    """Save ``fig`` as ``folder/stem.<fmt>`` for each format, each atomically; the paths.
+
+    Parameters
+    ----------
+    fig : Any
+        A matplotlib figure.
+    folder : str | Path
+        The folder, existing.
+    stem : str
+        The files' name without suffix.
+    formats : Sequence[str], optional
+        The formats, matplotlib's names (default :data:`FIGURE_FORMATS`).
+    dpi : int, optional
+        The resolution of raster formats, dots per inch (default 110).
+
+    Returns
+    -------
+    list[Path]
+        The files written, in the order of ``formats``.
+    """
     from ftcnet.atomic import atomic_with
 
     out = []

@@ -165,6 +165,18 @@ def check_toml_text(text: str, source: str) -> None:
 def loads_toml(text: str, source: str) -> dict[str, Any]:
     """Check the limits of ``text``, then parse it with :mod:`tomllib`.
 
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    source : str
+        Where it came from, for the messages.
+
+    Returns
+    -------
+    dict[str, Any]
+        The parsed table.
+
     Raises
     ------
     ScenarioError
@@ -187,6 +199,18 @@ def loads_toml(text: str, source: str) -> dict[str, Any]:
 
 def read_scenario_text(path: Path, source: str) -> str:
     """The text of a scenario file, refused over :data:`MAX_SCENARIO_BYTES`.
+
+    Parameters
+    ----------
+    path : Path
+        The scenario file.
+    source : str
+        How to name it in the messages.
+
+    Returns
+    -------
+    str
+        The text.
 
     Raises
     ------
@@ -215,6 +239,13 @@ def read_scenario_text(path: Path, source: str) -> str:
 def check_override(text: str, parts: int) -> None:
     """Refuse a ``--set`` argument over :data:`MAX_OVERRIDE_CHARS` or with a key path
     of more than :data:`MAX_KEY_PARTS` parts.
+
+    Parameters
+    ----------
+    text : str
+        The whole ``--set`` argument.
+    parts : int
+        The number of parts of its key path.
 
     Raises
     ------

@@ -91,7 +91,18 @@ class EventRecord:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> EventRecord:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : Mapping[str, Any]
+            ``t_s`` and ``kind``, optionally ``node``, ``fault_class`` and ``data``.
+
+        Returns
+        -------
+        EventRecord
+            The event.
+        """
         return cls(
             t_s=float(d["t_s"]),
             kind=str(d["kind"]),
@@ -155,7 +166,19 @@ class BusSummary:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> BusSummary:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        d : Mapping[str, Any]
+            ``frames``, ``dropped``, ``crc_errors``, ``load_pct_mean``, ``load_pct_max``;
+            optionally ``overruns`` and ``security``.
+
+        Returns
+        -------
+        BusSummary
+            The summary.
+        """
         return cls(
             frames=int(d["frames"]),
             dropped=int(d["dropped"]),
@@ -265,7 +288,18 @@ class Result:
         return np.asarray(y.max(axis=1) - y.min(axis=1))
 
     def events_of(self, kind: str) -> list[EventRecord]:
-        """The events of one kind, in time order."""
+        """The events of one kind, in time order.
+
+        Parameters
+        ----------
+        kind : str
+            The kind (``"detection"``, ``"fault_onset"``...).
+
+        Returns
+        -------
+        list[EventRecord]
+            The events.
+        """
         return [e for e in self.events if e.kind == kind]
 
     def to_pandas(self) -> pd.DataFrame:
@@ -295,6 +329,20 @@ class Result:
         (e) with ``voltages`` the control voltages. Returns the matplotlib ``Figure``
         (not shown, not saved: ``fig.savefig(...)``, or
         :func:`ftcnet.sim.figures.save_figure` for PNG, PDF and SVG).
+
+        Parameters
+        ----------
+        delta_mm : float | None, optional
+            The threshold drawn on (b), mm; None (the default): the scenario's, else 25 mm.
+        voltages : bool, optional
+            Add panel (e), the control voltages (default False).
+        title : str | None, optional
+            The figure's title; None (the default): the scenario's name.
+
+        Returns
+        -------
+        Any
+            The ``matplotlib.figure.Figure``.
         """
         from ftcnet.sim.figures import method_figure
 
@@ -329,6 +377,18 @@ class Result:
         (the ``k_hat`` and ``tau_hat`` traces), from the voltage ``u{node}`` [V] to the
         rope length ``y{node}`` [mm], named ``plant{node}``.
 
+        Parameters
+        ----------
+        node : int
+            The node, 1 .. ``n_nodes``.
+        t_s : float
+            The time, s, within the run.
+
+        Returns
+        -------
+        Any
+            The ``control.TransferFunction``, mm/V.
+
         Raises
         ------
         InputError
@@ -355,6 +415,18 @@ class Result:
         result.controller(n, t) * result.plant_model(n, t), 1)`` is then the loop the
         node runs at ``t`` on the plant it has identified (without the saturation, the
         synchronisation term (28) and the bumpless offset).
+
+        Parameters
+        ----------
+        node : int
+            The node, 1 .. ``n_nodes``.
+        t_s : float
+            The time, s, within the run.
+
+        Returns
+        -------
+        Any
+            The ``control.TransferFunction``, V/mm.
 
         Raises
         ------
@@ -532,6 +604,21 @@ class Result:
 
         Only the files the summary's manifest lists are read; a folder without a
         manifest (written before it existed) is read by the fixed file names.
+
+        Parameters
+        ----------
+        folder : str | os.PathLike[str]
+            The results folder.
+
+        Returns
+        -------
+        Result
+            The run.
+
+        Raises
+        ------
+        InputError
+            No summary, one that cannot be read, or a file it lists missing.
         """
         src = Path(folder)
         try:
@@ -596,7 +683,18 @@ _UNITS: tuple[tuple[str, str], ...] = (
 def trace_unit(column: str) -> str:
     """The unit of a trace column, from its name (``y1_mm`` -> ``mm``; ``health1`` ->
     ``FaultClass``: the node's class as its :class:`~ftcnet.fieldbus.enums.FaultClass`
-    value)."""
+    value).
+
+    Parameters
+    ----------
+    column : str
+        The column's name.
+
+    Returns
+    -------
+    str
+        The unit, ``""`` when the name gives none.
+    """
     if re.fullmatch(r"health\d+", column):
         return "FaultClass"
     for suffix, unit in _UNITS:
@@ -606,5 +704,16 @@ def trace_unit(column: str) -> str:
 
 
 def is_results_folder(path: Path) -> bool:
-    """True for a folder :meth:`Result.write` wrote (it may be replaced whole)."""
+    """True for a folder :meth:`Result.write` wrote (it may be replaced whole).
+
+    Parameters
+    ----------
+    path : Path
+        The folder.
+
+    Returns
+    -------
+    bool
+        Whether it holds a results summary.
+    """
     return (path / SUMMARY_FILE).is_file()

@@ -320,7 +320,25 @@ class ReferenceSpec(_Strict):
         return self
 
     def to_profile(self, duration_s: float, where: str = "reference") -> Any:
-        """Build the :class:`ftcnet.coordinator.reference.ReferenceProfile`."""
+        """Build the :class:`ftcnet.coordinator.reference.ReferenceProfile`.
+
+        Parameters
+        ----------
+        duration_s : float
+            The scenario's duration, s, > 0.
+        where : str, optional
+            What the table is, for the messages (default ``"reference"``).
+
+        Returns
+        -------
+        Any
+            The ``ReferenceProfile``.
+
+        Raises
+        ------
+        ParameterError
+            A spec the profile cannot be built from.
+        """
         from ftcnet.coordinator.reference import ReferenceProfile
 
         return ReferenceProfile.from_spec(self, duration_s, where=where)
@@ -568,7 +586,23 @@ class Scenario(_Strict):
         return round(self.duration_s / self.period_s)
 
     def actuator(self, node: int) -> ActuatorSpec:
-        """The specification of node ``node`` (1-based)."""
+        """The specification of node ``node`` (1-based).
+
+        Parameters
+        ----------
+        node : int
+            The node, 1-based.
+
+        Returns
+        -------
+        ActuatorSpec
+            Its ``[[actuators]]`` entry.
+
+        Raises
+        ------
+        KeyError
+            The scenario has no such node.
+        """
         for a in self.actuators:
             if a.node == node:
                 return a
@@ -576,7 +610,25 @@ class Scenario(_Strict):
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
-        """Validate a parsed table, raising :class:`ScenarioError` naming ``source``."""
+        """Validate a parsed table, raising :class:`ScenarioError` naming ``source``.
+
+        Parameters
+        ----------
+        data : Mapping[str, Any]
+            The parsed scenario table.
+        source : str, optional
+            Where it came from, for the messages (default ``"<scenario>"``).
+
+        Returns
+        -------
+        Scenario
+            The scenario.
+
+        Raises
+        ------
+        ScenarioError
+            A value the schema refuses, or a rule across fields broken.
+        """
         try:
             scenario = cls.model_validate(dict(data))
         except ValidationError as exc:
@@ -665,6 +717,11 @@ def _check_schedule(s: Scenario, source: str) -> None:
 
 def admissible_interval(a: ActuatorSpec) -> Any:
     """The admissible interval of eps for an actuator's design model.
+
+    Parameters
+    ----------
+    a : ActuatorSpec
+        The actuator's specification.
 
     Returns
     -------
@@ -763,6 +820,16 @@ _INDEX = re.compile(r"\[(\d+)\]")
 def parse_override(text: str) -> tuple[list[str | int], Any]:
     """Split ``key.path=value`` into the key path and the TOML-parsed value.
 
+    Parameters
+    ----------
+    text : str
+        The ``--set`` argument; a value that is no TOML is taken as a string.
+
+    Returns
+    -------
+    tuple[list[str | int], Any]
+        The key path (list indices as ints) and the value.
+
     Raises
     ------
     ScenarioError
@@ -792,7 +859,27 @@ def parse_override(text: str) -> tuple[list[str | int], Any]:
 
 
 def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
-    """Return a deep copy of ``data`` with each ``key.path=value`` override set."""
+    """Return a deep copy of ``data`` with each ``key.path=value`` override set.
+
+    Parameters
+    ----------
+    data : dict[str, Any]
+        The parsed scenario table (not changed).
+    overrides : Sequence[str]
+        ``key.path=value`` strings, applied in order (a missing table is created; a list
+        index one past the end appends).
+
+    Returns
+    -------
+    dict[str, Any]
+        The new table.
+
+    Raises
+    ------
+    ScenarioError
+        A bad override, a path through a value that is no table, or a list index beyond
+        the end.
+    """
     out = copy.deepcopy(data)
     for text in overrides:
         path, value = parse_override(text)
@@ -898,6 +985,16 @@ def shipped_scenarios() -> dict[str, Path]:
 
 def resolve_scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file: an existing path, or the name of a shipped scenario.
+
+    Parameters
+    ----------
+    name_or_path : str | Path
+        A path, or the name of a shipped scenario (with or without ``.toml``).
+
+    Returns
+    -------
+    Path
+        The file.
 
     Raises
     ------

@@ -146,7 +146,18 @@ def coordinator_config(scenario: Scenario) -> CoordinatorConfig:
 
 
 def crane_params(scenario: Scenario) -> CraneParams:
-    """The crane's parameters of a scenario (``[plant]``, the number of actuators)."""
+    """The crane's parameters of a scenario (``[plant]``, the number of actuators).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    CraneParams
+        The parameters.
+    """
     from ftcnet.plant import CraneParams, WinchParams
 
     return CraneParams(
@@ -185,6 +196,16 @@ def run_seeds(scenario: Scenario) -> RunSeeds:
     """Spawn the run's seeds from ``scenario.seed`` (:class:`numpy.random.SeedSequence`).
 
     The same scenario seed gives the same seeds, in every process that asks.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    RunSeeds
+        The seeds.
     """
     import numpy as np
 
@@ -196,7 +217,18 @@ def run_seeds(scenario: Scenario) -> RunSeeds:
 
 
 def plant_fault(f: FaultSpec) -> Fault:
-    """The :mod:`ftcnet.plant.faults` object of one ``[[faults]]`` entry."""
+    """The :mod:`ftcnet.plant.faults` object of one ``[[faults]]`` entry.
+
+    Parameters
+    ----------
+    f : FaultSpec
+        The entry.
+
+    Returns
+    -------
+    Fault
+        The fault.
+    """
     from ftcnet.plant import faults as pf
 
     a, on, end = f.actuator, f.onset_s, f.end_s
@@ -220,7 +252,20 @@ def plant_fault(f: FaultSpec) -> Fault:
 
 
 def build_crane(scenario: Scenario, seeds: RunSeeds) -> Crane:
-    """The crane of a scenario at its initial lengths, with the scenario's faults."""
+    """The crane of a scenario at its initial lengths, with the scenario's faults.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    seeds : RunSeeds
+        The run's seeds (:func:`run_seeds`).
+
+    Returns
+    -------
+    Crane
+        The crane.
+    """
     import numpy as np
 
     from ftcnet.plant import Crane
@@ -274,6 +319,18 @@ def bus_options(scenario: Scenario, seeds: RunSeeds) -> dict[str, Any]:
     ``bitrate``, ``seed``, ``drop_prob``, ``corrupt_prob``, ``delay_prob``,
     ``period_s`` and, with ``[[bus.faults]]`` rules, ``faults``: what
     :class:`ftcnet.fieldbus.LockstepBus` takes.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    seeds : RunSeeds
+        The run's seeds (:func:`run_seeds`).
+
+    Returns
+    -------
+    dict[str, Any]
+        The keywords.
     """
     b = scenario.bus
     extra: dict[str, Any] = {}
@@ -374,6 +431,13 @@ FAULT_GROUPS: dict[str, str] = {
 
 def check_fault_overlaps(scenario: Scenario, source: str) -> None:
     """Refuse faults of one group that act at once on one actuator (the crane would).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    source : str
+        Where it came from, for the messages.
 
     Raises
     ------
