@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 
@@ -133,8 +134,7 @@ def test_public_docstrings_give_types() -> None:
     src = ROOT / "src" / "ftcnet"
     files = [f for name in TYPED_DOCS
              for f in (sorted((src / name).rglob("*.py")) if (src / name).is_dir()
-                       else [src / name])
-             if not f.name.startswith("_generated")]
+                       else [src / name])]
     assert len(files) > 60
     untyped = [f"{f.relative_to(src)}: {e}" for f in files for e in _untyped_entries(f)]
     assert not untyped, untyped
@@ -149,39 +149,147 @@ def test_every_module_is_typed_checked() -> None:
     assert not missing, missing
 
 
-#: Of those, the packages and modules where every public function and method that takes arguments
-#: also has a Parameters section (the others are not there yet).
-FULL_PARAMETERS = ("campaign", "checks.py", "errors.py", "atomic.py", "rounding.py", "strategy.py",
-                   "workers.py", "progress.py")
+# --- numpydoc Parameters sections: present, and naming exactly the arguments ----------
+def _all_modules() -> list[Path]:
+    """The modules whose public functions, methods and classes must document their
+    arguments: every module of ``src/ftcnet``, the generated ones included (their
+    docstrings come from the generator's templates), so a new module is checked without
+    being listed."""
+    return sorted((ROOT / "src" / "ftcnet").rglob("*.py"))
 
 
-def _without_parameters(path: Path) -> list[str]:
-    """Public functions and methods of a file that take arguments but document none."""
-    import ast
+def _arguments(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> list[str]:
+    """The names of a function's arguments, ``self`` and ``cls`` left out, ``*args`` and
+    ``**kwargs`` by their bare names."""
+    a = fn.args
+    names = [x.arg for x in (*a.posonlyargs, *a.args, *a.kwonlyargs)
+             if x.arg not in ("self", "cls")]
+    names += [x.arg for x in (a.vararg, a.kwarg) if x is not None]
+    return names
 
-    found: list[str] = []
+
+def _documented(doc: str) -> list[str] | None:
+    """The names a docstring's Parameters (and Other Parameters) entries give, or None
+    without a Parameters section (``a, b : float`` gives both; ``**kw : Any`` gives kw)."""
+    sections = _doc_sections(doc)
+    if "Parameters" not in sections:
+        return None
+    return [name.strip().lstrip("*")
+            for entry in (*sections["Parameters"], *sections.get("Other Parameters", []))
+            for name in entry.split(" : ")[0].split(",")]
+
+
+def _public_callables(
+    tree: ast.Module,
+) -> list[tuple[str, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef, list[str] | None]]:
+    """Each public function, method and class of a module with its arguments (a class:
+    its own ``__init__``'s, None without one), methods of public classes only."""
+    found: list[tuple[str, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef,
+                      list[str] | None]] = []
 
     def visit(node: ast.AST, prefix: str) -> None:
         for child in ast.iter_child_nodes(node):
-            if isinstance(child, ast.ClassDef) and not child.name.startswith("_"):
-                visit(child, prefix + child.name + ".")
-            if not isinstance(child, ast.FunctionDef) or child.name.startswith("_"):
+            if not isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
                 continue
-            a = child.args
-            names = [x.arg for x in (*a.posonlyargs, *a.args, *a.kwonlyargs)
-                     if x.arg not in ("self", "cls")]
-            if (names or a.vararg or a.kwarg) and "Parameters" not in _doc_sections(
-                    ast.get_docstring(child) or ""):
-                found.append(prefix + child.name)
+            if child.name.startswith("_"):
+                continue
+            if isinstance(child, ast.ClassDef):
+                init = next((c for c in child.body if isinstance(c, ast.FunctionDef)
+                             and c.name == "__init__"), None)
+                found.append((prefix + child.name, child,
+                              None if init is None else _arguments(init)))
+                visit(child, prefix + child.name + ".")
+            else:
+                found.append((prefix + child.name, child, _arguments(child)))
 
-    visit(ast.parse(path.read_text(encoding="utf-8")), "")
+    visit(tree, "")
     return found
 
 
+def _without_parameters(path: Path) -> list[str]:
+    """Public functions and methods of a file that take arguments but document none, and
+    public classes whose ``__init__`` takes arguments with no Parameters section."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    return [name for name, node, args in _public_callables(tree)
+            if args and _documented(ast.get_docstring(node) or "") is None]
+
+
+def _fields(cls: ast.ClassDef, tree: ast.Module) -> set[str]:
+    """The annotated class-level names of a class and of its bases defined in the module
+    (a dataclass's fields)."""
+    classes = {c.name: c for c in ast.walk(tree) if isinstance(c, ast.ClassDef)}
+    out: set[str] = set()
+    todo, seen = [cls], set()
+    while todo:
+        c = todo.pop()
+        if c.name in seen:
+            continue
+        seen.add(c.name)
+        out |= {s.target.id for s in c.body
+                if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)}
+        todo += [classes[b.id] for b in c.bases if isinstance(b, ast.Name) and b.id in classes]
+    return out
+
+
+def _parameter_mismatches(path: Path) -> list[str]:
+    """Parameters sections that name something other than the arguments: a documented
+    name that is no argument, or an argument left out (a class without ``__init__``: a
+    documented name that is none of its fields)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for name, node, args in _public_callables(tree):
+        documented = _documented(ast.get_docstring(node) or "")
+        if documented is None:
+            continue
+        if args is None:  # a dataclass, a NamedTuple: its fields are its arguments
+            assert isinstance(node, ast.ClassDef)
+            args = sorted(_fields(node, tree))
+            missing: list[str] = []
+        else:
+            missing = [a for a in args if a not in documented]
+        extra = [d for d in documented if d not in args]
+        if extra:
+            out.append(f"{name}: documents {extra}, not arguments of it")
+        if missing:
+            out.append(f"{name}: does not document {missing}")
+    return out
+
+
+def test_the_parameter_checks_find_gaps_and_mismatches(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.py"
+    bad.write_text(
+        'def f(a, *, b=1):\n    """F."""\n'
+        'def g(a, b):\n    """G.\n\n    Parameters\n    ----------\n    a, c : int\n'
+        '        A.\n    """\n'
+        'def h(*args, **kw):\n    """H.\n\n    Parameters\n    ----------\n'
+        '    *args : int\n        A.\n    **kw : int\n        K.\n    """\n'
+        'def _private(a):\n    """P."""\n'
+        'class C:\n    """C."""\n    def __init__(self, x):\n        pass\n'
+        '    def m(self, y):\n        """M."""\n    def n(self):\n        """N."""\n'
+        'class D:\n    """D.\n\n    Parameters\n    ----------\n    x : int\n        X.\n'
+        '    z : int\n        Z.\n    """\n    x: int\n'
+        'class _Hidden:\n    def m(self, y):\n        pass\n',
+        encoding="utf-8",
+    )
+    assert _without_parameters(bad) == ["f", "C", "C.m"]
+    assert _parameter_mismatches(bad) == [
+        "g: documents ['c'], not arguments of it",
+        "g: does not document ['b']",
+        "D: documents ['z'], not arguments of it",
+    ]
+
+
 def test_functions_with_arguments_document_them() -> None:
-    src = ROOT / "src" / "ftcnet"
-    files = [f for name in FULL_PARAMETERS
-             for f in (sorted((src / name).rglob("*.py")) if (src / name).is_dir()
-                       else [src / name])]
-    missing = [f"{f.relative_to(src)}: {fn}" for f in files for fn in _without_parameters(f)]
+    files = _all_modules()
+    assert len(files) > 60 and any(f.name == "_generated_codec.py" for f in files)
+    missing = [f"{f.relative_to(ROOT / 'src' / 'ftcnet')}: {fn}"
+               for f in files for fn in _without_parameters(f)]
     assert not missing, missing
+
+
+def test_documented_parameters_are_the_arguments() -> None:
+    files = _all_modules()
+    assert len(files) > 60
+    wrong = [f"{f.relative_to(ROOT / 'src' / 'ftcnet')}: {e}"
+             for f in files for e in _parameter_mismatches(f)]
+    assert not wrong, wrong

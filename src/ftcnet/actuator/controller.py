@@ -210,7 +210,18 @@ class NoSync:
 
 
 class CrossCoupledSync:
-    """A plain cross-coupled term: ``u = u_pd + kf * (mean(peers) - y)``."""
+    """A plain cross-coupled term: ``u = u_pd + kf * (mean(peers) - y)``.
+
+    Parameters
+    ----------
+    kf : float
+        The synchronisation gain, V/mm, >= 0.
+
+    Raises
+    ------
+    ParameterError
+        ``kf`` is not a finite number >= 0.
+    """
 
     def __init__(self, kf: float) -> None:
         self.kf = require_nonnegative("kf", kf, "V/mm")
@@ -228,6 +239,18 @@ class Paper28Sync:
     one furthest behind along ``d``) and the fastest ``y_f`` among the node and its
     peers: ``u = 0`` while the node is ahead of the slowest by ``delta`` or more along
     ``d``; otherwise ``u = u_pd + kf (y_f - y)``.
+
+    Parameters
+    ----------
+    kf : float
+        The synchronisation gain, V/mm, >= 0.
+    delta_mm : float
+        The lead band ``delta``, mm, > 0.
+
+    Raises
+    ------
+    ParameterError
+        ``kf`` or ``delta_mm`` out of its range.
     """
 
     def __init__(self, kf: float, delta_mm: float) -> None:

@@ -547,6 +547,18 @@ class PerformanceIndex:
 
     A ring buffer of ``rho / T`` samples with a running sum; the sum is recomputed once
     per wrap so round-off does not accumulate.
+
+    Parameters
+    ----------
+    period_s : float
+        The control period ``T``, s, > 0.
+    window_cycles : int
+        The window ``rho / T``, cycles, >= 1.
+
+    Raises
+    ------
+    ParameterError
+        ``period_s`` not > 0, or ``window_cycles`` not an int >= 1.
     """
 
     def __init__(self, *, period_s: float, window_cycles: int) -> None:

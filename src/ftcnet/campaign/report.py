@@ -64,6 +64,13 @@ def _rate(num: float, den: float) -> float | None:
 class CampaignReport:
     """The tables of a campaign's report (pandas DataFrames) and its summary.
 
+    Parameters
+    ----------
+    name : str
+        The campaign's name.
+    runs, faults, windows : pd.DataFrame
+        The tables the others are derived from (the attributes of the same names).
+
     Attributes
     ----------
     runs, faults, windows : pandas.DataFrame

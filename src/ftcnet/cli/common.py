@@ -43,7 +43,16 @@ class Outcome:
 
 
 class UsageError(Exception):
-    """A command-line usage error (unknown option, missing argument)."""
+    """A command-line usage error (unknown option, missing argument).
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, one line.
+    prog : str | None, optional
+        The program the error is printed for (``ftcnet run``); None (the default): the
+        command's own.
+    """
 
     def __init__(self, message: str, prog: str | None = None) -> None:
         super().__init__(message)

@@ -17,6 +17,11 @@ __all__ = ["NodeView"]
 class NodeView:
     """What the coordinator knows about node ``node`` (1-based).
 
+    Parameters
+    ----------
+    node : int
+        The node, 1-based.
+
     Attributes
     ----------
     length_mm, velocity_mm_s, voltage_v, perf_index_mm_s : float

@@ -120,7 +120,19 @@ class BusStats:
 # other): a compiled build (mypyc) must let interpreted code subclass them
 @mypyc_attr(allow_interpreted_subclasses=True)
 class Endpoint:
-    """A participant's attachment to a bus: queue frames to send, read received ones."""
+    """A participant's attachment to a bus: queue frames to send, read received ones.
+
+    Parameters
+    ----------
+    bus : FieldBus
+        The bus it belongs to.
+    name : str
+        Its name.
+    index : int
+        Its index on the bus.
+    accept : frozenset[int] | None, optional
+        The ids it receives (its acceptance filter); None (the default): all.
+    """
 
     __slots__ = ("_bus", "_polls", "_rx", "accept", "index", "name")
 

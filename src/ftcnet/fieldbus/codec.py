@@ -74,6 +74,19 @@ class DecodedPayload:
     receivers it has. It belongs to the codec: read it, never change it
     (:meth:`decoded` gives a :class:`Decoded` of one's own).
 
+    Parameters
+    ----------
+    data : bytes
+        The payload.
+    name : str
+        Base message name.
+    node : int | None
+        The node, 1-based; None for a broadcast message.
+    signals : dict[str, Any]
+        Physical values by signal name.
+    crc_ok : bool | None
+        For E2E messages whether the CRC is right, else None.
+
     Attributes
     ----------
     data : bytes

@@ -141,7 +141,23 @@ def frame_from_message(msg: can.Message) -> Frame | None:
 
 
 class PythonCanEndpoint(Endpoint):
-    """An endpoint backed by one python-can bus object."""
+    """An endpoint backed by one python-can bus object.
+
+    Parameters
+    ----------
+    bus : PythonCanBus
+        The bus it belongs to.
+    name : str
+        Its name.
+    index : int
+        Its index on the bus.
+    can_bus : can.BusABC
+        The python-can bus object it sends and receives on.
+    owned : bool
+        Whether the endpoint shuts ``can_bus`` down when it closes.
+    accept : frozenset[int] | None, optional
+        The ids it receives (its acceptance filter); None (the default): all.
+    """
 
     __slots__ = ("_closed", "_owned", "can_bus")
 

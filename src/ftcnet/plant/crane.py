@@ -171,6 +171,13 @@ class Winch:
     """One winch of a crane, as seen from outside (models, resistance at a time).
 
     Obtained with :meth:`Crane.winch`; ``index`` is 0-based, ``actuator`` 1-based.
+
+    Parameters
+    ----------
+    crane : Crane
+        The crane.
+    index : int
+        The winch's 0-based index.
     """
 
     def __init__(self, crane: Crane, index: int) -> None:
