@@ -448,7 +448,10 @@ class NodeConfig:
         Raises
         ------
         ConfigurationError
-            If ``values`` holds a key that is not a field of :class:`NodeConfig`.
+            If ``values`` holds a key that is not a field of :class:`NodeConfig`, or
+            values that contradict each other.
+        ParameterError
+            A value out of its range.
         """
         known = {f.name for f in dataclasses.fields(cls) if f.init}
         unknown = sorted(set(values) - known)
@@ -474,7 +477,9 @@ class NodeConfig:
         Raises
         ------
         ConfigurationError
-            A name of ``changes`` is not a field, or the new config is invalid.
+            A name of ``changes`` is not a field, or values that contradict each other.
+        ParameterError
+            A value out of its range.
         """
         merged = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
         unknown = sorted(set(changes) - set(merged))
