@@ -434,10 +434,24 @@ class NodeConfig:
     def from_mapping(cls, values: Mapping[str, Any]) -> NodeConfig:
         """Build a config from a mapping, rejecting unknown keys by name.
 
+        Parameters
+        ----------
+        values : Mapping[str, Any]
+            Field name to value, for any of the init fields of :class:`NodeConfig` (the
+            others keep their defaults).
+
+        Returns
+        -------
+        NodeConfig
+            The config, validated.
+
         Raises
         ------
         ConfigurationError
-            If ``values`` holds a key that is not a field of :class:`NodeConfig`.
+            If ``values`` holds a key that is not a field of :class:`NodeConfig`, or
+            values that contradict each other.
+        ParameterError
+            A value out of its range.
         """
         known = {f.name for f in dataclasses.fields(cls) if f.init}
         unknown = sorted(set(values) - known)
@@ -448,7 +462,25 @@ class NodeConfig:
         return cls(**dict(values))
 
     def replace(self, **changes: Any) -> NodeConfig:
-        """A copy with ``changes`` applied (validated; unknown names rejected)."""
+        """A copy with ``changes`` applied (validated; unknown names rejected).
+
+        Parameters
+        ----------
+        **changes : Any
+            Field name to its new value, for init fields of :class:`NodeConfig`.
+
+        Returns
+        -------
+        NodeConfig
+            The copy, validated.
+
+        Raises
+        ------
+        ConfigurationError
+            A name of ``changes`` is not a field, or values that contradict each other.
+        ParameterError
+            A value out of its range.
+        """
         merged = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
         unknown = sorted(set(changes) - set(merged))
         if unknown:
