@@ -7,7 +7,9 @@ the 30 s after its own onset) is at least +25 %, and every severe fault must be
 detected; a loss-of-effectiveness-class fault is *accommodated* when its J change is at
 most +25 % or at most +1 mm (whichever is larger); where the faulty drive cannot follow
 the reference at all (gamma below ``--follow-gamma``) the target is the spread instead
-(time above delta). This script reads ``DIR/report/faults.csv``, ``j_change.csv`` and
+(time above delta). A severe fault missed is also counted apart where another fault of
+the same run is active in its window (``shared``): that J change is not its own alone.
+This script reads ``DIR/report/faults.csv``, ``j_change.csv`` and
 ``false_alarms.csv`` and prints those figures per class and strategy, so that the
 README's envelope table is made by a command::
 
@@ -49,6 +51,34 @@ def _s(x: float) -> str:
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.2f} s"
 
 
+def _shared_window(faults: pd.DataFrame, window_s: float = 30.0) -> pd.Series:
+    """Whether another fault of the same run is active in a fault's J window.
+
+    Parameters
+    ----------
+    faults : pandas.DataFrame
+        One row per fault of a run (``key``, ``fault_index``, ``onset_s``, ``end_s``).
+    window_s : float, optional
+        The window after each onset, s (the envelope spec's 30 s).
+
+    Returns
+    -------
+    pandas.Series of bool
+        Aligned with ``faults``.
+    """
+    out = pd.Series(False, index=faults.index)
+    for _key, g in faults.groupby("key"):
+        for i, r in g.iterrows():
+            t0, t1 = r["onset_s"], r["onset_s"] + window_s
+            for j, o in g.iterrows():
+                if j == i:
+                    continue
+                end = o["end_s"] if pd.notna(o["end_s"]) else math.inf
+                if o["onset_s"] < t1 and end > t0:
+                    out[i] = True
+    return out
+
+
 def targets(folder: Path, follow_gamma: float) -> dict:
     """The envelope figures of the campaign in ``folder`` (its ``report`` tables).
 
@@ -83,6 +113,7 @@ def targets(folder: Path, follow_gamma: float) -> dict:
     cols = ["key", "fault_index", "severe", "ok_j", "change_pct", "change_mm",
             "above_delta_s"]
     allf = faults.merge(jc[cols], on=["key", "fault_index"], how="left")
+    allf["shared"] = _shared_window(allf)
     f0 = allf[allf["fault_index"] == 0]
     out: dict = {"detection": [], "accommodation": [], "cannot_follow": [],
                  "false_alarms": []}
@@ -92,6 +123,8 @@ def targets(folder: Path, follow_gamma: float) -> dict:
         out["detection"].append({
             "kind": kind, "strategy": strat, "faults": len(g),
             "severe": len(sev), "severe_missed": int((~sev["detected"].astype(bool)).sum()),
+            "severe_missed_shared": int((~sev["detected"].astype(bool)
+                                         & sev["shared"].astype(bool)).sum()),
             "detected": len(det),
             "delay_median_s": float(det["delay_s"].median()) if len(det) else math.nan,
             "delay_p95_s": float(det["delay_s"].quantile(0.95)) if len(det) else math.nan,
@@ -128,12 +161,14 @@ def targets(folder: Path, follow_gamma: float) -> dict:
 
 
 def _markdown(t: dict) -> str:
-    lines = ["| kind | strategy | faults | severe (J none >= +25 %) | severe missed | "
-             "detected | delay median | delay p95 | isolation right | class right |",
+    lines = ["| kind | strategy | faults | severe (J none >= +25 %) | severe missed (another "
+             "fault in its window) | detected | delay median | delay p95 | isolation right "
+             "| class right |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in t["detection"]:
         lines.append(f"| {r['kind']} | {r['strategy']} | {r['faults']} | {r['severe']} | "
-                     f"{r['severe_missed']} | {r['detected']} | {_s(r['delay_median_s'])} | "
+                     f"{r['severe_missed']} ({r['severe_missed_shared']}) | {r['detected']} | "
+                     f"{_s(r['delay_median_s'])} | "
                      f"{_s(r['delay_p95_s'])} | {_pct(r['isolation_right'])} | "
                      f"{_pct(r['class_right'])} |")
     lines += ["", "| strategy | LoE-class runs (can follow) | J <= +25 % or <= +1 mm | "
