@@ -358,3 +358,36 @@ def test_a_short_outage_is_one_sample_a_long_one_drops_the_windows(outage: int,
         # first (it would stand for 8 of its 30 periods), so 20 cycles after an
         # outage hold 19 periods
         assert node.supervisor._periods == 19.0
+
+
+def test_a_lost_cmd_is_extrapolated_at_the_last_commands_rate() -> None:
+    """A ramp of 0.6 mm a cycle (60 mm/s): a cycle whose CMD is lost runs on the last
+    reference plus the ramp's step for each CMD lost; a CMD again is taken as it is; a
+    constant reference (a hold) stays constant."""
+    node, crane, _, codec = single()
+    s = Script(node, crane, codec)
+    for k in range(5):
+        s.cycle_with(s.cmd(500.0 + 0.6 * k))
+    assert node.reference_mm == pytest.approx(502.4, abs=0.005)
+    s.cycle_with()  # this cycle runs on CMD 4; its own CMD is lost
+    s.cycle_with()  # the cycle after: one CMD lost
+    assert node.reference_mm == pytest.approx(502.4 + 0.6, abs=0.01)
+    s.cycle_with()  # two lost
+    assert node.reference_mm == pytest.approx(502.4 + 1.2, abs=0.01)
+    assert node.counters["cmd_extrapolated"] == 2
+    # the fourth cycle after CMD 4 (three lost): SYNC first, extrapolated once more,
+    # then its CMD, taken as it is; the step is now (504.2 - 502.4) / 4
+    s.cycle_with(s.cmd(504.2))
+    assert node.reference_mm == pytest.approx(504.2, abs=0.005)
+    assert node.counters["cmd_extrapolated"] == 3
+    s.cycle_with()
+    s.cycle_with()
+    assert node.reference_mm == pytest.approx(504.2 + 0.45, abs=0.01)
+    # a hold: two equal CMDs (the first after two more lost: extrapolated on its SYNC),
+    # then a lost one: nothing to extrapolate
+    s.cycle_with(s.cmd(510.0))
+    s.cycle_with(s.cmd(510.0))
+    s.cycle_with()
+    s.cycle_with()
+    assert node.reference_mm == pytest.approx(510.0, abs=0.005)
+    assert node.counters["cmd_extrapolated"] == 5

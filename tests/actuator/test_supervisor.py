@@ -283,3 +283,63 @@ def test_a_half_resistance_fault_accelerating_is_no_fast_hard_over() -> None:
             sup.close_window(9.43, 4.0, 90.0)
         assert sup._fast is None
     assert sup.state != FaultClass.HARD_OVER
+
+
+def _window_samples(u0: float, u1: float, n: int, current: object) -> list[tuple]:
+    """``n`` samples of a command drifting from ``u0`` to ``u1``: (u, i, w) with
+    ``current(u) -> (i, w)``."""
+    out = []
+    for k in range(n):
+        u = u0 + (u1 - u0) * k / (n - 1)
+        out.append((u, *current(u)))
+    return out
+
+
+def test_a_resistance_drop_read_with_the_nominal_r_is_no_hard_over() -> None:
+    """Fault type 1 (the circuit at 8 ohm, 0.52 R_n) under a 5.0-5.5 V command: by the
+    nominal R the motor gets u_eff = R_n i + Ke w = 9.2-10.2 V, at a rail of the 12 V supply,
+    35 % of it above the command, steady within 20 % of it: the window's old test took
+    it for a hard-over along the command (on a 10 % lossy bus, paper_fault_none, the
+    drive was cut at 31.08 s: J +2400 %). The command varies and u_eff follows it
+    (R_n / R times as much): a driver stuck at a rail does not."""
+    cfg = NodeConfig()
+    r_n, ke = cfg.model_resistance_ohm, cfg.ke_v_s_rad
+    r, um = 8.0, cfg.u_max_v
+    w = 0.5 / ke  # the rope at speed: Ke w = 0.5 V
+
+    def motor(u: float) -> tuple[float, float]:
+        return (u - ke * w) / r, w
+
+    samples = _window_samples(5.0, 5.5, cfg.window_cycles, motor) * 4
+    for u, i, w_ in samples:
+        ue = r_n * i + ke * w_
+        assert 0.7 * um <= ue <= 1.25 * um and abs(ue) - abs(u) >= 0.35 * um
+    sup = Supervisor(cfg)
+    for u, i, w_ in samples:
+        if sup.add_sample(u, 40.0, i, w_):  # the rope moving at 40 mm/s
+            sup.close_window(9.43, 4.0, 90.0)
+        assert sup.state != FaultClass.HARD_OVER
+
+
+def test_a_rail_along_the_command_deaf_to_it_is_a_hard_over() -> None:
+    """The shipped hard_over: the driver at +12 V while the command drifts from 6.4 V
+    to 5.3 V (the loop easing off a rope that runs ahead): u_eff stays at 12 V within
+    its noise, 0.1 V, while the command moved 1 V: a hard-over by the window test."""
+    cfg = NodeConfig()
+    r_n, ke = cfg.model_resistance_ohm, cfg.ke_v_s_rad
+    w = 100.0
+    i12 = (12.0 - ke * w) / r_n
+    k = [0]
+
+    def stuck(_u: float) -> tuple[float, float]:
+        k[0] += 1
+        return i12 + 0.003 * (-1) ** k[0], w  # the current sensor's noise, 3 mA
+
+    sup = Supervisor(cfg)
+    changed = None
+    for n, (u, i, w_) in enumerate(_window_samples(6.4, 5.3, 3 * cfg.window_cycles, stuck)):
+        # the rope runs ahead at 110 mm/s (not still: no lock-in-place)
+        if sup.add_sample(u, 110.0, i, w_) and sup.close_window(9.43, 4.0, 90.0):
+            changed = n
+            break
+    assert changed is not None and sup.state == FaultClass.HARD_OVER

@@ -205,3 +205,20 @@ def test_a_gain_fault_coasting_at_zero_current_is_not_a_float(onset: float) -> N
                if e.kind == "diagnosis" and e.node == 3]
     assert classes and classes[0] == int(FaultClass.LOSS_OF_EFFECTIVENESS)
     assert int(FaultClass.FLOAT) not in classes
+
+
+def test_a_resistance_drop_on_a_lossy_bus_is_no_hard_over() -> None:
+    """paper_fault_none's fault type 1 (8 ohm from 30 s) on a bus that drops 10 % of the
+    frames: node 1 diagnoses a loss of effectiveness, never a hard-over (the window test
+    took the nominal-R voltage, 9 V under a 5 V command, for a driver at its rail and
+    cut the drive at 31.08 s: J +2400 % in Table 2's window); the rope is never held."""
+    sc = load_scenario("paper_fault_none", ["bus.drop_prob=0.1", "duration_s=40",
+                                            "windows=[]"])
+    res = run(sc)
+    diags = [e for e in res.events_of("diagnosis") if e.node == 1]
+    assert diags and diags[0].fault_class == FaultClass.LOSS_OF_EFFECTIVENESS
+    assert all(e.fault_class != FaultClass.HARD_OVER for e in res.events
+               if e.node == 1 and e.fault_class is not None)
+    y1 = res.lengths_mm()[:, 0]
+    moved = float(np.ptp(y1[(res.t_s >= 32.0) & (res.t_s < 40.0)]))
+    assert moved > 100.0  # it follows the ramp: it was at 316 mm from 31.08 s

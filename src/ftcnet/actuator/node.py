@@ -67,6 +67,7 @@ WATCHDOG_CODE: Final = 0x8130
 
 _COUNTERS = (
     "cmd_accepted",
+    "cmd_extrapolated",
     "cmd_rejected",
     "cmd_unknown_node",
     "peer_rejected",
@@ -184,6 +185,10 @@ class SmartActuator:
         self.counters: dict[str, int] = dict.fromkeys(_COUNTERS, 0)
         # command state
         self.reference_mm: float | None = None
+        # the last accepted CMD's reference and its change per cycle: a cycle whose CMD
+        # was lost runs on the reference extrapolated at that rate (a ramp goes on)
+        self._cmd_ref: float | None = None
+        self._cmd_step = 0.0
         self.mode = Mode.RUN
         self.faulty_node = 0
         self.fault_class = FaultClass.HEALTHY
@@ -367,9 +372,14 @@ class SmartActuator:
             self.counters["cmd_rejected"] += 1
             return False
         self.counters["cmd_accepted"] += 1
+        gap = self._cmd_age  # cycles since the last accepted CMD (1 on a clean bus)
         self._cmd_age = 0
         ref = s["reference_mm"]
         mode = s["mode"]  # decoded as Mode (the codec returns enum members)
+        last = self._cmd_ref
+        self._cmd_step = ((ref - last) / gap if last is not None and 1 <= gap
+                          <= self.config.cmd_stale_cycles and mode == self.mode else 0.0)
+        self._cmd_ref = ref
         if mode == _SAFE_STOP and self.mode != _SAFE_STOP:
             self._stop_ref = self.y_mm if math.isfinite(self.y_mm) else self.reference_mm
             if self._safety == (False, False) and self._has_safety:
@@ -537,6 +547,13 @@ class SmartActuator:
         y, v, cur, omega = self._sample(dt)
         u_prev = self.u_v
         wd = self._watchdog_cycle(t_s)
+        missed = self._cmd_age - 1  # CMDs lost since the last accepted one
+        if missed >= 1 and self._cmd_ref is not None and self._cmd_step != 0.0:
+            # a lost CMD: the reference goes on at the last CMDs' rate (dead reckoning
+            # of the profile, as the coordinator's next CMD would have it) until the
+            # watchdog's cmd_stale_cycles
+            self.reference_mm = self._cmd_ref + self._cmd_step * missed
+            self.counters["cmd_extrapolated"] += 1
         self.y_mm, self.v_mm_s, self.current_a = y, v, cur
         frames: list[Frame] = []
         if not y - y == 0.0:  # nothing valid measured yet (y is a float: inf or NaN)

@@ -30,6 +30,10 @@ TOTAL_FAILURES = (FaultClass.LOCK_IN_PLACE, FaultClass.FLOAT, FaultClass.HARD_OV
 _RAIL_LO = 0.7
 _RAIL_HI = 1.25
 _RAIL_STEADY = 0.2
+#: A hard-over along the command: over the window the command varied by this share of
+#: the supply at least, the motor's voltage by the electrical equation by half as much
+#: at most (a driver stuck at a rail does not follow its command).
+_RAIL_DEAF_DU = 0.02
 #: An open circuit (the float tests): no current where the electrical equation expects
 #: this many times ``float_current_a``.
 _FLOAT_EXPECT = 5.0
@@ -124,6 +128,8 @@ class Supervisor:
         self._ue_sum = 0.0  # the voltage the electrical equation says the motor gets
         self._ue_min = math.inf
         self._ue_max = -math.inf
+        self._u_min = math.inf  # the command over the same samples
+        self._u_max = -math.inf
 
     @property
     def is_total_failure(self) -> bool:
@@ -203,6 +209,10 @@ class Supervisor:
                     self._ue_min = ue
                 if ue > self._ue_max:
                     self._ue_max = ue
+                if u_prev_v < self._u_min:
+                    self._u_min = u_prev_v
+                if u_prev_v > self._u_max:
+                    self._u_max = u_prev_v
                 if self._fast_sample(u_prev_v, current_a, i_exp, ue):
                     return True  # a total failure: the window closes now
         # half a period below the window, so that round-off in the sum does not count
@@ -354,10 +364,16 @@ class Supervisor:
         if self._i_exp_n:
             ue = self._ue_sum / self._i_exp_n
             um = self.u_max
+            due = self._ue_max - self._ue_min
+            du = self._u_max - self._u_min
             ue_hard_over = (
                 _at_rail(ue, um)
-                and self._ue_max - self._ue_min <= _RAIL_STEADY * um
-                and (u * ue < 0.0 or abs(ue) - abs(u) >= 0.35 * um)
+                and due <= _RAIL_STEADY * um
+                and (u * ue < 0.0 or (
+                    # along the command: well above it, and deaf to it (a resistance
+                    # fault's ue = u R_n / R follows the command; design §18.9)
+                    abs(ue) - abs(u) >= 0.35 * um
+                    and du >= _RAIL_DEAF_DU * um and due <= 0.5 * du))
             )
         self.fast_total = ue_hard_over
         if driving and still:
