@@ -71,9 +71,9 @@ def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:
                    help="1 real time, 4 four times faster, 0 as fast as the parts allow")
     p.add_argument("--work", metavar="DIR", default=None,
                    help="write this part's trace and end record here")
-    from ftcnet.hil.process import RT_PRIORITY_HELP
-
-    p.add_argument("--rt-priority", type=int, default=None, metavar="N", help=RT_PRIORITY_HELP)
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run under the SCHED_FIFO real-time policy at this priority (1..99; "
+                   "needs root or CAP_SYS_NICE); default: the ordinary scheduler")
 
 
 def register(subparsers: Any, parent: argparse.ArgumentParser) -> None:

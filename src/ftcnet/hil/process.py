@@ -34,9 +34,6 @@ __all__ = [
 #: loads them).
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
-#: The ``--rt-priority`` help line every rig command shows.
-RT_PRIORITY_HELP = ("run under the SCHED_FIFO real-time policy at this priority (1..99; "
-                    "needs root or CAP_SYS_NICE); default: the ordinary scheduler")
 
 
 def check_speed(speed: float) -> float:
