@@ -7,13 +7,14 @@ its receiver before any ordinary process (docs/design.md §15.9).
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import math
 import os
 import signal
 import sys
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from types import FrameType
 
 from ftcnet.errors import InputError
@@ -24,6 +25,7 @@ __all__ = [
     "check_speed",
     "key_values",
     "part_signals",
+    "realtime",
     "say",
     "scheduling",
     "set_realtime",
@@ -124,10 +126,13 @@ def set_realtime(priority: int | None) -> None:
                          "RLIMIT_RTPRIO)") from None
 
 
-def check_realtime_allowed(priority: int | None) -> None:
-    """Raise now if ``priority`` could not be set in a part (the rig's early check).
+@contextlib.contextmanager
+def realtime(priority: int | None) -> Iterator[None]:
+    """The calling thread under ``SCHED_FIFO`` at ``priority`` while the block runs,
+    its own policy put back after (None: nothing changes).
 
-    Tries the policy on the calling thread and puts the thread's own policy back.
+    Threads started inside the block inherit the policy (the rig's ``--bus virtual``
+    parts).
 
     Parameters
     ----------
@@ -140,11 +145,32 @@ def check_realtime_allowed(priority: int | None) -> None:
         As :func:`set_realtime` would.
     """
     if check_rt_priority(priority) is None:
+        yield
         return
-    policy = os.sched_getscheduler(0)
-    param = os.sched_getparam(0)
+    saved = (os.sched_getscheduler(0), os.sched_getparam(0))
     set_realtime(priority)
-    os.sched_setscheduler(0, policy, param)
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, *saved)
+
+
+def check_realtime_allowed(priority: int | None) -> None:
+    """Raise now if ``priority`` could not be set in a part (the rig's early check):
+    tries it on the calling thread (:func:`realtime`).
+
+    Parameters
+    ----------
+    priority : int or None
+        As for :func:`set_realtime`.
+
+    Raises
+    ------
+    InputError
+        As :func:`set_realtime` would.
+    """
+    with realtime(priority):
+        pass
 
 
 def settle_heap() -> None:

@@ -40,8 +40,8 @@ from ftcnet.hil.parts import check_node_id, node_ids
 from ftcnet.hil.process import (
     BLAS_THREAD_VARS,
     check_realtime_allowed,
+    realtime,
     scheduling,
-    set_realtime,
 )
 from ftcnet.hil.timing import TimingRecord, percentiles
 from ftcnet.sim.result import BusSummary, EventRecord, Result
@@ -479,19 +479,12 @@ def _watch(coord: _Child, nodes: list[_Child], server: _Child | None, spec: BusS
 def _run_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | None,
                  started: Callable[[dict[str, int]], None] | None) -> dict[str, Any]:
     """``--bus virtual``: the same runners as threads of this process."""
-    if opts.rt_priority is None:
-        return _run_threads_as_set(scenario, opts, work, log_path, started)
-    # the parts' threads inherit the policy of the thread that starts them
-    saved = (os.sched_getscheduler(0), os.sched_getparam(0))
-    set_realtime(opts.rt_priority)
-    try:
-        return _run_threads_as_set(scenario, opts, work, log_path, started)
-    finally:
-        os.sched_setscheduler(0, *saved)
+    with realtime(opts.rt_priority):  # the parts' threads inherit it
+        return _run_part_threads(scenario, opts, work, log_path, started)
 
 
-def _run_threads_as_set(scenario: Any, opts: RigOptions, work: Path, log_path: Path | None,
-                        started: Callable[[dict[str, int]], None] | None) -> dict[str, Any]:
+def _run_part_threads(scenario: Any, opts: RigOptions, work: Path, log_path: Path | None,
+                      started: Callable[[dict[str, int]], None] | None) -> dict[str, Any]:
     from ftcnet.hil.coordinator_runner import run_coordinator
     from ftcnet.hil.listener import listen
     from ftcnet.hil.node_runner import run_node
