@@ -8,12 +8,14 @@ gain, the time constant is proportional to the circuit resistance).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from ftcnet.actuator import NodeConfig
 from ftcnet.actuator.node import LOE_CODES, WATCHDOG_CODE
-from ftcnet.fieldbus.enums import FaultClass, NodeState
+from ftcnet.fieldbus.enums import FaultClass, Mode, NodeState
 from ftcnet.sim import load_scenario
 from ftcnet.sim.engine import Engine
 from ftcnet.sim.result import Result
@@ -158,19 +160,60 @@ def test_the_watchdog_holds_a_node_that_misses_its_cmds() -> None:
     emcy = [f for f in rig.sent[0][n_sent:] if rig.codec.decode(f).name == "EMCY"]
     assert [rig.codec.decode(f).signals["fault_code"] for f in emcy] == [WATCHDOG_CODE]
     held = float(rig.crane.length_mm[0])
+    r_f = node.controller.r_f  # the prefilter's state: frozen on the brake
+    n_trip = len(rig.sent[0])
     rig.run(2.0, lambda t: 500.0)
     assert float(rig.crane.length_mm[0]) == held and node.u_v == 0.0
+    hb = [rig.codec.decode(f) for f in rig.sent[0][n_trip:]]
+    assert all(d.signals["node_state"] == NodeState.STOPPED
+               for d in hb if d.name == "HEARTBEAT")
+    assert sum(d.name == "HEARTBEAT" for d in hb) >= 200  # every cycle on the brake
+    assert node.controller.r_f == r_f
     rig.cmd_every = 1
     rig._last_cmd = None
     rig.step(500.0)
     rig.step(500.0)
     assert node.safe_state == (False, False, "") and node.state == NodeState.OPERATIONAL
+    # released from rest at the braked rope with the prefilter where it was (restarted
+    # at the rope, mid-ramp, the node lost the ramp's lag: 65 mm on a lossy bus); one
+    # cycle of the filter since: r_f + alpha (r - r_f), alpha = 1 - exp(-T / T_r)
+    alpha = 1.0 - math.exp(-0.01 / node.config.ref_filter_s)
+    assert node.controller.r_f == pytest.approx(r_f + alpha * (500.0 - r_f), rel=1e-12)
+
+
+@pytest.mark.parametrize(("mode", "steps", "after"), [
+    (Mode.RUN, 10, (False, False, "")),  # any CMD: cmd_stale_cycles periods after the trip
+    (Mode.SAFE_STOP, 2, (False, True, "safe_stop")),  # acknowledged: at the next cycle
+])
+def test_a_watchdog_trip_waits_for_its_acknowledgement(mode, steps, after) -> None:
+    # After a trip the node stays on its brake (STOPPED, a HEARTBEAT every cycle) until
+    # a CMD acknowledges it (SAFE_STOP: the coordinator stops the others too) or, for
+    # any CMD, cmd_stale_cycles = 10 periods: a coordinator whose trip EMCY was lost
+    # learns of it from those HEARTBEATs before the rope moves again. A node runs its
+    # cycle on the CMD of the cycle before: the acknowledging CMD sent with the first
+    # step releases the node in the second.
+    rig = Rig(configs=NodeConfig(strategy="none"), seed=4)
+    rig.run(3.0, lambda t: 450.0)
+    node = rig.nodes[0]
+    rig.cmd_every = 10**9
+    rig._last_cmd = (450.0, rig.mode, rig.faulty_node, rig.fault_class, rig.iteration)
+    for _ in range(11):
+        rig.step(450.0)
+    assert node.safe_state == (False, True, "watchdog")
+    rig.cmd_every, rig._last_cmd, rig.mode = 1, None, mode
+    n = 0
+    while node.state == NodeState.STOPPED and n < 50:
+        rig.step(450.0)
+        n += 1
+    assert n == steps and node.safe_state == after
 
 
 def test_the_sync_timeout_trips_the_watchdog() -> None:
     # No SYNC at all (a silent coordinator): the node's own timer (tick) sends a
     # HEARTBEAT (its sign of life) in a period without SYNC, and trips in the
-    # cmd_timeout_cycles = 3rd period without SYNC or CMD, once.
+    # cmd_timeout_cycles = 3rd period without SYNC or CMD, once (one EMCY); on its
+    # brake it goes on sending a HEARTBEAT in STOPPED every period (CiA 301: the
+    # producer runs on in STOPPED), which the coordinator pauses the ropes on.
     rig = Rig(configs=NodeConfig(strategy="none"), seed=5)
     rig.run(3.0, lambda t: 400.0)
     node = rig.nodes[1]
@@ -182,5 +225,7 @@ def test_the_sync_timeout_trips_the_watchdog() -> None:
     frames = node.tick(t0 + 0.02)  # the 3rd
     assert len(frames) == 1 and rig.codec.decode(frames[0]).signals["fault_code"] == WATCHDOG_CODE
     assert node.safe_state == (False, True, "watchdog")
-    assert node.tick(t0 + 0.03) == []
-    assert node.tick(t0 + 0.04) == []  # reported once
+    for t in (t0 + 0.03, t0 + 0.04):  # the EMCY once, then heartbeats in STOPPED
+        (hb,) = node.tick(t)
+        d = rig.codec.decode(hb)
+        assert d.name == "HEARTBEAT" and d.signals["node_state"] == NodeState.STOPPED

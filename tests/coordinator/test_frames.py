@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ftcnet.coordinator import Coordinator, CoordinatorConfig, Phase, ReferenceProfile
@@ -157,7 +158,9 @@ def test_leaving_operational_raises_an_alarm(codec: Codec) -> None:
     alarms = c.events.of_kind("alarm")
     # boot -> pre-operational -> operational is normal; operational -> stopped is not
     assert [(a.t_s, a.node, a.data["reason"]) for a in alarms] == [
-        (0.4, 2, "node left OPERATIONAL (STOPPED)")]
+        (0.4, 2, "node left OPERATIONAL (STOPPED): on its watchdog's brake, every "
+                 "rope stopped until it is OPERATIONAL again")]
+    assert c.stopped_nodes == 1 and c.watchdog_pauses == 1
 
 
 def test_corrupted_and_repeated_frames_are_rejected(codec: Codec) -> None:
@@ -219,3 +222,35 @@ def test_without_codec_frames_are_refused() -> None:
         c.start_cycle(0.0)
     with pytest.raises(ParameterError, match="codec"):
         c.handle(Frame(0x181, bytes(8)), 0.0)
+
+
+def test_a_node_on_its_watchdogs_brake_pauses_every_rope(codec: Codec) -> None:
+    # Node 2 reports STOPPED (its watchdog: on its brake, docs/design.md §19.5). Every
+    # CMD becomes SAFE_STOP and the reference stands still (the profile waits for the
+    # braked rope) until node 2 is OPERATIONAL again; then RUN, the reference
+    # resuming from where it stood, its rate back to 1 by period / governor_slew_s a
+    # cycle (1 s), so the ramp's 10 mm/s are reached again after 100 cycles.
+    c = _coord(codec)
+    for k in range(10):
+        c.step(k * DT)
+    r0 = c.commands[0].reference_mm
+    assert c.commands[0].mode == Mode.RUN and r0 == pytest.approx(400.0 + 10.0 * 9 * DT)
+    c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 5}), 9.5 * DT)
+    c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 4}), 10 * DT)
+    for k in range(10, 20):
+        c.step(k * DT)
+        assert [cm.mode for cm in c.commands] == [Mode.SAFE_STOP] * 3
+        assert [cm.reference_mm for cm in c.commands] == [r0] * 3
+    c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 5}), 20 * DT)
+    assert c.stopped_nodes == 0 and c.watchdog_pauses == 1
+    refs = []
+    for k in range(20, 140):
+        c.step(k * DT)
+        refs.append(c.commands[1].reference_mm)
+    assert c.commands[1].mode == Mode.RUN
+    rates = np.diff(refs) / (10.0 * DT)  # the profile's rate, 0 to 1
+    assert rates[0] == pytest.approx(0.02, abs=1e-9)  # (r at w = 0.01, then 0.02)
+    assert rates[-1] == pytest.approx(1.0, abs=1e-9) and np.all(np.diff(rates) >= -1e-9)
+    reasons = [a.data["reason"] for a in c.events.of_kind("alarm")]
+    assert reasons[-1] == "node OPERATIONAL again after its watchdog's stop: the ropes resume"
+    assert c.events.first("detection") is None

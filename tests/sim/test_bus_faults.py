@@ -133,6 +133,27 @@ def test_corruption_at_10_percent_trips_no_watchdog():
     # false diagnosis: the authentication of every frame is issue 17's item 1)
 
 
+def test_a_watchdog_trip_on_a_lossy_bus_stops_every_rope_and_raises_no_alarm():
+    # 10 % frame loss, SecOC pairs: node 3 hears neither SYNC nor CMD for 3 periods at
+    # 9.79 s and brakes (its trip EMCY lost). Its rope lost its 60 mm/s, which the
+    # winch (tau 4 s) takes seconds to regain: driving on, the others pulled 65 mm
+    # ahead (spread 69.6 mm), the coordinator detected it at 11.26 s and isolated node 3
+    # (UNKNOWN, then loss of effectiveness), a false alarm. Now the node's HEARTBEAT in
+    # STOPPED pauses every rope (SAFE_STOP) until it is OPERATIONAL again, and the
+    # spread stays below delta.
+    sc = load_scenario("paper_normal", ("duration_s=13", "seed=777", "windows=[]",
+                                        "bus.drop_prob=0.1"))
+    eng = Engine(sc)
+    res = eng.run()
+    trips = [n.counters["watchdog_trips"] for n in eng.nodes]
+    assert trips[2] >= 1, f"no watchdog trip of node 3 to test ({trips}): pick another seed"
+    assert eng.coordinator.watchdog_pauses == sum(trips)
+    assert [e for e in res.events if e.kind in ("detection", "isolation", "diagnosis")] == []
+    y = _lengths(res)
+    t = res.traces["t_s"]
+    assert np.ptp(y[:, t > 9.0], axis=0).max() < 0.5 * sc.coordinator.delta_mm
+
+
 @pytest.mark.parametrize(("override", "message"), [
     ('bus.faults=[{kind="silence"}]', "sender must name the silence endpoint"),
     ('bus.faults=[{kind="babble",sender="node1",rate_hz=1e6}]', "rate_hz"),

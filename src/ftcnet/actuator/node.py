@@ -108,6 +108,7 @@ class PeerData:
 # enum members as module constants: ``Mode.SAFE_STOP`` is a class-attribute lookup
 # through the enum's descriptor (about 0.13 us on CPython 3.11), a global is not
 _SAFE_STOP: Final = Mode.SAFE_STOP
+_STOPPED: Final = NodeState.STOPPED
 _RECONFIGURE: Final = Mode.RECONFIGURE
 _HARD_OVER: Final = FaultClass.HARD_OVER
 _FLOAT: Final = FaultClass.FLOAT
@@ -198,6 +199,10 @@ class SmartActuator:
         self._iteration_done = 0
         self._t_retune: float | None = None  # time of the last receding retuning
         self._stop_ref: float | None = None
+        # a watchdog trip: its time, and how long a CMD that does not acknowledge it (a
+        # SAFE_STOP) leaves the node on its brake (cmd_stale_cycles periods)
+        self._t_trip = -math.inf
+        self._ack_s = (config.cmd_stale_cycles - 0.5) * config.period_s
         # measurement state
         self.cycle = 0
         self._started = False
@@ -725,7 +730,8 @@ class SmartActuator:
                 "health": self.health,
                 "eps_s": _clip(self.eps_s, *r["eps_s"]),
             }, timestamp=t_s))
-        if cyc % self._heartbeat_every == 0:
+        if cyc % self._heartbeat_every == 0 or self.state is _STOPPED:
+            # (every cycle on the watchdog's brake: the coordinator must learn of it)
             frames.append(codec.encode("HEARTBEAT", n, {"node_state": self.state},
                                        timestamp=t_s))
         return frames
@@ -774,15 +780,30 @@ class SmartActuator:
         """Count the cycles without an accepted CMD; at ``cmd_stale_cycles`` (the SYNCs
         arrive: the coordinator is alive, its command to this node stale) go to the
         safe state (the brake holds the length, 0 V) and report it (EMCY 0x8130, node
-        state STOPPED); a CMD again resumes. The coordinator unheard (neither SYNC nor
-        CMD) for ``cmd_timeout_cycles``: :meth:`tick`."""
+        state STOPPED, then a HEARTBEAT every cycle); a CMD that acknowledges it (mode
+        SAFE_STOP: the coordinator stops the others too), or any CMD after
+        ``cmd_stale_cycles`` periods, resumes. The coordinator unheard (neither SYNC
+        nor CMD) for ``cmd_timeout_cycles``: :meth:`tick`."""
         age = self._cmd_age
         if age < 0:
             return None  # no CMD yet: the node holds where it is (reference_mm)
         if age == 0 and self._safe_reason == "watchdog":
-            self._set_safety(False, False, "")
+            if self.mode != _SAFE_STOP and t_s - self._t_trip < self._ack_s:
+                # not acknowledged: the coordinator has not stopped the others yet (it
+                # may not know, the trip's EMCY lost); it learns from the HEARTBEATs
+                # in STOPPED, so the node waits, up to cmd_stale_cycles periods
+                self._cmd_age = 1
+                return None
+            if self.mode == _SAFE_STOP and self._has_safety:
+                self._safe_reason = "safe_stop"  # on the brake still, as commanded
+            else:
+                self._set_safety(False, False, "")
             self.state = NodeState.OPERATIONAL
-            self.controller.reset(self.y_mm, self.y_mm)
+            if math.isfinite(self.y_mm):
+                # the loop from rest at the braked rope, the prefilter where it was:
+                # restarted at the rope, mid-ramp, the node lost the ramp's lag (65 mm
+                # behind after a 2-cycle trip on a lossy bus) and set off a false alarm
+                self.controller.reset(self.y_mm, self.controller.r_f)
             return self._emcy(t_s)
         self._cmd_age = age + 1
         limit = max(self.config.cmd_timeout_cycles, self.config.cmd_stale_cycles)
@@ -796,6 +817,7 @@ class SmartActuator:
             # releases the safe state (_watchdog_cycle), not the next cycle
             self._cmd_age = 1
         self.counters["watchdog_trips"] += 1
+        self._t_trip = t_s
         self._set_safety(False, True, "watchdog")
         self.state = NodeState.STOPPED
         return self._emcy(t_s, WATCHDOG_CODE)
@@ -812,7 +834,8 @@ class SmartActuator:
           watchdog in a period without its STATUS.
         - Neither SYNC nor CMD for ``cmd_timeout_cycles`` periods: the safe state (the
           brake holds the length, 0 V), reported by one EMCY 0x8130 (node state
-          STOPPED); a CMD again resumes (:meth:`_watchdog_cycle`).
+          STOPPED); a CMD again resumes (:meth:`_watchdog_cycle`). In that safe state
+          the node sends a HEARTBEAT (STOPPED) every period without a SYNC.
 
         Parameters
         ----------
@@ -826,7 +849,14 @@ class SmartActuator:
             The frames to send (none, a HEARTBEAT or the EMCY).
         """
         t_alive = self._t_alive
-        if t_alive is None or self._t_last == t_s or self._safety != (False, False):
+        if t_alive is None or self._t_last == t_s:
+            return []
+        if self._safety != (False, False):
+            if self._safe_reason == "watchdog":
+                # the heartbeat producer runs on in STOPPED (CiA 301): the coordinator
+                # learns of the trip even if its EMCY was lost, and stops the others
+                return [self.codec.encode("HEARTBEAT", self.node_id,
+                                          {"node_state": self.state}, timestamp=t_s)]
             return []
         if t_s - t_alive < (self.config.cmd_timeout_cycles - 0.5) * self._T:
             return [self.codec.encode("HEARTBEAT", self.node_id, {"node_state": self.state},

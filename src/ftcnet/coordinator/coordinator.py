@@ -33,6 +33,7 @@ __all__ = ["Command", "Coordinator", "Phase"]
 _HEALTHY: Final = int(FaultClass.HEALTHY)
 _RUN: Final = int(Mode.RUN)
 _OPERATIONAL: Final = int(NodeState.OPERATIONAL)
+_STOPPED_STATE: Final = int(NodeState.STOPPED)
 _FAULT_CLASS_VALUES: Final = frozenset(int(c) for c in FaultClass)
 
 
@@ -208,6 +209,17 @@ class Coordinator:
         self._last_id = 0x7FF  # the lowest-priority id of the database
         self._suspects = 0  # nodes silent for watchdog_cycles, not heard since
         self._silent_failed = False  # a node silent for the status timeout (latched)
+        #: Nodes on their own watchdog's brake (node state STOPPED in their last EMCY or
+        #: HEARTBEAT): every rope stops with them, the reference paused, until each is
+        #: OPERATIONAL again (docs/design.md §19.5).
+        self.stopped_nodes = 0
+        #: Pauses started for a node on its watchdog's brake.
+        self.watchdog_pauses = 0
+        # a pause lasts at least the status timeout (10 cycles): every node has then had
+        # its SAFE_STOP (lost 10 times in a row: 0.19^10 at 10 % loss), every rope is
+        # on its brake, and all resume from rest together
+        self._pause_dwell_s = self._timeout_cycles * config.period_s
+        self._pause_end_s = -math.inf
         # the reference's rate while a node is silent: down to 0 and back to 1 by at
         # most period / governor_slew_s a cycle (a sudden stop of the reference looks
         # like a runaway to the nodes' own diagnosis: the rope moves against the drive)
@@ -568,7 +580,7 @@ class Coordinator:
                                fault_code=int(fault_code), node_state=int(node_state))
         v.emcy_class = new
         v.emcy_code = int(fault_code)
-        v.node_state = int(node_state)
+        self._node_state(v, t_s, int(node_state))
 
     def observe_heartbeat(self, node: int, t_s: float, node_state: int) -> None:
         """Record node ``node``'s HEARTBEAT; leaving OPERATIONAL raises an alarm.
@@ -584,12 +596,47 @@ class Coordinator:
         """
         v = self.views[node - 1]
         state = int(node_state)
-        if v.node_state == _OPERATIONAL and state != _OPERATIONAL:
+        if v.node_state == _OPERATIONAL and state != _OPERATIONAL and state != _STOPPED_STATE:
+            # (STOPPED, the node's watchdog: _node_state's alarm)
             self.events.record(
                 t_s, EventKind.ALARM, node, None,
                 reason=f"node left OPERATIONAL ({_state_name(state)})",
             )
+        self._node_state(v, t_s, state)
+
+    def _node_state(self, v: NodeView, t_s: float, state: int) -> None:
+        """Take node ``v``'s state; one on its watchdog's brake pauses every rope.
+
+        A node in STOPPED holds its rope on its brake (its watchdog: no SYNC or CMD for
+        its 3 cycles, on a lossy bus about once in 21,000 cycles): the rope lost its
+        speed, which the winch takes about its time constant to regain. Driving on, the
+        others would pull 65 mm ahead of it, a spread the fault diagnosis then blames on
+        it. So every rope is stopped (SAFE_STOP, the reference paused) until each such
+        node is OPERATIONAL again, for at least the status timeout (so every node has
+        had its SAFE_STOP), and all resume from rest together.
+        """
+        was = v.node_state == _STOPPED_STATE
+        now = state == _STOPPED_STATE
         v.node_state = state
+        if was == now:
+            return
+        if now:
+            self.stopped_nodes += 1
+            if self.stopped_nodes == 1:
+                self.watchdog_pauses += 1
+                self._pause_end_s = t_s + self._pause_dwell_s
+            self.events.record(
+                t_s, EventKind.ALARM, v.node, None,
+                reason="node left OPERATIONAL (STOPPED): on its watchdog's brake, every "
+                       "rope stopped until it is OPERATIONAL again",
+            )
+        else:
+            self.stopped_nodes -= 1
+            self.events.record(
+                t_s, EventKind.ALARM, v.node, None,
+                reason=f"node {_state_name(state)} again after its watchdog's stop"
+                       + (": the ropes resume" if self.stopped_nodes == 0 else ""),
+            )
 
     # ------------------------------------------------------------------ procedure
     def step(self, t_s: float) -> None:
@@ -607,10 +654,12 @@ class Coordinator:
         faulty = d.faulty_node
         fclass = d.fault_class
         mode = d.mode
-        if self._silent_failed:
+        paused = self.stopped_nodes > 0 or t_s < self._pause_end_s
+        if self._silent_failed or paused:
             # a node silent for the status timeout: failed for good, every rope in a
             # safe stop (SAFE_STOP: on its brake, the procedure's hold at the failed
-            # rope's last length as the reference)
+            # rope's last length as the reference); or a node on its watchdog's brake:
+            # every rope on its brake until it is back (_node_state)
             mode = int(Mode.SAFE_STOP)
         hold = d.hold_mm
         mask = d.faulty_mask
@@ -626,7 +675,9 @@ class Coordinator:
         if not 0.0 <= rate <= 1.0:
             rate = 1.0  # (a NaN rate: never a NaN reference)
         w = self._silence_rate
-        if self._suspects:
+        if paused:
+            w = 0.0  # every rope on its brake: the profile waits for them (from rest)
+        elif self._suspects:
             # a node silent for watchdog_cycles: the reference slows to a stop
             w = max(0.0, w - self._silence_slew)
         elif w < 1.0:
