@@ -290,3 +290,29 @@ def test_gain_smoothness_metrics_closed_form() -> None:
     assert time_at_bound_pct(eps, 0.2, 8.0) == 65.0
     u = np.column_stack([[0.0, 1.0, -1.0, 0.0], [2.0, 2.0, 2.0, 2.0]])
     assert total_variation(u) == 4.0  # |1| + |-2| + |1|
+
+
+def test_a_second_fault_isolated_inside_the_first_ones_episode_is_detected() -> None:
+    # envelope seed 12241 under strategy none: a loss of effectiveness on actuator 1
+    # at 57.9 s opens the episode (its node diagnoses it, the coordinator detects); a
+    # lock-in-place on actuator 3 at 92.65 s is isolated by the coordinator 0.31 s
+    # later inside that episode, with no detection event of its own and no EMCY of
+    # node 3. The isolation of the onset's node is its detection; an isolation of
+    # another node is not.
+    events = [
+        _ev(57.895, "fault_onset", 1, 1),
+        _ev(58.49, "diagnosis", 1, 1),
+        _ev(58.50, "detection"),
+        _ev(58.50, "isolation", 1, 1),
+        _ev(92.65, "fault_onset", 3, 2),
+        _ev(92.70, "isolation", 1, 1),  # node 1 again: not the onset's node
+        _ev(92.96, "isolation", 3, 2),
+        _ev(92.96, "classification", 3, 2),
+    ]
+    s1, s2 = m.detection_scores(events)
+    assert s1.detected_s == 58.49 and s1.detected_by == "node"
+    assert s2.detected_s == 92.96 and s2.detected_by == "coordinator"
+    assert s2.delay_s == pytest.approx(0.31, abs=1e-9)
+    assert s2.classification_correct is True
+    (s,) = m.detection_scores([_ev(92.65, "fault_onset", 3, 2), _ev(92.7, "isolation", 1, 1)])
+    assert s.detected_s is None

@@ -111,10 +111,16 @@ def test_replays_are_named_replays():
 
 
 def test_heartbeat_bit_flips_raise_no_alarm_with_secoc():
-    _, res = _run(["bus.corrupt_prob=0.1"])
+    # a "left OPERATIONAL" alarm only for a node that really left it: its own
+    # watchdog's trip (a SYNC and CMD pair lost to corruption 3 cycles in a row), at
+    # most one per trip; never for a bit-flipped HEARTBEAT
+    eng, res = _run(["bus.corrupt_prob=0.1"])
     alarms = [e for e in res.events if e.kind == "alarm"
               and "left OPERATIONAL" in str(e.data.get("reason", ""))]
-    assert alarms == []
+    for node in (1, 2, 3):
+        trips = eng.nodes[node - 1].counters["watchdog_trips"]
+        assert sum(e.node == node for e in alarms) <= trips
+    assert all("(STOPPED)" in e.data["reason"] for e in alarms)
     assert res.bus.crc_errors > 0 and res.bus.security["bad_mac"] + \
         res.bus.security["unauthenticated"] + res.bus.security["unpaired"] > 0
 

@@ -514,9 +514,11 @@ def detection_scores(
     """Score detection delay and isolation for each fault onset in an event log.
 
     For each event of kind ``onset_kind`` (in time order) the events at or after the
-    onset and before the next onset are attributed to it: the first ``detection`` and
-    the first ``diagnosis`` of a fault by a node (its EMCY: a class other than
-    HEALTHY), whichever is earlier, give the detection time; the first ``isolation``
+    onset and before the next onset are attributed to it: the first ``detection``, the
+    first ``diagnosis`` of a fault by a node (its EMCY: a class other than HEALTHY) and
+    the first ``isolation`` of the onset's node (a second fault, isolated inside the
+    episode of the first, has no ``detection`` of its own), whichever is earliest, give
+    the detection time; the first ``isolation``
     gives the isolated node (else the diagnosing node); the ``classification`` events
     give the settled class (else the nodes' diagnoses do).
 
@@ -560,6 +562,10 @@ def detection_scores(
         det, det_by = first("detection"), "coordinator"
         if diag is not None and (det is None or float(diag.t_s) < float(det.t_s)):
             det, det_by = diag, "node"
+        own = next((e for e in inside if _kind(e) == "isolation"
+                    and int(e.node) == int(on.node)), None)
+        if own is not None and (det is None or float(own.t_s) < float(det.t_s)):
+            det, det_by = own, "coordinator"
         iso, iso_by = first("isolation"), "coordinator"
         if iso is None:
             iso, iso_by = diag, "node"
