@@ -160,3 +160,40 @@ def test_simulated_winch_steps_like_the_engine_crane():
         winch.sync((k + 1) * T)
         eng.crane.step(k * T, T, volts)
         assert winch.true_length_mm() == float(eng.crane.length_mm[0])
+
+
+def test_filters_given_at_opening_reach_a_remote_server() -> None:
+    # A node process on a python-can-remote bus receives only what it consumes when its
+    # acceptance filters are given as the bus is opened: the client sends them in its
+    # bus request and the server opens its bus with them. Set afterwards they never
+    # reach the server, and RemoteBus.recv bypasses python-can's software filters: the
+    # process then receives every frame of the bus (the reason open_can_bus takes them).
+    import can
+
+    from ftcnet.hil.busspec import open_can_bus
+    from remote_server import remote_server
+
+    keep = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in (0x100, 0x101)]
+    with remote_server("filters") as url:
+        spec = parse_bus(f"remote:{url}")
+        filtered = open_can_bus(spec, can_filters=keep)
+        late = open_can_bus(spec)
+        late.set_filters(keep)
+        tx = open_can_bus(spec)
+        try:
+            for i in (0x200, 0x100, 0x201, 0x101):  # 0x101 last: the end marker
+                tx.send(can.Message(arbitration_id=i, data=b"\x01", is_extended_id=False))
+
+            def ids(bus: can.BusABC) -> list[int]:
+                got: list[int] = []
+                while 0x101 not in got and len(got) < 8:
+                    m = bus.recv(5.0)  # a bound for a failure only: the marker comes
+                    assert m is not None, f"only {got} arrived"
+                    got.append(m.arbitration_id)
+                return got
+
+            assert ids(filtered) == [0x100, 0x101]
+            assert ids(late) == [0x200, 0x100, 0x201, 0x101]
+        finally:
+            for b in (filtered, late, tx):
+                b.shutdown()
