@@ -222,3 +222,25 @@ def test_a_resistance_drop_on_a_lossy_bus_is_no_hard_over() -> None:
     y1 = res.lengths_mm()[:, 0]
     moved = float(np.ptp(y1[(res.t_s >= 32.0) & (res.t_s < 40.0)]))
     assert moved > 100.0  # it follows the ramp: it was at 316 mm from 31.08 s
+
+
+def test_a_large_gain_loss_slowing_under_a_saturated_command_is_no_hard_over() -> None:
+    # An envelope draw (seed 13800, ramps, combined): gamma 0.347 on actuator 3 at
+    # 51.72 s, on the ramp down at 60 mm/s. The drive saturates at -12 V, yet the rope
+    # slows towards gamma k u = 40 mm/s: against the nominal model's prediction
+    # (ratio -0.3), which the window test took for a speed change against the command,
+    # a hard-over at 53.69 s (drive cut, the crane stopped). Any gain loss lies between
+    # the nominal prediction and the coast (gamma 0): only a change beyond the coast is
+    # against the command. Node 3 stays in the loss-of-effectiveness class.
+    eng = Engine(load_scenario("paper_normal", (
+        "duration_s=58", "seed=13800", "windows=[]", 'reference.kind="ramps"',
+        'faults=[{kind="loss_of_effectiveness", actuator=3, onset_s=51.71910166211147, '
+        'gamma=0.3466736066994017}]', 'coordinator.strategy="combined"',
+        'coordinator.w1=0.0',
+    )))
+    res = eng.run()
+    classes = [int(e.fault_class or 0) for e in res.events
+               if e.kind in ("diagnosis", "classification") and e.node == 3]
+    assert classes and classes[0] == int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    assert int(FaultClass.HARD_OVER) not in classes
+    assert not any(e.kind == "safe_stop" for e in res.events)

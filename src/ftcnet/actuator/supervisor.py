@@ -356,6 +356,13 @@ class Supervisor:
         dv_pred = (k_m * u * w + c * w - self._dx) / tau_m
         informative = not self.noisy_speed and abs(dv_pred) >= 5.0 * self.min_dv
         ratio = dv / dv_pred if informative else 1.0
+        # the change a drive with no effect at all would give (gamma = 0: the rope
+        # coasting, tau dv = c W - dx); every gain loss lies between it and dv_pred, so
+        # only a change beyond it is against the command: a rope at 60 mm/s whose drive
+        # lost 65 % of its effect slows under a saturated command (ratio -0.3 and
+        # lower), a loss of effectiveness, not a hard-over
+        coast = ((c * w - self._dx) / tau_m) / dv_pred if informative else 0.0
+        against = min(-0.15, coast - 0.15)
         # the voltage the motor gets by the electrical equation (the estimates of R and
         # Ke): near the supply, steady, and well above or against the command is a
         # driver stuck at a rail (a loss of effectiveness gets less than the command, a
@@ -382,7 +389,7 @@ class Supervisor:
             total = FaultClass.HARD_OVER
         elif open_circuit and (driving or i_exp is not None):
             total = FaultClass.FLOAT
-        elif informative and ratio <= -0.15:
+        elif informative and ratio <= against:
             total = FaultClass.HARD_OVER  # the speed changes against the command
         elif (
             driving
