@@ -128,8 +128,7 @@ def parse_bus(text: str) -> BusSpec:
     return BusSpec(iface, channel, text)
 
 
-def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False,
-                 can_filters: list[dict[str, int | bool]] | None = None) -> can.BusABC:
+def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False) -> can.BusABC:
     """Open one python-can bus object on ``spec``; raise BusError naming the bus.
 
     Parameters
@@ -139,12 +138,6 @@ def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False,
     receive_own_messages : bool, optional
         Whether the bus object receives what it sends (default False), unless the spec's
         options say.
-    can_filters : list of dict or None, optional
-        python-can acceptance filters, given when the bus is opened (default None: every
-        frame). Given then, they reach a python-can-remote server, which opens its bus
-        with them and relays only the accepted frames; ``set_filters`` on the client
-        afterwards filters nothing there (``RemoteBus.recv`` bypasses python-can's
-        software filters).
 
     Returns
     -------
@@ -162,8 +155,6 @@ def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False,
     if spec.preserves_timestamps:
         opts.setdefault("preserve_timestamps", True)
     opts.setdefault("receive_own_messages", receive_own_messages)
-    if can_filters is not None:
-        opts["can_filters"] = can_filters
     try:
         return can.Bus(interface=spec.interface, channel=spec.channel, **opts)
     except (can.CanError, OSError, ValueError, ImportError) as exc:

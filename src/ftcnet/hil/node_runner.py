@@ -153,11 +153,9 @@ def run_node(
     sec_tx, sec_rx = secoc_for(scenario, accept)  # the scenario's key file (§20)
     verified: deque[Any] = deque()
     accept = with_sec_ids(accept, sec_rx is not None)
-    # the filters given at opening: a python-can-remote server then relays only these
-    # ids to this process (set later, they would never reach it)
-    bus = open_can_bus(spec, can_filters=[
-        {"can_id": a, "can_mask": 0x7FF, "extended": False} for a in accept])
+    bus = open_can_bus(spec)
     try:
+        bus.set_filters([{"can_id": a, "can_mask": 0x7FF, "extended": False} for a in accept])
         settle_heap()  # before the first cycle: no full collection of start-up's objects
         if ready is not None:
             ready()
