@@ -132,6 +132,8 @@ def targets(folder: Path, follow_gamma: float) -> dict:
             if len(det) else math.nan,
             "class_right": float(det["classification_correct"].astype(bool).mean())
             if len(det) else math.nan,
+            "wrong_isolations": int(pd.to_numeric(g["wrong_isolations"], errors="coerce")
+                                    .fillna(0).sum()) if "wrong_isolations" in g else 0,
         })
     single = f0[f0["n_faults"] == 1]
     loe = single[single["kind"].isin(LOE_KINDS)]
@@ -163,14 +165,14 @@ def targets(folder: Path, follow_gamma: float) -> dict:
 def _markdown(t: dict) -> str:
     lines = ["| kind | strategy | faults | severe (J none >= +25 %) | severe missed (another "
              "fault in its window) | detected | delay median | delay p95 | isolation right "
-             "| class right |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| class right | healthy nodes isolated |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in t["detection"]:
         lines.append(f"| {r['kind']} | {r['strategy']} | {r['faults']} | {r['severe']} | "
                      f"{r['severe_missed']} ({r['severe_missed_shared']}) | {r['detected']} | "
                      f"{_s(r['delay_median_s'])} | "
                      f"{_s(r['delay_p95_s'])} | {_pct(r['isolation_right'])} | "
-                     f"{_pct(r['class_right'])} |")
+                     f"{_pct(r['class_right'])} | {r['wrong_isolations']} |")
     lines += ["", "| strategy | LoE-class runs (can follow) | J <= +25 % or <= +1 mm | "
               "above delta <= 1 s | J change median | J change p95 |",
               "|---|---:|---:|---:|---:|---:|"]

@@ -10,6 +10,7 @@ import random
 import pytest
 
 from ftcnet.actuator.diagnosis import (
+    ElectricalResidual,
     PerformanceIndex,
     ResistanceEstimator,
     SpeedObserver,
@@ -281,3 +282,27 @@ def test_speed_observer_over_a_multi_period_sample() -> None:
     v1 = one.update(416.2, 2.5)
     v2 = two.update(416.2, 2.5, periods=2)
     assert v2 == v1 and (two.x, two.v, two.d) == (one.x, one.v, one.d)
+
+
+def test_residual_variance_is_the_noise_s_over_a_long_hold_and_raises_no_alarm() -> None:
+    # a healthy rope held at rest by its loop for 200 s (a holding voltage of -0.3 V
+    # jittering by 0.15 V, the motor still): the residual u - R i is the current
+    # sensor's noise times R (2 mA rms, 15.5 ohm: 0.031 V rms), and the learnt variance
+    # is its square (closed form), within the estimate's own spread (0.999 forgetting:
+    # 1000 samples, a relative sd of sqrt(2 / 1000) = 4.5 %). A variance learnt only
+    # from the samples that brought the CUSUM to 0 fell to a third of it, and the hold
+    # alarmed (envelope draw float, seed 13201: at 100.6 s, 75 s after the stop).
+    R, KE, NOISE = 15.5, 0.0177, 0.002
+    rng = random.Random(13201)
+    det = ElectricalResidual(period_s=0.01)
+    P = [[1e-6, 0.0], [0.0, 1e-9]]  # a settled estimate
+    alarms = 0
+    seen = []
+    for k in range(20000):
+        u = -0.3 + rng.gauss(0.0, 0.15)
+        i = u / R + rng.gauss(0.0, NOISE)
+        alarms += det.update(u, i, 0.0, R, KE, P)
+        if k >= 10000:
+            seen.append(det.sigma2)
+    assert alarms == 0 and not det.alarm
+    assert sum(seen) / len(seen) == pytest.approx((R * NOISE) ** 2, rel=0.1)

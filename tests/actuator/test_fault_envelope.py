@@ -208,6 +208,34 @@ def test_a_watchdog_trip_waits_for_its_acknowledgement(mode, steps, after) -> No
     assert n == steps and node.safe_state == after
 
 
+def test_a_node_on_its_brake_does_not_diagnose_and_resumes_when_released() -> None:
+    # On the coordinator's SAFE_STOP the rope is on its brake at 0 V: its motion is the
+    # brake's, not the plant's answer to the voltage, so the identifier takes no
+    # window (its count of updates stands still) and the supervisor classifies none
+    # (30 s: 100 windows of 0.3 s before); released (RUN again), the node identifies
+    # and classifies again.
+    rig = Rig(configs=NodeConfig(strategy="none"), seed=6)
+    rig.run(6.0, lambda t: 400.0 + 20.0 * t)  # 20 mm/s: the identification runs
+    node = rig.nodes[0]
+    ident = node.measurement.ident
+    assert ident.updates > 0
+    rig.mode = Mode.SAFE_STOP
+    rig.run(0.05, lambda t: 520.0)
+    assert node.safe_state == (False, True, "safe_stop")
+    sup = node.supervisor
+    n0, windows = ident.updates, sup.windows
+    rig.run(30.0, lambda t: 520.0)
+    assert ident.updates == n0 and sup.windows == windows
+    assert node.health == FaultClass.HEALTHY
+    rig.mode = Mode.RUN
+    y0 = node.y_mm
+    t0 = rig.t
+    rig.run(3.0, lambda t: y0 + 20.0 * (t - t0))
+    assert node.safe_state == (False, False, "")
+    assert ident.updates > n0 and sup.windows >= windows + 9
+    assert node.health == FaultClass.HEALTHY
+
+
 def test_the_sync_timeout_trips_the_watchdog() -> None:
     # No SYNC at all (a silent coordinator): the node's own timer (tick) sends a
     # HEARTBEAT (its sign of life) in a period without SYNC, and trips in the

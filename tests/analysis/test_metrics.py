@@ -316,3 +316,31 @@ def test_a_second_fault_isolated_inside_the_first_ones_episode_is_detected() -> 
     assert s2.classification_correct is True
     (s,) = m.detection_scores([_ev(92.65, "fault_onset", 3, 2), _ev(92.7, "isolation", 1, 1)])
     assert s.detected_s is None
+
+
+def test_the_class_is_the_onset_node_s_and_a_healthy_node_isolated_later_is_counted() -> None:
+    # Envelope draw float, seed 13201: node 3 floats at 25.32 s, is classified FLOAT at
+    # 25.49 s; at 128.4 s the coordinator isolates healthy node 2 and classifies it a
+    # loss of effectiveness. The float's class is node 3's (FLOAT, right); node 2's
+    # isolation is one wrong isolation of the episode, not the float's class.
+    events = [
+        _ev(25.32, "fault_onset", 3, 3),
+        _ev(25.48, "diagnosis", 3, 3),
+        _ev(25.49, "isolation", 3, 3),
+        _ev(25.49, "classification", 3, 3),
+        _ev(128.39, "diagnosis", 2, 1),
+        _ev(128.40, "isolation", 2, 1),
+        _ev(128.40, "classification", 2, 1),
+    ]
+    (s,) = m.detection_scores(events)
+    assert s.classified_as == 3 and s.classification_correct is True
+    assert s.classified_s == 25.49 and s.wrong_isolations == 1
+    # without a classification of node 3, its own diagnoses settle the class; node 2's
+    # diagnosis is not node 3's
+    (s,) = m.detection_scores([e for e in events if e.kind != "classification"])
+    assert s.classified_as == 3 and s.classified_by == "node"
+    assert s.to_dict()["wrong_isolations"] == 1
+    # a second fault's own node is not a wrong isolation in its episode
+    s1, s2 = m.detection_scores([*events[:4], _ev(90.0, "fault_onset", 2, 1), *events[4:]])
+    assert s1.wrong_isolations == 0 and s2.wrong_isolations == 0
+    assert s2.classified_as == 1 and s2.classification_correct is True

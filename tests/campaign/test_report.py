@@ -60,7 +60,8 @@ def _window(j: float, start: float = 35.0) -> dict[str, Any]:
 def folder(tmp_path: Path) -> Path:
     # Fault-free at delta 25: twins t1..t4 (J after onset 4, 4, 5, 2 mm), t3 with 2 false
     # detections. Faulty: 4 resistance faults, delays 1, 2, 3 s and one missed; the
-    # isolation of the 2 s one wrong; the 3 s one classified as FLOAT. Delta 10: one
+    # isolation of the 2 s one wrong; the 3 s one classified as FLOAT, 2 healthy nodes
+    # isolated in its episode. Delta 10: one
     # fault-free run with 1 false detection, one fault detected after 0.5 s.
     rows = [
         _row("t1", windows=[_window(4.0)]),
@@ -74,7 +75,8 @@ def folder(tmp_path: Path) -> Path:
              first_onset_s=30.0, exposure_s=30.0,
              faults=[_fault(2.0, False, "LOSS_OF_EFFECTIVENESS")], windows=[_window(8.0)]),
         _row("f3", baseline_key="t3", seed=3, n_faults=1, fault_kinds="resistance",
-             first_onset_s=30.0, exposure_s=30.0, faults=[_fault(3.0, True, "FLOAT")],
+             first_onset_s=30.0, exposure_s=30.0,
+             faults=[_fault(3.0, True, "FLOAT", wrong_isolations=2)],
              windows=[_window(5.0)]),
         _row("f4", baseline_key="t4", seed=4, n_faults=1, fault_kinds="resistance",
              first_onset_s=30.0, exposure_s=30.0, faults=[_fault(None, None, None)],
@@ -99,6 +101,7 @@ def test_diagnosis_rates_and_delays(folder: Path) -> None:
     assert d["false_negative_rate"] == pytest.approx(1 / 5)
     assert d["isolation_accuracy"] == pytest.approx(3 / 4)  # over the detected
     assert d["classification_accuracy"] == pytest.approx(3 / 4)
+    assert d["wrong_isolations"] == 2  # f3's; the others stored none (None: 0)
     # delays 0.5, 1, 2, 3 s: median 1.5, max 3, p95 by linear interpolation 2.85
     assert d["detect_median_s"] == pytest.approx(1.5)
     assert d["detect_p95_s"] == pytest.approx(2.0 + 0.85 * 1.0)

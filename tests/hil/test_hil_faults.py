@@ -111,8 +111,13 @@ def test_coordinator_killed(rig_proc, tmp_path):
         assert end["ended"] == "sync_lost"
         assert end["watchdog_s"] == pytest.approx(3 * T)  # 3 cycles at speed 1
         # the node's own timer tripped once, as in lockstep (SmartActuator.tick): the
-        # brake, 0 V, EMCY 0x8130
-        assert end["counters"]["watchdog_trips"] == 1
+        # brake, 0 V, EMCY 0x8130. On a loaded machine the coordinator may have lost a
+        # STATUS for 3 cycles before the kill and stopped the ropes (SAFE_STOP: the
+        # brake on): the timer then finds the node in its safe state and does not trip
+        safe = end["safe_at_watchdog"]
+        assert safe in ("", "safe_stop", "watchdog"), safe
+        trips = end["counters"]["watchdog_trips"] - end["trips_at_watchdog"]
+        assert trips == (1 if safe == "" else 0)
         # the hold: cycles run on the node's own clock after the last SYNC, in
         # SAFE_STOP at the length measured then. From the speed v0 it had, a loop of
         # time constants eps (the IMC design) and tau (the winch) travels less than

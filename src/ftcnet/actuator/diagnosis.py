@@ -349,6 +349,12 @@ class ResistanceEstimator:
         return True
 
 
+#: The mean of a chi-square variable of one degree of freedom below 9 (a normal sample
+#: within 3 sigma): E[x | x < 9] = 1 - 6 phi(3) / (2 Phi(3) - 1) = 0.97334
+#: (scipy.stats.chi2(1).expect(lambda x: x, ub=9, conditional=True)).
+_CHI2_TRUNC9 = 0.9733369246698526
+
+
 class ElectricalResidual:
     """Change detection on the electrical equation's residual (docs/design.md §18).
 
@@ -364,7 +370,8 @@ class ElectricalResidual:
 
     The detector is a CUSUM of the normalised squared residual,
     ``g = max(0, g + e^2 / s^2 - drift)`` with ``s^2`` the healthy residual variance
-    (learnt, forgetting-weighted, while tracking) and an alarm at ``g >= threshold``.
+    (learnt, forgetting-weighted, while tracking, from every sample within 3 s while
+    ``g`` is below half the threshold) and an alarm at ``g >= threshold``.
     Healthy, ``e^2 / s^2`` is chi-square with one degree of freedom (mean 1), and with
     ``drift = 3`` the statistic drifts down by 2 per sample: the threshold 60 is crossed
     only by a run of samples each several s^2 above the noise, never by the noise (a
@@ -493,9 +500,13 @@ class ElectricalResidual:
         g = self.g + z - self.drift
         if g <= 0.0:
             g = 0.0
-            if self.tracking and z < 9.0 and q <= 1e-4:
-                # a quiet sample: the variance may follow
-                self.sigma2 = 0.999 * self.sigma2 + 0.001 * e2
+        if self.tracking and z < 9.0 and q <= 1e-4 and g < 0.5 * self.threshold:
+            # the variance follows every sample within 3 s of the noise while the
+            # statistic is far from an alarm, the mean of such a sample's e^2 being
+            # _CHI2_TRUNC9 s^2. (Learning only from the samples that bring the
+            # statistic to 0 kept the small ones: the variance fell to a third of the
+            # noise's in 100 s at rest, and a healthy rope held by its loop alarmed.)
+            self.sigma2 = 0.999 * self.sigma2 + 0.001 * e2 / _CHI2_TRUNC9
         self.g = g
         if g >= self.threshold:
             self.alarm = True

@@ -234,6 +234,9 @@ class SmartActuator:
         self._safety = (False, False)
         self._safe_reason = ""
         self._has_safety = isinstance(driver, SafetyOutputs)
+        # the safe state was on when the last cycle ended: the period just ended ran
+        # (in part) on the brake or without drive, so its sample is not the plant's
+        self._held_prev = False
         self._cmd_age = -1  # cycles since the last accepted CMD (-1: none yet)
         # the last time the coordinator was heard (a SYNC or an accepted CMD), s
         self._t_alive: float | None = None
@@ -551,6 +554,17 @@ class SmartActuator:
             self.counters["sync_gaps"] += 1
         y, v, cur, omega = self._sample(dt)
         u_prev = self.u_v
+        # on the brake or without drive for any part of the period just ended: the
+        # rope's motion is the brake's, not the answer of the plant to u_prev (the brake
+        # takes the speed at once under the voltage of the period before). A held node
+        # does not diagnose: its identification and windows would see a gain of 0 (a
+        # healthy rope held for 100 s after another's total failure was classified as
+        # a loss of effectiveness, envelope draws). The open windows are dropped on
+        # the way in; diagnosis starts again with the first free period.
+        held = self._held_prev or self._safety != (False, False)
+        if held and not self._held_prev:
+            self.measurement.ident.reset_window()
+            self.supervisor.discard_window()
         wd = self._watchdog_cycle(t_s)
         missed = self._cmd_age - 1  # CMDs lost since the last accepted one
         if missed >= 1 and self._cmd_ref is not None and self._cmd_step != 0.0:
@@ -580,7 +594,7 @@ class SmartActuator:
         # identification needs the encoder's clean motion; the sensor's length (1-6 mm
         # noise) would bury the change of speed over a window; none under a total failure
         ff, changed = meas.identify(
-            x_enc if sup.state not in TOTAL_FAILURES else None, u_prev, dt
+            x_enc if sup.state not in TOTAL_FAILURES and not held else None, u_prev, dt
         )
         if ff:
             self.controller.feedforward_v = meas.feedforward_v
@@ -598,7 +612,7 @@ class SmartActuator:
                 # the plant changed under the local retuning: back to the nominal gains
                 # until the new model is identified with confidence
                 self._set_eps(self.eps_s)
-        if cur is not None and omega is not None and sup.state != _HARD_OVER:
+        if cur is not None and omega is not None and sup.state != _HARD_OVER and not held:
             meas.update_resistance(u_prev, cur, omega)
         if cyc % 10 == 0:  # the resistance estimate has settled (2 % in 10 cycles)
             meas.check_settled()
@@ -610,7 +624,8 @@ class SmartActuator:
         # the supervisor in its two halves: the identified model (and what only the
         # window's classification reads) is looked up when a window closes
         has_cur = cur is not None
-        if not outage and sup.add_sample(u_prev, v, cur, omega, dt, r_th[0], r_th[1]):
+        if not (outage or held) and sup.add_sample(u_prev, v, cur, omega, dt, r_th[0],
+                                                   r_th[1]):
             th = ident.theta  # (tau, k, c): ident.tau_s, ident.k, ident.offset_mm_s
             # a model identified before the last change of class (no reset since)
             # is the plant before it: no evidence
@@ -679,6 +694,7 @@ class SmartActuator:
         else:
             u = self.controller.step(r, y, v, peers)
         self._apply(u)
+        self._held_prev = self._safety != (False, False)
         return self._outputs(t_s, frames)
 
     def _apply(self, u: float) -> None:

@@ -94,6 +94,8 @@ class Supervisor:
         self.state = FaultClass.HEALTHY
         self.indication: FaultClass | None = None
         self.changes = 0
+        #: windows classified (:meth:`close_window`)
+        self.windows = 0
         self._cand: FaultClass | None = None
         self._count = 0
         self._reset_window()
@@ -304,6 +306,7 @@ class Supervisor:
         bool
             True when the class changed.
         """
+        self.windows += 1
         self.offset_mm_s = offset_mm_s
         self.noisy_speed = noisy_speed
         self._electrical = electrical

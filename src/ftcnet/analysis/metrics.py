@@ -443,6 +443,9 @@ class DetectionScore:
         the value is ``None``.
     diagnosed_s : float | None
         Time of the first node diagnosis of a fault in the interval, or ``None``.
+    wrong_isolations : int
+        The coordinator's isolations in the interval of a node that no onset so far
+        concerns (a healthy node declared faulty; 0 in a clean episode).
     """
 
     onset_s: float
@@ -459,6 +462,7 @@ class DetectionScore:
     isolated_by: str | None = None
     classified_by: str | None = None
     diagnosed_s: float | None = None
+    wrong_isolations: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the score."""
@@ -477,6 +481,7 @@ class DetectionScore:
             "isolated_by": self.isolated_by,
             "classified_by": self.classified_by,
             "diagnosed_s": self.diagnosed_s,
+            "wrong_isolations": self.wrong_isolations,
         }
 
 
@@ -520,7 +525,9 @@ def detection_scores(
     episode of the first, has no ``detection`` of its own), whichever is earliest, give
     the detection time; the first ``isolation``
     gives the isolated node (else the diagnosing node); the ``classification`` events
-    give the settled class (else the nodes' diagnoses do).
+    of the onset's node give the settled class (else that node's diagnoses do): what
+    the coordinator concluded about another node is not this fault's class (a healthy
+    node isolated later in the episode is counted in ``wrong_isolations``).
 
     Parameters
     ----------
@@ -569,9 +576,14 @@ def detection_scores(
         iso, iso_by = first("isolation"), "coordinator"
         if iso is None:
             iso, iso_by = diag, "node"
-        cls, cls_by = _settled([e for e in inside if _kind(e) == "classification"]), "coordinator"
+        node = int(on.node)
+        cls, cls_by = _settled([e for e in inside if _kind(e) == "classification"
+                                and int(e.node) == node]), "coordinator"
         if cls is None:
-            cls, cls_by = _settled(diagnoses), "node"
+            cls, cls_by = _settled([e for e in diagnoses if int(e.node) == node]), "node"
+        concerned = {int(o.node) for o in onsets[: i + 1]}
+        wrong = sum(1 for e in inside
+                    if _kind(e) == "isolation" and int(e.node) not in concerned)
         fc = on.fault_class
         cls_fc = cls.fault_class if cls is not None else None
         scores.append(
@@ -592,6 +604,7 @@ def detection_scores(
                 isolated_by=iso_by if iso is not None else None,
                 classified_by=cls_by if cls is not None else None,
                 diagnosed_s=float(diag.t_s) if diag is not None else None,
+                wrong_isolations=wrong,
             )
         )
     return scores

@@ -72,6 +72,7 @@ FAULT_TYPE = pa.struct([
     ("classified_s", pa.float64()),
     ("classified_by", pa.string()),
     ("resync_s", pa.float64()),
+    ("wrong_isolations", pa.int64()),
 ])
 
 #: One row per run (docs/design.md §14.4 lists what each column means).

@@ -193,6 +193,7 @@ def _faults(
             "classified_s": s["classified_s"],
             "classified_by": s["classified_by"],
             "resync_s": None if resync is None else float(resync),
+            "wrong_isolations": int(s["wrong_isolations"]),
         })
     return out
 

@@ -38,7 +38,10 @@ TRACE_COLUMNS = ("cycle", "y_true_mm", "compute_s")
 
 class NodeRunResult(dict[str, Any]):
     """How a node run ended: ``ended`` (``done``, ``sync_lost``, ``stopped``,
-    ``bus_error``), ``cycles``, ``sync_lost`` (frames), ``counters``, ``error``."""
+    ``bus_error``), ``cycles``, ``sync_lost`` (frames), ``counters``, ``error``; on
+    ``sync_lost`` also ``safe_at_watchdog`` (the node's safe-state reason when its
+    watchdog expired, ``""`` none) and ``trips_at_watchdog`` (its watchdog trips
+    before)."""
 
 
 def run_node(
@@ -179,6 +182,8 @@ def run_node(
                                    f"within {start_timeout_s:g} s")
                 flush_pending()
                 res["ended"] = "sync_lost"
+                res["safe_at_watchdog"] = node.safe_state[2]
+                res["trips_at_watchdog"] = int(node.counters["watchdog_trips"])
                 _hold(node, drv, dog_sync, last_cycle, T, speed, hold_s, stop, bus, spec,
                       record, sec_tx)
                 break
@@ -267,7 +272,10 @@ def _hold(node: Any, drv: Any, dog_sync: Any, last_cycle: int, T: float, speed: 
 
     First the node's own timer at the cycle the watchdog expired
     (:meth:`~ftcnet.actuator.SmartActuator.tick`, as the lockstep engine calls it: the
-    brake, 0 V, EMCY 0x8130), then the hold cycles.
+    brake, 0 V, EMCY 0x8130), then the hold cycles. A node already in a safe state
+    (``safe_at_watchdog`` of the result: on its brake by the coordinator's SAFE_STOP,
+    say, after the coordinator lost a node's STATUS to a loaded machine) stays in it:
+    the timer finds the brake on and does not trip again, as in lockstep.
     """
     from ftcnet.hil.secoc_io import protected
 
