@@ -344,3 +344,25 @@ def test_the_class_is_the_onset_node_s_and_a_healthy_node_isolated_later_is_coun
     s1, s2 = m.detection_scores([*events[:4], _ev(90.0, "fault_onset", 2, 1), *events[4:]])
     assert s1.wrong_isolations == 0 and s2.wrong_isolations == 0
     assert s2.classified_as == 1 and s2.classification_correct is True
+
+
+def test_an_isolation_of_several_nodes_at_once_is_right_when_it_names_the_onset_s() -> None:
+    # two_faults, seed 13625: the detection at 73.38 s isolated node 2 (its standing
+    # loss of effectiveness) and node 3 (the new resistance fault) in the same cycle
+    events = [
+        _ev(49.83, "fault_onset", 2, 1),
+        _ev(50.39, "diagnosis", 2, 1),
+        _ev(70.87, "fault_onset", 3, 1),
+        _ev(71.39, "diagnosis", 3, 1),
+        _ev(73.38, "detection"),
+        _ev(73.38, "isolation", 2, 1),
+        _ev(73.38, "isolation", 3, 1),
+        _ev(81.48, "isolation", 2, 1),
+    ]
+    s1, s2 = m.detection_scores(events)
+    assert s1.isolated_node == 2 and s1.isolated_by == "node"  # no isolation in its time
+    assert s2.isolated_node == 3 and s2.isolation_correct is True
+    assert s2.wrong_isolations == 0
+    # node 2 alone at that decision: the second fault's isolation is wrong
+    (_, s2) = m.detection_scores([e for e in events if not (e.node == 3 and e.kind == "isolation")])
+    assert s2.isolated_node == 2 and s2.isolation_correct is False

@@ -46,6 +46,25 @@ def test_supervisor_report_wins_and_most_confident_is_chosen() -> None:
     assert iso.total_failure
 
 
+@pytest.mark.parametrize("lengths, node", [
+    ((480.0, 500.0, 531.0), 3),  # rope 3 off the others' median (490) by 41 mm
+    ((480.0, 531.0, 500.0), 2),  # node 2's rope off by 41 mm, node 3's by 5.5
+])
+def test_two_equally_sure_reports_name_the_rope_the_spread_came_from(
+        lengths: tuple[float, float, float], node: int) -> None:
+    # Nodes 2 and 3 stand by an EMCY each (a second fault while the first node still
+    # reports its own): the isolation names the one whose filtered rope length is
+    # farther from the median of the others' (envelope draw two_faults, seed 15126: by
+    # the node order node 2 was named for rope 3, the highest).
+    views = _views(lengths)
+    views[1].emcy_class = views[2].emcy_class = FaultClass.LOSS_OF_EFFECTIVENESS
+    iso = isolate(views, CFG)
+    assert iso is not None and iso.node == node and iso.evidence == "supervisor"
+    # excluded nodes still count in the others' median
+    iso = isolate(views, CFG, exclude={1})
+    assert iso is not None and iso.node == node
+
+
 def test_low_confidence_reports_are_ignored() -> None:
     views = _views()
     views[0].update_condition(1.0, 9.4, 8.0, 23.0, 20.0, FaultClass.LOSS_OF_EFFECTIVENESS, 1.0)

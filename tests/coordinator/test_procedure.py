@@ -194,6 +194,32 @@ def test_a_second_fault_is_isolated_and_tracked_beside_the_first() -> None:
     assert d.faulty_node == 3 and d.faulty_mask == 0b100
 
 
+def test_two_standing_reports_are_both_isolated_when_the_spread_detects() -> None:
+    # Envelope draw two_faults, seed 13625 (strategy none): node 2's loss of
+    # effectiveness and node 3's resistance fault were reported while no episode was
+    # open (the ropes synchronised); the spread detected later. The episode isolates
+    # the rope the spread came from (rope 3, off the others' median by 35 mm against
+    # node 2's 25) and, in the same cycle, tracks node 2 beside it: both in the mask.
+    cfg = CoordinatorConfig(delta_mm=25.0, confirm_cycles=3, length_filter_s=0.0)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    loe = int(FaultClass.LOSS_OF_EFFECTIVENESS)
+    for n in (2, 3):
+        views[n - 1].emcy_class = loe
+        p.report(n, loe)
+    d = p.decide(0.0, views, _lengths(views))
+    assert d.faulty_mask == 0 and [e for e in p.events if e.kind == "isolation"] == []
+    lengths = [400.0, 390.0, 430.0]
+    for k in range(1, 10):
+        for v, y in zip(views, lengths, strict=True):
+            v.update_status(k * DT, y, 0.0, 0.0, 100.0, 1.0, 20.0, 3.0)
+        d = p.decide(k * DT, views, _lengths(views))
+    iso = [e for e in p.events if e.kind == "isolation"]
+    assert [e.node for e in iso] == [3, 2] and iso[0].t_s == iso[1].t_s
+    assert iso[1].data["faulty_nodes"] == [2, 3]
+    assert d.faulty_node == 3 and d.faulty_mask == 0b110
+
+
 def test_the_reference_slows_while_a_faulty_actuator_saturates() -> None:
     # Synchronised to the slowest actuator: node 1 diagnosed (LoE) at 12 V, the spread
     # at 0.5 delta: the rate goes (slew 1 per s) to (0.7 - 0.5) / (0.7 - 0.3) = 0.5;

@@ -524,7 +524,8 @@ def detection_scores(
     the first ``isolation`` of the onset's node (a second fault, isolated inside the
     episode of the first, has no ``detection`` of its own), whichever is earliest, give
     the detection time; the first ``isolation``
-    gives the isolated node (else the diagnosing node); the ``classification`` events
+    gives the isolated node (the onset's node where the same decision isolated several,
+    it among them; else the diagnosing node); the ``classification`` events
     of the onset's node give the settled class (else that node's diagnoses do): what
     the coordinator concluded about another node is not this fault's class (a healthy
     node isolated later in the episode is counted in ``wrong_isolations``).
@@ -574,6 +575,8 @@ def detection_scores(
         if own is not None and (det is None or float(own.t_s) < float(det.t_s)):
             det, det_by = own, "coordinator"
         iso, iso_by = first("isolation"), "coordinator"
+        if iso is not None and own is not None and float(own.t_s) == float(iso.t_s):
+            iso = own  # the decision named several faulty nodes, this onset's among them
         if iso is None:
             iso, iso_by = diag, "node"
         node = int(on.node)

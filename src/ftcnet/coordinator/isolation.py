@@ -65,6 +65,16 @@ def _median(values: list[float]) -> float:
     return s[mid] if n % 2 else 0.5 * (s[mid - 1] + s[mid])
 
 
+def _off_median(views: Sequence[NodeView], node: int) -> float:
+    """How far node ``node``'s filtered rope length is from the median of the others',
+    mm (0 when a length is not known)."""
+    own = [v.length_f_mm for v in views if v.node == node]
+    others = [v.length_f_mm for v in views if v.node != node and math.isfinite(v.length_f_mm)]
+    if not own or not math.isfinite(own[0]) or not others:
+        return 0.0
+    return abs(own[0] - _median(others))
+
+
 def _fault_class(value: int | None) -> FaultClass | None:
     if value is None:
         return None
@@ -104,9 +114,11 @@ def isolate(
         ``None`` when the evidence is not conclusive (yet).
     """
     # 1. supervisor reports
+    every = views
     if exclude:
         views = [v for v in views if v.node not in exclude]
     best: Isolation | None = None
+    best_off = -math.inf
     for v in views:
         fc = _fault_class(v.emcy_class)
         conf = 100.0
@@ -122,6 +134,18 @@ def isolate(
             continue
         if best is None or conf > best.score:
             best = Isolation(v.node, fc, "supervisor", conf)
+            best_off = -math.inf
+        elif conf == best.score:
+            # two nodes report a fault as confidently (an EMCY each: a second fault
+            # while the first node still reports its own): the one whose rope is off
+            # the others' is the one the spread came from. By the node order, node 2
+            # with its accommodated resistance fault was isolated for node 3's new one
+            # (envelope draw two_faults, seed 15126: rope 3 the highest at 108.8 s).
+            if best_off == -math.inf:
+                best_off = _off_median(every, best.node)
+            off = _off_median(every, v.node)
+            if off > best_off:
+                best, best_off = Isolation(v.node, fc, "supervisor", conf), off
     if best is not None:
         return best
 

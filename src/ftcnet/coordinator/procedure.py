@@ -879,10 +879,20 @@ class Procedure:
             evidence=iso.evidence, score=iso.score, after_detection_s=t_s - ep.t_detect_s,
         )
         self._log_class(t_s, iso)
+        # every other node that stands by a fault report of its own is tracked beside
+        # it, in the same cycle: a fault on another node that came while no episode
+        # was open (the first fault accommodated, its episode over) is otherwise never
+        # isolated, the new episode naming only one of the two reporting nodes
+        # (envelope draw two_faults, seed 13625)
+        for v in self._views:
+            if v.node != iso.node and v.node not in ep.faults:
+                ep.new_reports.add(v.node)
         if iso.fault_class == FaultClass.UNKNOWN:
             ep.awaiting_class = True  # respond once the class is known, or at the deadline
-            return
-        self._respond(t_s, iso)
+        else:
+            self._respond(t_s, iso)
+        if ep.new_reports and self.episode is ep:
+            self._second_faults(t_s)
 
     def _respond(self, t_s: float, iso: Isolation) -> None:
         """Fig. 7 steps 4-5 for the strategy; UNKNOWN is answered as LoE."""
