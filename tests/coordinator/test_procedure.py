@@ -139,6 +139,35 @@ def test_total_failure_of_the_accommodated_node_escalates_to_a_stop() -> None:
     assert (d.brake_mask, d.sto_mask) == (0b001, 0b001)
 
 
+def test_a_tracked_node_is_classified_again_on_its_report_while_the_crane_is_stopped(
+) -> None:
+    # Envelope draw two_faults, seed 11821: node 3 floats (every rope stopped), then
+    # node 2 floats on its held rope; its first report is a loss of effectiveness (the
+    # residual's alarm, 0.43 s), its FLOAT comes 0.9 s later. The stopped crane runs no
+    # total-failure tests: the class followed the first report and stayed wrong. Now
+    # node 2's class follows its report, and its drive is cut and braked.
+    cfg = CoordinatorConfig(length_filter_s=0.0)
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([400.0, 400.0, 400.0])
+    views[2].emcy_class = int(FaultClass.FLOAT)
+    p.report(3, int(FaultClass.FLOAT))
+    d = p.decide(0.0, views, _lengths(views))
+    assert p.phase is Phase.STOPPED and (d.brake_mask, d.sto_mask) == (0b100, 0b100)
+    loe, flt = int(FaultClass.LOSS_OF_EFFECTIVENESS), int(FaultClass.FLOAT)
+    views[1].emcy_class = loe
+    p.report(2, loe)
+    p.decide(DT, views, _lengths(views))
+    assert p.episode.faults[2].fault_class == FaultClass.LOSS_OF_EFFECTIVENESS
+    views[1].emcy_class = flt
+    p.report(2, flt)
+    d = p.decide(2 * DT, views, _lengths(views))
+    cls = [(e.node, e.fault_class) for e in p.events if e.kind == "classification"]
+    assert cls == [(3, FaultClass.FLOAT), (2, FaultClass.LOSS_OF_EFFECTIVENESS),
+                   (2, FaultClass.FLOAT)]
+    assert p.episode.faults[2].fault_class == FaultClass.FLOAT
+    assert p.phase is Phase.STOPPED and (d.brake_mask, d.sto_mask) == (0b110, 0b110)
+
+
 def test_an_episode_on_weaker_evidence_becomes_receding_on_the_nodes_report() -> None:
     # Issue 14, larger resistance faults: the spread detection (here the model rule,
     # tau 6 s against the nominal 4 s) comes before the node's own EMCY; once the report

@@ -103,6 +103,10 @@ class Episode:
     new_reports : set[int]
         Nodes outside :attr:`faults` that reported a fault of their own while another
         is diagnosed (a second fault; consumed by the next cycle).
+    reclass : set[int]
+        Nodes in :attr:`faults` that reported another fault class than recorded
+        (consumed by the next cycle while every rope is stopped, where the total-failure
+        tests that would reclassify them do not run).
     lost : set[int]
         Nodes the watchdog found silent (consumed by the next cycle; a lost node stays
         in :attr:`faults` with evidence ``"watchdog"``).
@@ -130,6 +134,7 @@ class Episode:
         "node_report",
         "primary",
         "receding",
+        "reclass",
         "segment",
         "t_desync_s",
         "t_detect_s",
@@ -149,6 +154,7 @@ class Episode:
         self.node_report = False
         self.escalation = False
         self.new_reports: set[int] = set()
+        self.reclass: set[int] = set()
         self.lost: set[int] = set()
         self.detected = False
         self.t_desync_s = -math.inf
@@ -381,6 +387,10 @@ class Procedure:
         if (fault_class != _HEALTHY and ep.primary and node != ep.primary
                 and node not in ep.faults):
             ep.new_reports.add(node)  # a second fault, on another node
+        known = ep.faults.get(node)
+        if (known is not None and fault_class != _HEALTHY
+                and fault_class != int(known.fault_class)):
+            ep.reclass.add(node)
 
     def _known_length(self, v: NodeView) -> float:
         """The rope's filtered length, else its last measured one, else the hold in
@@ -436,7 +446,10 @@ class Procedure:
         if ep.new_reports:
             self._second_faults(t_s)
         if self.phase is not _STOPPED and y_mm is not None:
+            ep.reclass.clear()  # the total-failure tests and _revise reclassify
             self._total_failures(t_s, views)
+        elif ep.reclass:
+            self._reclassify(t_s)
         phase = self.phase
         self._phase_cycles += 1
         if phase is _MONITORING:
@@ -786,6 +799,29 @@ class Procedure:
             if iso.total_failure and self.phase is not _STOPPED:
                 ep.diagnose(iso)
                 self._respond_total(t_s, iso)
+
+    def _reclassify(self, t_s: float) -> None:
+        """Every rope stopped: a tracked node whose report now says another class (a
+        float first reported as a loss of effectiveness: the residual's alarm comes a
+        window before the open circuit's persistence) is classified again on it, and
+        a float or a hard-over gets its drive cut and braked (CMD ``sto``, ``brake``),
+        as :meth:`_respond_total` does; the crane stays stopped."""
+        ep = self.episode
+        nodes = sorted(ep.reclass)
+        ep.reclass.clear()
+        for node in nodes:
+            known = ep.faults.get(node)
+            if known is None or known.evidence == "watchdog":
+                continue
+            iso = isolate([self._views[node - 1]], self.config, allow_weak=False)
+            if iso is None or iso.evidence != "supervisor" or iso.fault_class == known.fault_class:
+                continue
+            ep.faults[node] = iso
+            self._log_class(t_s, iso)
+            if iso.fault_class in (FaultClass.FLOAT, FaultClass.HARD_OVER):
+                bit = 1 << (node - 1)
+                self.sto_mask |= bit
+                self.brake_mask |= bit
 
     def _lost(self, t_s: float) -> None:
         """Nodes the watchdog found silent: failed (never judged on their last, stale
