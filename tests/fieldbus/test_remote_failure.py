@@ -52,6 +52,24 @@ def server() -> Iterator[tuple[subprocess.Popen[str], str]]:
         proc.wait(10)
 
 
+def _wait_stopped(pid: int, timeout_s: float = 10.0) -> None:
+    """Return once the kernel reports process ``pid`` stopped (state ``T`` in
+    /proc/pid/stat). SIGSTOP is delivered asynchronously: a server still running on the
+    other core relayed one more frame, and the timeout the test expects did not come
+    (once, under the suite's load). A wait on the state, bounded, not a sleep."""
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                state = fh.read().rsplit(")", 1)[1].split()[0]
+        except FileNotFoundError:
+            return  # no /proc (not Linux): SIGSTOP as sent
+        if state in ("T", "t"):
+            return
+        os.sched_yield()
+    pytest.fail(f"process {pid} not stopped {timeout_s:g} s after SIGSTOP")
+
+
 def _one_cycle(bus: PythonCanBus, ep_send: object, codec: Codec, cycle: int) -> None:
     ep_send.send(codec.encode("SYNC", None, {"cycle": cycle}))  # type: ignore[attr-defined]
     bus.transmit_window(cycle * 0.01)
@@ -137,6 +155,7 @@ def test_frozen_server_times_out_and_shutdown_is_bounded(server):
     _one_cycle(bus, coord, codec, 0)
     assert all(n.recv() is not None for n in nodes)
     os.kill(proc.pid, signal.SIGSTOP)
+    _wait_stopped(proc.pid)
     with pytest.raises(BusTimeoutError):
         _one_cycle(bus, coord, codec, 1)  # nobody relays the frame any more
     t0 = time.monotonic()
