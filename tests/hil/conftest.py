@@ -44,11 +44,13 @@ def plugin_path(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 
 @pytest.fixture
 def rig_proc(tmp_path: Path) -> Iterator[Any]:
-    """``rig_proc(args, env=None) -> RigProc``; every process is ended after the test."""
+    """``rig_proc(args, env=None, preexec_fn=None) -> RigProc``; every process is ended
+    after the test."""
     made: list[RigProc] = []
 
-    def start(args: list[str], env: dict[str, str] | None = None) -> RigProc:
-        r = RigProc(args, tmp_path / f"work{len(made)}", env or child_env())
+    def start(args: list[str], env: dict[str, str] | None = None,
+              preexec_fn: Any = None) -> RigProc:
+        r = RigProc(args, tmp_path / f"work{len(made)}", env or child_env(), preexec_fn)
         made.append(r)
         return r
 

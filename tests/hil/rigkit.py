@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -63,11 +64,13 @@ def wait_for(pred: Any, timeout_s: float, what: str) -> None:
 class RigProc:
     """A running ``ftcnet hil`` process and its work folder."""
 
-    def __init__(self, args: list[str], work: Path, env: dict[str, str]) -> None:
+    def __init__(self, args: list[str], work: Path, env: dict[str, str],
+                 preexec_fn: Callable[[], Any] | None = None) -> None:
         self.work = work
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "ftcnet", "hil", *args, "--work", str(work)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+            preexec_fn=preexec_fn,
         )
 
     def pids(self, timeout_s: float = 180.0) -> dict[str, int]:

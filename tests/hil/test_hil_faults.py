@@ -161,11 +161,13 @@ def test_bus_server_killed(rig_proc, tmp_path):
 
 
 def test_ctrl_c(rig_proc):
-    """SIGINT to ftcnet hil: every child stops, no orphan, no port left bound. The run
-    is 600 s long at speed 0 (60,000 cycles): it cannot end on its own before the
-    signal lands, however late the loaded test process gets to it (with RUN0's 15 s
-    the rig had finished and exited 0 once)."""
-    rig = rig_proc([RUN0[0], "--set", "duration_s=600", *RUN0[3:]])
+    """SIGINT to ftcnet hil: every child stops, no orphan, no port left bound. (Also
+    where SIGINT came ignored from the parent, as a shell gives it to a command started
+    with ``&``: the rig installs Python's handler itself.) The run is 600 s long at
+    speed 0, so that a rig that missed the signal fails the test by its timeout rather
+    than by finishing first."""
+    rig = rig_proc([RUN0[0], "--set", "duration_s=600", *RUN0[3:]],
+                   preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     pids = started(rig)
     port = int(json.loads((rig.work / "rig.json").read_text())["bus"].rsplit(":", 1)[1]
                .strip("/"))

@@ -240,7 +240,9 @@ def _stop_all(children: Sequence[_Child]) -> None:
 
 @contextlib.contextmanager
 def _terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM to ``ftcnet hil`` stops the rig as Ctrl-C does."""
+    """SIGTERM to ``ftcnet hil`` stops the rig as Ctrl-C does; so does SIGINT even
+    where it came ignored from the parent (a shell starts a command run with ``&``
+    with SIGINT ignored, and Python then leaves it so: the rig ran on to its end)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -249,10 +251,12 @@ def _terminate_as_interrupt() -> Iterator[None]:
         raise KeyboardInterrupt
 
     old = signal.signal(signal.SIGTERM, _raise)
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+        signal.signal(signal.SIGINT, old_int)
 
 
 def _sync_timeout(opts: RigOptions) -> float:
