@@ -202,10 +202,9 @@ def _diagnosis(faults: pd.DataFrame) -> pd.DataFrame:
                 int((det["classification_correct"] == True).sum()), len(det)  # noqa: E712
             ),
             # healthy nodes the coordinator isolated in these faults' episodes (None in
-            # rows stored before the count was: taken as 0)
+            # rows stored before the count was: taken as 0; the schema always has it)
             "wrong_isolations": int(pd.to_numeric(g["wrong_isolations"],
-                                                  errors="coerce").fillna(0).sum())
-            if "wrong_isolations" in g else 0,
+                                                  errors="coerce").fillna(0).sum()),
             "detect_median_s": _q(det["delay_s"], 0.5),
             "detect_p95_s": _q(det["delay_s"], 0.95),
             "detect_max_s": _max(det["delay_s"]),
