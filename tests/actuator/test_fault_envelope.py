@@ -105,6 +105,32 @@ def test_an_intermittent_fault_ends_and_returns_as_fast() -> None:
     assert eng.nodes[0].local_gains is not None  # retuned again for the re-onset
 
 
+def test_the_estimate_restarts_at_the_healthy_reference_when_a_fault_clears() -> None:
+    # An intermittent 0.52x resistance fault (8.05 ohm) on actuator 1, 51.3-66.3 s and
+    # again from 73.6 s (an envelope draw, seed 13651). The fault's end shows in the
+    # residual at once, but the resistance estimate, left to converge back on its own,
+    # moves only in the few accelerations that excite R: it froze 15 % off at 71.4 s,
+    # read as settled, and the node declared a new resistance fault at 71.99 s, before
+    # the fault came back; the re-onset then raised no EMCY at all. Back to healthy on
+    # the residual's evidence, the estimate restarts at the healthy reference: no
+    # diagnosis between the end and the re-onset, and the re-onset is diagnosed within
+    # the LoE class's p95 target (3 s).
+    faults = ('[{kind="resistance", actuator=1, onset_s=51.3, end_s=66.3, resistance_ohm=8.05},'
+              ' {kind="resistance", actuator=1, onset_s=73.6, resistance_ohm=8.05}]')
+    eng = Engine(load_scenario("paper_normal", (
+        "duration_s=77.0", "windows=[]", f"faults={faults}", "seed=13651",
+        'coordinator.strategy="combined"')))
+    res = eng.run()
+    d = _diagnoses(res, 1)
+    end = next(t for t, c, code in d if c == FaultClass.HEALTHY and code == 0 and t > 66.3)
+    assert end < 73.6
+    assert [(t, c) for t, c, _ in d if end < t < 73.6] == []
+    again = [t for t, c, _ in d if c == FaultClass.LOSS_OF_EFFECTIVENESS and t > 73.6]
+    assert again and again[0] - 73.6 <= 3.0
+    r_hat = eng.nodes[0].measurement.resistance.theta[0]
+    assert r_hat == pytest.approx(8.05, rel=0.1)  # the faulty circuit, identified again
+
+
 def test_a_hard_over_is_cut_within_60_mm() -> None:
     # A hard-over (+supply) on actuator 1 at 30 s, mid-ramp. The node sees the
     # electrical equation give ~12 V for a smaller command, classifies it (first, no

@@ -179,14 +179,9 @@ class Measurement:
         r_th = res.theta
         if self.residual.update(u_prev_v, current_a, omega_rad_s, r_th[0], r_th[1], res.P):
             # the electrical plant changed: the estimate restarts from the healthy
-            # reference with a wide prior (R to 50 %, Ke to 20 %), so that the samples
-            # after the change decide it within tenths of a second, not the forgetting
-            # of the old ones (2 s)
-            ref = self.residual.ref
-            if ref is not None:
-                r_th[0], r_th[1] = ref[0], ref[1]
-                res.P = [[(0.5 * ref[0]) ** 2, 0.0], [0.0, (0.2 * ref[1]) ** 2]]
-                self.r_settled = False
+            # reference with a wide prior, so that the samples after the change decide
+            # it within tenths of a second, not the forgetting of the old ones (2 s)
+            self.restart_at_reference()
         if -1.0 < u_prev_v < 1.0:
             return
         if res.update(u_prev_v, current_a, omega_rad_s):
@@ -194,6 +189,21 @@ class Measurement:
             # memory: Ke is only observable at speed
             lam = self._lam
             self._w2 = lam * self._w2 + (1.0 - lam) * omega_rad_s * omega_rad_s
+
+    def restart_at_reference(self) -> None:
+        """Restart the resistance estimate from the residual's healthy reference with a
+        wide prior (R to 50 %, Ke to 20 %), not settled: the electrical plant changed,
+        at a fault's onset (the residual's alarm) or back to the healthy plant (the
+        residual back at its reference when the class returns to healthy). Nothing
+        before the residual has a reference."""
+        ref = self.residual.ref
+        if ref is None:
+            return
+        res = self.resistance
+        r_th = res.theta
+        r_th[0], r_th[1] = ref[0], ref[1]
+        res.P = [[(0.5 * ref[0]) ** 2, 0.0], [0.0, (0.2 * ref[1]) ** 2]]
+        self.r_settled = False
 
     def check_settled(self) -> None:
         """Compare the resistance estimate with the one of the last check (every 10

@@ -639,6 +639,15 @@ class SmartActuator:
                 # healthy again, its alarm is cleared (a re-onset is seen as the first)
                 resid.tracking = health == _HEALTHY
                 if health == _HEALTHY:
+                    if resid.back_at_reference:
+                        # the plant is back at the healthy reference (the fault
+                        # cleared): so is the estimate. Left to converge back on its
+                        # own, it crept up from the fault's value through the few
+                        # accelerations that excite R, froze at a standstill 15 % off
+                        # and was read as settled: a new resistance fault 1.6 s before
+                        # the fault came back, which then went unseen (an
+                        # intermittent 0.52x fault, envelope draw seed 13651)
+                        meas.restart_at_reference()
                     resid.rearm()
                 if sup.electrical_evidence:
                     meas.mark_change()
