@@ -819,9 +819,7 @@ class Procedure:
             ep.faults[node] = iso
             self._log_class(t_s, iso)
             if iso.fault_class in (FaultClass.FLOAT, FaultClass.HARD_OVER):
-                bit = 1 << (node - 1)
-                self.sto_mask |= bit
-                self.brake_mask |= bit
+                self._cut_and_brake(node)
 
     def _lost(self, t_s: float) -> None:
         """Nodes the watchdog found silent: failed (never judged on their last, stale
@@ -1020,10 +1018,7 @@ class Procedure:
             )
             self._set_phase(Phase.HOLDING, t_s)
             return
-        # float and hard-over alike (one may be taken for the other at first; a cut
-        # drive does not hurt a floating winch): safe torque off and the brake
-        self.sto_mask |= bit
-        self.brake_mask |= bit
+        self._cut_and_brake(j)
         healthy = [w.node for w in views if w.node != j]
         self.events.record(
             t_s, EventKind.SAFE_STOP, j, iso.fault_class,
@@ -1037,6 +1032,14 @@ class Procedure:
             "rope held at its length",
         )
         self._set_phase(Phase.STOPPED, t_s)
+
+    def _cut_and_brake(self, node: int) -> None:
+        """Make ``node``'s drive safe in the next CMDs: safe torque off and the winch
+        brake, for a float and a hard-over alike (one may be taken for the other at
+        first; a cut drive does not hurt a floating winch)."""
+        bit = 1 << (node - 1)
+        self.sto_mask |= bit
+        self.brake_mask |= bit
 
     def _next_iteration(self, t_s: float) -> None:
         ep = self.episode
