@@ -3,7 +3,7 @@
 Run from the repository root::
 
     .venv/bin/python benchmarks/bench_campaign.py --runs 1000 [--workers 2]
-        [--duration 150] [--no-serial] [--pool]
+        [--duration 150] [--no-serial] [--pool] [--repeat K]
 
 The campaign cycles through the paper's normal run and its fault run (fault type 1 at
 30 s, type 2 at 90 s on actuator 1; at 20 % and 60 % of a shorter run) under the
@@ -17,6 +17,11 @@ shortens every run). It is run twice:
   sharing the cores is told apart from the cost of Dask;
 - with ``ftcnet campaign run`` machinery on a LocalCluster of ``--workers`` processes,
   storing every row in a temporary campaign folder.
+
+With ``--repeat K`` the pool and Dask passes run K times, the pool first in the odd
+passes and Dask first in the even ones (the one-process pass once, first): this
+machine's speed drifts by some 25 % between identical passes and may favour whichever
+runs first, so one pair says little; the ratio of each pair and their median do.
 
 Printed: the wall time and runs per second of both; the cluster's start-up; the Dask
 overhead, i.e. the campaign's wall time (start-up excluded) times the workers against
@@ -135,6 +140,36 @@ def _pool_pass(plan: list, workers: int) -> tuple[float, float]:
     return t1 - t0, wall
 
 
+def _dask_pass(spec: object, plan: list, workers: int) -> tuple:
+    """Run a plan with ``ftcnet campaign run`` machinery into a temporary folder.
+
+    Parameters
+    ----------
+    spec : ftcnet.campaign.spec.CampaignSpec
+        The campaign.
+    plan : list of ftcnet.campaign.spec.PlannedRun
+        Its runs.
+    workers : int
+        Worker processes of the LocalCluster.
+
+    Returns
+    -------
+    tuple
+        The :class:`ftcnet.campaign.runner.CampaignOutcome`, the session's wall time in s
+        and the runs' compute time summed from the stored rows (``wall_s``), s.
+    """
+    from ftcnet.campaign.runner import run_campaign
+    from ftcnet.campaign.store import read_runs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench"
+        t0 = time.perf_counter()
+        o = run_campaign(spec, out, workers=workers, progress=False, plan=plan)
+        total = time.perf_counter() - t0
+        compute = sum(read_runs(out).column("wall_s").to_pylist())
+    return o, total, compute
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1000, help="runs (rounded up to 4 cases)")
@@ -143,13 +178,17 @@ def main() -> None:
     ap.add_argument("--no-serial", action="store_true", help="skip the one-process pass")
     ap.add_argument("--pool", action="store_true",
                     help="also run the plan in a plain process pool of --workers processes")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="passes of the pool (with --pool) and Dask in turn; with --pool "
+                         "the ratio pair by pair and its median")
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error(f"--repeat must be >= 1, got {args.repeat}")
 
     import tomllib
 
-    from ftcnet.campaign.runner import run_campaign, run_serial
+    from ftcnet.campaign.runner import run_serial
     from ftcnet.campaign.spec import parse_campaign
-    from ftcnet.campaign.store import read_runs
     from ftcnet.campaign.worker import prepare
 
     text = _spec_text(args.runs, args.duration)
@@ -182,43 +221,52 @@ def main() -> None:
               f"{sim_s / serial_wall:.0f} simulated s per s ({failed} failed), "
               f"peak memory {peak_mib:.0f} MiB")
 
-    pool_wall = None
-    if args.pool:
-        pool_start, pool_wall = _pool_pass(plan, args.workers)
-        print(f"process pool ({args.workers} processes, no Dask): start {pool_start:.1f} s, "
-              f"runs {pool_wall:.1f} s, {n / pool_wall:.3f} runs/s, "
-              f"{sim_s / pool_wall:.0f} simulated s per s")
+    ratios: list[float] = []
+    for k in range(args.repeat):
+        if args.repeat > 1:
+            print(f"pass {k + 1} of {args.repeat}:")
+        pool_wall = None
+        dask_first = k % 2 == 1  # A B, B A, ...: neither always runs on a warmer machine
+        if dask_first:
+            o, total, compute = _dask_pass(spec, plan, args.workers)
+        if args.pool:
+            pool_start, pool_wall = _pool_pass(plan, args.workers)
+            print(f"process pool ({args.workers} processes, no Dask): start {pool_start:.1f} s, "
+                  f"runs {pool_wall:.1f} s, {n / pool_wall:.3f} runs/s, "
+                  f"{sim_s / pool_wall:.0f} simulated s per s")
+        if not dask_first:
+            o, total, compute = _dask_pass(spec, plan, args.workers)
+        run_wall = o.wall_s - o.start_s
+        builds = sorted({"compiled" if c else "pure" for c in o.worker_compiled})
+        print(f"dask ({o.workers} workers, {'+'.join(builds)} build): {total:.1f} s wall in "
+              f"all, cluster start "
+              f"{o.start_s:.1f} s, runs {run_wall:.1f} s: {n / total:.3f} runs/s "
+              f"({n / run_wall:.3f} runs/s after the start), "
+              f"{sim_s / run_wall:.0f} simulated s per s, {o.failed} failed, "
+              f"{o.batches} batch files")
+        if serial_wall is not None and serial_compute is not None:
+            over = 100.0 * (run_wall * o.workers - serial_wall) / serial_wall
+            over_start = 100.0 * (o.wall_s * o.workers - serial_wall) / serial_wall
+            print(f"dask overhead against one process: {over:+.1f} % (workers x wall, "
+                  f"start-up excluded; {over_start:+.1f} % with it; target <= 5 %)")
+            extra = 100.0 * (compute / serial_compute - 1.0)
+            print(f"  the runs' own compute time: {compute:.1f} s in the workers, "
+                  f"{serial_compute:.1f} s in one process ({extra:+.1f} %)")
+            print(f"  speed-up over one process: {serial_wall / run_wall:.2f}x on "
+                  f"{o.workers} workers")
+        if pool_wall is not None:
+            ratios.append(run_wall / pool_wall)
+            print(f"dask overhead against a process pool of the same size: "
+                  f"{100.0 * (run_wall - pool_wall) / pool_wall:+.1f} % (start-ups excluded)")
+        share = 100.0 * (run_wall * o.workers - compute) / compute
+        print(f"dask's own share (workers x wall against the runs' compute in the workers): "
+              f"{share:+.1f} %")
+    if len(ratios) > 1:
+        import statistics
 
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "bench"
-        t0 = time.perf_counter()
-        o = run_campaign(spec, out, workers=args.workers, progress=False, plan=plan)
-        total = time.perf_counter() - t0
-        stored = read_runs(out)
-        compute = sum(stored.column("wall_s").to_pylist())
-    run_wall = o.wall_s - o.start_s
-    builds = sorted({"compiled" if c else "pure" for c in o.worker_compiled})
-    print(f"dask ({o.workers} workers, {'+'.join(builds)} build): {total:.1f} s wall in "
-          f"all, cluster start "
-          f"{o.start_s:.1f} s, runs {run_wall:.1f} s: {n / total:.3f} runs/s "
-          f"({n / run_wall:.3f} runs/s after the start), "
-          f"{sim_s / run_wall:.0f} simulated s per s, {o.failed} failed, "
-          f"{o.batches} batch files")
-    if serial_wall is not None and serial_compute is not None:
-        over = 100.0 * (run_wall * o.workers - serial_wall) / serial_wall
-        over_start = 100.0 * (o.wall_s * o.workers - serial_wall) / serial_wall
-        print(f"dask overhead against one process: {over:+.1f} % (workers x wall, start-up "
-              f"excluded; {over_start:+.1f} % with it; target <= 5 %)")
-        extra = 100.0 * (compute / serial_compute - 1.0)
-        print(f"  the runs' own compute time: {compute:.1f} s in the workers, "
-              f"{serial_compute:.1f} s in one process ({extra:+.1f} %)")
-        print(f"  speed-up over one process: {serial_wall / run_wall:.2f}x on {o.workers} workers")
-    if pool_wall is not None:
-        print(f"dask overhead against a process pool of the same size: "
-              f"{100.0 * (run_wall - pool_wall) / pool_wall:+.1f} % (start-ups excluded)")
-    share = 100.0 * (run_wall * o.workers - compute) / compute
-    print(f"dask's own share (workers x wall against the runs' compute in the workers): "
-          f"{share:+.1f} %")
+        print("dask against the pool, pair by pair: "
+              + ", ".join(f"{100.0 * (r - 1.0):+.1f} %" for r in ratios)
+              + f"; median {100.0 * (statistics.median(ratios) - 1.0):+.1f} % (target <= 5 %)")
     mib = 1024.0 * 1024.0
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
     print("worker memory: " + ", ".join(

@@ -249,3 +249,36 @@ def test_a_worker_that_joins_late_is_prepared_as_the_others() -> None:
         cluster.scale(2)
         client.wait_for_workers(2, timeout=120)
         assert list(client.run(_engine_imported).values()) == [True, True]
+
+
+def _periodic_ms(dask_worker: Any) -> dict[str, float]:
+    return {k: float(pc.callback_time) for k, pc in dask_worker.periodic_callbacks.items()}
+
+
+def test_the_local_cluster_workers_run_without_the_profiler_and_with_slow_monitors() -> None:
+    # what the LocalCluster's nanny hands its worker processes, read off the running
+    # workers' own periodic callbacks (Dask's defaults: a profile sample every 10 ms,
+    # a tick every 20 ms, the memory monitor every 100 ms, the system monitor 500 ms),
+    # also on a worker the cluster adds later and on workers restarted by their nanny
+    from ftcnet.campaign.runner import WORKER_CONFIG, _client
+
+    client, cluster = _client(1, None)
+    try:
+        client.wait_for_workers(1, timeout=120)
+        (periodic,) = client.run(_periodic_ms).values()
+        cluster.scale(2)  # a worker the nanny spawns later gets the same
+        client.wait_for_workers(2, timeout=120)
+        later = list(client.run(_periodic_ms).values())
+        client.restart()  # every worker process spawned again by its nanny
+        client.wait_for_workers(2, timeout=120)
+        later += list(client.run(_periodic_ms).values())
+    finally:
+        client.close()
+        cluster.close()
+    assert WORKER_CONFIG["distributed.worker.profile.enabled"] is False
+    for p in [periodic, *later]:
+        assert "profile" not in p and "profile-cycle" not in p
+        assert p["tick"] == 1000.0
+        assert p["memory_monitor"] == 1000.0
+        assert p["monitor"] == 5000.0
+        assert p["heartbeat"] > 0.0  # the scheduler still hears from it

@@ -36,7 +36,28 @@ from ftcnet.campaign.store import CampaignStore, stored_keys
 from ftcnet.campaign.worker import prepare, run_one, worker_info
 from ftcnet.progress import CampaignProgress
 
-__all__ = ["CampaignOutcome", "PrepareWorker", "check_address", "run_campaign", "run_serial"]
+__all__ = [
+    "WORKER_CONFIG", "CampaignOutcome", "PrepareWorker", "check_address", "run_campaign",
+    "run_serial",
+]
+
+#: The Dask settings of a LocalCluster of campaign workers: its worker processes (each
+#: nanny hands them to the processes it spawns) and, in this process, its scheduler and
+#: nannies. A run is seconds of CPU-bound Python in the worker's one task thread, which
+#: shares the GIL with the worker's event loop in the main thread. With Dask's defaults
+#: that loop took about 8 % of a core during the runs (the statistical profiler's stack
+#: sample every 10 ms most of it, then the 20 ms event-loop tick and the 100 ms memory
+#: and 500 ms system monitors), the scheduler and nannies about 6 % of another, and the
+#: runs took 24-65 % longer than in a plain process pool; with these, about 1 % each
+#: (docs/design.md §14.3). The memory limit is still enforced, once a second. Workers of
+#: an existing cluster (``--scheduler``) are the cluster's: start them with the same
+#: settings (README, Campaigns).
+WORKER_CONFIG: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
 
 
 @dataclass
@@ -184,12 +205,24 @@ def _client(
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise CampaignError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         return client, None
+    import copy
+
+    import dask
+
     n = workers if workers is not None else len(os.sched_getaffinity(0))
-    # on this machine only (127.0.0.1), the HTTP server on a free port
-    cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
-    )
+    # The workers' config, a deep copy handed to every nanny (`config=`), which sets it in
+    # each worker process it spawns, the first and any restart or later one (a nanny
+    # otherwise keeps a shallow copy of the global config, whose nested values a
+    # `dask.config.set` block puts back as it ends). The scheduler and the nannies live
+    # in this process and read their ticks and monitors as they start, in the block.
+    with dask.config.set(WORKER_CONFIG):
+        worker_config = copy.deepcopy(dask.config.config)
+        # on this machine only (127.0.0.1), the HTTP server on a free port
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
+            config=worker_config,
+        )
     try:
         return Client(cluster), cluster
     except BaseException:
