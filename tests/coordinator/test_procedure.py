@@ -397,3 +397,34 @@ def test_the_follow_band_is_the_combined_strategy_only(strategy: str) -> None:
 def test_a_follow_setting_out_of_its_range_is_refused_by_name(key: str, value: float) -> None:
     with pytest.raises(ValueError, match=key):
         CoordinatorConfig(**{key: value})
+
+
+@pytest.mark.parametrize(("y1_mm", "waits"), [(460.0, True), (380.0, False)])
+def test_a_rope_held_by_the_lead_band_is_no_lock_in_place(y1_mm: float, waits: bool) -> None:
+    # The reference rises at 500 mm, ropes 2 and 3 rise at 20 mm/s (>= peer_moving x
+    # stuck speed = 10 mm/s) from 400 and 405 mm, rope 1 stands undriven (0 V). At
+    # 460 mm it leads the slowest rope by 60 mm >= delta = 25 mm along sign(r - y): the
+    # nodes' law of eq. (28) holds it at 0 V (Paper28Sync), and its standing is no
+    # evidence. At 380 mm it is the slowest: 30 cycles (stuck_s = 0.3 s) of standing
+    # while the peers move are the lock-in-place evidence.
+    from ftcnet.actuator.controller import Paper28Sync
+
+    cfg = CoordinatorConfig(delta_mm=25.0, stuck_s=0.3, length_filter_s=0.0)
+    sync = Paper28Sync(kf=0.5, delta_mm=cfg.delta_mm)
+    assert (sync(6.0, y1_mm, 500.0, [400.0, 405.0]) == 0.0) is waits  # the law itself
+    p = Procedure(cfg, EventLog(), 3)
+    views = _views([y1_mm, 400.0, 405.0])
+    still = []
+    for k in range(40):
+        t = k * DT
+        views[0].update_status(t, y1_mm, 0.0, 0.0, 100.0, 1.0, 20.0, 3.0)
+        views[1].update_status(t, 400.0 + 0.2 * k, 20.0, 6.0, 100.0, 1.0, 20.0, 3.0)
+        views[2].update_status(t, 405.0 + 0.2 * k, 20.0, 6.0, 100.0, 1.0, 20.0, 3.0)
+        p.decide(t, views, _lengths(views), reference_mm=500.0)
+        still.append(views[0].still_cycles)
+    locked = [f for f in p.episode.faults.values() if f.fault_class == FaultClass.LOCK_IN_PLACE]
+    if waits:
+        assert max(still) == 0 and locked == []
+    else:
+        assert max(still) >= 30
+        assert [f.node for f in locked] == [1] and locked[0].evidence == "status"

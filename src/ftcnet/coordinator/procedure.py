@@ -332,6 +332,7 @@ class Procedure:
         self._track_limit = config.track_limit_mm
         self._run_n = config.cycles(config.runaway_s)
         self._peer_moving = config.peer_moving * config.stuck_speed_mm_s
+        self._drive_v = config.drive_v
         self._runaway_speed = config.runaway_speed_mm_s
         # the reference governor (strategies that reconfigure: paper, combined; under
         # local it was tried and slows the ramps a node needs to diagnose an
@@ -732,6 +733,23 @@ class Procedure:
             self._respond_total(t_s, iso)
             return
 
+    def _waits_for_peers(self, views: Sequence[NodeView], i: int) -> bool:
+        """Whether node ``i``'s rope is ahead of the slowest rope by delta or more along
+        its own way to the reference, ``sign(r - y)``: where the lead band of the nodes'
+        synchronisation law (eq. 28, ``Paper28Sync``, the same test) holds it at 0 V
+        until the others come up. Standing still there is the law's doing, not evidence
+        of a lock. Healthy nodes were isolated as locked in place so under the paper
+        strategy (envelope draws: seed 16219, node 1 leading by 54 mm while node 3's
+        resistance fault was accommodated; seed 13625, node 1 at a reference that had
+        turned while the slow ropes still rose)."""
+        y = views[i].length_mm
+        e = self._r_mm - y
+        if not (e > 0.0 or e < 0.0):  # at the reference, or none known (NaN)
+            return False
+        d = 1.0 if e > 0.0 else -1.0
+        slowest = min(d * w.length_mm for w in views)
+        return d * y - slowest >= self.monitor.delta_mm
+
     def _peer_tests(self, views: Sequence[NodeView]) -> None:
         """Count, per node, the cycles its rope stood still while every peer moved the
         same way (at ``peer_moving`` x the stuck speed or more), and those it moved
@@ -762,7 +780,9 @@ class Procedure:
                     hi = w if w > hi else hi
                     fastest = max(fastest, abs(w))
             vi = v.velocity_mm_s
-            if -still < vi < still and (lo >= moving or hi <= -moving):
+            if -still < vi < still and (lo >= moving or hi <= -moving) and not (
+                    -self._drive_v < v.voltage_v < self._drive_v
+                    and self._waits_for_peers(views, i)):
                 v.still_cycles += 1
             else:
                 v.still_cycles = 0
