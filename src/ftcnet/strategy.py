@@ -8,10 +8,13 @@ configurations hold (a scenario sets both from one key: ``ftcnet.sim.wiring``).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from enum import StrEnum
 from typing import Final
 
-__all__ = ["DELTA_MM", "MAX_ITERATIONS", "PERIOD_S", "STRATEGIES", "Strategy"]
+__all__ = [
+    "DELTA_MM", "MAX_ITERATIONS", "PERIOD_S", "STRATEGIES", "Strategy", "lead_over_slowest",
+]
 
 
 class Strategy(StrEnum):
@@ -31,3 +34,33 @@ DELTA_MM: Final = 25.0
 MAX_ITERATIONS: Final = 8
 #: Control period, s.
 PERIOD_S: Final = 0.01
+
+
+def lead_over_slowest(d: float, y_mm: float, others_mm: Iterable[float]) -> float:
+    """How far a rope leads the slowest of the others along the direction ``d``.
+
+    The lead band of eq. (28) holds a rope at 0 V while this is delta or more, with
+    ``d = sign(r - y)`` (``ftcnet.actuator.controller.Paper28Sync``). The coordinator's
+    lock-in-place test uses the same number to leave out a rope the band holds.
+
+    Parameters
+    ----------
+    d : float
+        The direction of motion, +1.0 or -1.0.
+    y_mm : float
+        The rope's length, mm.
+    others_mm : Iterable[float]
+        The other ropes' lengths, mm. The rope's own length may be among them.
+
+    Returns
+    -------
+    float
+        ``d y - min(d y, d y_j)``, mm: 0 for a rope that is itself the slowest.
+    """
+    lead = d * y_mm
+    slow = lead
+    for p in others_mm:
+        q = d * p
+        if q < slow:
+            slow = q
+    return lead - slow

@@ -21,6 +21,7 @@ from typing import Protocol
 
 from ftcnet.checks import require_finite, require_nonnegative, require_positive
 from ftcnet.errors import ConfigurationError
+from ftcnet.strategy import lead_over_slowest
 
 __all__ = [
     "CrossCoupledSync",
@@ -250,17 +251,14 @@ class Paper28Sync:
         if e == 0.0:
             return u_pd
         d = 1.0 if e > 0.0 else -1.0
+        if lead_over_slowest(d, y, peers) >= self.delta_mm:
+            return 0.0
         lead = d * y
-        slow = lead
         fast = lead
         for p in peers:
             q = d * p
-            if q < slow:
-                slow = q
-            elif q > fast:
+            if q > fast:
                 fast = q
-        if lead - slow >= self.delta_mm:
-            return 0.0
         return u_pd + self.kf * d * (fast - lead)
 
 

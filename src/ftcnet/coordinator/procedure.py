@@ -26,6 +26,7 @@ from ftcnet.coordinator.isolation import Isolation, isolate
 from ftcnet.coordinator.monitor import DETECTED, RESYNCED, SyncMonitor
 from ftcnet.coordinator.view import NodeView
 from ftcnet.fieldbus.enums import FaultClass, Mode
+from ftcnet.strategy import lead_over_slowest
 
 __all__ = ["Directive", "Episode", "Phase", "Procedure"]
 
@@ -736,7 +737,8 @@ class Procedure:
     def _waits_for_peers(self, views: Sequence[NodeView], i: int) -> bool:
         """Whether node ``i``'s rope is ahead of the slowest rope by delta or more along
         its own way to the reference, ``sign(r - y)``: where the lead band of the nodes'
-        synchronisation law (eq. 28, ``Paper28Sync``, the same test) holds it at 0 V
+        synchronisation law (eq. 28, ``Paper28Sync``, the same
+        :func:`ftcnet.strategy.lead_over_slowest`) holds it at 0 V
         until the others come up. Standing still there is the law's doing, not evidence
         of a lock. Healthy nodes were isolated as locked in place so under the paper
         strategy (envelope draws: seed 16219, node 1 leading by 54 mm while node 3's
@@ -747,8 +749,7 @@ class Procedure:
         if not (e > 0.0 or e < 0.0):  # at the reference, or none known (NaN)
             return False
         d = 1.0 if e > 0.0 else -1.0
-        slowest = min(d * w.length_mm for w in views)
-        return d * y - slowest >= self.monitor.delta_mm
+        return lead_over_slowest(d, y, [w.length_mm for w in views]) >= self.monitor.delta_mm
 
     def _peer_tests(self, views: Sequence[NodeView]) -> None:
         """Count, per node, the cycles its rope stood still while every peer moved the
