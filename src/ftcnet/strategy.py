@@ -4,6 +4,8 @@ share (docs/design.md, "Strategies").
 One list of strategies for the scenario, :class:`ftcnet.actuator.NodeConfig` and
 :class:`ftcnet.coordinator.CoordinatorConfig`, and one default for each value both
 configurations hold (a scenario sets both from one key: ``ftcnet.sim.wiring``).
+:func:`lead_over_slowest` is the lead band of eq. (28) that the nodes' law applies and
+the coordinator's lock-in-place test reads.
 """
 
 from __future__ import annotations
