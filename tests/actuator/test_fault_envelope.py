@@ -83,6 +83,27 @@ def test_a_loss_of_effectiveness_is_told_from_a_resistance_fault() -> None:
     assert node.achievable_speed_mm_s < 60.0
 
 
+def test_a_half_gain_fault_is_not_taken_for_a_float_under_the_paper_strategy() -> None:
+    # Envelope draw 12432 (gamma 0.508 on actuator 1 at 35.8 s, the campaign's paper
+    # settings): under the paper's slow retuned loops the command rose to Ke w / gamma
+    # while lowering at 43 mm/s, where the motor draws no current, and node 1 went from
+    # a loss of effectiveness to a float at 39.6 s (the resistance estimate had stopped
+    # below its minimum current, so the open-circuit test expected 75 mA). The class
+    # stays a loss of effectiveness (Supervisor._coasting_gain, docs/design.md §18.8).
+    eng = Engine(load_scenario("paper_normal", (
+        "duration_s=42", "windows=[]", "seed=12432",
+        'faults=[{kind="loss_of_effectiveness", actuator=1, onset_s=35.85, gamma=0.51}]',
+        'coordinator.strategy="paper"', "coordinator.evaluation_period_s=0.25",
+        "coordinator.rho_s=2.5", 'coordinator.repeat="receding"', "coordinator.w1=0.0",
+    )))
+    res = eng.run()
+    classes = [e.fault_class for e in res.events if e.kind == "classification"]
+    assert classes and set(classes) == {FaultClass.LOSS_OF_EFFECTIVENESS}
+    d = _diagnoses(res, 1)
+    assert d and d[0][0] - 35.85 <= 1.0  # the LoE class's median target
+    assert eng.nodes[0].health == FaultClass.LOSS_OF_EFFECTIVENESS
+
+
 def test_an_intermittent_fault_ends_and_returns_as_fast() -> None:
     # A resistance fault (2x) on actuator 1, on 30-45 s, off, on again from 60 s. The
     # end is detected and reported (EMCY HEALTHY; nothing was logged before) sooner

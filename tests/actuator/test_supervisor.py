@@ -343,3 +343,67 @@ def test_a_rail_along_the_command_deaf_to_it_is_a_hard_over() -> None:
             changed = n
             break
     assert changed is not None and sup.state == FaultClass.HARD_OVER
+
+
+def _diagnosed_gain_loss(cfg: NodeConfig) -> Supervisor:
+    """A supervisor that diagnosed a loss of effectiveness from the electrical
+    evidence (the settled estimates: effectiveness off by 49 %)."""
+    r_n, ke = cfg.model_resistance_ohm, cfg.ke_v_s_rad
+    w = 200.0
+    i = 0.05  # a healthy motor's current at 6 V: (6 - Ke w) / R_n
+    u = r_n * i + ke * w
+    sup = Supervisor(cfg)
+    for _ in range(20 * cfg.window_cycles):
+        if sup.add_sample(u, cfg.rope_mm_per_rad * w, i, w):
+            sup.close_window(4.8, 4.0, 90.0, electrical=(0.0, 0.49))
+        if sup.state == FaultClass.LOSS_OF_EFFECTIVENESS:
+            return sup
+    raise AssertionError("no loss of effectiveness diagnosed")
+
+
+def _coasting_windows(cfg: NodeConfig, gamma: float, u0: float, u1: float, seconds: float,
+                      r_hat: float | None, ke_hat: float | None) -> list[FaultClass]:
+    """The class after each window of a rope at 43 mm/s (w = 259 rad/s) under a
+    command moving from ``u0`` to ``u1`` and back every window: the current of a motor
+    that gets ``gamma u`` (gamma 0: an open circuit) with the sensor's noise, 2 mA."""
+    r_n, ke, n = cfg.model_resistance_ohm, cfg.ke_v_s_rad, cfg.window_cycles
+    w = 43.0 / cfg.rope_mm_per_rad
+    states = []
+    sup = _diagnosed_gain_loss(cfg)
+    for k in range(round(seconds / cfg.period_s)):
+        x = (k % n) / (n - 1)
+        u = u0 + (u1 - u0) * (x if (k // n) % 2 == 0 else 1.0 - x)
+        i = (gamma * u - ke * w) / r_n if gamma > 0.0 else 0.0
+        i += 0.002 * (-1) ** k
+        if sup.add_sample(u, 43.0, i, w, None, r_hat, ke_hat):
+            sup.close_window(4.8, 4.0, 90.0)
+            states.append(sup.state)
+    return states
+
+
+def test_a_gain_fault_coasting_at_zero_current_stays_a_loss_of_effectiveness() -> None:
+    """Envelope draw 12432 under `paper` (gamma 0.51 on actuator 1 at 35.8 s, lowering
+    at 43 mm/s): 2.5 s after its diagnosis the loop's command had risen to
+    ``Ke w / gamma`` = 8.7-9.1 V, where the motor draws no current (the sensor read
+    -12..+4 mA), and the open-circuit test took it for a float 1 s later, with the
+    expected current of a resistance estimate that had stopped at R 14.4 ohm, Ke
+    0.0301 V s/rad (it skips samples below its minimum current): (9 V - Ke w) / R = 75
+    mA. One effectiveness, gamma u = R_n i + Ke_n w, fits such a window to the sensor's
+    noise; an open circuit under the same commands does not fit one."""
+    cfg = NodeConfig()
+    ke = cfg.ke_v_s_rad
+    w = 43.0 / cfg.rope_mm_per_rad
+    gamma = 0.51
+    u_zero = ke * w / gamma  # the command at which this motor draws no current
+    assert 8.5 < u_zero < 9.1
+    # the stale estimate expects 5 times float_current_a and more: an open circuit by
+    # the window test's expected current
+    r_st, ke_st = 14.4, 0.0301
+    assert (u_zero - ke_st * w) / r_st >= 5.0 * cfg.float_current_a
+    stay = _coasting_windows(cfg, gamma, u_zero - 0.2, u_zero + 0.2, 3.0, r_st, ke_st)
+    assert len(stay) == 10 and set(stay) == {FaultClass.LOSS_OF_EFFECTIVENESS}
+    # an open circuit under a command that moves 1 V in a window: no gain fits it
+    # (gamma u would move the current by 33 mA), a float after persistence_s
+    opened = _coasting_windows(cfg, 0.0, u_zero - 0.5, u_zero + 0.5, 3.0, None, None)
+    first = opened.index(FaultClass.FLOAT)
+    assert first * cfg.window_cycles * cfg.period_s <= cfg.persistence_s + 0.3

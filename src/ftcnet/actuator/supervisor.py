@@ -37,6 +37,10 @@ _RAIL_DEAF_DU = 0.02
 #: An open circuit (the float tests): no current where the electrical equation expects
 #: this many times ``float_current_a``.
 _FLOAT_EXPECT = 5.0
+#: The smallest effectiveness ``gamma`` a diagnosed loss of effectiveness can have for
+#: its zero current to be explained by the gain (``gamma u = Ke w``, the motor
+#: coasting) rather than by an open circuit; the envelope's smallest is 0.3.
+_GAIN_MIN = 0.2
 
 
 def _at_rail(ue: float, um: float) -> bool:
@@ -128,6 +132,9 @@ class Supervisor:
         self._i_exp_sum = 0.0
         self._i_exp_n = 0
         self._ue_sum = 0.0  # the voltage the electrical equation says the motor gets
+        self._uu = 0.0  # sums of u^2, u ue and ue^2 (_coasting_gain)
+        self._u_ue = 0.0
+        self._ue2 = 0.0
         self._ue_min = math.inf
         self._ue_max = -math.inf
         self._u_min = math.inf  # the command over the same samples
@@ -207,6 +214,10 @@ class Supervisor:
                 # few samples (R's prior is wide)
                 ue = self._r_n * current_a + self._ke_n * omega_rad_s
                 self._ue_sum += ue
+                # for the effectiveness that fits the window, gamma u = ue
+                self._uu += u_prev_v * u_prev_v
+                self._u_ue += u_prev_v * ue
+                self._ue2 += ue * ue
                 if ue < self._ue_min:
                     self._ue_min = ue
                 if ue > self._ue_max:
@@ -344,6 +355,8 @@ class Supervisor:
             i_mean is not None
             and i_mean < self.float_current_a
             and (i_exp is None or i_exp >= _FLOAT_EXPECT * self.float_current_a)
+            and not (self.state == FaultClass.LOSS_OF_EFFECTIVENESS
+                     and self._coasting_gain())
         )
         still = self._v_absmax < self.still
         # the change of speed the nominal model predicts for this window's voltage and
@@ -457,6 +470,31 @@ class Supervisor:
         if self.state == FaultClass.LOSS_OF_EFFECTIVENESS:
             return None
         return FaultClass.HEALTHY if ok_total or self.state in TOTAL_FAILURES else None
+
+    def _coasting_gain(self) -> bool:
+        """True when the window's zero current is a gain fault's motor coasting: one
+        effectiveness ``gamma`` in ``[_GAIN_MIN, 1.1]`` fits the window, ``gamma u =
+        ue`` with ``ue = R_n i + Ke_n w`` (the electrical equation of a motor that
+        gets ``gamma u``), to a current residual (its rms over ``R_n``) below
+        ``float_current_a``: the sensor's noise, 2 mA, where it fits.
+
+        Under a diagnosed loss of effectiveness the resistance estimate that gives the
+        open-circuit test its expected current can be stale: it skips the samples
+        below its minimum current, which is where such a motor coasts (docs/design.md
+        §18.8). An open driver draws no current whatever the command, so ``ue = Ke
+        w`` does not follow it; this motor's current follows ``(gamma u - Ke w) / R``
+        as the command moves. Under a command and a speed that both stay constant
+        the two read alike; the diagnosed class is then kept.
+        """
+        n = self._i_exp_n
+        uu = self._uu
+        if n == 0 or uu <= 0.0:
+            return False
+        g = self._u_ue / uu  # least squares: gamma u = ue
+        if not (_GAIN_MIN <= g <= 1.1):
+            return False
+        res2 = max(self._ue2 - g * self._u_ue, 0.0) / n  # mean (ue - gamma u)^2
+        return math.sqrt(res2) < self.float_current_a * self._r_n
 
     def _electrical_indication(self) -> FaultClass | None:
         e = self._electrical
