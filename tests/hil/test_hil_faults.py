@@ -94,12 +94,26 @@ def test_node_killed(rig_proc, tmp_path):
 
 def test_coordinator_killed(rig_proc, tmp_path):
     """SIGKILL the coordinator: every node's watchdog (3 cycles without SYNC) holds its
-    length and exits cleanly; ftcnet hil exits 1 with the results marked incomplete."""
-    out = tmp_path / "out"
-    rig = rig_proc([*RUN, "--out", str(out), "--json"])
-    pids = started(rig)
-    os.kill(pids["coordinator"], signal.SIGKILL)
-    code, stdout, stderr = rig.finish(300)
+    length and exits cleanly; ftcnet hil exits 1 with the results marked incomplete.
+
+    The kill must come while the coordinator drives the nodes. At speed 1 a loaded
+    machine can stall the coordinator right after its first SYNC: the nodes' watchdogs
+    then trip on their own, and their hold cycles fill the 100 trace rows that
+    :func:`started` waits for (the trace does not tell hold rows from driven ones). Such
+    a run (a node's last SYNC cycle below 2, read after the run) is started again, up
+    to 3 times."""
+    for attempt in range(3):
+        out = tmp_path / f"out{attempt}"
+        rig = rig_proc([*RUN, "--out", str(out), "--json"])
+        pids = started(rig)
+        os.kill(pids["coordinator"], signal.SIGKILL)
+        code, stdout, stderr = rig.finish(300)
+        ends = [json.loads((rig.work / f"node{n}.json").read_text()) for n in (1, 2, 3)]
+        if min(e["last_cycle"] for e in ends) >= 2:
+            break
+    else:
+        pytest.fail("the coordinator stalled before its 2nd SYNC in 3 runs: "
+                    f"last SYNC cycles {[e['last_cycle'] for e in ends]}")
     assert code == 1
     assert "incomplete run" in stderr and "coordinator" in stderr
     h = json.loads(stdout)["hil"]
