@@ -167,3 +167,23 @@ def test_write_report_and_the_command(folder: Path, capsys: pytest.CaptureFixtur
     assert main(["campaign", "report", str(folder), "--out", str(other)]) == 2
     assert (other / "keep.txt").read_text() == "x"
     assert main(["campaign", "report", str(folder.parent / "nothing")]) == 2
+
+
+def test_the_j_box_figure_has_one_box_per_case_and_strategy(folder: Path) -> None:
+    # one box per (case, strategy) with a J change, side by side in its case's slot,
+    # whose median line is the median of that group's J changes
+    from ftcnet.campaign.report import j_box_figure
+
+    rep = build_report(folder)
+    jc = rep.j_change
+    fig = j_box_figure(rep)
+    ax = fig.axes[0]
+    cases = list(dict.fromkeys(jc["case"].astype(str)))
+    assert [t.get_text() for t in ax.get_xticklabels()] == [c.replace("_", " ") for c in cases]
+    groups = jc.dropna(subset=["change_pct"]).groupby(["case", "strategy"])
+    assert len(ax.patches) == groups.ngroups
+    medians = sorted(float(line.get_ydata()[0]) for line in ax.lines
+                     if line.get_gid() == "median")
+    assert medians == pytest.approx(sorted(groups["change_pct"].median()))
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == sorted(
+        jc["strategy"].astype(str).unique())

@@ -509,7 +509,9 @@ def confusion_figure(rep: CampaignReport) -> Figure:
 
 
 def j_box_figure(rep: CampaignReport) -> Figure:
-    """Box plots of the J change (%) against the fault-free twin, per fault and strategy.
+    """Box plots of the J change (%) against the fault-free twin, per case of the
+    campaign (in the spec's order) and strategy: one box per strategy side by side in
+    each case, a colour per strategy.
 
     Parameters
     ----------
@@ -521,21 +523,43 @@ def j_box_figure(rep: CampaignReport) -> Figure:
     matplotlib.figure.Figure
         The box plots.
     """
-    fig = _figure(7.0, 4.6)
+    fig = _figure(9.0, 4.8)
     ax = fig.add_subplot()
     jc = rep.j_change
     if not jc.empty:
-        groups = list(jc.groupby(["fault_kinds", "strategy"], sort=True))
-        data = [pd.to_numeric(g["change_pct"], errors="coerce").dropna().to_numpy()
-                for _, g in groups]
-        labels = [f"{k}\n{s}" for (k, s), _ in groups]
-        ax.boxplot(data, tick_labels=labels, showfliers=True)
+        jc = jc.assign(group=jc["case"].astype(str))
+        groups = list(pd.unique(jc["group"]))
+        strategies = sorted(jc["strategy"].astype(str).unique())
+        width = 0.8 / len(strategies)
+        colours = [f"C{k}" for k in range(len(strategies))]
+        for k, (strategy, colour) in enumerate(zip(strategies, colours, strict=True)):
+            data, pos = [], []
+            for gi, g in enumerate(groups):
+                v = pd.to_numeric(jc.loc[(jc["group"] == g) & (jc["strategy"] == strategy),
+                                         "change_pct"], errors="coerce").dropna()
+                if len(v):
+                    data.append(v.to_numpy())
+                    pos.append(gi - 0.4 + width * (k + 0.5))
+            if data:
+                ax.boxplot(data, positions=pos, widths=0.85 * width, patch_artist=True,
+                           manage_ticks=False, showfliers=True,
+                           boxprops={"facecolor": colour, "alpha": 0.6},
+                           medianprops={"color": "black", "gid": "median"},
+                           flierprops={"marker": ".", "markersize": 3,
+                                       "markeredgecolor": colour})
+            ax.plot([], [], "s", color=colour, alpha=0.6, label=strategy)
+        ax.set_xticks(range(len(groups)), [g.replace("_", " ") for g in groups])
+        ax.set_xlim(-0.5, len(groups) - 0.5)
         ax.axhline(SEVERE_PCT, ls=":", color="0.5", lw=0.8)
+        ax.axhline(0.0, color="0.7", lw=0.6)
         # total failures raise J by 10^4 %, resistance faults by tens: linear to +-25 %
         ax.set_yscale("symlog", linthresh=SEVERE_PCT)
-        ax.tick_params(axis="x", labelsize=7, rotation=30)
+        ax.tick_params(axis="x", labelsize=8, rotation=20)
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi * 10.0 if hi > 0.0 else hi)  # room for the legend
+        ax.legend(title="strategy", fontsize=8, ncols=len(strategies), loc="upper left")
     ax.set_ylabel("J change against the fault-free twin (%)")
-    ax.set_title(f"{rep.name}: J of (29) after the onset")
+    ax.set_title(f"{rep.name}: J of (29) after the onset (dotted: +{SEVERE_PCT:g} %)")
     return fig
 
 
