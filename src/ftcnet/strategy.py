@@ -41,7 +41,8 @@ PERIOD_S: Final = 0.01
 def lead_over_slowest(d: float, y_mm: float, others_mm: Iterable[float]) -> float:
     """How far a rope leads the slowest of the others along the direction ``d``.
 
-    The lead band of eq. (28) holds a rope at 0 V while this is delta or more, with
+    The lead band of eq. (28) holds a rope at its load feedforward (the voltage that
+    holds it still against its load) while this is delta or more, with
     ``d = sign(r - y)`` (``ftcnet.actuator.controller.Paper28Sync``). The coordinator's
     lock-in-place test uses the same number to leave out a rope the band holds.
 

@@ -169,6 +169,25 @@ def test_paper28_sync_law() -> None:
     assert law(5.0, 530.0, 800.0, []) == 5.0
 
 
+def test_the_lead_band_holds_at_the_load_feedforward() -> None:
+    # In the band, eq. (28) holds the rope at u_hold, not at 0 V: a winch with a
+    # payload's pull c (tau dv/dt = k u + c - v) runs on at v = c at 0 V, and comes to
+    # rest at u = -c/k, the load feedforward the node identifies. Envelope fault-free
+    # draw 20006 (square, delta 10 mm): the leader at 0 V ran 5 mm/s ahead along the
+    # pull while the others braked against it at -0.5 V, 14.66 s above delta.
+    law = Paper28Sync(kf=0.1, delta_mm=10.0)
+    assert law(5.0, 530.0, 800.0, [500.0, 510.0], -0.31) == -0.31
+    assert law(5.0, 505.0, 800.0, [500.0, 510.0], -0.31) == pytest.approx(5.0 + 0.5)
+    k, c = 9.43, 5.6  # mm/s/V, mm/s
+    ctl = LocalController(kp=1.0 / (k * 3.0), kd=0.0, period_s=T, u_max_v=12.0,
+                          derivative="measurement", sync=law)
+    ctl.feedforward_v = -c / k
+    assert ctl.step(900.0, 530.0, 8.0, [500.0, 510.0]) == pytest.approx(-c / k)
+    assert k * ctl.u_v + c == pytest.approx(0.0)  # the steady speed at that voltage
+    # the other laws take no hold
+    assert NoSync()(1.0, 530.0, 800.0, [500.0], -0.31) == 1.0
+
+
 def test_cross_coupled_and_none() -> None:
     assert CrossCoupledSync(0.2)(1.0, 500.0, 600.0, [510.0, 520.0]) == pytest.approx(4.0)
     assert NoSync()(1.0, 500.0, 600.0, [510.0]) == 1.0

@@ -182,17 +182,21 @@ def two_dof_gains(
 class SyncLaw(Protocol):
     """The synchronisation part of eq. (28).
 
-    Called every cycle with the PD voltage, the node's own output and reference and the
-    outputs of its fresh peers (mm); returns the voltage before saturation.
+    Called every cycle with the PD voltage, the node's own output and reference, the
+    outputs of its fresh peers (mm) and the voltage that holds the rope still against
+    its load (V: the load feedforward, 0 without one); returns the voltage before
+    saturation.
     """
 
-    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float]) -> float: ...
+    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float],
+                 u_hold: float = 0.0) -> float: ...
 
 
 class NoSync:
     """No synchronisation term: ``u = u_pd``."""
 
-    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float]) -> float:
+    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float],
+                 u_hold: float = 0.0) -> float:
         return u_pd
 
 
@@ -213,7 +217,8 @@ class CrossCoupledSync:
     def __init__(self, kf: float) -> None:
         self.kf = require_nonnegative("kf", kf, "V/mm")
 
-    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float]) -> float:
+    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float],
+                 u_hold: float = 0.0) -> float:
         if not peers:
             return u_pd
         return u_pd + self.kf * (sum(peers) / len(peers) - y)
@@ -224,8 +229,12 @@ class Paper28Sync:
 
     With the direction of motion ``d = sign(r - y)``, the slowest output ``y_s`` (the
     one furthest behind along ``d``) and the fastest ``y_f`` among the node and its
-    peers: ``u = 0`` while the node is ahead of the slowest by ``delta`` or more along
-    ``d``; otherwise ``u = u_pd + kf (y_f - y)``.
+    peers: ``u = u_hold`` while the node is ahead of the slowest by ``delta`` or more
+    along ``d``; otherwise ``u = u_pd + kf (y_f - y)``. ``u_hold`` is the voltage that
+    holds the rope still against its load (the load feedforward ``-c/k``): the paper's
+    0 V holds a winch with no load, but under a payload's pull a rope at 0 V runs on
+    along the pull, and a leader moving that way ran further ahead of the others, which
+    brake against the same pull (docs/design.md §7.3).
 
     Parameters
     ----------
@@ -244,7 +253,8 @@ class Paper28Sync:
         self.kf = require_nonnegative("kf", kf, "V/mm")
         self.delta_mm = require_positive("delta_mm", delta_mm, "mm")
 
-    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float]) -> float:
+    def __call__(self, u_pd: float, y: float, r: float, peers: Sequence[float],
+                 u_hold: float = 0.0) -> float:
         if not peers:
             return u_pd
         e = r - y
@@ -252,7 +262,7 @@ class Paper28Sync:
             return u_pd
         d = 1.0 if e > 0.0 else -1.0
         if lead_over_slowest(d, y, peers) >= self.delta_mm:
-            return 0.0
+            return u_hold
         lead = d * y
         fast = lead
         for p in peers:
@@ -452,7 +462,7 @@ class LocalController:
             u_pd += x * self._drf
         if b:  # 0.0 (no gain change yet, or decayed to nothing) stays 0.0
             self.offset_v = b * self._decay
-        u = self.sync(u_pd, y_mm, r_mm, peers)
+        u = self.sync(u_pd, y_mm, r_mm, peers, self.feedforward_v)
         self.u_unsat_v = u
         lim = self.u_max_v
         if u > lim:
