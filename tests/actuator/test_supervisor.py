@@ -361,23 +361,28 @@ def _diagnosed_gain_loss(cfg: NodeConfig) -> Supervisor:
     raise AssertionError("no loss of effectiveness diagnosed")
 
 
-def _coasting_windows(cfg: NodeConfig, gamma: float, u0: float, u1: float, seconds: float,
+def _coasting_windows(cfg: NodeConfig, segments: list[tuple[float, float, float, float]],
                       r_hat: float | None, ke_hat: float | None) -> list[FaultClass]:
-    """The class after each window of a rope at 43 mm/s (w = 259 rad/s) under a
-    command moving from ``u0`` to ``u1`` and back every window: the current of a motor
-    that gets ``gamma u`` (gamma 0: an open circuit) with the sensor's noise, 2 mA."""
+    """The class after each window of a rope at 43 mm/s (w = 259 rad/s), after a
+    diagnosed loss of effectiveness. ``segments``: ``(gamma, u0, u1, seconds)``, the
+    command moving from ``u0`` to ``u1`` and back every window, the current that of a
+    motor that gets ``gamma u`` (gamma 0: an open circuit), with the sensor's noise
+    (2 mA)."""
     r_n, ke, n = cfg.model_resistance_ohm, cfg.ke_v_s_rad, cfg.window_cycles
     w = 43.0 / cfg.rope_mm_per_rad
     states = []
     sup = _diagnosed_gain_loss(cfg)
-    for k in range(round(seconds / cfg.period_s)):
-        x = (k % n) / (n - 1)
-        u = u0 + (u1 - u0) * (x if (k // n) % 2 == 0 else 1.0 - x)
-        i = (gamma * u - ke * w) / r_n if gamma > 0.0 else 0.0
-        i += 0.002 * (-1) ** k
-        if sup.add_sample(u, 43.0, i, w, None, r_hat, ke_hat):
-            sup.close_window(4.8, 4.0, 90.0)
-            states.append(sup.state)
+    k = 0
+    for gamma, u0, u1, seconds in segments:
+        for _ in range(round(seconds / cfg.period_s)):
+            x = (k % n) / (n - 1)
+            u = u0 + (u1 - u0) * (x if (k // n) % 2 == 0 else 1.0 - x)
+            i = (gamma * u - ke * w) / r_n if gamma > 0.0 else 0.0
+            i += 0.002 * (-1) ** k
+            if sup.add_sample(u, 43.0, i, w, None, r_hat, ke_hat):
+                sup.close_window(4.8, 4.0, 90.0)
+                states.append(sup.state)
+            k += 1
     return states
 
 
@@ -385,11 +390,13 @@ def test_a_gain_fault_coasting_at_zero_current_stays_a_loss_of_effectiveness() -
     """Envelope draw 12432 under `paper` (gamma 0.51 on actuator 1 at 35.8 s, lowering
     at 43 mm/s): 2.5 s after its diagnosis the loop's command had risen to
     ``Ke w / gamma`` = 8.7-9.1 V, where the motor draws no current (the sensor read
-    -12..+4 mA), and the open-circuit test took it for a float 1 s later, with the
-    expected current of a resistance estimate that had stopped at R 14.4 ohm, Ke
-    0.0301 V s/rad (it skips samples below its minimum current): (9 V - Ke w) / R = 75
-    mA. One effectiveness, gamma u = R_n i + Ke_n w, fits such a window to the sensor's
-    noise; an open circuit under the same commands does not fit one."""
+    -12..+4 mA, three windows), and the open-circuit test took it for a float 1 s
+    later, with the expected current of a resistance estimate that had stopped at R
+    14.4 ohm, Ke 0.0301 V s/rad (it skips samples below its minimum current): (9 V -
+    Ke w) / R = 75 mA. One effectiveness, gamma u = R_n i + Ke_n w, fits such a window
+    to the sensor's noise; the command moves too little (0.4 V) for an open circuit to
+    show against that fit, so the diagnosed class is kept for persistence_s, and the
+    coast ends before (the loop moves the command on, the current returns)."""
     cfg = NodeConfig()
     ke = cfg.ke_v_s_rad
     w = 43.0 / cfg.rope_mm_per_rad
@@ -400,10 +407,26 @@ def test_a_gain_fault_coasting_at_zero_current_stays_a_loss_of_effectiveness() -
     # the window test's expected current
     r_st, ke_st = 14.4, 0.0301
     assert (u_zero - ke_st * w) / r_st >= 5.0 * cfg.float_current_a
-    stay = _coasting_windows(cfg, gamma, u_zero - 0.2, u_zero + 0.2, 3.0, r_st, ke_st)
+    coast = (gamma, u_zero - 0.2, u_zero + 0.2, 0.9)
+    on = (gamma, u_zero + 1.0, u_zero + 1.4, 2.1)  # 33-46 mA: no open circuit
+    stay = _coasting_windows(cfg, [coast, on], r_st, ke_st)
     assert len(stay) == 10 and set(stay) == {FaultClass.LOSS_OF_EFFECTIVENESS}
-    # an open circuit under a command that moves 1 V in a window: no gain fits it
-    # (gamma u would move the current by 33 mA), a float after persistence_s
-    opened = _coasting_windows(cfg, 0.0, u_zero - 0.5, u_zero + 0.5, 3.0, None, None)
-    first = opened.index(FaultClass.FLOAT)
-    assert first * cfg.window_cycles * cfg.period_s <= cfg.persistence_s + 0.3
+
+
+@pytest.mark.parametrize(("u0", "u1", "latest_s"), [
+    # a command swinging 3 V in a window: gamma std(u) / R_n is 3 times the threshold,
+    # no effectiveness fits an open circuit: a float after persistence_s
+    (7.5, 10.5, 1.0),
+    # a steady command (0.4 V) and a saturated one: an open circuit reads as a gain
+    # fault's coast; the class is kept for persistence_s, then persistence_s more
+    (8.7, 9.1, 2.0),
+    (12.0, 12.0, 2.0),
+])
+def test_an_open_circuit_after_a_loss_of_effectiveness_is_a_float(
+        u0: float, u1: float, latest_s: float) -> None:
+    cfg = NodeConfig()
+    w_s = cfg.window_cycles * cfg.period_s
+    states = _coasting_windows(cfg, [(0.0, u0, u1, 4.0)], None, None)
+    first = states.index(FaultClass.FLOAT)
+    assert (first + 1) * w_s <= latest_s + 2 * w_s  # a window's slack each way
+    assert set(states[first:]) == {FaultClass.FLOAT}

@@ -86,6 +86,10 @@ class Supervisor:
         #: the last window's hard-over indication came from the electrical equation
         self.fast_total = False
         self.float_current_a = c.float_current_a
+        self.persistence_s = c.persistence_s
+        #: the windows of a zero current under a diagnosed loss of effectiveness that
+        #: a coasting gain fault and an open circuit read alike, s (_coasting_gain)
+        self._coast_s = 0.0
         # the sample-by-sample float and hard-over tests (fast_total_s): leaky counts
         # of the samples that show them, and the class they found (docs/design.md
         # §18.8)
@@ -132,7 +136,8 @@ class Supervisor:
         self._i_exp_sum = 0.0
         self._i_exp_n = 0
         self._ue_sum = 0.0  # the voltage the electrical equation says the motor gets
-        self._uu = 0.0  # sums of u^2, u ue and ue^2 (_coasting_gain)
+        self._u1 = 0.0  # sums of u, u^2, u ue and ue^2 (_coasting_gain)
+        self._uu = 0.0
         self._u_ue = 0.0
         self._ue2 = 0.0
         self._ue_min = math.inf
@@ -215,6 +220,7 @@ class Supervisor:
                 ue = self._r_n * current_a + self._ke_n * omega_rad_s
                 self._ue_sum += ue
                 # for the effectiveness that fits the window, gamma u = ue
+                self._u1 += u_prev_v
                 self._uu += u_prev_v * u_prev_v
                 self._u_ue += u_prev_v * ue
                 self._ue2 += ue * ue
@@ -355,9 +361,11 @@ class Supervisor:
             i_mean is not None
             and i_mean < self.float_current_a
             and (i_exp is None or i_exp >= _FLOAT_EXPECT * self.float_current_a)
-            and not (self.state == FaultClass.LOSS_OF_EFFECTIVENESS
-                     and self._coasting_gain())
         )
+        if not open_circuit:
+            self._coast_s = 0.0
+        elif self.state == FaultClass.LOSS_OF_EFFECTIVENESS and self._coasting_gain(w):
+            open_circuit = False
         still = self._v_absmax < self.still
         # the change of speed the nominal model predicts for this window's voltage and
         # motion, tau dv = k U + c W - dx (the identified offset, kept plausible)
@@ -471,20 +479,29 @@ class Supervisor:
             return None
         return FaultClass.HEALTHY if ok_total or self.state in TOTAL_FAILURES else None
 
-    def _coasting_gain(self) -> bool:
-        """True when the window's zero current is a gain fault's motor coasting: one
-        effectiveness ``gamma`` in ``[_GAIN_MIN, 1.1]`` fits the window, ``gamma u =
-        ue`` with ``ue = R_n i + Ke_n w`` (the electrical equation of a motor that
-        gets ``gamma u``), to a current residual (its rms over ``R_n``) below
-        ``float_current_a``: the sensor's noise, 2 mA, where it fits.
+    def _coasting_gain(self, w_s: float) -> bool:
+        """True when the window's zero current is a gain fault's motor coasting, not an
+        open circuit: one effectiveness ``gamma`` in ``[_GAIN_MIN, 1.1]`` fits the
+        window, ``gamma u = ue`` with ``ue = R_n i + Ke_n w`` (the electrical equation
+        of a motor that gets ``gamma u``), to a current residual (its rms over ``R_n``)
+        below ``float_current_a`` (the sensor's noise, 2 mA, where it fits); and
+        either the command moved enough for an open circuit to show against that fit
+        (its residual would be ``gamma std(u) / R_n``: at least twice
+        ``float_current_a``), or the windows that could not tell the two apart (a
+        steady or saturated command) have lasted less than ``persistence_s`` so far.
 
         Under a diagnosed loss of effectiveness the resistance estimate that gives the
         open-circuit test its expected current can be stale: it skips the samples
         below its minimum current, which is where such a motor coasts (docs/design.md
         §18.8). An open driver draws no current whatever the command, so ``ue = Ke
         w`` does not follow it; this motor's current follows ``(gamma u - Ke w) / R``
-        as the command moves. Under a command and a speed that both stay constant
-        the two read alike; the diagnosed class is then kept.
+        as the command moves. Under a steady command both read alike: the diagnosed
+        class is kept for ``persistence_s``, then the open circuit counts.
+
+        Parameters
+        ----------
+        w_s : float
+            The window's length, s.
         """
         n = self._i_exp_n
         uu = self._uu
@@ -494,7 +511,18 @@ class Supervisor:
         if not (_GAIN_MIN <= g <= 1.1):
             return False
         res2 = max(self._ue2 - g * self._u_ue, 0.0) / n  # mean (ue - gamma u)^2
-        return math.sqrt(res2) < self.float_current_a * self._r_n
+        r_n = self._r_n
+        fa = self.float_current_a
+        if not math.sqrt(res2) < fa * r_n:
+            return False
+        mean = self._u1 / n
+        var = max(uu / n - mean * mean, 0.0)
+        if g * math.sqrt(var) >= 2.0 * fa * r_n:
+            return True  # an open circuit would not have fitted these commands
+        if self._coast_s < self.persistence_s:
+            self._coast_s += w_s
+            return True
+        return False
 
     def _electrical_indication(self) -> FaultClass | None:
         e = self._electrical
@@ -552,6 +580,7 @@ class Supervisor:
     def _change_to(self, cls: FaultClass) -> None:
         """The class changes to ``cls`` (no candidate pending any more)."""
         self.state = cls
+        self._coast_s = 0.0
         self._cand = None
         self._count = 0
         self.changes += 1
