@@ -156,14 +156,15 @@ def test_gain_change_is_bumpless() -> None:
 
 def test_paper28_sync_law() -> None:
     law = Paper28Sync(kf=0.1, delta_mm=25.0)
-    # moving up (r > y): a node 30 mm ahead of the slowest stops
-    assert law(5.0, 530.0, 800.0, [500.0, 510.0]) == 0.0
+    # moving up (r > y): a node 30 mm ahead of the slowest is held (u_hold: 0 V
+    # without a load feedforward)
+    assert law(5.0, 530.0, 800.0, [500.0, 510.0], 0.0) == 0.0
     # the slowest gets u_pd + kf (y_f - y)
     assert law(5.0, 500.0, 800.0, [530.0, 510.0]) == pytest.approx(5.0 + 0.1 * 30.0)
     # within delta: u_pd + kf (y_f - y), the fastest gets u_pd
     assert law(5.0, 520.0, 800.0, [500.0, 510.0]) == pytest.approx(5.0)
     # moving down (r < y): "ahead" is the smaller length
-    assert law(-5.0, 470.0, 100.0, [500.0, 495.0]) == 0.0
+    assert law(-5.0, 470.0, 100.0, [500.0, 495.0], 0.0) == 0.0
     assert law(-5.0, 500.0, 100.0, [480.0]) == pytest.approx(-5.0 - 0.1 * 20.0)
     # no peers: plain PD
     assert law(5.0, 530.0, 800.0, []) == 5.0
@@ -174,16 +175,20 @@ def test_the_lead_band_holds_at_the_load_feedforward() -> None:
     # payload's pull c (tau dv/dt = k u + c - v) runs on at v = c at 0 V, and comes to
     # rest at u = -c/k, the load feedforward the node identifies. Envelope fault-free
     # draw 20006 (square, delta 10 mm): the leader at 0 V ran 5 mm/s ahead along the
-    # pull while the others braked against it at -0.5 V, 14.66 s above delta.
+    # pull while the others braked against it at -0.5 V, 14.66 s above delta. Its
+    # load feedforward there, -0.31 V, is a pull of c = 0.31 k_n = 2.9 mm/s.
     law = Paper28Sync(kf=0.1, delta_mm=10.0)
     assert law(5.0, 530.0, 800.0, [500.0, 510.0], -0.31) == -0.31
     assert law(5.0, 505.0, 800.0, [500.0, 510.0], -0.31) == pytest.approx(5.0 + 0.5)
-    k, c = 9.43, 5.6  # mm/s/V, mm/s
+    k, c = 9.43, 0.31 * 9.43  # NodeConfig's k_n, mm/s/V; the pull, mm/s
     ctl = LocalController(kp=1.0 / (k * 3.0), kd=0.0, period_s=T, u_max_v=12.0,
                           derivative="measurement", sync=law)
-    ctl.feedforward_v = -c / k
-    assert ctl.step(900.0, 530.0, 8.0, [500.0, 510.0]) == pytest.approx(-c / k)
-    assert k * ctl.u_v + c == pytest.approx(0.0)  # the steady speed at that voltage
+    ctl.feedforward_v = -c / k  # as the node sets it from its identification
+    # held in the band: the controller passes its feedforward through the law
+    assert ctl.step(900.0, 530.0, 8.0, [500.0, 510.0]) == pytest.approx(-0.31)
+    # out of the band it is part of u_pd: kp e + u_ff (derivative on the measurement)
+    assert ctl.step(600.0, 505.0, 0.0, [500.0, 510.0]) == pytest.approx(
+        95.0 / (k * 3.0) - 0.31 + 0.1 * 5.0)
     # the other laws take no hold
     assert NoSync()(1.0, 530.0, 800.0, [500.0], -0.31) == 1.0
 

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from ftcnet.campaign.report import build_report, write_report
@@ -169,21 +170,40 @@ def test_write_report_and_the_command(folder: Path, capsys: pytest.CaptureFixtur
     assert main(["campaign", "report", str(folder.parent / "nothing")]) == 2
 
 
-def test_the_j_box_figure_has_one_box_per_case_and_strategy(folder: Path) -> None:
-    # one box per (case, strategy) with a J change, side by side in its case's slot,
-    # whose median line is the median of that group's J changes
+def test_the_j_box_figure_has_one_box_per_case_and_strategy(tmp_path: Path) -> None:
+    # Two cases in the plan's order "zeta" (index 0-1), then "alpha" (index 2), stored
+    # in the reverse order; "alpha" has no paper run. J changes against the twins (J 4
+    # mm): zeta none 8 mm +100 %, zeta paper 5 mm +25 %, alpha none 2 mm -50 %. The
+    # boxes: slot 0 holds none at -0.2 and paper at +0.2 (0.8 / 2 strategies wide),
+    # slot 1 none at 0.8; each median the group's change.
     from ftcnet.campaign.report import j_box_figure
 
-    rep = build_report(folder)
-    jc = rep.j_change
-    fig = j_box_figure(rep)
-    ax = fig.axes[0]
-    cases = list(dict.fromkeys(jc["case"].astype(str)))
-    assert [t.get_text() for t in ax.get_xticklabels()] == [c.replace("_", " ") for c in cases]
-    groups = jc.dropna(subset=["change_pct"]).groupby(["case", "strategy"])
-    assert len(ax.patches) == groups.ngroups
-    medians = sorted(float(line.get_ydata()[0]) for line in ax.lines
-                     if line.get_gid() == "median")
-    assert medians == pytest.approx(sorted(groups["change_pct"].median()))
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == sorted(
-        jc["strategy"].astype(str).unique())
+    fault = [_fault(1.0, True, "LOSS_OF_EFFECTIVENESS")]
+    kw = {"n_faults": 1, "fault_kinds": "resistance", "first_onset_s": 30.0,
+          "exposure_s": 30.0, "faults": fault}
+    rows = [
+        _row("a", case="alpha", index=2, baseline_key="t", windows=[_window(2.0)], **kw),
+        _row("zp", case="zeta", index=1, strategy="paper", repeat="receding", baseline_key="tp",
+             windows=[_window(5.0)], **kw),
+        _row("zn", case="zeta", index=0, baseline_key="t", windows=[_window(8.0)], **kw),
+        _row("t", case="twins", index=3, windows=[_window(4.0)]),
+        _row("tp", case="twins", index=4, strategy="paper", repeat="receding",
+             windows=[_window(4.0)]),
+    ]
+    store = CampaignStore(tmp_path / "c")
+    store.open("hand", "spec", [r["key"] for r in rows], resume=False)
+    store.write_batch(rows)
+    ax = j_box_figure(build_report(tmp_path / "c")).axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["zeta", "alpha"]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["none", "paper"]
+    def centre(p: Any) -> float:
+        x = p.get_path().vertices[:, 0]
+        return float(x.min() + x.max()) / 2
+
+    boxes = sorted((centre(p), p.get_facecolor()[:3]) for p in ax.patches)
+    assert [x for x, _ in boxes] == pytest.approx([-0.2, 0.2, 0.8], abs=0.02)
+    assert boxes[0][1] == boxes[2][1] != boxes[1][1]  # a colour per strategy
+    medians = sorted((float(np.mean(m.get_xdata())), float(m.get_ydata()[0]))
+                     for m in ax.lines if m.get_gid() == "median")
+    assert [x for x, _ in medians] == pytest.approx([-0.2, 0.2, 0.8], abs=0.02)
+    assert [y for _, y in medians] == pytest.approx([100.0, 25.0, -50.0])

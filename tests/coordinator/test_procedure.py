@@ -404,14 +404,15 @@ def test_a_rope_held_by_the_lead_band_is_no_lock_in_place(y1_mm: float, waits: b
     # The reference rises at 500 mm, ropes 2 and 3 rise at 20 mm/s (>= peer_moving x
     # stuck speed = 10 mm/s) from 400 and 405 mm, rope 1 stands undriven (0 V). At
     # 460 mm it leads the slowest rope by 60 mm >= delta = 25 mm along sign(r - y): the
-    # nodes' law of eq. (28) holds it at 0 V (Paper28Sync), and its standing is no
+    # nodes' law of eq. (28) holds it at its load feedforward (Paper28Sync; 0 V here:
+    # none identified), and its standing is no
     # evidence. At 380 mm it is the slowest: 30 cycles (stuck_s = 0.3 s) of standing
     # while the peers move are the lock-in-place evidence.
     from ftcnet.actuator.controller import Paper28Sync
 
     cfg = CoordinatorConfig(delta_mm=25.0, stuck_s=0.3, length_filter_s=0.0)
     sync = Paper28Sync(kf=0.5, delta_mm=cfg.delta_mm)
-    assert (sync(6.0, y1_mm, 500.0, [400.0, 405.0]) == 0.0) is waits  # the law itself
+    assert (sync(6.0, y1_mm, 500.0, [400.0, 405.0], 0.0) == 0.0) is waits  # the law
     p = Procedure(cfg, EventLog(), 3)
     views = _views([y1_mm, 400.0, 405.0])
     still = []

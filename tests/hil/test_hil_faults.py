@@ -100,16 +100,21 @@ def test_coordinator_killed(rig_proc, tmp_path):
     machine can stall the coordinator right after its first SYNC: the nodes' watchdogs
     then trip on their own, and their hold cycles fill the 100 trace rows that
     :func:`started` waits for (the trace does not tell hold rows from driven ones). Such
-    a run (a node's last SYNC cycle below 2, read after the run) is started again, up
-    to 3 times."""
+    a run (a node with fewer than 2 SYNC-driven cycles, read after the run) is started
+    again, up to 3 times."""
+    every_pid: list[int] = []
     for attempt in range(3):
         out = tmp_path / f"out{attempt}"
         rig = rig_proc([*RUN, "--out", str(out), "--json"])
         pids = started(rig)
+        every_pid += pids.values()
         os.kill(pids["coordinator"], signal.SIGKILL)
         code, stdout, stderr = rig.finish(300)
-        ends = [json.loads((rig.work / f"node{n}.json").read_text()) for n in (1, 2, 3)]
-        if min(e["last_cycle"] for e in ends) >= 2:
+        files = [rig.work / f"node{n}.json" for n in (1, 2, 3)]
+        assert all(f.is_file() for f in files), (code, stderr)
+        ends = [json.loads(f.read_text()) for f in files]
+        # before[-2] below needs 2 driven cycles (cycle <= last_cycle) per node
+        if min(e["last_cycle"] for e in ends) >= 1:
             break
     else:
         pytest.fail("the coordinator stalled before its 2nd SYNC in 3 runs: "
@@ -146,7 +151,7 @@ def test_coordinator_killed(rig_proc, tmp_path):
         a = SCENARIO.actuators[n - 1]
         bound = v0 * (a.eps_s + a.model_tau_s) + 1.0
         assert np.max(np.abs(held - before[-1])) < bound
-    assert not any(alive(p) for p in pids.values())
+    assert not any(alive(p) for p in every_pid)
 
 
 def test_bus_server_killed(rig_proc, tmp_path):

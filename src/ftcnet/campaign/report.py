@@ -510,8 +510,8 @@ def confusion_figure(rep: CampaignReport) -> Figure:
 
 def j_box_figure(rep: CampaignReport) -> Figure:
     """Box plots of the J change (%) against the fault-free twin, per case of the
-    campaign (in the spec's order) and strategy: one box per strategy side by side in
-    each case, a colour per strategy.
+    campaign (in the plan's order) and strategy: one box per strategy side by side in
+    its case's slot, a colour per strategy.
 
     Parameters
     ----------
@@ -528,7 +528,14 @@ def j_box_figure(rep: CampaignReport) -> Figure:
     jc = rep.j_change
     if not jc.empty:
         jc = jc.assign(group=jc["case"].astype(str))
-        groups = list(pd.unique(jc["group"]))
+        # the plan's order of the cases (the store holds rows in the order the workers
+        # finished them): each case at the smallest plan index of its runs
+        runs = rep.runs
+        if {"case", "index"} <= set(runs.columns):
+            first = runs.groupby(runs["case"].astype(str))["index"].min()
+            groups = sorted(jc["group"].unique(), key=lambda g: (first.get(g, math.inf), g))
+        else:
+            groups = sorted(jc["group"].unique())
         strategies = sorted(jc["strategy"].astype(str).unique())
         width = 0.8 / len(strategies)
         colours = [f"C{k}" for k in range(len(strategies))]
@@ -556,7 +563,7 @@ def j_box_figure(rep: CampaignReport) -> Figure:
         ax.set_yscale("symlog", linthresh=SEVERE_PCT)
         ax.tick_params(axis="x", labelsize=8, rotation=20)
         lo, hi = ax.get_ylim()
-        ax.set_ylim(lo, hi * 10.0 if hi > 0.0 else hi)  # room for the legend
+        ax.set_ylim(lo, max(hi, SEVERE_PCT) * 10.0)  # room for the legend
         ax.legend(title="strategy", fontsize=8, ncols=len(strategies), loc="upper left")
     ax.set_ylabel("J change against the fault-free twin (%)")
     ax.set_title(f"{rep.name}: J of (29) after the onset (dotted: +{SEVERE_PCT:g} %)")

@@ -738,12 +738,13 @@ class Procedure:
         """Whether node ``i``'s rope is ahead of the slowest rope by delta or more along
         its own way to the reference, ``sign(r - y)``: where the lead band of the nodes'
         synchronisation law (eq. 28, ``Paper28Sync``, the same
-        :func:`ftcnet.strategy.lead_over_slowest`) holds it at its load feedforward
-        (below drive_v) until the others come up. Standing still there is the law's
-        doing, not evidence of a lock. Healthy nodes were isolated as locked in place
-        so under the paper strategy (envelope draws: seed 16219, node 1 leading by 54
-        mm while node 3's resistance fault was accommodated; seed 13625, node 1 at a
-        reference that had turned while the slow ropes still rose)."""
+        :func:`ftcnet.strategy.lead_over_slowest`) holds it at its load feedforward (at
+        most 0.25 u_max, drive_v at the defaults) until the others come up. Standing
+        still there is the law's doing, not evidence of a lock. Healthy nodes were
+        isolated as locked in place so under the paper strategy (envelope draws: seed
+        16219, node 1 leading by 54 mm while node 3's resistance fault was
+        accommodated; seed 13625, node 1 at a reference that had turned while the slow
+        ropes still rose)."""
         y = views[i].length_mm
         e = self._r_mm - y
         if not (e > 0.0 or e < 0.0):  # at the reference, or none known (NaN)
@@ -782,7 +783,7 @@ class Procedure:
                     fastest = max(fastest, abs(w))
             vi = v.velocity_mm_s
             if -still < vi < still and (lo >= moving or hi <= -moving) and not (
-                    -self._drive_v < v.voltage_v < self._drive_v
+                    -self._drive_v <= v.voltage_v <= self._drive_v
                     and self._waits_for_peers(views, i)):
                 v.still_cycles += 1
             else:
