@@ -219,11 +219,13 @@ class Supervisor:
                 # few samples (R's prior is wide)
                 ue = self._r_n * current_a + self._ke_n * omega_rad_s
                 self._ue_sum += ue
-                # for the effectiveness that fits the window, gamma u = ue
-                self._u1 += u_prev_v
-                self._uu += u_prev_v * u_prev_v
-                self._u_ue += u_prev_v * ue
-                self._ue2 += ue * ue
+                if self.state == FaultClass.LOSS_OF_EFFECTIVENESS:
+                    # for the effectiveness that fits the window, gamma u = ue: read by
+                    # _coasting_gain under this class only (constant within a window)
+                    self._u1 += u_prev_v
+                    self._uu += u_prev_v * u_prev_v
+                    self._u_ue += u_prev_v * ue
+                    self._ue2 += ue * ue
                 if ue < self._ue_min:
                     self._ue_min = ue
                 if ue > self._ue_max:
