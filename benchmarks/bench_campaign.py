@@ -4,6 +4,7 @@ Run from the repository root::
 
     .venv/bin/python benchmarks/bench_campaign.py --runs 1000 [--workers 2]
         [--duration 150] [--no-serial] [--pool] [--repeat K]
+    .venv/bin/python benchmarks/bench_campaign.py --runs 1000 --simultaneous
 
 The campaign cycles through the paper's normal run and its fault run (fault type 1 at
 30 s, type 2 at 90 s on actuator 1; at 20 % and 60 % of a shorter run) under the
@@ -17,6 +18,14 @@ shortens every run). It is run twice:
   sharing the cores is told apart from the cost of Dask;
 - with ``ftcnet campaign run`` machinery on a LocalCluster of ``--workers`` processes,
   storing every row in a temporary campaign folder.
+
+With ``--simultaneous`` (the Dask overhead's own measurement) only two passes run, at
+the same time, one core each: the one process (a spawned process of its own) and a
+campaign of 1 worker. Both meet the same machine, so this machine's drift between
+passes and whatever else runs cancel out of the ratio of their wall times; the side
+that finishes first keeps its core loaded, untimed, until the other is done. Printed
+beside the ratio: the CPU of Dask's processes beside the runs (scheduler, nanny and
+client in this process; the worker's event loop), which either core pays.
 
 With ``--repeat K`` the pool and Dask passes run K times, the pool first in the odd
 passes and Dask first in the even ones (the one-process pass once, first): this
@@ -51,6 +60,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 
 def _spec_text(runs: int, duration_s: float) -> str:
@@ -140,6 +150,101 @@ def _pool_pass(plan: list, workers: int) -> tuple[float, float]:
     return t1 - t0, wall
 
 
+def _one_process_side(payloads: list, ready: Any, go: Any, stop: Any, out: Any) -> None:
+    """The one-process side of ``--simultaneous``: a spawned process of its own.
+
+    It prepares, says it is ready, waits for ``go``, runs every payload one after the
+    other (timed), puts its wall time, its CPU time and its runs' summed ``wall_s`` on
+    ``out``, then goes on running the payloads again, untimed, until ``stop``: the
+    machine stays as loaded as it was until the other side has finished too.
+    """
+    from ftcnet.campaign.worker import prepare, run_one
+
+    prepare()
+    ready.set()
+    go.wait()
+    c0, t0 = time.process_time(), time.perf_counter()
+    rows = [run_one(p) for p in payloads]
+    wall = time.perf_counter() - t0
+    out.put((wall, time.process_time() - c0, sum(r["wall_s"] for r in rows),
+             sum(not r["ok"] for r in rows)))
+    k = 0
+    while not stop.is_set():  # filler, untimed
+        run_one(payloads[k % len(payloads)])
+        k += 1
+
+
+def _simultaneous_pass(spec: object, plan: list) -> None:
+    """One process and a campaign of 1 worker over the same runs at the same time.
+
+    Each has one of the 2 cores, so both meet the same machine: its drift between
+    passes (some 25 % here) and whatever else runs cancel out of their ratio. The
+    side that finishes first goes on loading its core, untimed, until the other is
+    done. Dask's processes beside the runs (scheduler, nanny and client in this
+    process; the worker's event loop) take CPU from either core; their CPU is printed
+    as a share of the one-process pass, the bound to add to the wall ratio.
+
+    Parameters
+    ----------
+    spec : ftcnet.campaign.spec.CampaignSpec
+        The campaign.
+    plan : list of ftcnet.campaign.spec.PlannedRun
+        Its runs.
+    """
+    import multiprocessing
+
+    from ftcnet.campaign.worker import prepare, run_one
+
+    ctx = multiprocessing.get_context("spawn")
+    ready, go, stop, out = ctx.Event(), ctx.Event(), ctx.Event(), ctx.Queue()
+    payloads = [p.payload() for p in plan]
+    side = ctx.Process(target=_one_process_side, args=(payloads, ready, go, stop, out),
+                       name="ftcnet-bench-one-process")
+    side.start()
+    try:
+        ready.wait()
+        prepare()
+        c0 = time.process_time()
+        go.set()
+        o, total, compute = _dask_pass(spec, plan, 1)
+        here_cpu = time.process_time() - c0
+        k = 0
+        while out.empty():  # the one process is not done: keep this core loaded
+            run_one(payloads[k % len(payloads)])
+            k += 1
+        one_wall, one_cpu, one_compute, one_failed = out.get()
+    finally:
+        stop.set()
+        side.join(30.0)
+        if side.is_alive():
+            side.kill()
+    n = len(plan)
+    sim_s = sum(p.scenario["duration_s"] for p in plan)
+    worker_cpu = sum(o.worker_cpu_s)
+    beside = 100.0 * (here_cpu + worker_cpu) / one_wall
+    runs_wall = total - o.start_s
+    print(f"at the same time, each on one core: one process {one_wall:.1f} s wall "
+          f"({n / one_wall:.3f} runs/s, {sim_s / one_wall:.0f} simulated s per s, CPU "
+          f"{one_cpu:.1f} s, {one_failed} failed); Dask, 1 worker, {total:.1f} s wall in "
+          f"all, cluster start {o.start_s:.1f} s, runs {runs_wall:.1f} s "
+          f"({n / runs_wall:.3f} runs/s), {o.failed} failed, {o.batches} batch files")
+    print(f"  the runs' own compute: {compute:.1f} s in the worker's run process, "
+          f"{one_compute:.1f} s in the one process "
+          f"({100.0 * (compute / one_compute - 1.0):+.1f} %)")
+    print(f"  Dask's CPU beside the runs: {here_cpu:.1f} s in this process (scheduler, "
+          f"nanny, client; the cluster's start included) + {worker_cpu:.1f} s in the "
+          f"worker (event loop, during the runs) = {beside:.1f} % of the one process's "
+          f"wall")
+    print(f"dask overhead against the same runs in one process, at the same time: "
+          f"{100.0 * (runs_wall - one_wall) / one_wall:+.1f} % wall, cluster start "
+          f"excluded (target <= 5 %); {100.0 * (total - one_wall) / one_wall:+.1f} % "
+          f"with it")
+    mib = 1024.0 * 1024.0
+    print("worker memory (the worker and its run process): " + ", ".join(
+        f"{r / mib:.0f} MiB resident ({pk / mib:.0f} MiB peak)"
+        for r, pk in zip(o.worker_rss_bytes, o.worker_peak_rss_bytes, strict=True)))
+
+
 def _dask_pass(spec: object, plan: list, workers: int) -> tuple:
     """Run a plan with ``ftcnet campaign run`` machinery into a temporary folder.
 
@@ -178,6 +283,9 @@ def main() -> None:
     ap.add_argument("--no-serial", action="store_true", help="skip the one-process pass")
     ap.add_argument("--pool", action="store_true",
                     help="also run the plan in a plain process pool of --workers processes")
+    ap.add_argument("--simultaneous", action="store_true",
+                    help="only the one process and a 1-worker campaign at the same time, "
+                         "one core each (the other options but --runs/--duration ignored)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="passes of the pool (with --pool) and Dask in turn; with --pool "
                          "the ratio pair by pair and its median")
@@ -204,6 +312,10 @@ def main() -> None:
           f"{args.workers} workers, {os.cpu_count()} cores, "
           f"{'compiled' if compiled else 'pure'} build (load average "
           f"{os.getloadavg()[0]:.1f})")
+    if args.simultaneous:
+        _simultaneous_pass(spec, plan)
+        print(f"load average at the end {os.getloadavg()[0]:.1f}")
+        return
 
     serial_wall = None
     serial_compute = None

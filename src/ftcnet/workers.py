@@ -71,7 +71,8 @@ def _start_worker(parent_pid: int, initializer: Any, initargs: tuple[Any, ...]) 
 
 
 def worker_pool(
-    max_workers: int, initializer: Any = None, initargs: tuple[Any, ...] = ()
+    max_workers: int, initializer: Any = None, initargs: tuple[Any, ...] = (),
+    mp_context: Any = None,
 ) -> ProcessPoolExecutor:
     """A process pool whose workers die with this process (:func:`die_with_parent`).
 
@@ -84,8 +85,12 @@ def worker_pool(
         starts (as ``ProcessPoolExecutor``'s own ``initializer``).
     initargs : tuple
         Its arguments.
+    mp_context : multiprocessing.context.BaseContext or None
+        How the workers start (``ProcessPoolExecutor``'s own ``mp_context``; None: the
+        platform's default). A process with threads of its own (a Dask worker's event
+        loop) spawns them: a fork copies locks other threads may hold.
     """
     return ProcessPoolExecutor(
-        max_workers=max_workers, initializer=_start_worker,
+        max_workers=max_workers, mp_context=mp_context, initializer=_start_worker,
         initargs=(os.getpid(), initializer, initargs),
     )

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from ftcnet.campaign.runner import WORKER_CONFIG
+
 #: A campaign of 8 runs of 4 s: two fault-free seeds, two drawn resistance faults and
 #: their fault-free twins, one run whose two loss-of-effectiveness faults overlap on
 #: actuator 1 (valid for the schema, refused by the plant when the engine is built:
@@ -82,6 +84,14 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
         proc.wait(timeout=10)
 
 
+def _env_of(config: dict[str, object]) -> dict[str, str]:
+    """Dask's environment variables for dotted config keys (DASK_A__B_C for a.b-c)."""
+    return {
+        "DASK_" + "__".join(part.upper().replace("-", "_") for part in key.split(".")):
+        str(value) for key, value in config.items()
+    }
+
+
 @contextlib.contextmanager
 def external_cluster() -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
     """A real ``dask scheduler`` and one ``dask worker`` process, stopped after.
@@ -98,10 +108,14 @@ def external_cluster() -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
     )
     worker = None
     try:
+        # started as the README tells a user to start a worker of their own cluster:
+        # with the LocalCluster's settings, a non-daemonic worker among them, so that
+        # its runs compute in a process of its own (ftcnet.campaign.runner.RunProcess)
+        env = {**os.environ, **_env_of(WORKER_CONFIG)}
         worker = subprocess.Popen(
             [dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
              "--host", "127.0.0.1", "--no-dashboard"],
-            start_new_session=True, **quiet,  # type: ignore[call-overload]
+            start_new_session=True, env=env, **quiet,  # type: ignore[call-overload]
         )
         from distributed import Client
 

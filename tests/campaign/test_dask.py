@@ -236,6 +236,8 @@ def _engine_imported() -> bool:
 
 
 def test_a_worker_that_joins_late_is_prepared_as_the_others() -> None:
+    # Dask's own LocalCluster: daemonic workers, which may not have children, compute
+    # the runs in their own task thread and import the engine themselves
     from distributed import Client, LocalCluster
 
     from ftcnet.campaign.runner import _check_workers
@@ -282,3 +284,53 @@ def test_the_local_cluster_workers_run_without_the_profiler_and_with_slow_monito
         assert p["memory_monitor"] == 1000.0
         assert p["monitor"] == 5000.0
         assert p["heartbeat"] > 0.0  # the scheduler still hears from it
+
+
+def _where() -> tuple[int, int, bool]:
+    """This process's id, its parent's, and whether it has imported the engine."""
+    return os.getpid(), os.getppid(), _engine_imported()
+
+
+def _die() -> None:
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_the_runs_compute_in_a_process_of_each_worker_s_own() -> None:
+    # the campaign's LocalCluster: each worker has its RunProcess, a child started and
+    # prepared before the first run, which the runs' annotation sends them to; the
+    # worker's own process (event loop) never imports the engine
+    from concurrent.futures.process import BrokenProcessPool
+
+    import dask
+
+    from ftcnet.campaign.runner import RUN_EXECUTOR, _check_workers, _client, _lost
+
+    client, cluster = _client(2, None)
+    try:
+        _check_workers(client, None)
+        workers: dict[str, int] = client.run(os.getpid)
+        with dask.annotate(executor=RUN_EXECUTOR):
+            futs = {a: client.submit(_where, pure=False, workers=[a]) for a in workers}
+        where = {a: f.result(timeout=60) for a, f in futs.items()}
+        for a, (pid, ppid, engine) in where.items():
+            assert pid != workers[a] and ppid == workers[a] and engine
+        assert list(client.run(_engine_imported).values()) == [False, False]
+        # a run process that dies (the OOM killer, a kill): its run is lost, not stored
+        # (BrokenProcessPool), and the worker's next run gets a new process
+        a = next(iter(workers))
+        with dask.annotate(executor=RUN_EXECUTOR):
+            dead = client.submit(_die, pure=False, workers=[a])
+        with pytest.raises(BrokenProcessPool):
+            dead.result(timeout=60)
+        assert _lost(dead) == "BrokenProcessPool"
+        with dask.annotate(executor=RUN_EXECUTOR):
+            pid, ppid, _ = client.submit(_where, pure=False, workers=[a]).result(timeout=60)
+        assert ppid == workers[a] and pid != where[a][0]
+        # the run process dies with its worker (a SIGKILL runs no cleanup)
+        child = psutil.Process(pid)
+        os.kill(workers[a], signal.SIGKILL)
+        gone, alive = psutil.wait_procs([child], timeout=30)
+        assert gone and not alive
+    finally:
+        client.close()
+        cluster.close()

@@ -25,6 +25,8 @@ import time
 import uuid
 from collections import Counter
 from collections.abc import Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,10 +37,11 @@ from ftcnet.campaign.spec import CampaignError, CampaignSpec, PlannedRun
 from ftcnet.campaign.store import CampaignStore, stored_keys
 from ftcnet.campaign.worker import prepare, run_one, worker_info
 from ftcnet.progress import CampaignProgress
+from ftcnet.workers import worker_pool
 
 __all__ = [
-    "WORKER_CONFIG", "CampaignOutcome", "PrepareWorker", "check_address", "run_campaign",
-    "run_serial",
+    "RUN_EXECUTOR", "WORKER_CONFIG", "CampaignOutcome", "PrepareWorker", "RunProcess",
+    "check_address", "run_campaign", "run_serial",
 ]
 
 #: The Dask settings of a LocalCluster of campaign workers: its worker processes (each
@@ -57,6 +60,7 @@ WORKER_CONFIG: dict[str, Any] = {
     "distributed.admin.tick.interval": "1s",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.daemon": False,
 }
 
 
@@ -86,6 +90,10 @@ class CampaignOutcome:
         Resident memory of each worker at the end.
     worker_peak_rss_bytes : list of int
         Peak resident memory of each worker process.
+    worker_cpu_s : list of float
+        CPU time of each worker process itself from the session's first look at it to
+        the end (its event loop: messages, heartbeats, monitors; the runs in its run
+        process not included), s.
     worker_compiled : list of bool
         Whether each worker ran the compiled build's engine (``FTCNET_COMPILE=1``).
     start_s : float
@@ -104,6 +112,7 @@ class CampaignOutcome:
     batches: int = 0
     worker_rss_bytes: list[int] = field(default_factory=list)
     worker_peak_rss_bytes: list[int] = field(default_factory=list)
+    worker_cpu_s: list[float] = field(default_factory=list)
     worker_compiled: list[bool] = field(default_factory=list)
     start_s: float = 0.0
     scheduler: str = ""
@@ -273,23 +282,120 @@ def _check_workers(client: Any, scheduler: str | None) -> dict[str, Any]:
     return info
 
 
+#: The name of the executor that runs a campaign's runs on every worker: one spawned
+#: process of the worker's (:class:`RunProcess`), installed by :class:`PrepareWorker`.
+RUN_EXECUTOR = "ftcnet-run"
+
+
+class RunProcess(Executor):
+    """One spawned process of a Dask worker's, where the worker's runs compute.
+
+    A run is seconds of CPU-bound Python. In the worker's own task thread it shares the
+    GIL with the worker's event loop (heartbeats, monitors, the messages of every
+    task), which the run then waits for; in a process of its own it holds its own GIL,
+    as in one process alone, and the worker's loop waits on a pipe. Dask runs a task
+    in such an executor when the task's ``executor`` annotation names it
+    (``Worker.executors``; docs/design.md §14.3). The process dies with its worker
+    (:func:`ftcnet.workers.worker_pool`), and one that died (the OOM killer, a kill)
+    is replaced at the next submission: its run fails with ``BrokenProcessPool``, a run
+    the cluster lost (not stored; ``--resume`` runs it again).
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _start(self) -> ProcessPoolExecutor:
+        import multiprocessing
+
+        return worker_pool(1, initializer=prepare, mp_context=multiprocessing.get_context("spawn"))
+
+    def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> Future[Any]:
+        """Run ``fn(*args, **kwargs)`` in the process (a new one if it died).
+
+        Parameters
+        ----------
+        fn : callable
+            A picklable callable (Dask's ``_run_task_simple`` with the task).
+        *args, **kwargs
+            Its arguments, picklable.
+
+        Returns
+        -------
+        concurrent.futures.Future
+            Its result.
+        """
+        with self._lock:
+            if self._pool is None:
+                self._pool = self._start()
+            try:
+                return self._pool.submit(fn, *args, **kwargs)
+            except BrokenProcessPool:  # the process died: a new one for this run
+                self._pool.shutdown(wait=False)
+                self._pool = self._start()
+                return self._pool.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """Stop the process.
+
+        Parameters
+        ----------
+        wait : bool
+            Wait for it to end.
+        cancel_futures : bool
+            Cancel the runs not yet started.
+        """
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
 class PrepareWorker(WorkerPlugin):
-    """A Dask worker plugin: :func:`ftcnet.campaign.worker.prepare` on every worker.
+    """A Dask worker plugin: every worker gets its :class:`RunProcess`, started and prepared.
 
     Registered once per session (:meth:`distributed.Client.register_plugin`), its
     :meth:`setup` runs on the workers already there and on each worker that joins the
-    cluster later, so that no worker's first run carries the imports into its ``wall_s``.
+    cluster later: it installs the worker's run process as the executor
+    :data:`RUN_EXECUTOR` and starts it with the imports a run needs
+    (:func:`ftcnet.campaign.worker.prepare`), so that no worker's first run carries
+    them into its ``wall_s``.
     """
 
-    def setup(self, worker: Any) -> None:
-        """Import what a run needs.
+    async def setup(self, worker: Any) -> None:
+        """Start the worker's run process and import what a run needs in it.
 
         Parameters
         ----------
         worker : distributed.Worker
             The worker the plugin is registered on.
         """
-        prepare()
+        import asyncio
+        import multiprocessing
+
+        if multiprocessing.current_process().daemon:
+            # a daemonic worker (Dask's default, `distributed.worker.daemon`) may not
+            # have children: its runs compute in its own task thread
+            worker.executors[RUN_EXECUTOR] = worker.executors["default"]
+            prepare()
+            return
+        executor = worker.executors.get(RUN_EXECUTOR)
+        if not isinstance(executor, RunProcess):
+            executor = RunProcess()
+            worker.executors[RUN_EXECUTOR] = executor
+        await asyncio.get_running_loop().run_in_executor(executor, prepare)
+
+    def teardown(self, worker: Any) -> None:
+        """Stop the worker's run process.
+
+        Parameters
+        ----------
+        worker : distributed.Worker
+            The worker the plugin is removed from.
+        """
+        executor = worker.executors.pop(RUN_EXECUTOR, None)
+        if isinstance(executor, RunProcess):
+            executor.shutdown(wait=False, cancel_futures=True)
 
 
 def run_campaign(
@@ -387,7 +493,10 @@ def _run(
     outcome.scheduler = str(client.scheduler.address)
     token = uuid.uuid4().hex[:8]
     payloads = {f"ftcnet-run-{token}-{r.index}": r.payload() for r in todo}
-    futures = client.map(run_one, list(payloads.values()), key=list(payloads), pure=False)
+    import dask
+
+    with dask.annotate(executor=RUN_EXECUTOR):  # each worker's RunProcess computes them
+        futures = client.map(run_one, list(payloads.values()), key=list(payloads), pure=False)
     completed: queue.Queue[Any] = queue.Queue()
     threading.Thread(target=_completed, args=(futures, completed), daemon=True,
                      name="ftcnet-campaign-completed").start()
@@ -430,7 +539,11 @@ def _run(
             f"{n} of {len(todo)} runs not stored: the cluster lost them ({why}; scheduler "
             f"{outcome.scheduler}); {outcome.ran} stored; --resume runs the rest"
         )
-    end_info = list(client.run(worker_info).values())
+    end = client.run(worker_info)
+    end_info = list(end.values())
     outcome.worker_rss_bytes = [int(i["rss_bytes"]) for i in end_info]
     outcome.worker_peak_rss_bytes = [int(i["peak_rss_bytes"]) for i in end_info]
+    # a worker that joined later (or was restarted) counts from its own start
+    outcome.worker_cpu_s = [float(i["cpu_s"]) - float(info.get(a, {}).get("cpu_s", 0.0))
+                            for a, i in end.items()]
     outcome.worker_compiled = [bool(i["compiled"]) for i in end_info]

@@ -261,36 +261,67 @@ def run_one(payload: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
+def _peak_rss_bytes(pid: int) -> int | None:
+    """The peak resident memory of a process of this machine (Linux's VmHWM), or None."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
 def worker_info() -> dict[str, Any]:
     """What a worker process runs and holds (called on every worker).
+
+    A campaign worker computes its runs in a process of its own
+    (:class:`ftcnet.campaign.runner.RunProcess`): the memory figures are the worker's
+    and its child processes' together.
 
     Returns
     -------
     dict[str, Any]
-        ``ftcnet_version``; ``compiled``: whether its engine is the compiled build's
-        (an extension module, ``FTCNET_COMPILE=1``), None before the engine is
-        imported; ``rss_bytes`` and ``peak_rss_bytes``: its resident and peak resident
-        memory.
+        ``ftcnet_version``; ``compiled``: whether the engine this interpreter imports
+        (the worker's and its run process's) is the compiled build's, an extension
+        module (``FTCNET_COMPILE=1``); ``rss_bytes``: the resident memory of the worker
+        and its children; ``peak_rss_bytes``: the sum of their peak resident memories
+        (a child's where the system tells it: Linux's ``/proc``, else its current);
+        ``cpu_s``: the CPU time (user + system) of the worker process itself, its
+        event loop's and task threads', its children's not included.
     """
+    import importlib.util
     import os
     import resource
-    import sys
 
     import psutil
 
-    rss = psutil.Process(os.getpid()).memory_info().rss
-    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
-    engine = sys.modules.get("ftcnet.sim.engine")
-    compiled = None if engine is None else str(engine.__file__).endswith((".so", ".pyd"))
-    return {"ftcnet_version": __version__, "compiled": compiled, "rss_bytes": int(rss),
-            "peak_rss_bytes": int(peak_kib) * 1024}
+    me = psutil.Process(os.getpid())
+    times = me.cpu_times()
+    rss = me.memory_info().rss
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
+    for child in me.children(recursive=True):
+        try:
+            now = child.memory_info().rss
+        except psutil.Error:  # ended meanwhile
+            continue
+        rss += now
+        child_peak = _peak_rss_bytes(child.pid)
+        peak += now if child_peak is None else max(child_peak, now)
+    spec = importlib.util.find_spec("ftcnet.sim.engine")
+    origin = "" if spec is None or spec.origin is None else spec.origin
+    return {"ftcnet_version": __version__, "compiled": origin.endswith((".so", ".pyd")),
+            "rss_bytes": int(rss), "peak_rss_bytes": int(peak),
+            "cpu_s": float(times.user + times.system)}
 
 
 def prepare() -> None:
     """Import what a run needs (python-control, scipy, the engine) once per process.
 
-    Run on every worker (:class:`ftcnet.campaign.runner.PrepareWorker`, also on a worker
-    that joins the cluster later), so that the first run of a worker
+    Run in every worker's run process as it starts
+    (:class:`ftcnet.campaign.runner.PrepareWorker`, also on a worker that joins the
+    cluster later), so that the first run of a worker
     does not carry seconds of imports into its ``wall_s``.
     """
     import ftcnet.analysis.scoring
