@@ -11,12 +11,16 @@ ways, one worker process each, and reads the operating system's CPU accounting
 - ``pool``: a spawned :class:`concurrent.futures.ProcessPoolExecutor` of one process;
   its process CPU;
 - ``dask defaults``: a LocalCluster of one worker with Dask's own settings;
-- ``campaign``: the LocalCluster ``ftcnet campaign run`` starts
-  (:data:`ftcnet.campaign.runner.WORKER_CONFIG`).
+- ``campaign thread``: the LocalCluster ``ftcnet campaign run`` starts
+  (:data:`ftcnet.campaign.runner.WORKER_CONFIG`), the runs in the worker's task thread
+  (as before the run process);
+- ``campaign``: the same with the runs in the worker's run process
+  (:class:`ftcnet.campaign.runner.RunProcess`), as ``ftcnet campaign run`` does.
 
-For the two Dask ways it prints the CPU of the worker's task thread (the runs), of its
-other threads (the event loop in the main thread: profiler, ticks, monitors,
-heartbeats) and of this process (scheduler, nannies, client), and the runs' wall time.
+For the Dask ways it prints the CPU of the runs (the worker's task thread, or its run
+process), of the worker's other threads (the event loop in the main thread: profiler,
+ticks, monitors, heartbeats) and of this process (scheduler, nannies, client), and the
+runs' wall time.
 The passes take the three ways in a rotating order, because this machine's speed drifts
 by some 25 % between identical passes; the summary gives, over the passes, the median
 CPU beside the runs as a share of the runs' own CPU (the cost Dask adds on the cores),
@@ -68,14 +72,32 @@ def _pool(payloads: list[dict[str, Any]]) -> dict[str, float]:
     return {"wall": wall, "runs_cpu": c1 - c0}
 
 
-def _dask(payloads: list[dict[str, Any]], campaign: bool) -> dict[str, float]:
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of this process's children (a worker's run process)."""
+    import psutil
+
+    total = 0.0
+    for c in psutil.Process().children(recursive=True):
+        try:
+            t = c.cpu_times()
+        except psutil.Error:
+            continue
+        total += t.user + t.system
+    return total
+
+
+def _dask(payloads: list[dict[str, Any]], campaign: bool,
+          run_process: bool = False) -> dict[str, float]:
+    import contextlib
+
+    import dask
     import psutil
     from distributed import Client, LocalCluster
 
-    from ftcnet.campaign.runner import _client
+    from ftcnet.campaign.runner import RUN_EXECUTOR, _check_workers, _client
     from ftcnet.campaign.worker import prepare, run_one
 
-    if campaign:
+    if campaign or run_process:
         client, cluster = _client(1, None)
     else:
         cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
@@ -84,21 +106,33 @@ def _dask(payloads: list[dict[str, Any]], campaign: bool) -> dict[str, float]:
         client = Client(cluster)
     try:
         client.wait_for_workers(1, timeout=120)
-        client.run(prepare)
+        if run_process:  # as `ftcnet campaign run`: the worker's RunProcess computes
+            _check_workers(client, None)
+        else:  # in the worker's task thread
+            client.run(prepare)
         me = psutil.Process()
         (before,) = client.run(_threads_cpu).values()
+        (child0,) = client.run(_children_cpu).values()
         c0 = me.cpu_times()
         t0 = time.perf_counter()
-        rows = client.gather(client.map(run_one, payloads, pure=False))
+        where = (dask.annotate(executor=RUN_EXECUTOR) if run_process
+                 else contextlib.nullcontext())
+        with where:
+            futures = client.map(run_one, payloads, pure=False)
+        rows = client.gather(futures)
         wall = time.perf_counter() - t0
         c1 = me.cpu_times()
         (after,) = client.run(_threads_cpu).values()
+        (child1,) = client.run(_children_cpu).values()
     finally:
         client.close()
         cluster.close()
     assert all(r["ok"] for r in rows), "a run failed"
     delta = {k: v - before.get(k, 0.0) for k, v in after.items()}
     task = sum(v for k, v in delta.items() if "Dask-Default-Threads" in k)
+    if run_process:  # the runs in the child; the task thread only waits
+        return {"wall": wall, "runs_cpu": child1 - child0, "loop_cpu": sum(delta.values()),
+                "here_cpu": (c1.user + c1.system) - (c0.user + c0.system)}
     return {"wall": wall, "runs_cpu": task, "loop_cpu": sum(delta.values()) - task,
             "here_cpu": (c1.user + c1.system) - (c0.user + c0.system)}
 
@@ -125,15 +159,16 @@ def main() -> None:
     print(f"{args.runs} runs of 150 s a way, {args.repeat} passes, "
           f"{'compiled' if compiled else 'pure'} build, {os.cpu_count()} cores "
           f"(load average {os.getloadavg()[0]:.1f})")
-    ways = ["pool", "dask defaults", "campaign"]
+    ways = ["pool", "dask defaults", "campaign thread", "campaign"]
     beside: dict[str, list[float]] = {w: [] for w in ways[1:]}
     ratio: dict[str, list[float]] = {w: [] for w in ways[1:]}
     for k in range(args.repeat):
-        order = ways[k % 3:] + ways[: k % 3]
+        order = ways[k % len(ways):] + ways[: k % len(ways)]
         got: dict[str, dict[str, float]] = {}
         for way in order:
             got[way] = (_pool(payloads) if way == "pool"
-                        else _dask(payloads, campaign=way == "campaign"))
+                        else _dask(payloads, campaign=way != "dask defaults",
+                                   run_process=way == "campaign"))
         p = got["pool"]
         print(f"pass {k + 1} ({', '.join(order)}): pool {p['wall']:.1f} s wall, "
               f"{p['runs_cpu']:.2f} s CPU")
