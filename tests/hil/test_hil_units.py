@@ -160,39 +160,3 @@ def test_simulated_winch_steps_like_the_engine_crane():
         winch.sync((k + 1) * T)
         eng.crane.step(k * T, T, volts)
         assert winch.true_length_mm() == float(eng.crane.length_mm[0])
-
-
-def test_both_ends_of_a_remote_link_send_without_nagle_delay():
-    # TCP_NODELAY on the server's accepted connection and on the client's socket: a
-    # cycle's burst of small websocket frames leaves at once (TCP's default is 0)
-    import threading
-
-    from ftcnet.hil.busspec import open_can_bus
-    from ftcnet.hil.server import server_class
-
-    srv = server_class()("127.0.0.1", 0, channel="ftcnet-test-nodelay", interface="virtual")
-    accepted: list[int] = []  # each accepted connection's option, as the handler gets it
-    real = srv.get_request
-
-    def spy():
-        conn, addr = real()
-        accepted.append(conn.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY))
-        return conn, addr
-
-    srv.get_request = spy
-    th = threading.Thread(target=srv.serve_forever, daemon=True)
-    th.start()
-    try:
-        plain = socket.create_connection(("127.0.0.1", srv.server_port))
-        assert plain.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) == 0
-        plain.close()
-        bus = open_can_bus(parse_bus(f"remote:ws://127.0.0.1:{srv.server_port}/"))
-        try:
-            assert bus.socket.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) != 0
-        finally:
-            bus.shutdown()
-        assert len(accepted) == 2 and all(accepted)
-    finally:
-        srv.shutdown()
-        srv.server_close()
-        th.join(5.0)

@@ -16,7 +16,6 @@ timestamps and order: docs/design.md §5.1; the failures: §19.2.
 
 from __future__ import annotations
 
-import contextlib
 import socket
 import time
 from collections.abc import Callable, Iterable, Mapping
@@ -35,7 +34,6 @@ __all__ = [
     "PythonCanEndpoint",
     "frame_from_message",
     "message_from_frame",
-    "no_delay",
 ]
 
 #: Interfaces whose python-can bus keeps the timestamps we send.
@@ -74,28 +72,6 @@ def _remote_socket(can_bus: can.BusABC) -> socket.socket | None:
     ):
         return sock
     return None
-
-
-def no_delay(can_bus: can.BusABC) -> None:
-    """Send each frame of a python-can-remote link at once (``TCP_NODELAY``).
-
-    A CAN frame is one small websocket frame, and a cycle's frames leave in a burst
-    (SYNC, three CMDs, their SecOC PDUs). With Nagle's algorithm, TCP's default, a
-    small segment waits while an earlier one is unacknowledged, and the receiver may
-    delay its acknowledgement: the burst's later frames then arrive late.
-    python-can-remote leaves the option unset on both ends; ftcnet sets it on its
-    clients (here) and its server (:mod:`ftcnet.hil.server`). Other buses (virtual,
-    socketcan, hardware) are left as they are.
-
-    Parameters
-    ----------
-    can_bus : can.BusABC
-        An open python-can bus.
-    """
-    sock = _remote_socket(can_bus)
-    if sock is not None and sock.family in (socket.AF_INET, socket.AF_INET6):
-        with contextlib.suppress(OSError):
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
 
 def _describe(exc: BaseException) -> str:
@@ -391,7 +367,6 @@ class PythonCanBus(FieldBus):
         sock = _remote_socket(cb)
         if sock is not None:  # a frozen server: a blocked send ends as a timeout
             sock.settimeout(self.receive_timeout_s)
-            no_delay(cb)
         return PythonCanEndpoint(self, name, index, cb, True, accept)
 
     @property

@@ -22,7 +22,6 @@ from typing import Any
 import can
 
 from ftcnet.errors import BusError, InputError
-from ftcnet.fieldbus.pycan import no_delay
 
 __all__ = ["BusSpec", "open_can_bus", "parse_bus", "port_free", "recv", "send"]
 
@@ -157,11 +156,9 @@ def open_can_bus(spec: BusSpec, *, receive_own_messages: bool = False) -> can.Bu
         opts.setdefault("preserve_timestamps", True)
     opts.setdefault("receive_own_messages", receive_own_messages)
     try:
-        can_bus = can.Bus(interface=spec.interface, channel=spec.channel, **opts)
+        return can.Bus(interface=spec.interface, channel=spec.channel, **opts)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise BusError(f"cannot open bus {spec.describe()}: {exc}") from exc
-    no_delay(can_bus)  # a remote link's frames leave at once (no Nagle delay)
-    return can_bus
 
 
 def port_free(port: int, host: str = "127.0.0.1") -> bool:

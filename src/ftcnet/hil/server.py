@@ -9,40 +9,13 @@ as a client (``remote:ws://127.0.0.1:PORT/``).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import signal
-import socket
 import sys
 import threading
 import uuid
 from types import FrameType
-from typing import Any
 
 __all__ = ["main"]
-
-
-def server_class() -> type:
-    """python-can-remote's ``RemoteServer``, each accepted link sending at once.
-
-    Its ``get_request`` sets ``TCP_NODELAY`` on every connection it accepts, as
-    :func:`ftcnet.fieldbus.pycan.no_delay` does on the clients: no frame of a cycle's
-    burst waits for the acknowledgement of the one before (docs/design.md §15.9).
-
-    Returns
-    -------
-    type
-        The server class (python-can-remote is imported here, not at module import).
-    """
-    from can_remote import RemoteServer
-
-    class NoDelayServer(RemoteServer):
-        def get_request(self) -> tuple[socket.socket, Any]:
-            conn, addr = super().get_request()
-            with contextlib.suppress(OSError):
-                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            return conn, addr
-
-    return NoDelayServer
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,9 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         sys.stderr.write(f"{p.prog}: {exc}\n")
         return 2
+    from can_remote import RemoteServer
+
     channel = args.channel or f"ftcnet-hil-{uuid.uuid4()}"
     try:
-        srv = server_class()("127.0.0.1", args.port, channel=channel, interface="virtual")
+        srv = RemoteServer("127.0.0.1", args.port, channel=channel, interface="virtual")
     except OSError as exc:
         sys.stderr.write(f"ftcnet hil server: cannot listen on 127.0.0.1:{args.port}: "
                          f"{exc.strerror or exc}\n")
