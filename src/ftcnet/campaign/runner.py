@@ -3,7 +3,8 @@
 :func:`run_campaign` plans the spec (every run validated first), skips the runs already
 stored when resuming, submits the rest to a Dask cluster (a LocalCluster of worker
 processes, or an existing cluster by its scheduler's address, checked by
-:func:`check_address`; :class:`PrepareWorker` imports the engine on every worker) and
+:func:`check_address`; :class:`PrepareWorker` gives every worker its
+:class:`RunProcess`, where its runs compute, the engine imported) and
 writes the finished rows in batches (:class:`ftcnet.campaign.store.CampaignStore`) of
 ``batch_size`` rows or ``flush_s`` seconds, and at the end; it returns a
 :class:`CampaignOutcome`. :func:`run_serial` runs a plan in this process. Only what
@@ -52,9 +53,11 @@ __all__ = [
 #: sample every 10 ms most of it, then the 20 ms event-loop tick and the 100 ms memory
 #: and 500 ms system monitors), the scheduler and nannies about 6 % of another, and the
 #: runs took 24-65 % longer than in a plain process pool; with these, about 1 % each
-#: (docs/design.md §14.3). The memory limit is still enforced, once a second. Workers of
-#: an existing cluster (``--scheduler``) are the cluster's: start them with the same
-#: settings (README, Campaigns).
+#: (docs/design.md §14.3). The memory limit is still enforced, once a second. The
+#: workers are not daemonic, so that each may have its :class:`RunProcess`, where its
+#: runs now compute with a GIL of their own. Workers of an existing cluster
+#: (``--scheduler``) are the cluster's: start them with the same settings (README,
+#: Campaigns).
 WORKER_CONFIG: dict[str, Any] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
