@@ -320,8 +320,10 @@ class RunProcess(Executor):
         ----------
         fn : callable
             A picklable callable (Dask's ``_run_task_simple`` with the task).
-        *args, **kwargs
-            Its arguments, picklable.
+        *args : Any
+            Its positional arguments, picklable.
+        **kwargs : Any
+            Its keyword arguments, picklable.
 
         Returns
         -------
