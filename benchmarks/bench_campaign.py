@@ -182,7 +182,7 @@ def _simultaneous_pass(spec: object, plan: list) -> None:
     side that finishes first goes on loading its core, untimed, until the other is
     done. Dask's processes beside the runs (scheduler, nanny and client in this
     process; the worker's event loop) take CPU from either core; their CPU is printed
-    as a share of the one-process pass, the bound to add to the wall ratio.
+    beside the wall ratio, as a share of the one-process pass.
 
     Parameters
     ----------
