@@ -283,19 +283,36 @@ def test_a_node_on_its_brake_does_not_diagnose_and_resumes_when_released() -> No
     assert node.health == FaultClass.HEALTHY
 
 
+def test_without_its_own_clock_a_node_sends_a_heartbeat_for_a_lost_sync() -> None:
+    # own_clock=False (the HIL rig's node): a period without SYNC runs no cycle; the
+    # timer sends a HEARTBEAT instead, and trips in the same 3rd period.
+    rig = Rig(configs=NodeConfig(strategy="none", own_clock=False), seed=5)
+    rig.run(3.0, lambda t: 400.0)
+    node = rig.nodes[1]
+    t0 = rig.t
+    for t in (t0, t0 + 0.01):
+        (hb,) = node.tick(t)
+        assert rig.codec.decode(hb).name == "HEARTBEAT"
+    (emcy,) = node.tick(t0 + 0.02)
+    assert rig.codec.decode(emcy).signals["fault_code"] == WATCHDOG_CODE
+    assert node.counters["own_clock_cycles"] == 0
+
+
 def test_the_sync_timeout_trips_the_watchdog() -> None:
-    # No SYNC at all (a silent coordinator): the node's own timer (tick) sends a
-    # HEARTBEAT (its sign of life) in a period without SYNC, and trips in the
-    # cmd_timeout_cycles = 3rd period without SYNC or CMD, once (one EMCY); on its
-    # brake it goes on sending a HEARTBEAT in STOPPED every period (CiA 301: the
-    # producer runs on in STOPPED), which the coordinator pauses the ropes on.
+    # No SYNC at all (a silent coordinator): the node's own timer (tick) runs the
+    # cycle on its own clock in the 1st and 2nd period without SYNC (its STATUS, the
+    # sign of life), and trips in the cmd_timeout_cycles = 3rd period without SYNC or
+    # CMD, once (one EMCY); on its brake it goes on sending a HEARTBEAT in STOPPED
+    # every period (CiA 301: the producer runs on in STOPPED), which the coordinator
+    # pauses the ropes on.
     rig = Rig(configs=NodeConfig(strategy="none"), seed=5)
     rig.run(3.0, lambda t: 400.0)
     node = rig.nodes[1]
     t0 = rig.t  # the next period: the last SYNC came at t0 - T
     for t in (t0, t0 + 0.01):  # the 1st and 2nd period without SYNC
-        (hb,) = node.tick(t)
-        assert rig.codec.decode(hb).name == "HEARTBEAT"
+        names = [rig.codec.decode(f).name for f in node.tick(t)]
+        assert "STATUS" in names
+    assert node.counters["own_clock_cycles"] == 2
     assert node.safe_state == (False, False, "")
     frames = node.tick(t0 + 0.02)  # the 3rd
     assert len(frames) == 1 and rig.codec.decode(frames[0]).signals["fault_code"] == WATCHDOG_CODE

@@ -117,10 +117,33 @@ def test_emcy_on_health_change() -> None:
     rig.keep_frames = True
     rig.run(16.0, square_reference(400.0, 600.0, 5.0))
     emcy = [rig.codec.decode(f) for f in rig.sent[0] if rig.codec.decode(f).name == "EMCY"]
-    assert len(emcy) == 1
+    # the EMCY, then the same again with each of the next emcy_repeats CONDs (a lost
+    # EMCY is not a lost diagnosis, docs/design.md §19.6)
+    cfg = rig.nodes[0].config
+    assert len(emcy) == 1 + cfg.emcy_repeats == 6
+    assert all(e.signals == emcy[0].signals for e in emcy)
     assert emcy[0].signals["fault_class"] == FaultClass.LOCK_IN_PLACE
     assert emcy[0].signals["fault_code"] == FAULT_CODES[FaultClass.LOCK_IN_PLACE]
+    assert rig.nodes[0].counters["emcy_resent"] == cfg.emcy_repeats
     assert not any(rig.codec.decode(f).name == "EMCY" for f in rig.sent[1] + rig.sent[2])
+
+
+def test_emcy_repeats_ride_with_the_cond_frames() -> None:
+    # each copy goes out in a cycle with a COND (every cond_every cycles), none in the
+    # EMCY's own cycle; emcy_repeats=0 sends the EMCY once, as CiA 301 does
+    for repeats in (0, 3):
+        rig = Rig(faults=[LockInPlace(actuator=1, onset_s=12.0)], noise_mm=1.0, seed=2,
+                  configs=NodeConfig(emcy_repeats=repeats))
+        rig.keep_frames = True
+        rig.run(16.0, square_reference(400.0, 600.0, 5.0))
+        names = []
+        for i, f in enumerate(rig.sent[0]):
+            names.append((i, rig.codec.decode(f).name))
+        emcy_at = [i for i, n in names if n == "EMCY"]
+        assert len(emcy_at) == 1 + repeats
+        for i in emcy_at[1:]:
+            # the COND of the same cycle follows its STATUS (EMCY, STATUS, COND)
+            assert [n for _, n in names[i:i + 3]] == ["EMCY", "STATUS", "COND"]
 
 
 def test_bad_commands_are_rejected_and_counted() -> None:

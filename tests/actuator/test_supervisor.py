@@ -196,7 +196,10 @@ LOSSY = ["resistance type 1", "resistance type 2", "lock-in-place", "float", "ha
 def test_fault_classified_within_delay_with_lost_syncs(
     name: str, fault: object, expected: FaultClass, max_delay_s: float
 ) -> None:
-    rig = Rig(faults=[fault], ir_noise_v=0.003, seed=2, sync_loss=0.12)
+    # (own_clock=False: no SYNC, no cycle, as the HIL rig's node runs; with its own
+    # clock a node runs the lost SYNC's cycle: test_a_lost_sync_changes_nothing_...)
+    rig = Rig(faults=[fault], ir_noise_v=0.003, seed=2, sync_loss=0.12,
+              configs=NodeConfig(own_clock=False))
     _assert_classified(rig, expected, max_delay_s)
     assert rig.syncs_lost > 0.1 * rig.cycle
     assert rig.nodes[0].counters["sync_gaps"] > 0.09 * rig.cycle
@@ -208,7 +211,8 @@ def test_no_misclassification_with_lost_syncs(seed: int) -> None:
     # SYNCs lost: nothing is classified, and the nodes identify their winches with
     # confidence all the same (seeds 0-9 checked when this was written: no class
     # change, confidence 95-98 %).
-    rig = Rig(ir_noise_v=0.003, seed=100 + seed, sync_loss=0.12)
+    rig = Rig(ir_noise_v=0.003, seed=100 + seed, sync_loss=0.12,
+              configs=NodeConfig(own_clock=False))
     if seed % 2 == 0:
         ref = ramped_square(300.0, 900.0, 40.0, 60.0, 5.0)
     else:
@@ -217,6 +221,29 @@ def test_no_misclassification_with_lost_syncs(seed: int) -> None:
     assert rig.syncs_lost > 0.1 * rig.cycle
     assert all(n.supervisor.changes == 0 for n in rig.nodes)
     assert all(n.ident.confidence_pct() > 50.0 for n in rig.nodes)
+
+
+def test_a_lost_sync_changes_nothing_on_the_nodes_own_clock() -> None:
+    # With its own clock (the default) a node runs the cycle of a period whose SYNC was
+    # lost when that period's CMD comes, before taking it: the order of a period with
+    # its SYNC. So 12 % of the SYNCs lost leave every voltage bit for bit that of the
+    # lossless rig, and no sample spans 2T (docs/design.md §19.6).
+    ref = ramped_square(300.0, 900.0, 40.0, 60.0, 5.0)
+    volts: list[list[float]] = []
+    rigs = []
+    for loss in (0.0, 0.12):
+        fault = ResistanceChange(actuator=1, onset_s=20.0, resistance_ohm=FAULT_TYPE_1_OHM)
+        rig = Rig(faults=[fault], ir_noise_v=0.003, seed=2, sync_loss=loss)
+        v: list[float] = []
+        rig.run(40.0, ref, lambda r, v=v: v.extend(n.u_v for n in r.nodes))
+        volts.append(v)
+        rigs.append(rig)
+    assert rigs[1].syncs_lost > 0.1 * rigs[1].cycle
+    assert volts[1] == volts[0]
+    node = rigs[1].nodes[0]
+    assert node.counters["sync_gaps"] == 0
+    assert node.counters["own_clock_cycles"] == rigs[1].syncs_lost
+    assert node.health == rigs[0].nodes[0].health == FaultClass.LOSS_OF_EFFECTIVENESS
 
 
 # --- the sample-by-sample float and hard-over tests (docs/design.md §18.8) -------------

@@ -134,24 +134,24 @@ def test_corruption_at_10_percent_trips_no_watchdog():
 
 
 def test_a_watchdog_trip_on_a_lossy_bus_stops_every_rope_and_raises_no_alarm():
-    # 10 % frame loss, SecOC pairs: node 3 hears neither SYNC nor CMD for 3 periods at
-    # 9.79 s and brakes (its trip EMCY lost). Its rope lost its 60 mm/s, which the
-    # winch (tau 4 s) takes seconds to regain: driving on, the others pulled 65 mm
-    # ahead (spread 69.6 mm), the coordinator detected it at 11.26 s and isolated node 3
-    # (UNKNOWN, then loss of effectiveness), a false alarm. Now the node's HEARTBEAT in
-    # STOPPED pauses every rope (SAFE_STOP) until it is OPERATIONAL again, and the
-    # spread stays below delta.
-    sc = load_scenario("paper_normal", ("duration_s=13", "seed=777", "windows=[]",
+    # 10 % frame loss, SecOC pairs: a node hears neither SYNC nor CMD for 3 periods and
+    # brakes. Its rope loses its 60 mm/s, which the winch (tau 4 s) takes seconds to
+    # regain: driving on, the others pulled 65 mm ahead (seed 777 before the nodes'
+    # own clock, node 3 at 9.79 s: spread 69.6 mm), the coordinator detected it and
+    # isolated the node (UNKNOWN, then loss of effectiveness), a false alarm. Now the
+    # node's HEARTBEAT in STOPPED pauses every rope (SAFE_STOP) until it is OPERATIONAL
+    # again, and the spread stays below delta. Seed 792: node 2 at 7.44 s.
+    sc = load_scenario("paper_normal", ("duration_s=13", "seed=792", "windows=[]",
                                         "bus.drop_prob=0.1"))
     eng = Engine(sc)
     res = eng.run()
     trips = [n.counters["watchdog_trips"] for n in eng.nodes]
-    assert trips[2] >= 1, f"no watchdog trip of node 3 to test ({trips}): pick another seed"
+    assert trips[1] >= 1, f"no watchdog trip of node 2 to test ({trips}): pick another seed"
     assert eng.coordinator.watchdog_pauses == sum(trips)
     assert [e for e in res.events if e.kind in ("detection", "isolation", "diagnosis")] == []
     y = _lengths(res)
     t = res.traces["t_s"]
-    assert np.ptp(y[:, t > 9.0], axis=0).max() < 0.5 * sc.coordinator.delta_mm
+    assert np.ptp(y[:, t > 7.0], axis=0).max() < 0.5 * sc.coordinator.delta_mm
 
 
 @pytest.mark.parametrize(("override", "message"), [
@@ -168,3 +168,23 @@ def test_a_watchdog_trip_on_a_lossy_bus_stops_every_rope_and_raises_no_alarm():
 def test_bus_fault_rules_are_checked(override, message):
     with pytest.raises(ScenarioError, match=message):
         load_scenario("paper_normal", (*SHORT, override))
+
+
+def test_a_lost_emcy_is_not_a_lost_diagnosis():
+    # The node's EMCY (and its SecOC PDU) lost: before its copies (NodeConfig.
+    # emcy_repeats, one with each of the next CONDs) the coordinator never heard the
+    # node's diagnosis of fault 1 (seed 2 of Table 2 at 10 % loss: no `diagnosis`,
+    # the paper's strategy idle until the spread reached delta, J +344 %). Now it is
+    # heard with the next COND, at most cond_every = 10 periods later (docs/design.md
+    # §19.6).
+    base = ("duration_s=33", "windows=[]")
+
+    def diagnoses(extra: tuple[str, ...]) -> list[float]:
+        res = Engine(load_scenario("paper_fault_paper", (*base, *extra))).run()
+        return [e.t_s for e in res.events if e.kind == "diagnosis" and e.node == 1]
+
+    (t_diag,) = diagnoses(())
+    ids = "[129, 145]"  # EMCY_1 and SECEMCY_1 (ftcnet.dbc)
+    lost = diagnoses((f"bus.faults=[{{kind=\"drop\",ids={ids},start_s={t_diag - 0.005},"
+                      f"end_s={t_diag + 0.005}}}]",))
+    assert len(lost) == 1 and t_diag + 0.5 * T < lost[0] < t_diag + 10.5 * T

@@ -384,7 +384,11 @@ def test_late_and_lost_syncs_raise_no_false_diagnosis(seed: int | None) -> None:
     150 s gave no detection and a largest deviation of 8.19 mm when this was written;
     here the scenario's seed and two of them: 3 (the one window of the 20 runs whose
     startup estimate, 5 windows from the prior, was off by more than loe_enter; the
-    persistence of 3 windows kept it from a diagnosis) and 17 (the 8.19 mm)."""
+    persistence of 3 windows kept it from a diagnosis) and 17 (the 8.19 mm). Since the
+    nodes' own clock (docs/design.md §19.6) a period whose SYNC is late or lost runs
+    its cycle on the node's clock when its CMD comes (or at the node's timer): no
+    sample spans 2T any more (that path is the HIL node's, own_clock=False:
+    tests/actuator/test_supervisor.py), and the late SYNC is the one ignored."""
     from ftcnet.sim.engine import Engine
 
     sets = [*LOSSY_BUS, "duration_s=60.0", "windows=[]"]
@@ -394,9 +398,10 @@ def test_late_and_lost_syncs_raise_no_false_diagnosis(seed: int | None) -> None:
     res = eng.run()
     assert [e for e in res.events if e.kind in ("diagnosis", "detection")] == []
     for node in eng.nodes:
-        assert node.counters["sync_ignored"] > 100 and node.counters["sync_gaps"] > 100
-        # ~10 % of the cycles are gaps, and the 60 s still hold ~200 windows: the
-        # identification is confident
+        assert node.counters["sync_ignored"] > 100 and node.counters["sync_gaps"] == 0
+        # ~12 % of the SYNCs late or lost: their cycles ran on the node's own clock
+        assert node.counters["own_clock_cycles"] > 0.1 * 6000
+        # and the 60 s hold their ~200 windows: the identification is confident
         assert node.ident.updates + node.ident.skipped >= 190
         assert node.ident.confidence_pct() > 50.0
     assert float(np.max(res.deviation_mm())) < 25.0

@@ -182,6 +182,16 @@ class NodeConfig:
         Cycles without an accepted CMD while SYNCs arrive (the command stale, the
         coordinator alive) after which the node goes to the same safe state
         (docs/design.md §19.5).
+    emcy_repeats : int
+        Each EMCY is sent again with the next this many COND frames (the same class,
+        code and node state; the coordinator takes a copy as one frame): a lost EMCY
+        is not a lost diagnosis (docs/design.md §19.6).
+    own_clock : bool
+        A period whose SYNC was lost runs its cycle on the node's own clock, at the
+        period's start, while the coordinator was heard within ``cmd_timeout_cycles``
+        (a drive's local clock, which SYNC only aligns); False: no SYNC, no cycle (the
+        voltage held, the next sample spanning 2T), as the HIL rig's node process runs
+        (docs/design.md §19.6).
     min_confidence_pct : float
         Identification confidence needed before the supervisor uses the estimates.
     persistence_s, recovery_s : float
@@ -252,6 +262,8 @@ class NodeConfig:
     fast_total_s: float = 0.15
     cmd_timeout_cycles: int = 3
     cmd_stale_cycles: int = 10
+    emcy_repeats: int = 5
+    own_clock: bool = True
     min_confidence_pct: float = 50.0
     persistence_s: float = 1.0
     recovery_s: float = 3.0
@@ -334,9 +346,12 @@ class NodeConfig:
             ("stale_cycles", 1, 10_000),
             ("cmd_timeout_cycles", 1, 10_000),
             ("cmd_stale_cycles", 1, 10_000),
+            ("emcy_repeats", 0, 1_000),
             ("n_nodes", 1, 15),
         ):
             require_int_in_range(name, getattr(self, name), lo, hi, w)
+        if not isinstance(self.own_clock, bool):
+            raise ParameterError(f"own_clock must be True or False, got {self.own_clock!r} ({w})")
         for name, allowed in (
             ("sync_law", SYNC_LAWS),
             ("strategy", STRATEGIES),

@@ -79,8 +79,10 @@ _COUNTERS = (
     "reconfig_skipped",
     "local_retunes",
     "emcy_repeats",
+    "emcy_resent",
     "sync_ignored",
     "sync_gaps",
+    "own_clock_cycles",
     "watchdog_trips",
 )
 
@@ -229,6 +231,12 @@ class SmartActuator:
         self._same_change = round(3.0 / c.period_s)
         self._repeat_from = 0
         self._emcy_seq = 0
+        # the last EMCY's signals, the copies of it still to send, and its cycle
+        self._emcy_last: dict[str, Any] = {}
+        self._emcy_left = 0
+        self._emcy_cycle = -1
+        self._emcy_repeats = c.emcy_repeats
+        self._own_clock = c.own_clock
         self.last_reconfig: dict[str, Any] | None = None
         # the safe state: (safe torque off, brake) applied, and why (safe_state)
         self._safety = (False, False)
@@ -329,9 +337,13 @@ class SmartActuator:
                 return []
             return self._cycle(t_s)
         if aid == self._cmd_id:
+            # the period's CMD before its SYNC (SYNC is sent first: it was lost): the
+            # node's own clock has run the cycle at the period's start by now, with the
+            # command it had (the order of a period with its SYNC)
+            outs = self._own_clock_cycle(t_s) if self._own_clock_due(t_s) else []
             if self._on_cmd(frame):
                 self._t_alive = t_s
-            return []
+            return outs
         p = self._status_rows.get(aid)
         if p is not None:
             self._on_status(p, frame)
@@ -734,6 +746,12 @@ class SmartActuator:
             e = _clip(e, lo, hi)
         # one dict of the STATUS signals, its values replaced every cycle (the codec
         # keeps nothing of it): no dict made and freed per cycle
+        if self._emcy_left and cyc % self._cond_every == 0 and self._emcy_cycle != cyc:
+            # the last EMCY again (its class, code and state), with the COND: the
+            # coordinator takes a copy of the EMCY it has as the same frame twice
+            self._emcy_left -= 1
+            self.counters["emcy_resent"] += 1
+            frames.append(codec.encode("EMCY", n, self._emcy_last, timestamp=t_s))
         sig = self._status_signals
         sig["length_mm"] = y
         sig["velocity_mm_s"] = v
@@ -769,11 +787,15 @@ class SmartActuator:
             h = self.health
             base = LOE_CODES[self._loe_kind] if h == _LOSS_OF_EFFECTIVENESS else FAULT_CODES[h]
             code = base + (self._emcy_seq & 0xF)
-        return self.codec.encode("EMCY", self.node_id, {
-            "fault_code": code,
-            "fault_class": self.health,
-            "node_state": self.state,
-        }, timestamp=t_s)
+        sig = {"fault_code": code, "fault_class": self.health, "node_state": self.state}
+        # sent again with the next emcy_repeats CONDs: an EMCY is an event, sent once
+        # by CiA 301, and one lost on a lossy bus (19 % of frame pairs with SecOC at
+        # 10 % loss) left the coordinator without the node's diagnosis for good
+        # (docs/design.md §19.6)
+        self._emcy_last = sig
+        self._emcy_left = self._emcy_repeats
+        self._emcy_cycle = self.cycle
+        return self.codec.encode("EMCY", self.node_id, sig, timestamp=t_s)
 
     # ------------------------------------------------------------------ safe state
     @property
@@ -876,6 +898,8 @@ class SmartActuator:
         t_alive = self._t_alive
         if t_alive is None or self._t_last == t_s:
             return []
+        if self._own_clock_due(t_s):
+            return self._own_clock_cycle(t_s)
         if self._safety != (False, False):
             if self._safe_reason == "watchdog":
                 # the heartbeat producer runs on in STOPPED (CiA 301): the coordinator
@@ -887,6 +911,25 @@ class SmartActuator:
             return [self.codec.encode("HEARTBEAT", self.node_id, {"node_state": self.state},
                                       timestamp=t_s)]
         return [self._trip(t_s)]
+
+    def _own_clock_due(self, t_s: float) -> bool:
+        """Whether the cycle of the period starting at ``t_s`` is the node's own clock's:
+        its SYNC has not come, a cycle ran in the period before, the coordinator was
+        heard within ``cmd_timeout_cycles`` and the node is not on its watchdog's
+        brake."""
+        t_last = self._t_last
+        t_alive = self._t_alive
+        return (
+            self._own_clock and t_last is not None and t_alive is not None
+            and 0.5 * self._T < t_s - t_last < 1.5 * self._T
+            and t_s - t_alive < (self.config.cmd_timeout_cycles - 0.5) * self._T
+            and self._safe_reason != "watchdog"
+        )
+
+    def _own_clock_cycle(self, t_s: float) -> list[Frame]:
+        """The cycle of a period whose SYNC was lost, on the node's own clock."""
+        self.counters["own_clock_cycles"] += 1
+        return self._cycle(t_s)
 
     # ------------------------------------------------------------------ strategies
     def _nominal_gains(self, eps: float) -> tuple[float, float]:
