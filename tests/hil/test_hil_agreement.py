@@ -160,9 +160,11 @@ def test_real_time_rig(bus, speed, rig_proc, tmp_path):
         # synchronisation term, and on a machine that misses many (a CI machine at load
         # 19 missed enough to raise 26 alarms) the 5 s window's J (about 1.2 mm) moves
         # by more than that. The rig measures its own clock: the figures of a loaded
-        # machine are reported, not failed.
+        # machine are reported, not failed. A few misses are enough on a 2-core CI
+        # machine: one run under 15 misses (1 %) gave J 1.598 against 1.216 mm (+31 %),
+        # so the comparison needs a rig within 3 misses (0.2 %) of keeping them all.
         misses = got["hil"]["timing"]["deadline_misses"]
-        if misses > 0.01 * 3 * n:
+        if misses > 0.002 * 3 * n:
             pytest.skip(f"{misses} deadline misses in {3 * n} STATUS frames (machine load "
                         f"{os.getloadavg()[0]:.1f}): J {windows_j(got)['all']:.3f} mm vs "
                         f"lockstep {windows_j(ref)['all']:.3f} mm and "
