@@ -86,6 +86,10 @@ def _run(args: argparse.Namespace) -> Outcome:
     spec = parse_bus(args.bus)
     speed = check_speed(args.speed)
     scenario = load_scenario(args.scenario, args.overrides)
+    if scenario.bus.secoc is not None:
+        from ftcnet.hil.secoc_io import check_freshness_dir
+
+        check_freshness_dir()  # before any process starts: exit 2 at once
     opts = RigOptions(
         scenario=args.scenario, overrides=list(args.overrides), bus=spec, speed=speed,
         drivers=_drivers(args.drivers), port=args.port, work=args.work,

@@ -35,7 +35,8 @@ def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
     Raises
     ------
     InputError
-        A ``remote`` bus without the server's URL, a bad speed or a bad scenario.
+        A ``remote`` bus without the server's URL, a bad speed, a bad scenario, or a
+        ``FTCNET_SECOC_FRESHNESS_DIR`` that is not a folder.
     """
     from ftcnet.errors import InputError
     from ftcnet.hil.busspec import parse_bus
@@ -46,7 +47,12 @@ def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
     if spec.channel is None:
         raise InputError("--bus remote needs the server's URL here: remote:ws://HOST:PORT/")
     speed = check_speed(args.speed)
-    return spec, speed, load_scenario(args.scenario, args.overrides)
+    scenario = load_scenario(args.scenario, args.overrides)
+    if scenario.bus.secoc is not None:
+        from ftcnet.hil.secoc_io import check_freshness_dir
+
+        check_freshness_dir()  # before any work: a bad folder is exit 2 at once
+    return spec, speed, scenario
 
 
 def add_rig_options(p: argparse.ArgumentParser, *, bus_required: bool) -> None:

@@ -31,6 +31,7 @@ from ftcnet.fieldbus.keys import KeyRing
 
 if TYPE_CHECKING:
     from ftcnet.fieldbus.bus import Endpoint
+    from ftcnet.fieldbus.freshness import FreshnessStore
 
 __all__ = [
     "MAC_BYTES",
@@ -194,11 +195,18 @@ class SecOCTransmitter:
     ----------
     secoc : SecOC
         Keys and MACs.
+    store : FreshnessStore | None
+        The participant's freshness file (a rig's, §20.6): the counters go on after
+        the values reserved in earlier sessions, and each block is reserved there
+        before its first value goes out. None: every session counts from 1.
     """
 
-    def __init__(self, secoc: SecOC) -> None:
+    def __init__(self, secoc: SecOC, store: FreshnessStore | None = None) -> None:
         self.secoc = secoc
         self._fv: dict[int, int] = {}
+        self._store = store
+        if store is not None:
+            self._fv.update(store.tx)
 
     def protect(self, frame: Frame) -> tuple[Frame, ...]:
         """``(frame, its cryptographic PDU)``, or ``(frame,)`` for an unprotected id.
@@ -228,6 +236,9 @@ class SecOCTransmitter:
             raise ConfigurationError(
                 f"SecOC freshness of id 0x{aid:03X} must stay below 2^32: renew the keys")
         self._fv[aid] = fv
+        st = self._store
+        if st is not None and fv > st.tx.get(aid, 0):
+            st.reserve(aid, fv)
         data = bytes(data)
         sec = bytes((fv & 0xFF,)) + s.mac(aid, data, fv) + bytes((s.link(aid, data),))
         return (frame, _new(Frame, (aid + SEC_ID_OFFSET, sec, t)))
@@ -263,6 +274,13 @@ class SecOCReceiver:
         frames of the other protected ids and their PDUs are dropped unverified (a
         participant that never sees a sender's frames has no freshness to check them
         against). None: every protected id.
+    store : FreshnessStore | None
+        The participant's freshness file (a rig's, §20.6): the last values accepted in
+        earlier sessions, below which every frame is a replay; saved as frames are
+        accepted and by :meth:`flush`. None: every session starts with no state.
+    resync_attempts : int
+        Freshness epochs tried for the first frame of an id after ``store`` gave its
+        last value (a sender may have run on by a reserved block since).
     """
 
     def __init__(
@@ -270,6 +288,7 @@ class SecOCReceiver:
         max_pending: int = 128, max_events: int = 1000,
         on_event: Callable[[SecurityEvent], None] | None = None,
         consumes: Iterable[int] | None = None, period_s: float = 0.01,
+        store: FreshnessStore | None = None, resync_attempts: int = 16,
     ) -> None:
         self.secoc = secoc
         ids = secoc.protected_ids if consumes is None else (
@@ -285,6 +304,10 @@ class SecOCReceiver:
         self.period_s = float(period_s)
         self._last: dict[int, int] = {}
         self._t: dict[int, float] = {}
+        self._store = store
+        self.resync_attempts = int(resync_attempts)
+        if store is not None:
+            self._last.update(store.rx)
         self._auth: dict[int, list[Frame]] = {}
         self._sec: dict[int, list[Frame]] = {}
         #: Accepted frames, freshness values skipped (lost), and rejections by reason.
@@ -315,8 +338,11 @@ class SecOCReceiver:
                     self._reject(lst.pop(0).timestamp, aid, reason)
 
     def flush(self) -> None:
-        """Count every half still waiting as rejected (the end of a run)."""
+        """Count every half still waiting as rejected (the end of a run); save the last
+        accepted values to the freshness file, if any."""
         self._expire(float("inf"))
+        if self._store is not None:
+            self._store.close(self._last)
 
     def receive(self, frame: Frame) -> list[Frame]:
         """The authentic frames ``frame`` completes (or ``[frame]`` for other ids).
@@ -394,17 +420,26 @@ class SecOCReceiver:
         # frame allows (two frames a period): a 24-bit MAC that fits by chance (2^-24)
         # then moves it by a few values, never by epochs (a lock-out of the sender)
         t = sec.timestamp
-        most = _FV_MAX if not last else (
-            last + 2 + int(2.0 * max(0.0, t - self._t.get(aid, t)) / self.period_s))
-        for _ in range(self.verify_attempts):
+        t_last = self._t.get(aid)
+        if t_last is None:
+            # the id's first frame: no time to bound the counter by; after a stored
+            # last value (an earlier session's), a reserved block may lie between
+            most = _FV_MAX
+            attempts = self.resync_attempts if last else self.verify_attempts
+        else:
+            most = last + 2 + int(2.0 * max(0.0, t - t_last) / self.period_s)
+            attempts = self.verify_attempts
+        for _ in range(attempts):
             if fv > most:
                 break
             if s.mac(aid, data, fv) == mac:
-                if last:
+                if t_last is not None:  # (not across sessions: a reserved block)
                     self.counts["lost"] += fv - last - 1
                 self._last[aid] = fv
                 self._t[aid] = t
                 self.counts["accepted"] += 1
+                if self._store is not None:
+                    self._store.accepted(self._last, t)
                 return _ACCEPTED
             fv += 0x100
         return _FAILED

@@ -108,7 +108,7 @@ def run_coordinator(
 
     # SecOC (§20): the coordinator consumes every frame the nodes send
     sec_tx, sec_rx = secoc_for(scenario, [s.arbitration_id for s in codec.specs
-                                          if s.sender != "COORD"])
+                                          if s.sender != "COORD"], "coordinator")
     coord.observes_raw = sec_rx is not None
 
     def take(msg: Any) -> None:

@@ -153,7 +153,8 @@ def run_node(
 
     from ftcnet.hil.secoc_io import protected, secoc_for, with_sec_ids
 
-    sec_tx, sec_rx = secoc_for(scenario, accept)  # the scenario's key file (§20)
+    # the scenario's key file (§20), the rig's freshness file (§20.6)
+    sec_tx, sec_rx = secoc_for(scenario, accept, f"node{node_id}")
     verified: deque[Any] = deque()
     accept = with_sec_ids(accept, sec_rx is not None)
     bus = open_can_bus(spec)

@@ -15,13 +15,73 @@ from typing import Any
 from ftcnet.fieldbus.frame import Frame
 from ftcnet.fieldbus.secoc import SEC_ID_OFFSET, SecOCReceiver, SecOCTransmitter
 
-__all__ = ["secoc_for", "with_sec_ids"]
+__all__ = ["FRESHNESS_DIR_ENV", "check_freshness_dir", "freshness_store", "secoc_for",
+           "with_sec_ids"]
+
+
+#: The environment variable naming the folder of the rig's freshness files (§20.6).
+FRESHNESS_DIR_ENV = "FTCNET_SECOC_FRESHNESS_DIR"
+
+
+def check_freshness_dir() -> None:
+    """Check ``FTCNET_SECOC_FRESHNESS_DIR``: unset, empty or an existing folder.
+
+    Raises
+    ------
+    ConfigurationError
+        It names something that is not a folder.
+    """
+    import os
+    from pathlib import Path
+
+    from ftcnet.errors import ConfigurationError
+
+    folder = os.environ.get(FRESHNESS_DIR_ENV, "")
+    if folder and not Path(folder).is_dir():
+        raise ConfigurationError(f"{FRESHNESS_DIR_ENV}={folder!r}: not a folder (the "
+                                 "rig's SecOC freshness files go there)")
+
+
+def freshness_store(participant: str) -> Any:
+    """The participant's :class:`~ftcnet.fieldbus.freshness.FreshnessStore` in the folder
+    ``FTCNET_SECOC_FRESHNESS_DIR`` names (``<participant>.freshness.json``), or None
+    when the variable is unset or empty.
+
+    Parameters
+    ----------
+    participant : str
+        ``"coordinator"`` or ``"node1"`` .. ``"nodeN"``.
+
+    Returns
+    -------
+    FreshnessStore | None
+        The store.
+
+    Raises
+    ------
+    ConfigurationError
+        The folder does not exist, or the participant's file is bad.
+    """
+    import os
+    from pathlib import Path
+
+    from ftcnet.fieldbus.freshness import FreshnessStore
+
+    check_freshness_dir()
+    folder = os.environ.get(FRESHNESS_DIR_ENV, "")
+    if not folder:
+        return None
+    return FreshnessStore(Path(folder) / f"{participant}.freshness.json")
 
 
 def secoc_for(
-    scenario: Any, consumes: Iterable[int],
+    scenario: Any, consumes: Iterable[int], participant: str | None = None,
 ) -> tuple[SecOCTransmitter | None, SecOCReceiver | None]:
     """The participant's SecOC sides, or ``(None, None)`` without ``[bus.secoc]``.
+
+    With ``FTCNET_SECOC_FRESHNESS_DIR`` set and a ``participant`` named, both sides keep
+    their freshness values in that participant's file across sessions
+    (:func:`freshness_store`, docs/design.md §20.6).
 
     Parameters
     ----------
@@ -29,6 +89,8 @@ def secoc_for(
         The :class:`~ftcnet.sim.scenario.Scenario`.
     consumes : Iterable[int]
         The ids of the authentic PDUs the participant receives.
+    participant : str | None
+        ``"coordinator"`` or ``"node<N>"``: the freshness file's name.
 
     Returns
     -------
@@ -38,7 +100,7 @@ def secoc_for(
     Raises
     ------
     ConfigurationError
-        The key file is missing or bad.
+        The key file is missing or bad, or the freshness folder or file is.
     """
     if scenario.bus.secoc is None:
         return None, None
@@ -49,11 +111,12 @@ def secoc_for(
     ring = KeyRing.resolve(key_path(scenario.bus.secoc.key_file))
     assert ring is not None
     secoc = SecOC(ring)
-    return SecOCTransmitter(secoc), SecOCReceiver(
+    store = None if participant is None else freshness_store(participant)
+    return SecOCTransmitter(secoc, store), SecOCReceiver(
         secoc, consumes=consumes, expire_s=0.5 * float(scenario.period_s),
         # a transport may stamp frames with wall-clock receive times at any rig speed:
         # no bound of the counter's run by time here (SecOCReceiver.period_s)
-        period_s=1e-9)
+        period_s=1e-9, store=store)
 
 
 def with_sec_ids(ids: Iterable[int], on: bool) -> list[int]:
