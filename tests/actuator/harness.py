@@ -137,12 +137,12 @@ class Rig:
         self._sync_rng = random.Random(1000 + seed)
         self.syncs_lost = 0
 
-    def cmd(self, node: int, ref: float) -> Frame:
+    def cmd(self, node: int, ref: float, t: float = 0.0) -> Frame:
         return self.codec.encode("CMD", node, {
             "reference_mm": ref, "mode": self.mode, "faulty_node": self.faulty_node,
             "fault_class": self.fault_class, "iteration": self.iteration,
             "faulty_mask": 0, "sto": 0, "brake": 0,
-        }, e2e=self.e2e)
+        }, e2e=self.e2e, timestamp=t)
 
     def step(self, ref: float) -> None:
         """One period: last period's node frames, SYNC, CMD_n (when it changed, and
@@ -152,7 +152,7 @@ class Rig:
         key = (ref, self.mode, self.faulty_node, self.fault_class, self.iteration)
         cmds: list[Frame] = []
         if key != self._last_cmd or self.cycle % self.cmd_every == 0:
-            cmds = [self.cmd(n, ref) for n in (1, 2, 3)]
+            cmds = [self.cmd(n, ref, t) for n in (1, 2, 3)]  # sent in this period
             self._last_cmd = key
         lost = self.sync_loss > 0.0 and self._sync_rng.random() < self.sync_loss
         self.syncs_lost += lost

@@ -4,6 +4,7 @@ output."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -117,33 +118,40 @@ def test_emcy_on_health_change() -> None:
     rig.keep_frames = True
     rig.run(16.0, square_reference(400.0, 600.0, 5.0))
     emcy = [rig.codec.decode(f) for f in rig.sent[0] if rig.codec.decode(f).name == "EMCY"]
-    # the EMCY, then the same again with each of the next emcy_repeats CONDs (a lost
+    # the EMCY, then the same again with each of the next emcy_copies CONDs (a lost
     # EMCY is not a lost diagnosis, docs/design.md §19.6)
     cfg = rig.nodes[0].config
-    assert len(emcy) == 1 + cfg.emcy_repeats == 6
+    assert len(emcy) == 1 + cfg.emcy_copies == 6
     assert all(e.signals == emcy[0].signals for e in emcy)
     assert emcy[0].signals["fault_class"] == FaultClass.LOCK_IN_PLACE
     assert emcy[0].signals["fault_code"] == FAULT_CODES[FaultClass.LOCK_IN_PLACE]
-    assert rig.nodes[0].counters["emcy_resent"] == cfg.emcy_repeats
+    assert rig.nodes[0].counters["emcy_resent"] == cfg.emcy_copies
     assert not any(rig.codec.decode(f).name == "EMCY" for f in rig.sent[1] + rig.sent[2])
 
 
-def test_emcy_repeats_ride_with_the_cond_frames() -> None:
-    # each copy goes out in a cycle with a COND (every cond_every cycles), none in the
-    # EMCY's own cycle; emcy_repeats=0 sends the EMCY once, as CiA 301 does
-    for repeats in (0, 3):
-        rig = Rig(faults=[LockInPlace(actuator=1, onset_s=12.0)], noise_mm=1.0, seed=2,
-                  configs=NodeConfig(emcy_repeats=repeats))
-        rig.keep_frames = True
-        rig.run(16.0, square_reference(400.0, 600.0, 5.0))
-        names = []
-        for i, f in enumerate(rig.sent[0]):
-            names.append((i, rig.codec.decode(f).name))
-        emcy_at = [i for i, n in names if n == "EMCY"]
-        assert len(emcy_at) == 1 + repeats
-        for i in emcy_at[1:]:
-            # the COND of the same cycle follows its STATUS (EMCY, STATUS, COND)
-            assert [n for _, n in names[i:i + 3]] == ["EMCY", "STATUS", "COND"]
+@pytest.mark.parametrize(("copies", "cond_every"), [(0, 10), (3, 10), (3, 1)])
+def test_emcy_copies_ride_with_the_cond_frames(copies: int, cond_every: int) -> None:
+    # each copy goes out in a cycle with a COND (every cond_every cycles), after the
+    # EMCY's own cycle and one a cycle at most; emcy_copies=0 sends the EMCY once, as
+    # CiA 301 does. With a COND every cycle the EMCY's own cycle has one too: no copy
+    # goes out in it (never EMCY, EMCY)
+    rig = Rig(faults=[LockInPlace(actuator=1, onset_s=12.0)], noise_mm=1.0, seed=2,
+              configs=NodeConfig(emcy_copies=copies, cond_every=cond_every))
+    rig.keep_frames = True
+    rig.run(16.0, square_reference(400.0, 600.0, 5.0))
+    names = [rig.codec.decode(f).name for f in rig.sent[0]]
+    emcy_at = [i for i, n in enumerate(names) if n == "EMCY"]
+    assert len(emcy_at) == 1 + copies
+    assert names[emcy_at[0] + 1] == "STATUS"
+    for i in emcy_at[1:]:
+        # a copy's cycle: EMCY, STATUS, COND (a COND cycle)
+        assert names[i + 1:i + 3] == ["STATUS", "COND"]
+    # every copy in a cycle of its own: the STATUS frames between two EMCYs
+    status_at = [i for i, n in enumerate(names) if n == "STATUS"]
+    cycles = [sum(1 for s in status_at if s < i) for i in emcy_at]
+    gaps = [b - a for a, b in itertools.pairwise(cycles)]
+    if gaps:  # the first copy with the next COND, then one with each COND
+        assert 1 <= gaps[0] <= cond_every and all(g == cond_every for g in gaps[1:])
 
 
 def test_bad_commands_are_rejected_and_counted() -> None:

@@ -172,7 +172,7 @@ def test_bus_fault_rules_are_checked(override, message):
 
 def test_a_lost_emcy_is_not_a_lost_diagnosis():
     # The node's EMCY (and its SecOC PDU) lost: before its copies (NodeConfig.
-    # emcy_repeats, one with each of the next CONDs) the coordinator never heard the
+    # emcy_copies, one with each of the next CONDs) the coordinator never heard the
     # node's diagnosis of fault 1 (seed 2 of Table 2 at 10 % loss: no `diagnosis`,
     # the paper's strategy idle until the spread reached delta, J +344 %). Now it is
     # heard with the next COND, at most cond_every = 10 periods later (docs/design.md
@@ -188,3 +188,17 @@ def test_a_lost_emcy_is_not_a_lost_diagnosis():
     lost = diagnoses((f"bus.faults=[{{kind=\"drop\",ids={ids},start_s={t_diag - 0.005},"
                       f"end_s={t_diag + 0.005}}}]",))
     assert len(lost) == 1 and t_diag + 0.5 * T < lost[0] < t_diag + 10.5 * T
+
+
+def test_a_late_cmd_is_no_lost_sync():
+    # A CMD held back to the next window reaches the nodes in the next period, before
+    # that period's SYNC: it was sent in the period before, so it says nothing of this
+    # SYNC, and the node waits for it (review of the own clock, docs/design.md §19.6:
+    # taken for a lost SYNC, it ran 882 cycles on the own clock in 30 s and the SYNC
+    # behind it was ignored). Every SYNC arrives here: no cycle on the own clock.
+    _, eng, _ = _run('{kind="delay",probability=0.1,ids=[257,258,259]}',
+                        extra=("duration_s=20",))
+    assert eng.bus.stats.delayed > 100  # CMDs held back to the next window
+    for node in eng.nodes:
+        assert node.counters["own_clock_cycles"] == 0
+        assert node.counters["sync_ignored"] == 0

@@ -399,9 +399,9 @@ def test_late_and_lost_syncs_raise_no_false_diagnosis(seed: int | None) -> None:
     assert [e for e in res.events if e.kind in ("diagnosis", "detection")] == []
     for node in eng.nodes:
         assert node.counters["sync_ignored"] > 100 and node.counters["sync_gaps"] == 0
-        # the SYNC or its SecOC PDU late or lost in ~29 % of the periods (1,720-1,798
+        # the SYNC or its SecOC PDU late or lost in ~18 % of the periods (1,059-1,106
         # of 6,000 for these seeds): their cycles ran on the node's own clock
-        assert node.counters["own_clock_cycles"] > 0.25 * 6000
+        assert node.counters["own_clock_cycles"] > 0.15 * 6000
         # and the 60 s hold their ~200 windows: the identification is confident
         assert node.ident.updates + node.ident.skipped >= 190
         assert node.ident.confidence_pct() > 50.0

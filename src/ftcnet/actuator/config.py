@@ -182,7 +182,7 @@ class NodeConfig:
         Cycles without an accepted CMD while SYNCs arrive (the command stale, the
         coordinator alive) after which the node goes to the same safe state
         (docs/design.md §19.5).
-    emcy_repeats : int
+    emcy_copies : int
         Each EMCY is sent again with the next this many COND frames (the same class,
         code and node state; the coordinator takes a copy as one frame): a lost EMCY
         is not a lost diagnosis (docs/design.md §19.6).
@@ -262,7 +262,7 @@ class NodeConfig:
     fast_total_s: float = 0.15
     cmd_timeout_cycles: int = 3
     cmd_stale_cycles: int = 10
-    emcy_repeats: int = 5
+    emcy_copies: int = 5
     own_clock: bool = True
     min_confidence_pct: float = 50.0
     persistence_s: float = 1.0
@@ -346,7 +346,7 @@ class NodeConfig:
             ("stale_cycles", 1, 10_000),
             ("cmd_timeout_cycles", 1, 10_000),
             ("cmd_stale_cycles", 1, 10_000),
-            ("emcy_repeats", 0, 1_000),
+            ("emcy_copies", 0, 1_000),
             ("n_nodes", 1, 15),
         ):
             require_int_in_range(name, getattr(self, name), lo, hi, w)

@@ -235,7 +235,7 @@ class SmartActuator:
         self._emcy_last: dict[str, Any] = {}
         self._emcy_left = 0
         self._emcy_cycle = -1
-        self._emcy_repeats = c.emcy_repeats
+        self._emcy_copies = c.emcy_copies
         self._own_clock = c.own_clock
         self.last_reconfig: dict[str, Any] | None = None
         # the safe state: (safe torque off, brake) applied, and why (safe_state)
@@ -339,8 +339,10 @@ class SmartActuator:
         if aid == self._cmd_id:
             # the period's CMD before its SYNC (SYNC is sent first: it was lost): the
             # node's own clock has run the cycle at the period's start by now, with the
-            # command it had (the order of a period with its SYNC)
-            outs = self._own_clock_cycle(t_s) if self._own_clock_due(t_s) else []
+            # command it had (the order of a period with its SYNC). A CMD sent before
+            # the period (held back to the last window) says nothing of this SYNC.
+            outs = (self._own_clock_cycle(t_s)
+                    if frame.timestamp >= t_s and self._own_clock_due(t_s) else [])
             if self._on_cmd(frame):
                 self._t_alive = t_s
             return outs
@@ -788,12 +790,12 @@ class SmartActuator:
             base = LOE_CODES[self._loe_kind] if h == _LOSS_OF_EFFECTIVENESS else FAULT_CODES[h]
             code = base + (self._emcy_seq & 0xF)
         sig = {"fault_code": code, "fault_class": self.health, "node_state": self.state}
-        # sent again with the next emcy_repeats CONDs: an EMCY is an event, sent once
+        # sent again with the next emcy_copies CONDs: an EMCY is an event, sent once
         # by CiA 301, and one lost on a lossy bus (19 % of frame pairs with SecOC at
         # 10 % loss) left the coordinator without the node's diagnosis for good
         # (docs/design.md §19.6)
         self._emcy_last = sig
-        self._emcy_left = self._emcy_repeats
+        self._emcy_left = self._emcy_copies
         self._emcy_cycle = self.cycle
         return self.codec.encode("EMCY", self.node_id, sig, timestamp=t_s)
 
