@@ -341,8 +341,10 @@ class SmartActuator:
             # node's own clock has run the cycle at the period's start by now, with the
             # command it had (the order of a period with its SYNC). A CMD sent before
             # the period (held back to the last window) says nothing of this SYNC.
+            # (the cheap tests first: with its SYNC, this period's cycle has run)
             outs = (self._own_clock_cycle(t_s)
-                    if frame.timestamp >= t_s and self._own_clock_due(t_s) else [])
+                    if self._t_last != t_s and frame.timestamp >= t_s
+                    and self._own_clock_due(t_s) else [])
             if self._on_cmd(frame):
                 self._t_alive = t_s
             return outs

@@ -81,15 +81,13 @@ def _run(args: argparse.Namespace) -> Outcome:
     from ftcnet.hil.busspec import parse_bus
     from ftcnet.hil.process import check_speed
     from ftcnet.hil.rig import RigOptions, run_rig
+    from ftcnet.hil.secoc_io import check_freshness_dir
     from ftcnet.sim.scenario import load_scenario
 
     spec = parse_bus(args.bus)
     speed = check_speed(args.speed)
     scenario = load_scenario(args.scenario, args.overrides)
-    if scenario.bus.secoc is not None:
-        from ftcnet.hil.secoc_io import check_freshness_dir
-
-        check_freshness_dir()  # before any process starts: exit 2 at once
+    check_freshness_dir(scenario)  # before any process starts: exit 2 at once
     opts = RigOptions(
         scenario=args.scenario, overrides=list(args.overrides), bus=spec, speed=speed,
         drivers=_drivers(args.drivers), port=args.port, work=args.work,

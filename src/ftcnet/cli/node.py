@@ -41,6 +41,7 @@ def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
     from ftcnet.errors import InputError
     from ftcnet.hil.busspec import parse_bus
     from ftcnet.hil.process import check_speed
+    from ftcnet.hil.secoc_io import check_freshness_dir
     from ftcnet.sim.scenario import load_scenario
 
     spec = parse_bus(args.bus)
@@ -48,10 +49,7 @@ def part_setup(args: argparse.Namespace) -> tuple[Any, float, Any]:
         raise InputError("--bus remote needs the server's URL here: remote:ws://HOST:PORT/")
     speed = check_speed(args.speed)
     scenario = load_scenario(args.scenario, args.overrides)
-    if scenario.bus.secoc is not None:
-        from ftcnet.hil.secoc_io import check_freshness_dir
-
-        check_freshness_dir()  # before any work: a bad folder is exit 2 at once
+    check_freshness_dir(scenario)  # before any work: a bad folder is exit 2 at once
     return spec, speed, scenario
 
 

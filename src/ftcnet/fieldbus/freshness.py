@@ -19,12 +19,12 @@ from pathlib import Path
 
 from ftcnet.atomic import atomic_write
 from ftcnet.errors import ConfigurationError
+from ftcnet.fieldbus.secoc import FV_MAX as _FV_MAX
 
 __all__ = ["FRESHNESS_VERSION", "FreshnessStore"]
 
 #: The file format's version.
 FRESHNESS_VERSION = 1
-_FV_MAX = 0xFFFF_FFFF
 _MAX_BYTES = 1 << 20
 
 

@@ -34,6 +34,7 @@ if TYPE_CHECKING:
     from ftcnet.fieldbus.freshness import FreshnessStore
 
 __all__ = [
+    "FV_MAX",
     "MAC_BYTES",
     "PROTECTED_MESSAGES",
     "REJECT_REASONS",
@@ -64,7 +65,9 @@ REJECT_REASONS: tuple[str, ...] = (
     "unpaired",         # a cryptographic PDU no authentic PDU came for
     "malformed",        # a cryptographic PDU of the wrong length
 )
-_FV_MAX: Final = 0xFFFF_FFFF
+#: The largest full freshness value (32 bits); the keys must be renewed before it.
+FV_MAX: Final = 0xFFFF_FFFF
+_FV_MAX: Final = FV_MAX
 _CACHE_MAX: Final = 4096
 
 

@@ -10,6 +10,7 @@ and the lockstep run see the same frames.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
 
 from ftcnet.fieldbus.frame import Frame
@@ -23,8 +24,20 @@ __all__ = ["FRESHNESS_DIR_ENV", "check_freshness_dir", "freshness_store", "secoc
 FRESHNESS_DIR_ENV = "FTCNET_SECOC_FRESHNESS_DIR"
 
 
-def check_freshness_dir() -> None:
-    """Check ``FTCNET_SECOC_FRESHNESS_DIR``: unset, empty or an existing folder.
+def check_freshness_dir(scenario: Any = None) -> Path | None:
+    """The folder ``FTCNET_SECOC_FRESHNESS_DIR`` names, checked; None when it is unset
+    or empty, or when ``scenario`` is given and has no ``[bus.secoc]`` (nothing to
+    keep).
+
+    Parameters
+    ----------
+    scenario : Any
+        The :class:`~ftcnet.sim.scenario.Scenario` about to run, or None.
+
+    Returns
+    -------
+    Path | None
+        The folder of the rig's freshness files.
 
     Raises
     ------
@@ -32,14 +45,19 @@ def check_freshness_dir() -> None:
         It names something that is not a folder.
     """
     import os
-    from pathlib import Path
 
     from ftcnet.errors import ConfigurationError
 
+    if scenario is not None and scenario.bus.secoc is None:
+        return None
     folder = os.environ.get(FRESHNESS_DIR_ENV, "")
-    if folder and not Path(folder).is_dir():
+    if not folder:
+        return None
+    d = Path(folder)
+    if not d.is_dir():
         raise ConfigurationError(f"{FRESHNESS_DIR_ENV}={folder!r}: not a folder (the "
                                  "rig's SecOC freshness files go there)")
+    return d
 
 
 def freshness_store(participant: str) -> Any:
@@ -62,16 +80,10 @@ def freshness_store(participant: str) -> Any:
     ConfigurationError
         The folder does not exist, or the participant's file is bad.
     """
-    import os
-    from pathlib import Path
-
     from ftcnet.fieldbus.freshness import FreshnessStore
 
-    check_freshness_dir()
-    folder = os.environ.get(FRESHNESS_DIR_ENV, "")
-    if not folder:
-        return None
-    return FreshnessStore(Path(folder) / f"{participant}.freshness.json")
+    d = check_freshness_dir()
+    return None if d is None else FreshnessStore(d / f"{participant}.freshness.json")
 
 
 def secoc_for(
