@@ -283,6 +283,31 @@ def test_a_node_on_its_brake_does_not_diagnose_and_resumes_when_released() -> No
     assert node.health == FaultClass.HEALTHY
 
 
+def test_released_from_a_safe_stop_a_node_restarts_its_prefilter_at_its_rope() -> None:
+    # On a 60 mm/s ramp the prefiltered reference runs about 56 mm ahead of the rope.
+    # SAFE_STOP puts the rope on its brake; the coordinator sets the reference back to
+    # the braked ropes (docs/design.md §19.5), and the RUN CMD that releases the node
+    # restarts its loop from rest at its rope with the prefilter there too: the restart
+    # is a ramp's start, its voltage that of the sensor's noise. With the prefilter
+    # left where the brake froze it, the same release drove the winch at -12 V (the
+    # supply: the prefilter fell 57 mm back to the reference at once).
+    rig = Rig(configs=NodeConfig(strategy="none"), seed=6)
+    rig.run(6.0, lambda t: 400.0 + 60.0 * t)
+    node = rig.nodes[0]
+    assert node.controller.r_f - node.y_mm > 50.0
+    rig.mode = Mode.SAFE_STOP
+    rig.run(0.5, lambda t: 760.0)
+    assert node.safe_state == (False, True, "safe_stop") and node.u_v == 0.0
+    y = node.y_mm
+    rig.mode = Mode.RUN
+    rig.step(y)  # the release: this CMD's reference at the rope
+    assert node.safe_state == (False, False, "")
+    assert node.controller.r_f == node.y_mm
+    for _ in range(20):
+        rig.step(y)
+        assert abs(node.u_v) < 3.0
+
+
 def test_without_its_own_clock_a_node_sends_a_heartbeat_for_a_lost_sync() -> None:
     # own_clock=False (the HIL rig's node): a period without SYNC runs no cycle; the
     # timer sends a HEARTBEAT instead, and trips in the same 3rd period.

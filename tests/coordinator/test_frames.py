@@ -254,3 +254,47 @@ def test_a_node_on_its_watchdogs_brake_pauses_every_rope(codec: Codec) -> None:
     reasons = [a.data["reason"] for a in c.events.of_kind("alarm")]
     assert reasons[-1] == "node OPERATIONAL again after its watchdog's stop: the ropes resume"
     assert c.events.first("detection") is None
+
+
+def test_a_pause_sets_the_reference_back_to_the_stopped_ropes(codec: Codec) -> None:
+    # The ropes stop on their brakes a ramp's lag behind the reference: here 20 mm, 2 s
+    # of the 10 mm/s ramp, at 429, 430 and 431 mm. While they stand the governor sets
+    # the profile back to the time it stood at their mean length (430 mm, t = 3 s of
+    # the ramp); the CMDs carry it, and after the pause the reference ramps on from
+    # there at the profile's rate (its slew from 0 to 1): the lag is no step for the
+    # loops (docs/design.md §19.5). Without the set-back it stood at 450 mm.
+    c = _coord(codec, length_filter_s=0.0)
+    senders = [E2ESender() for _ in range(3)]
+
+    def report(t: float, ys: list[float], v: float) -> None:
+        for node, y in enumerate(ys, start=1):
+            c.handle(codec.encode("STATUS", node,
+                                  {"length_mm": y, "velocity_mm_s": v, "voltage_v": 1.0,
+                                   "perf_index_mm_s": 10.0},
+                                  e2e=senders[node - 1]), t)
+
+    for k in range(500):
+        t = k * DT
+        report(t, [400.0 + 10.0 * t - 20.0 + d for d in (-1.0, 0.0, 1.0)], 10.0)
+        c.step(t)
+    stopped = [429.0, 430.0, 431.0]
+    c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 4}), 500 * DT)  # STOPPED
+    for k in range(500, 515):
+        report(k * DT, stopped, 0.0)
+        c.step(k * DT)
+        assert [cm.mode for cm in c.commands] == [Mode.SAFE_STOP] * 3
+    assert [cm.reference_mm for cm in c.commands] == [pytest.approx(430.0, abs=1e-9)] * 3
+    c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 5}), 515 * DT)  # OPERATIONAL
+    refs = []
+    for k in range(515, 700):
+        report(k * DT, stopped, 0.0)
+        c.step(k * DT)
+        refs.append(c.commands[0].reference_mm)
+    assert c.commands[0].mode == Mode.RUN
+    assert refs[0] == pytest.approx(430.0, abs=0.01)
+    # the rate back from 0 to 1 at the governor's slew (0.01 a cycle): 0.01 j in the
+    # j-th cycle after the release, 1 from the 100th, so in the 185 cycles the profile
+    # advances DT (0.01 (1 + ... + 99) + 86) = 1.355 s from 430 mm
+    assert refs[-1] == pytest.approx(430.0 + 10.0 * DT * (0.01 * 99 * 100 / 2 + 86),
+                                     abs=1e-6)
+    assert c.events.first("detection") is None

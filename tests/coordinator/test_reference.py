@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -135,3 +137,29 @@ def test_bad_specs_name_key_and_rule() -> None:
         ReferenceProfile.steps(0.0, [(1.0, 2.0)], max_rate_mm_s=-1.0)
     with pytest.raises(ParameterError, match="duty"):
         ReferenceProfile.square(0.0, 1.0, 1.0, 10.0, duty=1.0)
+
+
+def test_time_at_level_looks_back_over_the_monotone_stretch() -> None:
+    # The paper's wave (up 60 mm/s for 10 s, hold 5 s, down, hold): the time of a
+    # level on a ramp is its closed form t0 + (level - r0) / rate; a level beyond the
+    # stretch gives its nearest end (a hold's end, not its start), and the search never
+    # crosses a reversal or a step.
+    r = ReferenceProfile([0.0, 10.0, 15.0, 25.0, 30.0, 40.0],
+                         [300.0, 900.0, 900.0, 300.0, 300.0, 900.0])
+    assert r.time_at_mm(8.0, 540.0) == pytest.approx((540.0 - 300.0) / 60.0)
+    assert r.time_at_mm(13.0, 660.0) == pytest.approx(6.0)  # back over the hold
+    assert r.time_at_mm(20.0, 750.0) == pytest.approx(15.0 + 150.0 / 60.0)  # going down
+    assert r.time_at_mm(32.0, 330.0) == pytest.approx(30.5)
+    assert r.time_at_mm(32.0, 290.0) == 30.0  # beyond: the hold's end, before a reversal
+    assert r.time_at_mm(20.0, 950.0) == 15.0  # beyond the top: the top hold's end
+    assert r.time_at_mm(13.0, 950.0) == 13.0  # r(13) moves away from it going back
+    assert r.time_at_mm(8.0, 100.0) == 0.0  # the first knot: r is constant before it
+    assert r.time_at_mm(8.0, r.value_mm(8.0)) == 8.0
+    assert r.time_at_mm(-1.0, 500.0) == -1.0
+    assert r.time_at_mm(50.0, 600.0) == pytest.approx(35.0)  # after the last knot
+    # the cursor of value_mm is not left behind: later values are still exact
+    assert r.value_mm(36.0) == pytest.approx(660.0)
+    s = ReferenceProfile.steps(500.0, [(5.0, 800.0), (60.0, 400.0)])
+    assert s.time_at_mm(10.0, 600.0) == 10.0  # never rewound into a step
+    assert s.time_at_mm(61.0, 450.0) == 61.0
+    assert r.time_at_mm(8.0, math.nan) == 8.0

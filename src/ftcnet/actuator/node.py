@@ -411,8 +411,14 @@ class SmartActuator:
                 # SafetyOutputs) keeps its loop on: it holds the length by control,
                 # never at 0 V, where the payload would lower the rope
                 self._set_safety(False, True, "safe_stop")
-        elif mode != _SAFE_STOP and self._safe_reason == "safe_stop":
-            self._set_safety(False, False, "")  # released: the control holds it again
+        elif mode != _SAFE_STOP:
+            if self._safe_reason == "safe_stop":
+                self._set_safety(False, False, "")  # released: the control holds it
+            if self.mode == _SAFE_STOP and math.isfinite(self.y_mm):
+                # the loop from rest at the rope, its prefilter there too: the
+                # coordinator set its reference back to the stopped ropes (its
+                # _rewind), so the restart is a ramp's start, as at the run's start
+                self.controller.reset(self.y_mm, self.y_mm)
         # every node the coordinator diagnosed faulty (CMD faulty_mask): a faulty node
         # is never retuned as if it were healthy (with the nominal model), only on its
         # own confident identification

@@ -691,6 +691,8 @@ class Coordinator:
             self._ref_lag_s += (1.0 - rate) * (t_s - self._t_last if self._t_last > -math.inf
                                                else 0.0)
         self._t_last = t_s
+        if paused:
+            self._rewind(t_s)  # the profile set back to the braked ropes
         if not math.isfinite(self._ref_lag_s):
             self._ref_lag_s = 0.0
         r = self.reference.value_mm(t_s - self._ref_lag_s)
@@ -704,6 +706,29 @@ class Coordinator:
             # the others slow to the slowest (follow_band, Procedure._follow)
             ri = r + shift[i] if fmask and (fmask >> i) & 1 else r
             c.set(ri, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)
+
+    def _rewind(self, t_s: float) -> None:
+        """Rewind the reference governor to the braked ropes (a watchdog's pause).
+
+        The ropes stop on their brakes a ramp's lag behind the reference (eps times
+        the rate: about 240 mm at 60 mm/s). Resumed from there, every loop starts
+        from rest against that error, and a retuned faulty winch saturates where the
+        nominal ones do not. So while they stand, the profile is set back (the
+        governor's lag grows) to the last time it stood at their mean length, within
+        the profile's monotone stretch (:meth:`ReferenceProfile.time_at_mm`): the
+        restart is then a ramp's start from rest, as at the run's start, and each node
+        restarts its prefilter at its rope (docs/design.md §19.5).
+        """
+        total = 0.0
+        for y in self._y:
+            if not y - y == 0.0:
+                return  # a rope not measured yet (NaN, inf): nothing to rewind to
+            total += y
+        ref = self.reference
+        now = t_s - self._ref_lag_s
+        tau = ref.time_at_mm(now, total / self.n_nodes)
+        if tau < now:
+            self._ref_lag_s = t_s - tau
 
     def _check_silence(self, t_s: float) -> None:
         limit = self._timeout_cycles

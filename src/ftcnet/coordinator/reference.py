@@ -436,6 +436,62 @@ class ReferenceProfile:
         v0 = self._v[i]
         return v0 + (self._v[i + 1] - v0) * (t_s - t[i]) / (t[i + 1] - t[i])
 
+    def time_at_mm(self, t_s: float, level_mm: float) -> float:
+        """The latest time ``tau <= t_s`` at which the profile stood at ``level_mm``,
+        looked for back over the monotone stretch of r that ends at ``t_s``.
+
+        The stretch ends going back where r moved the other way or jumped (a step):
+        the profile is not rewound past a reversal, or into a step. If the level lies
+        beyond the stretch, its nearest end is returned: the latest time of the
+        stretch's value closest to the level (the end of a hold, not its start).
+
+        Parameters
+        ----------
+        t_s : float
+            The time to look back from, s.
+        level_mm : float
+            The value sought, mm.
+
+        Returns
+        -------
+        float
+            ``tau``, s, with ``tau <= t_s``; ``t_s`` itself when r(t_s) is the level or
+            moves away from it going back.
+
+        Examples
+        --------
+        >>> r = ReferenceProfile.ramp(300.0, 900.0, 0.0, 10.0)  # 60 mm/s
+        >>> r.time_at_mm(8.0, 600.0), r.time_at_mm(8.0, 100.0)
+        (5.0, 0.0)
+        """
+        t = self._t
+        v = self._v
+        i = bisect.bisect_right(t, t_s) - 1
+        if i < 0:
+            return t_s  # before the first knot: r is constant
+        tc = t_s
+        vc = self.value_mm(t_s)
+        if not (math.isfinite(level_mm) and math.isfinite(tc)) or level_mm == vc:
+            return t_s
+        d = 1.0 if vc > level_mm else -1.0  # going back, r moves by -d towards the level
+        best = tc
+        while i >= 0:
+            ti = t[i]
+            vi = v[i]
+            if ti < tc:
+                if vi != vc:  # a ramp (ti, tc]: a hold keeps best at its end
+                    if (vc - vi) * d < 0.0:
+                        break  # the profile moved the other way before
+                    if (vi - level_mm) * d <= 0.0:  # the level lies on this piece
+                        return ti + (tc - ti) * (level_mm - vi) / (vc - vi)
+                    best = ti
+                tc = ti
+                vc = vi
+            elif vi != vc:
+                break  # a step at tc: never rewound into it
+            i -= 1
+        return best
+
     def rate_mm_s(self, t_s: float) -> float:
         """dr/dt at ``t_s`` (right derivative), mm/s; 0 on holds and at steps.
 
