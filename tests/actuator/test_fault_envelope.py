@@ -308,6 +308,23 @@ def test_released_from_a_safe_stop_a_node_restarts_its_prefilter_at_its_rope() -
         assert abs(node.u_v) < 3.0
 
 
+def test_released_far_from_its_reference_a_node_keeps_its_prefilter() -> None:
+    # A reference farther from the rope than delta (25 mm) on the release was not set
+    # back to the ropes (the profile reversed, or a step): the prefilter stays where
+    # the brake froze it, so the loop goes on from the state it had.
+    rig = Rig(configs=NodeConfig(strategy="none"), seed=6)
+    rig.run(6.0, lambda t: 400.0 + 60.0 * t)
+    node = rig.nodes[0]
+    rig.mode = Mode.SAFE_STOP
+    rig.run(0.5, lambda t: 760.0)
+    frozen = node.controller.r_f
+    y = node.y_mm
+    rig.mode = Mode.RUN
+    rig.step(y + 1.5 * node.config.delta_mm)
+    assert node.safe_state == (False, False, "")
+    assert node.controller.r_f == frozen
+
+
 def test_without_its_own_clock_a_node_sends_a_heartbeat_for_a_lost_sync() -> None:
     # own_clock=False (the HIL rig's node): a period without SYNC runs no cycle; the
     # timer sends a HEARTBEAT instead, and trips in the same 3rd period.

@@ -256,13 +256,11 @@ def test_a_node_on_its_watchdogs_brake_pauses_every_rope(codec: Codec) -> None:
     assert c.events.first("detection") is None
 
 
-def test_a_pause_sets_the_reference_back_to_the_stopped_ropes(codec: Codec) -> None:
-    # The ropes stop on their brakes a ramp's lag behind the reference: here 20 mm, 2 s
-    # of the 10 mm/s ramp, at 429, 430 and 431 mm. While they stand the governor sets
-    # the profile back to the time it stood at their mean length (430 mm, t = 3 s of
-    # the ramp); the CMDs carry it, and after the pause the reference ramps on from
-    # there at the profile's rate (its slew from 0 to 1): the lag is no step for the
-    # loops (docs/design.md §19.5). Without the set-back it stood at 450 mm.
+def _paused_at(codec: Codec, stopped: list[float], release: bool = True,
+               lag_mm: float = 20.0) -> tuple[Coordinator, list[float]]:
+    """A coordinator on a 10 mm/s ramp whose ropes ran ``lag_mm`` behind it for 5 s,
+    then stopped at ``stopped`` for a watchdog's pause of 15 cycles; the CMD
+    references of the 185 cycles after the release."""
     c = _coord(codec, length_filter_s=0.0)
     senders = [E2ESender() for _ in range(3)]
 
@@ -275,26 +273,50 @@ def test_a_pause_sets_the_reference_back_to_the_stopped_ropes(codec: Codec) -> N
 
     for k in range(500):
         t = k * DT
-        report(t, [400.0 + 10.0 * t - 20.0 + d for d in (-1.0, 0.0, 1.0)], 10.0)
+        report(t, [400.0 + 10.0 * t - lag_mm + d for d in (-1.0, 0.0, 1.0)], 10.0)
         c.step(t)
-    stopped = [429.0, 430.0, 431.0]
     c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 4}), 500 * DT)  # STOPPED
     for k in range(500, 515):
         report(k * DT, stopped, 0.0)
         c.step(k * DT)
         assert [cm.mode for cm in c.commands] == [Mode.SAFE_STOP] * 3
-    assert [cm.reference_mm for cm in c.commands] == [pytest.approx(430.0, abs=1e-9)] * 3
-    c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 5}), 515 * DT)  # OPERATIONAL
-    refs = []
-    for k in range(515, 700):
-        report(k * DT, stopped, 0.0)
-        c.step(k * DT)
-        refs.append(c.commands[0].reference_mm)
-    assert c.commands[0].mode == Mode.RUN
-    assert refs[0] == pytest.approx(430.0, abs=0.01)
+    refs = [c.commands[0].reference_mm]
+    if release:
+        c.handle(codec.encode("HEARTBEAT", 2, {"node_state": 5}), 515 * DT)  # OPERATIONAL
+        for k in range(515, 700):
+            report(k * DT, stopped, 0.0)
+            c.step(k * DT)
+            refs.append(c.commands[0].reference_mm)
+        assert c.commands[0].mode == Mode.RUN
+    assert c.events.first("detection") is None
+    return c, refs
+
+
+def test_a_pause_sets_the_reference_back_to_the_stopped_ropes(codec: Codec) -> None:
+    # The ropes stop on their brakes a ramp's lag behind the reference: here about 20
+    # mm, 2 s of the 10 mm/s ramp, at 429, 430 and 431 mm; without the set-back the
+    # reference stood at 450 mm. While they stand the governor sets the profile back to
+    # the time it stood at the leading rope (431 mm, t = 3.1 s of the ramp: no rope is
+    # sent back); the CMDs carry it, and after the pause the reference ramps on from
+    # there at the profile's rate (its slew from 0 to 1): the lag is no step for the
+    # loops (docs/design.md §19.5).
+    _, refs = _paused_at(codec, [429.0, 430.0, 431.0])
+    assert refs[0] == pytest.approx(431.0, abs=1e-9)  # the last paused cycle's CMD
+    assert refs[1] == pytest.approx(431.0, abs=0.01)
     # the rate back from 0 to 1 at the governor's slew (0.01 a cycle): 0.01 j in the
     # j-th cycle after the release, 1 from the 100th, so in the 185 cycles the profile
-    # advances DT (0.01 (1 + ... + 99) + 86) = 1.355 s from 430 mm
-    assert refs[-1] == pytest.approx(430.0 + 10.0 * DT * (0.01 * 99 * 100 / 2 + 86),
+    # advances DT (0.01 (1 + ... + 99) + 86) = 1.355 s from 431 mm
+    assert refs[-1] == pytest.approx(431.0 + 10.0 * DT * (0.01 * 99 * 100 / 2 + 86),
                                      abs=1e-6)
-    assert c.events.first("detection") is None
+
+
+def test_a_pause_never_sends_a_rope_back(codec: Codec) -> None:
+    # Ropes far apart (one 120 mm behind the others, at 300, 420 and 420 mm, the
+    # reference standing at 449.9 mm): the reference is set back to the leading ropes,
+    # not to their mean (380 mm), which would send the two healthy ropes back 40 mm. A
+    # reference among the ropes (stopped at 440, 450 and 460 mm) is not moved: it stays
+    # where the pause found it, 400 + 10 * 4.99 mm.
+    _, refs = _paused_at(codec, [300.0, 420.0, 420.0], release=False)
+    assert refs[0] == pytest.approx(420.0, abs=1e-9)
+    _, refs = _paused_at(codec, [440.0, 450.0, 460.0], release=False)
+    assert refs[0] == pytest.approx(449.9, abs=1e-9)
