@@ -308,21 +308,30 @@ def test_released_from_a_safe_stop_a_node_restarts_its_prefilter_at_its_rope() -
         assert abs(node.u_v) < 3.0
 
 
-def test_released_far_from_its_reference_a_node_keeps_its_prefilter() -> None:
-    # A reference farther from the rope than delta (25 mm) on the release was not set
-    # back to the ropes (the profile reversed, or a step): the prefilter stays where
-    # the brake froze it, so the loop goes on from the state it had.
+def test_released_far_from_its_reference_a_node_starts_a_step_through_its_prefilter(
+) -> None:
+    # A reference the coordinator could not move to the ropes (a step of the profile)
+    # is, on the release, a step from rest at the rope through the prefilter, as for
+    # every other node (a choice made on each node's noisy length made them restart
+    # differently: rope 3 alone drove on at +3 V, seed 2 of paper_normal at 10 % loss,
+    # 105.30 s, docs/design.md §19.5). The prefiltered reference then moves from the
+    # rope towards the step by 1 - exp(-T / T_r) of it each cycle (T_r = 1 s; the
+    # CMD carries the reference to 0.01 mm).
     rig = Rig(configs=NodeConfig(strategy="none"), seed=6)
     rig.run(6.0, lambda t: 400.0 + 60.0 * t)
     node = rig.nodes[0]
     rig.mode = Mode.SAFE_STOP
     rig.run(0.5, lambda t: 760.0)
-    frozen = node.controller.r_f
     y = node.y_mm
+    step = 1.5 * node.config.delta_mm
     rig.mode = Mode.RUN
-    rig.step(y + 1.5 * node.config.delta_mm)
+    rig.step(y + step)
     assert node.safe_state == (False, False, "")
-    assert node.controller.r_f == frozen
+    assert node.controller.r_f == node.y_mm
+    y0 = node.y_mm
+    rig.step(y + step)
+    a = 1.0 - math.exp(-node.config.period_s / node.config.ref_filter_s)
+    assert node.controller.r_f - y0 == pytest.approx(a * (y + step - y0), abs=a * 0.005)
 
 
 def test_without_its_own_clock_a_node_sends_a_heartbeat_for_a_lost_sync() -> None:

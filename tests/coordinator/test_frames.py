@@ -320,3 +320,15 @@ def test_a_pause_never_sends_a_rope_back(codec: Codec) -> None:
     assert refs[0] == pytest.approx(420.0, abs=1e-9)
     _, refs = _paused_at(codec, [440.0, 450.0, 460.0], release=False)
     assert refs[0] == pytest.approx(449.9, abs=1e-9)
+
+
+def test_a_pause_moves_a_reference_coming_towards_the_ropes_ahead_past_them(
+        codec: Codec) -> None:
+    # The ropes stopped ahead of the reference's motion: the profile moves up at 10
+    # mm/s from 449.9 mm and the ropes stand at 470, 475 and 480 mm (they still ran
+    # the other way when braked). Going back cannot reach them; the profile is moved
+    # ahead to the time it has passed the last of them (480 mm), so every rope sees
+    # the reference at or above it, in the profile's direction: none is sent back.
+    _, refs = _paused_at(codec, [470.0, 475.0, 480.0], release=False)
+    assert refs[0] == pytest.approx(480.0, abs=1e-9)
+

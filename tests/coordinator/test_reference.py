@@ -163,3 +163,25 @@ def test_time_at_level_looks_back_over_the_monotone_stretch() -> None:
     assert s.time_at_mm(10.0, 600.0) == 10.0  # never rewound into a step
     assert s.time_at_mm(61.0, 450.0) == 61.0
     assert r.time_at_mm(8.0, math.nan) == 8.0
+
+
+def test_time_ahead_mirrors_time_at() -> None:
+    # The same wave: ahead over a ramp the closed form t0 + (level - r0) / rate, across
+    # a hold to the next ramp, the nearest end (a hold's start) when the level lies
+    # beyond, never across a step or a reversal.
+    r = ReferenceProfile([0.0, 10.0, 15.0, 25.0, 30.0, 40.0],
+                         [300.0, 900.0, 900.0, 300.0, 300.0, 900.0])
+    assert r.time_ahead_mm(2.0, 600.0) == pytest.approx(5.0)
+    assert r.time_ahead_mm(26.0, 350.0) == pytest.approx(30.0 + 50.0 / 60.0)
+    assert r.time_ahead_mm(12.0, 600.0) == pytest.approx(20.0)  # a hold, then down
+    assert r.time_ahead_mm(8.0, 950.0) == 10.0  # beyond the top: the hold's start
+    assert r.time_ahead_mm(22.0, 200.0) == 25.0
+    assert r.time_ahead_mm(2.0, 200.0) == 2.0  # r moves away from it
+    assert r.time_ahead_mm(-5.0, 360.0) == pytest.approx(1.0)  # before the first knot
+    assert r.time_ahead_mm(45.0, 950.0) == 45.0  # after the last knot: constant
+    assert r.time_ahead_mm(8.0, math.nan) == 8.0
+    s = ReferenceProfile.steps(500.0, [(5.0, 800.0), (60.0, 400.0)])
+    assert s.time_ahead_mm(1.0, 600.0) == 1.0  # never across a step
+    # both searches agree on a ramp: ahead from tau_back to r(now) is now again
+    assert r.time_ahead_mm(r.time_at_mm(8.0, 500.0), r.value_mm(8.0)) == pytest.approx(8.0)
+

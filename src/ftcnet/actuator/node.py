@@ -414,14 +414,14 @@ class SmartActuator:
         elif mode != _SAFE_STOP:
             if self._safe_reason == "safe_stop":
                 self._set_safety(False, False, "")  # released: the control holds it
-            y = self.y_mm
-            if self.mode == _SAFE_STOP and abs(ref - y) <= self.config.delta_mm:
-                # the reference near the rope (the coordinator set it back to the
-                # braked ropes after a watchdog's pause, its _rewind): the loop from
-                # rest at the rope, its prefilter there too, so the restart is a
-                # ramp's start, as at the run's start. A reference farther (no set-back:
-                # a reversal, a step) keeps the prefilter where the brake froze it.
-                self.controller.reset(y, y)
+            if self.mode == _SAFE_STOP and math.isfinite(self.y_mm):
+                # the loop from rest at the rope, its prefilter there too: the
+                # coordinator moved the reference to the braked ropes in a watchdog's
+                # pause (its _rewind), so the restart is a ramp's start, as at the
+                # run's start; a reference it could not move (a step) is then a step
+                # from rest through the prefilter. Every node alike: a choice made on
+                # each node's noisy length made them restart differently (§19.5)
+                self.controller.reset(self.y_mm, self.y_mm)
         # every node the coordinator diagnosed faulty (CMD faulty_mask): a faulty node
         # is never retuned as if it were healthy (with the nominal model), only on its
         # own confident identification

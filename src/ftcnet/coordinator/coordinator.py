@@ -708,38 +708,42 @@ class Coordinator:
             c.set(ri, mode, faulty, fclass, it, mask, (sto >> i) & 1, (brake >> i) & 1)
 
     def _rewind(self, t_s: float) -> None:
-        """Rewind the reference governor to the braked ropes (a watchdog's pause).
+        """Move the reference governor to the braked ropes (a watchdog's pause).
 
         The ropes stop on their brakes a ramp's lag behind the reference ((eps + T_r)
         times the rate: about 240 mm at 60 mm/s). Resumed from there, every loop
         starts from rest against that error, and a retuned faulty winch saturates
         where the nominal ones do not. So while they stand, the profile is set back
-        (the governor's lag grows) to the last time it stood at the leading rope (the
-        longest when the reference is above every rope, the shortest when below:
-        no rope is sent back), within the profile's monotone stretch
-        (:meth:`ReferenceProfile.time_at_mm`). A reference among the ropes stays. The
-        restart is then a ramp's start from rest, as at the run's start, and each node
-        near the new reference restarts its prefilter at its rope (docs/design.md
-        §19.5).
+        (the governor's lag grows) to the last time it stood at the leading rope: the
+        longest when the reference is above every rope, the shortest when below, so
+        that no rope is sent back (:meth:`ReferenceProfile.time_at_mm`, within the
+        profile's monotone stretch). Where the profile moves towards the ropes instead
+        (it turned while they still ran the other way), it is moved ahead to the time
+        it has passed the last of them (:meth:`ReferenceProfile.time_ahead_mm`): the
+        ropes are already there. A reference among the ropes stays. The restart is
+        then a ramp's start from rest at the ropes, as at the run's start, and each
+        node restarts its prefilter at its rope (docs/design.md §19.5).
         """
         lo = math.inf
         hi = -math.inf
         for y in self._y:
             if not y - y == 0.0:
-                return  # a rope not measured yet (NaN, inf): nothing to rewind to
+                return  # a rope not measured yet (NaN, inf): nothing to move to
             lo = min(lo, y)
             hi = max(hi, y)
         ref = self.reference
         now = t_s - self._ref_lag_s
         r = ref.value_mm(now)
         if r > hi:
-            level = hi
+            back, ahead = hi, lo
         elif r < lo:
-            level = lo
+            back, ahead = lo, hi
         else:
             return
-        tau = ref.time_at_mm(now, level)
-        if tau < now:
+        tau = ref.time_at_mm(now, back)
+        if tau == now:
+            tau = ref.time_ahead_mm(now, ahead)
+        if tau != now:
             self._ref_lag_s = t_s - tau
 
     def _check_silence(self, t_s: float) -> None:

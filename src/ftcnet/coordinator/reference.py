@@ -492,6 +492,57 @@ class ReferenceProfile:
             i -= 1
         return best
 
+    def time_ahead_mm(self, t_s: float, level_mm: float) -> float:
+        """The earliest time ``tau >= t_s`` at which the profile stands at ``level_mm``,
+        looked for ahead over the monotone stretch of r that starts at ``t_s``.
+
+        The mirror of :meth:`time_at_mm`: the stretch ends where r turns or jumps (a
+        step). If the level lies beyond it, the stretch's nearest end is returned (the
+        start of a hold, not its end).
+
+        Parameters
+        ----------
+        t_s : float
+            The time to look ahead from, s.
+        level_mm : float
+            The value sought, mm.
+
+        Returns
+        -------
+        float
+            ``tau``, s, with ``tau >= t_s``; ``t_s`` itself when r(t_s) is the level or
+            moves away from it.
+
+        Examples
+        --------
+        >>> r = ReferenceProfile.ramp(300.0, 900.0, 0.0, 10.0)  # 60 mm/s
+        >>> r.time_ahead_mm(2.0, 600.0), r.time_ahead_mm(2.0, 950.0)
+        (5.0, 10.0)
+        """
+        t = self._t
+        v = self._v
+        vc = self.value_mm(t_s)
+        if not (math.isfinite(level_mm) and math.isfinite(t_s)) or level_mm == vc:
+            return t_s
+        d = 1.0 if level_mm > vc else -1.0  # going ahead, r moves by +d towards it
+        tc = t_s
+        best = tc
+        for j in range(max(bisect.bisect_right(t, t_s), 0), self._n):
+            tj = t[j]
+            vj = v[j]
+            if tj > tc:
+                if vj != vc:  # a ramp [tc, tj): a hold keeps best at its start
+                    if (vj - vc) * d < 0.0:
+                        break  # the profile turns the other way
+                    if (vj - level_mm) * d >= 0.0:  # the level lies on this piece
+                        return tc + (tj - tc) * (level_mm - vc) / (vj - vc)
+                    best = tj
+                tc = tj
+                vc = vj
+            elif vj != vc:
+                break  # a step at tc: never advanced across it
+        return best
+
     def rate_mm_s(self, t_s: float) -> float:
         """dr/dt at ``t_s`` (right derivative), mm/s; 0 on holds and at steps.
 
