@@ -257,11 +257,15 @@ def test_a_node_on_its_watchdogs_brake_pauses_every_rope(codec: Codec) -> None:
 
 
 def _paused_at(codec: Codec, stopped: list[float], release: bool = True,
-               lag_mm: float = 20.0) -> tuple[Coordinator, list[float]]:
-    """A coordinator on a 10 mm/s ramp whose ropes ran ``lag_mm`` behind it for 5 s,
-    then stopped at ``stopped`` for a watchdog's pause of 15 cycles; the CMD
-    references of the 185 cycles after the release."""
+               lag_mm: float = 20.0, profile: ReferenceProfile | None = None,
+               ) -> tuple[Coordinator, list[float]]:
+    """A coordinator on a 10 mm/s ramp (or ``profile``) whose ropes ran ``lag_mm``
+    behind the ramp for 5 s, then stopped at ``stopped`` for a watchdog's pause of 15
+    cycles; the CMD references of the 185 cycles after the release."""
     c = _coord(codec, length_filter_s=0.0)
+    if profile is not None:
+        c = Coordinator(CoordinatorConfig(length_filter_s=0.0), profile, codec=codec,
+                        n_nodes=3)
     senders = [E2ESender() for _ in range(3)]
 
     def report(t: float, ys: list[float], v: float) -> None:
@@ -331,4 +335,16 @@ def test_a_pause_moves_a_reference_coming_towards_the_ropes_ahead_past_them(
     # the reference at or above it, in the profile's direction: none is sent back.
     _, refs = _paused_at(codec, [470.0, 475.0, 480.0], release=False)
     assert refs[0] == pytest.approx(480.0, abs=1e-9)
+
+
+def test_a_pause_on_a_peak_sets_the_reference_back_before_it_moves_it_ahead(
+        codec: Codec) -> None:
+    # The reference on the hold at the top of a wave (up to 440 mm at 4 s, held to 6
+    # s, then down) with the ropes braked below it, still rising (425, 430, 431 mm):
+    # both a set-back (to 431 mm on the way up) and a move ahead (to 425 mm on the way
+    # down) would meet them. Set back, the profile keeps its top, which the ropes then
+    # reach; moved ahead it would cut the top off. The set-back is tried first.
+    wave = ReferenceProfile([0.0, 4.0, 6.0, 10.0], [400.0, 440.0, 440.0, 400.0])
+    _, refs = _paused_at(codec, [425.0, 430.0, 431.0], release=False, profile=wave)
+    assert refs[0] == pytest.approx(431.0, abs=1e-9)
 

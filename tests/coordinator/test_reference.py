@@ -182,6 +182,11 @@ def test_time_ahead_mirrors_time_at() -> None:
     assert r.time_ahead_mm(8.0, math.nan) == 8.0
     s = ReferenceProfile.steps(500.0, [(5.0, 800.0), (60.0, 400.0)])
     assert s.time_ahead_mm(1.0, 600.0) == 1.0  # never across a step
+    # nor across a step into the ramp after it (600 -> 900 from 5 s to 10 s)
+    u = ReferenceProfile([0.0, 5.0, 5.0, 10.0], [300.0, 300.0, 600.0, 900.0])
+    assert u.time_ahead_mm(1.0, 700.0) == 1.0
+    assert u.time_ahead_mm(6.0, 780.0) == pytest.approx(8.0)  # after it, the ramp
+    assert u.time_at_mm(8.0, 400.0) == 5.0  # back: the step's end, never into it
     # both searches agree on a ramp: ahead from tau_back to r(now) is now again
     assert r.time_ahead_mm(r.time_at_mm(8.0, 500.0), r.value_mm(8.0)) == pytest.approx(8.0)
 
