@@ -262,10 +262,9 @@ def _paused_at(codec: Codec, stopped: list[float], release: bool = True,
     """A coordinator on a 10 mm/s ramp (or ``profile``) whose ropes ran ``lag_mm``
     behind the ramp for 5 s, then stopped at ``stopped`` for a watchdog's pause of 15
     cycles; the CMD references of the 185 cycles after the release."""
-    c = _coord(codec, length_filter_s=0.0)
-    if profile is not None:
-        c = Coordinator(CoordinatorConfig(length_filter_s=0.0), profile, codec=codec,
-                        n_nodes=3)
+    c = (_coord(codec, length_filter_s=0.0) if profile is None else
+         Coordinator(CoordinatorConfig(length_filter_s=0.0), profile, codec=codec,
+                     n_nodes=3))
     senders = [E2ESender() for _ in range(3)]
 
     def report(t: float, ys: list[float], v: float) -> None:

@@ -464,33 +464,7 @@ class ReferenceProfile:
         >>> r.time_at_mm(8.0, 600.0), r.time_at_mm(8.0, 100.0)
         (5.0, 0.0)
         """
-        t = self._t
-        v = self._v
-        i = bisect.bisect_right(t, t_s) - 1
-        if i < 0:
-            return t_s  # before the first knot: r is constant
-        tc = t_s
-        vc = self.value_mm(t_s)
-        if not (math.isfinite(level_mm) and math.isfinite(tc)) or level_mm == vc:
-            return t_s
-        d = 1.0 if vc > level_mm else -1.0  # going back, r moves by -d towards the level
-        best = tc
-        while i >= 0:
-            ti = t[i]
-            vi = v[i]
-            if ti < tc:
-                if vi != vc:  # a ramp (ti, tc]: a hold keeps best at its end
-                    if (vc - vi) * d < 0.0:
-                        break  # the profile moved the other way before
-                    if (vi - level_mm) * d <= 0.0:  # the level lies on this piece
-                        return ti + (tc - ti) * (level_mm - vi) / (vc - vi)
-                    best = ti
-                tc = ti
-                vc = vi
-            elif vi != vc:
-                break  # a step at tc: never rewound into it
-            i -= 1
-        return best
+        return self._walk_to(t_s, level_mm, ahead=False)
 
     def time_ahead_mm(self, t_s: float, level_mm: float) -> float:
         """The earliest time ``tau >= t_s`` at which the profile stands at ``level_mm``,
@@ -519,28 +493,42 @@ class ReferenceProfile:
         >>> r.time_ahead_mm(2.0, 600.0), r.time_ahead_mm(2.0, 950.0)
         (5.0, 10.0)
         """
+        return self._walk_to(t_s, level_mm, ahead=True)
+
+    def _walk_to(self, t_s: float, level_mm: float, *, ahead: bool) -> float:
+        """:meth:`time_at_mm` (``ahead=False``) and :meth:`time_ahead_mm`: walk the
+        knots from ``t_s`` one way until the level, a reversal or a step."""
         t = self._t
         v = self._v
         vc = self.value_mm(t_s)
         if not (math.isfinite(level_mm) and math.isfinite(t_s)) or level_mm == vc:
             return t_s
-        d = 1.0 if level_mm > vc else -1.0  # going ahead, r moves by +d towards it
-        tc = t_s
-        best = tc
-        for j in range(max(bisect.bisect_right(t, t_s), 0), self._n):
-            tj = t[j]
-            vj = v[j]
-            if tj > tc:
-                if vj != vc:  # a ramp [tc, tj): a hold keeps best at its start
-                    if (vj - vc) * d < 0.0:
-                        break  # the profile turns the other way
-                    if (vj - level_mm) * d >= 0.0:  # the level lies on this piece
-                        return tc + (tj - tc) * (level_mm - vc) / (vj - vc)
-                    best = tj
-                tc = tj
-                vc = vj
-            elif vj != vc:
-                break  # a step at tc: never advanced across it
+        e = 1.0 if level_mm > vc else -1.0  # r must move by e (times a length) to it
+        tc = best = t_s
+        k = bisect.bisect_right(t, t_s)  # the first knot after t_s
+        step = 1
+        if not ahead:
+            k -= 1  # the last knot at or before t_s (-1 before the first: r constant)
+            step = -1
+        n = self._n
+        while 0 <= k < n:
+            tk = t[k]
+            vk = v[k]
+            if tk != tc:
+                if vk != vc:  # a ramp between tc and tk; a hold keeps best nearest t_s
+                    if (vk - vc) * e < 0.0:
+                        break  # the profile moves the other way
+                    if (vk - level_mm) * e >= 0.0:  # the level lies on this piece:
+                        # interpolated from its earlier end either way
+                        if ahead:
+                            return tc + (tk - tc) * (level_mm - vc) / (vk - vc)
+                        return tk + (tc - tk) * (level_mm - vk) / (vc - vk)
+                    best = tk
+                tc = tk
+                vc = vk
+            elif vk != vc:
+                break  # a step at tc: never walked into or across it
+            k += step
         return best
 
     def rate_mm_s(self, t_s: float) -> float:
