@@ -9,8 +9,11 @@ most +25 % or at most +1 mm (whichever is larger); where the faulty drive cannot
 the reference at all (gamma below ``--follow-gamma``) the target is the spread instead
 (time above delta). A severe fault missed is also counted apart where another fault of
 the same run is active in its window (``shared``): that J change is not its own alone.
-This script reads ``DIR/report/faults.csv``, ``j_change.csv`` and
-``false_alarms.csv`` and prints those figures per class and strategy, so that the
+A total failure (lock-in-place, float, hard-over) is judged by the spread after its
+onset (the runs' ``max_deviation_after_onset_mm`` and ``above_delta_after_onset_s``):
+within delta, every rope is within delta of the faulty one.
+This script reads ``DIR/report/faults.csv``, ``j_change.csv``, ``false_alarms.csv``
+and the stored runs, and prints those figures per class and strategy, so that the
 README's envelope table is made by a command::
 
     ftcnet campaign run envelope --out results/envelope
@@ -32,6 +35,8 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+
+from ftcnet.campaign.store import read_runs
 
 LOE_KINDS = ("resistance", "loss_of_effectiveness", "friction")
 TOTAL_KINDS = ("lock_in_place", "float", "hard_over")
@@ -93,8 +98,8 @@ def targets(folder: Path, follow_gamma: float) -> dict:
     Returns
     -------
     dict
-        ``detection``, ``accommodation``, ``cannot_follow``, ``false_alarms`` tables
-        as lists of row dictionaries.
+        ``detection``, ``accommodation``, ``cannot_follow``, ``total_failures``,
+        ``false_alarms`` tables as lists of row dictionaries.
     """
     rep = folder / "report"
     faults = pd.read_csv(rep / "faults.csv")
@@ -116,7 +121,7 @@ def targets(folder: Path, follow_gamma: float) -> dict:
     allf["shared"] = _shared_window(allf)
     f0 = allf[allf["fault_index"] == 0]
     out: dict = {"detection": [], "accommodation": [], "cannot_follow": [],
-                 "false_alarms": []}
+                 "total_failures": [], "false_alarms": []}
     for (kind, strat), g in allf.groupby(["kind", "strategy"]):
         sev = g[g["severe"].fillna(False).astype(bool)]
         det = g[g["detected"].astype(bool)]
@@ -153,6 +158,21 @@ def targets(folder: Path, follow_gamma: float) -> dict:
             "spread_le_delta": float((g["above_delta_s"] <= 0.0).mean()),
             "above_delta_max_s": float(g["above_delta_s"].max()),
         })
+    # total failures, single faults: every rope within delta of the faulty one, and the
+    # healthy ones never dragged along. The spread after the onset bounds both (a
+    # spread within delta puts every rope within delta of the faulty one)
+    runs = read_runs(folder).select(
+        ["key", "max_deviation_after_onset_mm", "above_delta_after_onset_s"]).to_pandas()
+    tot = single[single["kind"].isin(TOTAL_KINDS)].merge(runs, on="key", how="left")
+    for (kind, strat), g in tot.groupby(["kind", "strategy"]):
+        spread = g["max_deviation_after_onset_mm"]
+        out["total_failures"].append({
+            "kind": kind, "strategy": strat, "runs": len(g),
+            "spread_median_mm": float(spread.median()),
+            "spread_max_mm": float(spread.max()),
+            "above_delta_runs": int((g["above_delta_after_onset_s"] > 0.0).sum()),
+            "above_delta_max_s": float(g["above_delta_after_onset_s"].max()),
+        })
     for _, r in fa.iterrows():
         out["false_alarms"].append({
             "strategy": r["strategy"], "delta_mm": r["delta_mm"],
@@ -185,6 +205,13 @@ def _markdown(t: dict) -> str:
     for r in t["cannot_follow"]:
         lines.append(f"| {r['strategy']} | {r['runs']} | {_pct(r['spread_le_delta'])} | "
                      f"{_s(r['above_delta_max_s'])} |")
+    lines += ["", "| total failure | strategy | runs | spread after onset, median | "
+              "largest | runs above delta | time above delta, max |",
+              "|---|---|---:|---:|---:|---:|---:|"]
+    for r in t["total_failures"]:
+        lines.append(f"| {r['kind']} | {r['strategy']} | {r['runs']} | "
+                     f"{r['spread_median_mm']:.1f} mm | {r['spread_max_mm']:.1f} mm | "
+                     f"{r['above_delta_runs']} | {_s(r['above_delta_max_s'])} |")
     lines += ["", "| strategy | delta | fault-free runs | false alarms | largest spread |",
               "|---|---:|---:|---:|---:|"]
     for r in t["false_alarms"]:

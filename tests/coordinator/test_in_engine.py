@@ -37,13 +37,40 @@ def test_lock_in_place_every_rope_ends_at_the_stuck_one() -> None:
     stuck = sc.faults[0].actuator
     hold = res.events_of("reconfiguration")
     assert hold and hold[0].data["action"] == "hold" and hold[0].node == stuck
-    recovery = res.events_of("recovery")
-    assert recovery, "the ropes never came back within delta"
     t = res.t_s
     y = res.lengths_mm()
-    after = t >= recovery[0].t_s
+    after = t >= hold[0].t_s
     gap = np.abs(y[after] - y[after, stuck - 1][:, None])
-    assert float(gap.max()) <= delta
+    assert float(gap.max()) <= delta  # from the response on, never beyond delta
+    assert float(gap[-1].max()) < 0.1 * delta  # and at the end at the stuck rope
+
+
+# Onset 35 s: the end of a 60 mm/s ramp, the ropes at full speed. Held by control
+# alone, the healthy ropes ran on past the faulty one by their drives' stopping
+# distance (from 56 mm/s at -12 V with tau ~ 4 s: ~43 mm): 61.5 mm (lock-in-place),
+# 45.8 mm (float), 43.9 mm (hard-over) on seed 8.
+@pytest.mark.parametrize("name", ["lock_in_place", "float", "hard_over"])
+def test_a_total_failure_at_full_speed_stops_every_rope_on_its_brake_first(name: str) -> None:
+    sc = load_scenario(name, ["faults.0.onset_s=35.0", "seed=8", "duration_s=45"])
+    res = run(sc)
+    faulty = sc.faults[0].actuator
+    kind = "reconfiguration" if name == "lock_in_place" else "safe_stop"
+    resp = res.events_of(kind)[0]
+    assert resp.node == faulty
+    if name == "lock_in_place":
+        assert resp.data["brakes_s"] == pytest.approx(5 * sc.period_s)
+    t = res.t_s
+    y = res.lengths_mm()
+    k = int(np.searchsorted(t, resp.t_s - 1e-9))
+    # the ideal brake (docs/design.md §18.3) holds each drum from the response's first
+    # CMD: the 5 cycles of SAFE_STOP leave every length unchanged, at 0 V
+    braked = slice(k, k + 5)
+    assert np.all(np.ptp(y[braked], axis=0) == 0.0)
+    for n in (1, 2, 3):
+        assert np.all(res.traces[f"u{n}_v"][braked] == 0.0)
+    after = t >= sc.faults[0].onset_s
+    gap = np.abs(y[after] - y[after, faulty - 1][:, None])
+    assert float(gap.max()) <= sc.coordinator.delta_mm
 
 
 @pytest.mark.parametrize("name", ["float", "hard_over"])

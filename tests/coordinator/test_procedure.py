@@ -56,7 +56,14 @@ def test_an_excursion_is_a_fault_only_with_condition_data_then_hold_at_the_stuck
     det = p.events.first("detection")
     assert det is not None and det.t_s == 34 * DT
     assert p.phase is Phase.HOLDING
-    assert d.mode == Mode.HOLD and d.hold_mm == [430.0, 430.0, 430.0]
+    # every rope on its brake first (SAFE_STOP, 5 CMDs: the healthy ropes would run on
+    # past the stuck one by their drives' stopping distance), then held by control
+    modes = [d.mode]
+    for k in range(35, 41):
+        views[1].update_status(k * DT, 430.0, 0.0, 0.0, 100.0, 1.0, 20.0, 3.0)
+        modes.append(p.decide(k * DT, views, _lengths(views)).mode)
+    assert modes == [Mode.SAFE_STOP] * 5 + [Mode.HOLD] * 2
+    assert d.hold_mm == [430.0, 430.0, 430.0]
     assert d.faulty_node == 2 and d.fault_class == FaultClass.LOCK_IN_PLACE
     assert d.faulty_mask == 0b010
     assert p.episode.faults[2].evidence == "status"
@@ -133,7 +140,12 @@ def test_total_failure_of_the_accommodated_node_escalates_to_a_stop() -> None:
     assert p.episode.escalation
     d = p.decide(10 * DT, views, _lengths(views))
     assert p.phase is Phase.STOPPED
-    # every rope held at the floating rope's length, its brake engaged
+    # every rope on its brake for 5 CMDs (SAFE_STOP), then held by control at the
+    # floating rope's length, its own brake engaged for good (CMD brake)
+    assert d.mode == Mode.SAFE_STOP and d.hold_mm == [450.0, 450.0, 450.0]
+    for k in range(11, 15):
+        assert p.decide(k * DT, views, _lengths(views)).mode == Mode.SAFE_STOP
+    d = p.decide(15 * DT, views, _lengths(views))
     assert d.mode == Mode.HOLD and d.hold_mm == [450.0, 450.0, 450.0]
     assert d.fault_class == FaultClass.FLOAT
     assert (d.brake_mask, d.sto_mask) == (0b001, 0b001)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from ftcnet.errors import ScenarioError
+from ftcnet.fieldbus.enums import Mode
 from ftcnet.sim import load_scenario
 from ftcnet.sim.engine import Engine
 
@@ -88,6 +89,10 @@ def test_a_high_priority_babbler_starves_the_schedule_and_is_stopped():
     assert [_cycle(e.t_s) for e in alarm] == [k + 4] and "above" in alarm[0].data["reason"]
     stop = [e for e in res.events if e.kind == "safe_stop"]
     assert stop and _cycle(stop[0].t_s) == k + 4
+    # the safe stop lasts: SAFE_STOP to the end (never a hold by control), every rope
+    # on its brake
+    assert [eng.coordinator.command(n)[1] for n in (1, 2, 3)] == [Mode.SAFE_STOP] * 3
+    assert all(n.safe_state[1] for n in eng.nodes)
     y = _lengths(res)
     t = res.traces["t_s"]
     assert np.max(np.ptp(y[:, t >= ONSET + 0.1], axis=0)) <= sc.coordinator.delta_mm

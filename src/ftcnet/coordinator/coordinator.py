@@ -208,7 +208,9 @@ class Coordinator:
         self._foreign_min_id = 0x800  # the highest-priority unexpected id of the cycle
         self._last_id = 0x7FF  # the lowest-priority id of the database
         self._suspects = 0  # nodes silent for watchdog_cycles, not heard since
-        self._silent_failed = False  # a node silent for the status timeout (latched)
+        # every rope in a safe stop for good (latched): a node silent for the status
+        # timeout, a node lost (node_lost), a babbler above the schedule (bus_babbling)
+        self._stopped_for_good = False
         #: Nodes on their own watchdog's brake (node state STOPPED in their last EMCY or
         #: HEARTBEAT): every rope stops with them, the reference paused, until each is
         #: OPERATIONAL again (docs/design.md §19.5).
@@ -655,10 +657,10 @@ class Coordinator:
         fclass = d.fault_class
         mode = d.mode
         paused = self.stopped_nodes > 0 or t_s < self._pause_end_s
-        if self._silent_failed or paused:
-            # a node silent for the status timeout: failed for good, every rope in a
-            # safe stop (SAFE_STOP: on its brake, the procedure's hold at the failed
-            # rope's last length as the reference); or a node on its watchdog's brake:
+        if self._stopped_for_good or paused:
+            # a node silent for the status timeout or lost, or a babbler above the
+            # schedule: every rope in a safe stop for good (SAFE_STOP: on its brake, the
+            # procedure's hold as the reference); or a node on its watchdog's brake:
             # every rope on its brake until it is back (_node_state)
             mode = int(Mode.SAFE_STOP)
         hold = d.hold_mm
@@ -778,7 +780,7 @@ class Coordinator:
                     )
                 if v.silent_cycles == self._latch_cycles:
                     self.procedure.lost(v.node)
-                    self._silent_failed = True
+                    self._stopped_for_good = True
             if v.fresh:
                 v.fresh = False
                 v.missed_cycles = 0
@@ -853,6 +855,7 @@ class Coordinator:
                 for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
+        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         self.events.record(
             t_s, EventKind.SAFE_STOP, 0, FaultClass.UNKNOWN,
             stopped=[w.node for w in self.views], length_mm=list(hold),
@@ -968,6 +971,7 @@ class Coordinator:
                 for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
+        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         self.events.record(
             t_s, EventKind.SAFE_STOP, node, FaultClass.UNKNOWN,
             stopped=[w.node for w in self.views if w.node != node],

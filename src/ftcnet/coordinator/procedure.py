@@ -33,6 +33,15 @@ __all__ = ["Directive", "Episode", "Phase", "Procedure"]
 _RUN: Final = int(Mode.RUN)
 _RECONFIGURE: Final = int(Mode.RECONFIGURE)
 _HOLD: Final = int(Mode.HOLD)
+_SAFE_STOP: Final = int(Mode.SAFE_STOP)
+# A total failure (a rope locked in place, floating or running away): the CMDs of mode
+# SAFE_STOP, every rope on its brake, before the hold at the faulty rope's length. The
+# healthy ropes run on at up to the ramp's speed, and their drives stop them only with
+# the winch's time constant (at -12 V from 56 mm/s, about 43 mm), so a hold by control
+# alone overshot the faulty rope by up to 63 mm; the brakes stop them where they are.
+# Five CMDs: on a bus losing 10 % of the frames a node misses all of them once in
+# 100,000 responses (docs/design.md §17, "Every rope on its brake first").
+_BRAKE_CYCLES: Final = 5
 _HEALTHY: Final = int(FaultClass.HEALTHY)
 _LOE_VALUE: Final = int(FaultClass.LOSS_OF_EFFECTIVENESS)
 _TOTAL_FAILURE_VALUES: Final = frozenset(
@@ -320,6 +329,7 @@ class Procedure:
         self._views: Sequence[NodeView] = ()
         self._t_phase = -math.inf
         self._phase_cycles = 0
+        self._brakes_left = 0  # CMDs of SAFE_STOP before a total failure's hold
         self._strategy = config.strategy
         self._eval_cycles = config.cycles(config.evaluation_period_s)
         self._receding = config.repeat == "receding"  # (strategy "paper" only: config)
@@ -646,7 +656,13 @@ class Procedure:
         d.sto_mask = self.sto_mask
         d.brake_mask = self.brake_mask
         if phase is _HOLDING or phase is _STOPPED:
-            d.mode = _HOLD
+            if self._brakes_left > 0:
+                # a total failure's response: every rope on its brake first, for
+                # _BRAKE_CYCLES CMDs, then held by control
+                self._brakes_left -= 1
+                d.mode = _SAFE_STOP
+            else:
+                d.mode = _HOLD
             d.hold_mm = self.hold_mm
             d.iteration = 0
             d.faulty_mask = self.episode.mask
@@ -683,6 +699,7 @@ class Procedure:
         self.phase = phase
         self._t_phase = t_s
         self._phase_cycles = 0
+        self._brakes_left = 0
 
     def _eps(self) -> list[float]:
         return [v.eps_s for v in self._views]
@@ -1036,9 +1053,11 @@ class Procedure:
             self.events.record(
                 t_s, EventKind.RECONFIGURATION, j, iso.fault_class,
                 action="hold", safe_reference_mm=safe, eps_s=self._eps(),
-                deviation_mm=self.monitor.deviation_mm,
+                deviation_mm=self.monitor.deviation_mm, brakes_s=_BRAKE_CYCLES
+                * self.config.period_s,
             )
             self._set_phase(Phase.HOLDING, t_s)
+            self._brakes_left = _BRAKE_CYCLES
             return
         self._cut_and_brake(j)
         healthy = [w.node for w in views if w.node != j]
@@ -1054,6 +1073,7 @@ class Procedure:
             "rope held at its length",
         )
         self._set_phase(Phase.STOPPED, t_s)
+        self._brakes_left = _BRAKE_CYCLES
 
     def _cut_and_brake(self, node: int) -> None:
         """Make ``node``'s drive safe in the next CMDs: safe torque off and the winch
