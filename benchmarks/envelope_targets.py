@@ -161,8 +161,9 @@ def targets(folder: Path, follow_gamma: float) -> dict:
     # total failures, single faults: every rope within delta of the faulty one, and the
     # healthy ones never dragged along. The spread after the onset bounds both (a
     # spread within delta puts every rope within delta of the faulty one)
-    runs = read_runs(folder).select(
-        ["key", "max_deviation_after_onset_mm", "above_delta_after_onset_s"]).to_pandas()
+    # (faults.csv carries the run's above_delta_after_onset_s already; the largest
+    # spread after the onset is the stored run's)
+    runs = read_runs(folder).select(["key", "max_deviation_after_onset_mm"]).to_pandas()
     tot = single[single["kind"].isin(TOTAL_KINDS)].merge(runs, on="key", how="left")
     for (kind, strat), g in tot.groupby(["kind", "strategy"]):
         spread = g["max_deviation_after_onset_mm"]

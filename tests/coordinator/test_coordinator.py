@@ -663,19 +663,27 @@ def test_a_node_lost_before_it_reported_never_gives_a_nan_reference() -> None:
     assert all(cmd.reference_mm == pytest.approx(sent) for cmd in c.commands)
 
 
+@pytest.mark.parametrize("stopped", [False, True])
 @pytest.mark.parametrize("stop", ["node_lost", "bus_babbling"])
 def test_a_node_lost_or_a_babbler_above_the_schedule_keeps_every_rope_in_its_safe_stop(
-        stop: str) -> None:
+        stop: str, stopped: bool) -> None:
     # node_lost's and bus_babbling's commands are SAFE_STOP (every rope on its brake at
     # its last length) and stay so: the procedure's STOPPED phase alone gives HOLD, a
-    # hold by control, which the next step sent in place of the safe stop
+    # hold by control, which the next step sent in place of the safe stop; so also
+    # where the procedure had stopped already (a float's or hard-over's response)
     c = _coordinator()
     c.step(0.0)
+    if stopped:
+        c.procedure.phase = Phase.STOPPED
+        c.procedure.hold_mm = [c.commands[0].reference_mm] * 3
+        c.step(0.005)
+        assert [cmd.mode for cmd in c.commands] == [Mode.HOLD] * 3
     if stop == "node_lost":
         c.node_lost(2, 0.01, 10)
     else:
         c.bus_babbling(0.01, 40, top_id=0x000)  # above every id of the schedule
-    assert [cmd.mode for cmd in c.commands] == [Mode.SAFE_STOP] * 3
+    if not stopped:
+        assert [cmd.mode for cmd in c.commands] == [Mode.SAFE_STOP] * 3
     for k in range(2, 12):
         c.step(0.01 * k)
         assert [cmd.mode for cmd in c.commands] == [Mode.SAFE_STOP] * 3

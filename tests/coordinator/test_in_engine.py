@@ -47,7 +47,7 @@ def test_lock_in_place_every_rope_ends_at_the_stuck_one() -> None:
 
 # Onset 35 s: the end of a 60 mm/s ramp, the ropes at full speed. Held by control
 # alone, the healthy ropes ran on past the faulty one by their drives' stopping
-# distance (from 56 mm/s at -12 V with tau ~ 4 s: ~43 mm): 61.5 mm (lock-in-place),
+# distance (from 56 mm/s at -12 V with tau ~ 4 s: ~42 mm): 61.5 mm (lock-in-place),
 # 45.8 mm (float), 43.9 mm (hard-over) on seed 8.
 @pytest.mark.parametrize("name", ["lock_in_place", "float", "hard_over"])
 def test_a_total_failure_at_full_speed_stops_every_rope_on_its_brake_first(name: str) -> None:
@@ -57,8 +57,7 @@ def test_a_total_failure_at_full_speed_stops_every_rope_on_its_brake_first(name:
     kind = "reconfiguration" if name == "lock_in_place" else "safe_stop"
     resp = res.events_of(kind)[0]
     assert resp.node == faulty
-    if name == "lock_in_place":
-        assert resp.data["brakes_s"] == pytest.approx(5 * sc.period_s)
+    assert resp.data["brakes_s"] == pytest.approx(5 * sc.period_s)
     t = res.t_s
     y = res.lengths_mm()
     k = int(np.searchsorted(t, resp.t_s - 1e-9))
@@ -66,8 +65,12 @@ def test_a_total_failure_at_full_speed_stops_every_rope_on_its_brake_first(name:
     # CMD: the 5 cycles of SAFE_STOP leave every length unchanged, at 0 V
     braked = slice(k, k + 5)
     assert np.all(np.ptp(y[braked], axis=0) == 0.0)
+    # 0 V through the 5 braked cycles and the one whose cycle ran on the last SAFE_STOP
+    # before the HOLD released the brake; the hold by control drives from the next
+    healthy = [n for n in (1, 2, 3) if n != faulty]
     for n in (1, 2, 3):
-        assert np.all(res.traces[f"u{n}_v"][braked] == 0.0)
+        assert np.all(res.traces[f"u{n}_v"][k:k + 6] == 0.0)
+    assert all(res.traces[f"u{n}_v"][k + 6] != 0.0 for n in healthy)
     after = t >= sc.faults[0].onset_s
     gap = np.abs(y[after] - y[after, faulty - 1][:, None])
     assert float(gap.max()) <= sc.coordinator.delta_mm

@@ -90,7 +90,8 @@ def test_a_high_priority_babbler_starves_the_schedule_and_is_stopped():
     stop = [e for e in res.events if e.kind == "safe_stop"]
     assert stop and _cycle(stop[0].t_s) == k + 4
     # the safe stop lasts: SAFE_STOP to the end (never a hold by control), every rope
-    # on its brake
+    # on its brake (here the flood also silences every node, whose status timeout
+    # latches it too; tests/coordinator/test_coordinator.py pins bus_babbling's own)
     assert [eng.coordinator.command(n)[1] for n in (1, 2, 3)] == [Mode.SAFE_STOP] * 3
     assert all(n.safe_state[1] for n in eng.nodes)
     y = _lengths(res)

@@ -848,14 +848,14 @@ class Coordinator:
         proc = self.procedure
         if not preempts:
             return
+        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         if proc.phase is Phase.STOPPED:
-            return
+            return  # (stopped already: its hold stands)
         # each rope's last length (a rope not heard of yet: the last reference sent)
         hold = [w.length_mm if math.isfinite(w.length_mm) else self._fallback_reference(t_s)
                 for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
-        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         self.events.record(
             t_s, EventKind.SAFE_STOP, 0, FaultClass.UNKNOWN,
             stopped=[w.node for w in self.views], length_mm=list(hold),
@@ -963,15 +963,15 @@ class Coordinator:
             last_status_s=v.t_status_s if v.t_status_s > -math.inf else None,
         )
         proc = self.procedure
+        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         if proc.phase is Phase.STOPPED:
-            return
+            return  # (stopped already: its hold stands)
         proc.episode.diagnose(Isolation(node, FaultClass.UNKNOWN, "status", float(cycles)))
         # each rope's last length (a rope not heard of yet: the last reference sent)
         hold = [w.length_mm if math.isfinite(w.length_mm) else self._fallback_reference(t_s)
                 for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
-        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         self.events.record(
             t_s, EventKind.SAFE_STOP, node, FaultClass.UNKNOWN,
             stopped=[w.node for w in self.views if w.node != node],

@@ -37,10 +37,12 @@ _SAFE_STOP: Final = int(Mode.SAFE_STOP)
 # A total failure (a rope locked in place, floating or running away): the CMDs of mode
 # SAFE_STOP, every rope on its brake, before the hold at the faulty rope's length. The
 # healthy ropes run on at up to the ramp's speed, and their drives stop them only with
-# the winch's time constant (at -12 V from 56 mm/s, about 43 mm), so a hold by control
+# the winch's time constant (at -12 V from 56 mm/s, about 42 mm), so a hold by control
 # alone overshot the faulty rope by up to 63 mm; the brakes stop them where they are.
-# Five CMDs: on a bus losing 10 % of the frames a node misses all of them once in
-# 100,000 responses (docs/design.md §17, "Every rope on its brake first").
+# Five CMDs: on a bus losing 10 % of the frames, where a CMD needs its frame and its
+# SecOC PDU (19 % of the pairs lost), a node misses all five once in about 4,000
+# responses and is then held by control alone, as before (docs/design.md §17, "Every
+# rope on its brake first").
 _BRAKE_CYCLES: Final = 5
 _HEALTHY: Final = int(FaultClass.HEALTHY)
 _LOE_VALUE: Final = int(FaultClass.LOSS_OF_EFFECTIVENESS)
@@ -1065,7 +1067,7 @@ class Procedure:
             t_s, EventKind.SAFE_STOP, j, iso.fault_class,
             stopped=healthy, length_mm=[w.length_f_mm for w in views],
             safe_reference_mm=safe, safe_torque_off=bool(self.sto_mask & bit),
-            brake=True,
+            brake=True, brakes_s=_BRAKE_CYCLES * self.config.period_s,
         )
         self.events.record(
             t_s, EventKind.ALARM, j, iso.fault_class,
