@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import random
 
+import numpy as np
 import pytest
 
 from ftcnet.actuator.diagnosis import (
@@ -306,3 +307,41 @@ def test_residual_variance_is_the_noise_s_over_a_long_hold_and_raises_no_alarm()
             seen.append(det.sigma2)
     assert alarms == 0 and not det.alarm
     assert sum(seen) / len(seen) == pytest.approx((R * NOISE) ** 2, rel=0.1)
+
+
+def _rls_step(theta, P, phi, y, lam):  # type: ignore[no-untyped-def]
+    # the textbook RLS step with forgetting (numpy, written apart from the class's)
+    phi = np.asarray(phi, dtype=float)
+    P = np.asarray(P, dtype=float)
+    g = P @ phi / (lam + phi @ P @ phi)
+    theta = np.asarray(theta, dtype=float) + g * (y - phi @ theta)
+    return theta, (P - np.outer(g, phi @ P)) / lam
+
+
+def test_a_window_that_takes_tau_out_of_the_physical_region_is_dropped() -> None:
+    # Two windows from rest (the start of a ramp), then a third whose update would send
+    # tau below 0: on a 10 % lossy bus (seed 0 of paper_fault_local) such a window
+    # was clipped to tau = 0.004 s, k = 0.009, and the identifier, its covariance
+    # shrunk, settled on k 10.2 and c -2.2 (the payload's sign wrong). Dropped, the
+    # estimate and its covariance stay as they were; a physical window is taken as
+    # the textbook step computes it.
+    ident = VelocityIdentifier(period_s=0.01, window_cycles=30, forgetting=0.98,
+                               min_dv_mm_s=0.1, tau0_s=4.0, k0=9.43)
+    ident._rls(-0.87, 0.275, 0.3, 0.09)
+    ident._rls(-1.99, 0.849, 0.3, 0.53)
+    theta, P = list(ident.theta), [row[:] for row in ident.P]
+    phi = (-2.86, 1.257, 0.3)
+    # the y that would put tau at -1 s, from the textbook step
+    g = np.asarray(P) @ np.asarray(phi) / (0.98 + np.asarray(phi) @ np.asarray(P) @ phi)
+    y_bad = float(np.asarray(phi) @ theta + (-1.0 - theta[0]) / g[0])
+    assert _rls_step(theta, P, phi, y_bad, 0.98)[0][0] == pytest.approx(-1.0)
+    ident._rls(*phi, y_bad)
+    assert ident.nonphysical == 1 and ident.updates == 2
+    assert ident.theta == theta and ident.P == P
+    y_ok = float(np.asarray(phi) @ theta)  # no error: tau stays where it is
+    want_theta, want_P = _rls_step(theta, P, phi, y_ok + 0.05, 0.98)
+    assert want_theta[0] > 0.0
+    ident._rls(*phi, y_ok + 0.05)
+    assert ident.updates == 3 and ident.nonphysical == 1
+    assert ident.theta == pytest.approx(list(want_theta), rel=1e-9)
+    assert np.asarray(ident.P) == pytest.approx(want_P, rel=1e-9)

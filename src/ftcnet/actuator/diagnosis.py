@@ -80,6 +80,7 @@ class VelocityIdentifier:
         self._conf = 0.0
         self.updates = 0
         self.skipped = 0
+        self.nonphysical = 0  # windows dropped: they took tau to <= 0 (_rls)
         self._x_prev: float | None = None
         self._n = 0  # samples since the current window opened
         self._xm0 = 0.0
@@ -213,7 +214,18 @@ class VelocityIdentifier:
                 self._rls(p0, p1, p2, y)
             return
         self._outliers = 0
-        th[0] += k0 * err
+        tau_new = th[0] + k0 * err
+        if not tau_new > 0.0:
+            # a window that takes tau out of the physical region is data the model
+            # cannot explain with the estimate's uncertainty, not a plant: it is
+            # dropped, estimate and covariance as they were. Clipped instead (as tau
+            # was before), the estimate lost what it had learned and, with the
+            # covariance shrunk, converged on a ramp's constant voltage (where only
+            # k u + c is seen) to a k/c split with the payload's sign wrong
+            # (docs/design.md §7.8)
+            self.nonphysical += 1
+            return
+        th[0] = tau_new
         th[1] += k1 * err
         th[2] += k2 * err
         gains = (k0, k1, k2)
@@ -235,9 +247,7 @@ class VelocityIdentifier:
         self._wsum = w_old + 1.0
         self.sigma2 = (w_old * self.sigma2 + err * err / (den / lam)) / self._wsum
         self.updates += 1
-        if not th[0] > 0.0:  # keep the estimate physical
-            th[0] = 1e-3 * self.tau0
-        if not th[1] > 0.0:
+        if not th[1] > 0.0:  # keep the estimate physical (k 0: a drive that is gone)
             th[1] = 1e-3 * self.k0
         if self.updates < 5:
             self._conf = 0.0
