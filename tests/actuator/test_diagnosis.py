@@ -330,6 +330,7 @@ def test_a_window_that_takes_tau_out_of_the_physical_region_is_dropped() -> None
     ident._rls(-0.87, 0.275, 0.3, 0.09)
     ident._rls(-1.99, 0.849, 0.3, 0.53)
     theta, P = list(ident.theta), [row[:] for row in ident.P]
+    sigma2, wsum = ident.sigma2, ident._wsum
     phi = (-2.86, 1.257, 0.3)
     # the y that would put tau at -1 s, from the textbook step
     g = np.asarray(P) @ np.asarray(phi) / (0.98 + np.asarray(phi) @ np.asarray(P) @ phi)
@@ -338,6 +339,7 @@ def test_a_window_that_takes_tau_out_of_the_physical_region_is_dropped() -> None
     ident._rls(*phi, y_bad)
     assert ident.nonphysical == 1 and ident.updates == 2
     assert ident.theta == theta and ident.P == P
+    assert ident.sigma2 == sigma2 and ident._wsum == wsum  # the residual variance too
     y_ok = float(np.asarray(phi) @ theta)  # no error: tau stays where it is
     want_theta, want_P = _rls_step(theta, P, phi, y_ok + 0.05, 0.98)
     assert want_theta[0] > 0.0
