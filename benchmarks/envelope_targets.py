@@ -183,42 +183,44 @@ def targets(folder: Path, follow_gamma: float) -> dict:
     return out
 
 
+def _table(head: list[str], text: int, cells) -> list[str]:  # type: ignore[no-untyped-def]
+    """A Markdown table: ``head``, its first ``text`` columns left-aligned and the
+    others right-aligned, one row of ``cells`` (strings) per row."""
+    rule = "|" + "---|" * text + "---:|" * (len(head) - text)
+    return ["| " + " | ".join(head) + " |", rule] + ["| " + " | ".join(c) + " |"
+                                                    for c in cells]
+
+
 def _markdown(t: dict) -> str:
-    lines = ["| kind | strategy | faults | severe (J none >= +25 %) | severe missed (another "
-             "fault in its window) | detected | delay median | delay p95 | isolation right "
-             "| class right | healthy nodes isolated |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in t["detection"]:
-        lines.append(f"| {r['kind']} | {r['strategy']} | {r['faults']} | {r['severe']} | "
-                     f"{r['severe_missed']} ({r['severe_missed_shared']}) | {r['detected']} | "
-                     f"{_s(r['delay_median_s'])} | "
-                     f"{_s(r['delay_p95_s'])} | {_pct(r['isolation_right'])} | "
-                     f"{_pct(r['class_right'])} | {r['wrong_isolations']} |")
-    lines += ["", "| strategy | LoE-class runs (can follow) | J <= +25 % or <= +1 mm | "
-              "above delta <= 1 s | J change median | J change p95 |",
-              "|---|---:|---:|---:|---:|---:|"]
-    for r in t["accommodation"]:
-        lines.append(f"| {r['strategy']} | {r['runs']} | {_pct(r['ok_fraction'])} | "
-                     f"{_pct(r['above_delta_le_1s'])} | {r['change_pct_median']:+.1f} % | "
-                     f"{r['change_pct_p95']:+.1f} % |")
-    lines += ["", "| strategy | cannot follow (gamma below the limit) | spread <= delta "
-              "throughout | time above delta, max |", "|---|---:|---:|---:|"]
-    for r in t["cannot_follow"]:
-        lines.append(f"| {r['strategy']} | {r['runs']} | {_pct(r['spread_le_delta'])} | "
-                     f"{_s(r['above_delta_max_s'])} |")
-    lines += ["", "| total failure | strategy | runs | spread after onset, median | "
-              "largest | runs above delta | time above delta, max |",
-              "|---|---|---:|---:|---:|---:|---:|"]
-    for r in t["total_failures"]:
-        lines.append(f"| {r['kind']} | {r['strategy']} | {r['runs']} | "
-                     f"{r['spread_median_mm']:.1f} mm | {r['spread_max_mm']:.1f} mm | "
-                     f"{r['above_delta_runs']} | {_s(r['above_delta_max_s'])} |")
-    lines += ["", "| strategy | delta | fault-free runs | false alarms | largest spread |",
-              "|---|---:|---:|---:|---:|"]
-    for r in t["false_alarms"]:
-        lines.append(f"| {r['strategy']} | {r['delta_mm']:g} mm | {r['runs']} | "
-                     f"{r['false_alarms']} | {r['max_spread_mm']:.1f} mm |")
-    return "\n".join(lines)
+    tables = [
+        _table(["kind", "strategy", "faults", "severe (J none >= +25 %)",
+                "severe missed (another fault in its window)", "detected", "delay median",
+                "delay p95", "isolation right", "class right", "healthy nodes isolated"], 2,
+               ([r["kind"], r["strategy"], str(r["faults"]), str(r["severe"]),
+                 f"{r['severe_missed']} ({r['severe_missed_shared']})", str(r["detected"]),
+                 _s(r["delay_median_s"]), _s(r["delay_p95_s"]), _pct(r["isolation_right"]),
+                 _pct(r["class_right"]), str(r["wrong_isolations"])]
+                for r in t["detection"])),
+        _table(["strategy", "LoE-class runs (can follow)", "J <= +25 % or <= +1 mm",
+                "above delta <= 1 s", "J change median", "J change p95"], 1,
+               ([r["strategy"], str(r["runs"]), _pct(r["ok_fraction"]),
+                 _pct(r["above_delta_le_1s"]), f"{r['change_pct_median']:+.1f} %",
+                 f"{r['change_pct_p95']:+.1f} %"] for r in t["accommodation"])),
+        _table(["strategy", "cannot follow (gamma below the limit)",
+                "spread <= delta throughout", "time above delta, max"], 1,
+               ([r["strategy"], str(r["runs"]), _pct(r["spread_le_delta"]),
+                 _s(r["above_delta_max_s"])] for r in t["cannot_follow"])),
+        _table(["total failure", "strategy", "runs", "spread after onset, median", "largest",
+                "runs above delta", "time above delta, max"], 2,
+               ([r["kind"], r["strategy"], str(r["runs"]), f"{r['spread_median_mm']:.1f} mm",
+                 f"{r['spread_max_mm']:.1f} mm", str(r["above_delta_runs"]),
+                 _s(r["above_delta_max_s"])] for r in t["total_failures"])),
+        _table(["strategy", "delta", "fault-free runs", "false alarms", "largest spread"], 1,
+               ([r["strategy"], f"{r['delta_mm']:g} mm", str(r["runs"]),
+                 str(r["false_alarms"]), f"{r['max_spread_mm']:.1f} mm"]
+                for r in t["false_alarms"])),
+    ]
+    return "\n\n".join("\n".join(tb) for tb in tables)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -845,24 +845,34 @@ class Coordinator:
                    f"{self._watchdog_cycles} cycles in a row, the highest-priority "
                    f"0x{top_id:03X} ({'above' if preempts else 'below'} the schedule)",
         )
+        if preempts:
+            self._stop_for_good(t_s, 0, "bus babbling")
+
+    def _stop_for_good(self, t_s: float, node: int, reason: str,
+                       isolation: Isolation | None = None) -> None:
+        """Every rope in a safe stop at its last length, to the end (``node_lost``,
+        ``bus_babbling``): SAFE_STOP from now on (:meth:`step`), the procedure ended in
+        ``STOPPED`` with the ropes' lengths as its hold, unless it had stopped already
+        (its hold stands). ``node`` (0: none) is the failed one, left out of the
+        ``safe_stop`` event's ``stopped``; ``isolation`` its diagnosis."""
+        self._stopped_for_good = True
         proc = self.procedure
-        if not preempts:
-            return
-        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
         if proc.phase is Phase.STOPPED:
-            return  # (stopped already: its hold stands)
+            return
+        if isolation is not None:
+            proc.episode.diagnose(isolation)
         # each rope's last length (a rope not heard of yet: the last reference sent)
         hold = [w.length_mm if math.isfinite(w.length_mm) else self._fallback_reference(t_s)
                 for w in self.views]
         proc.hold_mm = hold
         proc.phase = Phase.STOPPED
         self.events.record(
-            t_s, EventKind.SAFE_STOP, 0, FaultClass.UNKNOWN,
-            stopped=[w.node for w in self.views], length_mm=list(hold),
-            reason="bus babbling",
+            t_s, EventKind.SAFE_STOP, node, FaultClass.UNKNOWN,
+            stopped=[w.node for w in self.views if w.node != node],
+            length_mm=list(hold), reason=reason,
         )
         for c, r in zip(self.commands, hold, strict=True):
-            c.set(r, int(Mode.SAFE_STOP), 0, int(FaultClass.UNKNOWN), 0)
+            c.set(r, int(Mode.SAFE_STOP), node, int(FaultClass.UNKNOWN), 0)
 
     # ------------------------------------------------------------------ queries
     @property
@@ -962,20 +972,5 @@ class Coordinator:
             reason=f"node lost: no STATUS for {cycles} cycles, rope position unknown",
             last_status_s=v.t_status_s if v.t_status_s > -math.inf else None,
         )
-        proc = self.procedure
-        self._stopped_for_good = True  # (step: SAFE_STOP from now on, never HOLD)
-        if proc.phase is Phase.STOPPED:
-            return  # (stopped already: its hold stands)
-        proc.episode.diagnose(Isolation(node, FaultClass.UNKNOWN, "status", float(cycles)))
-        # each rope's last length (a rope not heard of yet: the last reference sent)
-        hold = [w.length_mm if math.isfinite(w.length_mm) else self._fallback_reference(t_s)
-                for w in self.views]
-        proc.hold_mm = hold
-        proc.phase = Phase.STOPPED
-        self.events.record(
-            t_s, EventKind.SAFE_STOP, node, FaultClass.UNKNOWN,
-            stopped=[w.node for w in self.views if w.node != node],
-            length_mm=list(hold), reason="node lost",
-        )
-        for c, r in zip(self.commands, hold, strict=True):
-            c.set(r, int(Mode.SAFE_STOP), node, int(FaultClass.UNKNOWN), 0)
+        self._stop_for_good(t_s, node, "node lost",
+                            Isolation(node, FaultClass.UNKNOWN, "status", float(cycles)))
